@@ -5,6 +5,7 @@
 //! - `avoidance`: the fields in closed loop (one side, back to the line, pairs not split,
 //!   improved field against the paper field);
 //! - `batch`: batches independent of threads and shards, partial failures reported;
+//! - `cable`: the slack cable and the ground: lift-off, set-down, events, taut runs unchanged;
 //! - `bad_input`: the corpus of broken scenarios in `tests/bad/` and bad output paths;
 //! - `export`: CSV equals what was logged;
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
@@ -21,6 +22,8 @@ mod avoidance;
 mod bad_input;
 #[path = "e2e/batch.rs"]
 mod batch;
+#[path = "e2e/cable.rs"]
+mod cable;
 #[path = "e2e/determinism.rs"]
 mod determinism;
 #[path = "e2e/export.rs"]

@@ -102,12 +102,28 @@ pub struct ClearanceMonitor {
     minimum: Clearances,
     first_contact: Option<Contact>,
     near: Vec<usize>,
+    /// Whether the ground is a modelled contact (touching it is then no collision).
+    ground_is_modelled: bool,
 }
 
 impl ClearanceMonitor {
     /// A monitor for bodies of `geometry`, measuring obstacles within `range` m.
     pub fn new(geometry: BodyGeometry, range: f64) -> Self {
-        Self { geometry, range, minimum: Clearances::unbounded(), first_contact: None, near: Vec::new() }
+        Self {
+            geometry,
+            range,
+            minimum: Clearances::unbounded(),
+            first_contact: None,
+            near: Vec::new(),
+            ground_is_modelled: false,
+        }
+    }
+
+    /// The same monitor for a run whose model has a ground contact: bodies may rest on the
+    /// ground, so touching it is not reported (obstacles still are).
+    pub fn with_ground_contact(mut self) -> Self {
+        self.ground_is_modelled = true;
+        self
     }
 
     /// Clearances now and the first body found touching an obstacle (with the obstacle's index
@@ -180,6 +196,8 @@ impl ClearanceMonitor {
         }
         let contact = if let Some((body, index)) = touching {
             Some(Contact { time: t, body, touched: Touched::Obstacle(index) })
+        } else if self.ground_is_modelled {
+            None
         } else if now.vehicle_ground <= 0.0 {
             Some(Contact { time: t, body: Body::Vehicle, touched: Touched::Ground })
         } else if now.load_ground <= 0.0 {

@@ -32,6 +32,44 @@ pub const STATE_TOPIC: &str = "/slung/state";
 pub const SCENE_TOPIC: &str = "/slung/scene";
 /// Transform topic.
 pub const TF_TOPIC: &str = "/tf";
+/// Cable and ground event topic (only in logs that have events).
+pub const EVENT_TOPIC: &str = "/slung/events";
+
+/// What happened to the cable or the load.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// The cable went slack: the load flies free.
+    Slack,
+    /// The hybrid cable straightened with an inelastic jerk.
+    Jerk,
+    /// An elastic cable started pulling again (no jerk).
+    Taut,
+    /// The load left the ground.
+    LiftOff,
+    /// The load touched the ground.
+    TouchDown,
+}
+
+/// One cable or ground event: time, kind and, for a jerk, its size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EventMessage {
+    /// Simulation time, s (for a jerk: its located time inside the step).
+    pub t: f64,
+    /// What happened.
+    pub event: EventKind,
+    /// Impulse along the cable, N·s (jerks; else 0).
+    pub impulse: f64,
+    /// Closing speed before the jerk, m/s (jerks; else 0).
+    pub closing_speed: f64,
+}
+
+impl EventMessage {
+    /// JSON Schema of the message.
+    pub fn json_schema() -> &'static str {
+        "{\"title\":\"slung.Event\",\"description\":\"Cable and ground events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"lift_off\",\"touch_down\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
+    }
+}
 /// At most this many obstacles are drawn in the scene (the nearest to the mission line).
 pub const MAX_DRAWN_OBSTACLES: usize = 20_000;
 
@@ -247,6 +285,8 @@ pub struct McapLog {
     state_channel: u16,
     scene_channel: u16,
     tf_channel: u16,
+    /// Added at the first event, so logs without events are unchanged.
+    event_channel: Option<u16>,
     sequence: u32,
     buffer: Vec<u8>,
     static_scene: Option<SceneUpdate>,
@@ -304,6 +344,7 @@ impl McapLog {
             state_channel,
             scene_channel,
             tf_channel,
+            event_channel: None,
             sequence: 0,
             buffer: Vec::with_capacity(4096),
             static_scene,
@@ -328,6 +369,23 @@ impl McapLog {
         self.buffer.clear();
         serde_json::to_writer(&mut self.buffer, message)?;
         self.write(self.state_channel, message.t)
+    }
+
+    /// Writes one cable or ground event.
+    pub fn event(&mut self, message: &EventMessage) -> Result<()> {
+        let channel = match self.event_channel {
+            Some(channel) => channel,
+            None => {
+                let writer = self.writer.as_mut().context("log already finished")?;
+                let schema = writer.add_schema("slung.Event", "jsonschema", EventMessage::json_schema().as_bytes())?;
+                let channel = writer.add_channel(schema, EVENT_TOPIC, "json", &BTreeMap::new())?;
+                self.event_channel = Some(channel);
+                channel
+            }
+        };
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, message)?;
+        self.write(channel, message.t)
     }
 
     /// Writes one scene update and transform.

@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 use slung_avoidance::{BodyGeometry, FieldKind, FieldParams, ForestSpec, LidarParams, Obstacle};
 use slung_control::{GeometricGains, Hover, Mission, MissionParams, PflGains, ScheduleEntry, SensorParams, Timing};
 use slung_dynamics::{
-    CABLE_LENGTH_L1, DragParams, Integrator, LoadAngles, State, SystemParams, VehicleParams, WindParams,
+    CABLE_LENGTH_L1, CableModel, DragParams, GroundParams, Integrator, LoadAngles, State, SystemParams, VehicleParams,
+    WindParams,
 };
 
 use crate::location::{line_column, path_at, span_of};
@@ -73,10 +74,54 @@ impl Default for RawEnvironment {
     }
 }
 
+/// Which cable (`[cable] model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+enum RawCableModel {
+    #[default]
+    Rigid,
+    Hybrid,
+    Elastic,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct RawCable {
+    #[serde(default)]
+    model: RawCableModel,
+    stiffness: Option<f64>,
+    damping: Option<f64>,
+}
+
+/// The ground as a contact (`[ground]`): present means on.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+struct RawGround {
+    stiffness: f64,
+    damping: f64,
+    friction: f64,
+    slip_speed: f64,
+    vehicle_clearance: f64,
+}
+
+impl Default for RawGround {
+    fn default() -> Self {
+        let g = GroundParams::default();
+        Self {
+            stiffness: g.stiffness,
+            damping: g.damping,
+            friction: g.friction,
+            slip_speed: g.slip_speed,
+            vehicle_clearance: g.vehicle_clearance,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct RawInitial {
     position: Option<[f64; 3]>,
+    load_position: Option<[f64; 3]>,
     #[serde(default)]
     velocity: [f64; 3],
     #[serde(default)]
@@ -208,6 +253,9 @@ struct RawScenario {
     #[serde(default)]
     environment: RawEnvironment,
     #[serde(default)]
+    cable: RawCable,
+    ground: Option<RawGround>,
+    #[serde(default)]
     initial: RawInitial,
     mission: Option<MissionParams>,
     hover: Option<RawHover>,
@@ -233,6 +281,7 @@ struct RawScenario {
 
 /// What the vehicle is asked to do.
 #[derive(Debug, Clone)]
+#[expect(clippy::large_enum_variant, reason = "one per scenario: boxing would buy nothing")]
 pub enum ReferenceSpec {
     /// The paper's mission.
     Mission(Mission),
@@ -535,15 +584,41 @@ impl RawScenario {
             finite("vehicle.inertia_diagonal", &d)?;
             vehicle.inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(d));
         }
+        let c = &self.cable;
+        let cable = match c.model {
+            RawCableModel::Rigid | RawCableModel::Hybrid => {
+                if c.stiffness.is_some() || c.damping.is_some() {
+                    let key = if c.stiffness.is_some() { "cable.stiffness" } else { "cable.damping" };
+                    return Err(problem(
+                        key,
+                        "only an elastic cable (model = \"elastic\") has a stiffness and damping",
+                    ));
+                }
+                if c.model == RawCableModel::Rigid { CableModel::Rigid } else { CableModel::Hybrid }
+            }
+            RawCableModel::Elastic => CableModel::Elastic {
+                stiffness: c.stiffness.ok_or_else(|| problem("cable", "an elastic cable needs `stiffness` (N/m)"))?,
+                damping: c.damping.unwrap_or(0.0),
+            },
+        };
+        let ground = self.ground.as_ref().map(|g| GroundParams {
+            stiffness: g.stiffness,
+            damping: g.damping,
+            friction: g.friction,
+            slip_speed: g.slip_speed,
+            vehicle_clearance: g.vehicle_clearance,
+            load_clearance: self.bodies.load_radius,
+        });
         let params = SystemParams {
             vehicle,
-            load: slung_dynamics::LoadParams { mass: self.load.mass, cable_length: self.load.cable_length },
+            load: slung_dynamics::LoadParams { mass: self.load.mass, cable_length: self.load.cable_length, cable },
             gravity: self.environment.gravity,
             drag: DragParams {
                 vehicle_drag_area: v.drag_area.unwrap_or(0.0),
                 load_drag_area: self.load.drag_area,
                 air_density: self.environment.air_density,
             },
+            ground,
         };
         params.validate().map_err(|e| {
             let slung_dynamics::DynamicsError::InvalidParameter { name, .. } = &e else {
@@ -558,6 +633,23 @@ impl RawScenario {
             };
             problem(key, e.to_string())
         })?;
+        let (m, m_c) = (params.vehicle.mass, params.load.mass);
+        if let Some(ground) = &params.ground {
+            ground.validate(m.min(m_c), params.gravity, self.physics.dt).map_err(|e| library("ground", e))?;
+        }
+        if let CableModel::Elastic { stiffness, .. } = cable {
+            // RK4 resolves the axial oscillation ω = √(k/μ) only while ω h stays small.
+            let reduced = m * m_c / (m + m_c);
+            let omega_h = (stiffness / reduced).sqrt() * self.physics.dt;
+            if omega_h > 1.0 {
+                return Err(problem(
+                    "cable.stiffness",
+                    format!(
+                        "too stiff for physics.dt: sqrt(k/μ) * dt = {omega_h:.2} (needs <= 1; μ = m m_c/(m + m_c) = {reduced:.4} kg)"
+                    ),
+                ));
+            }
+        }
         Ok(params)
     }
 
@@ -568,16 +660,36 @@ impl RawScenario {
         finite("initial.body_rates", &i.body_rates)?;
         finite("initial.load_angles_deg", &i.load_angles_deg)?;
         finite("initial.load_angle_rates", &i.load_angle_rates)?;
-        let position = match (i.position, &self.hover) {
-            (Some(p), _) => {
+        let position = match (i.position, &self.hover, &params.ground) {
+            (Some(p), _, _) => {
                 finite("initial.position", &p)?;
                 Vector3::from(p)
             }
-            (None, Some(h)) => Vector3::from(h.position),
+            (None, Some(h), _) => Vector3::from(h.position),
+            // Standing on the ground at the start, its load beside it: a real take-off.
+            (None, None, Some(ground)) => Vector3::new(start_xy.x, start_xy.y, ground.vehicle_clearance),
             // Hanging just clear of the ground below the start: the take-off of the mission.
-            (None, None) => {
+            (None, None, None) => {
                 Vector3::new(start_xy.x, start_xy.y, params.load.cable_length + self.bodies.load_radius + 0.2)
             }
+        };
+        let load_position = match (i.load_position, &params.ground) {
+            (Some(p), _) => {
+                finite("initial.load_position", &p)?;
+                if i.load_angles_deg != [0.0; 2] || i.load_angle_rates != [0.0; 2] {
+                    return Err(problem(
+                        "initial.load_position",
+                        "give either initial.load_position or the load angles, not both",
+                    ));
+                }
+                Some(Vector3::from(p))
+            }
+            (None, Some(_)) if i.position.is_none() && self.hover.is_none() => Some(Vector3::new(
+                position.x - self.bodies.vehicle_radius - self.bodies.load_radius,
+                position.y,
+                self.bodies.load_radius,
+            )),
+            _ => None,
         };
         let [theta, phi] = i.load_angles_deg.map(f64::to_radians);
         if theta.abs() >= std::f64::consts::FRAC_PI_2 || phi.abs() >= std::f64::consts::FRAC_PI_2 {
@@ -600,8 +712,39 @@ impl RawScenario {
             cp * phi_rate,
             -st * cp * theta_rate - ct * sp * phi_rate,
         );
+        if let Some(load) = load_position {
+            let l = params.load.cable_length;
+            state = state.with_load_at(load, Vector3::zeros(), l);
+            let distance = l + state.cable_extension;
+            let key = if i.load_position.is_some() { "initial.load_position" } else { "ground" };
+            if distance < 0.1 * l {
+                return Err(problem(key, format!("the load would start {distance:.3} m from the vehicle (inside it)")));
+            }
+            match params.load.cable {
+                CableModel::Rigid if state.cable_extension.abs() > 1e-9 => {
+                    return Err(problem(
+                        key,
+                        format!(
+                            "the load would start {distance:.3} m from the vehicle on a rigid {l} m cable; \
+                             a slack start needs [cable] model = \"hybrid\" or \"elastic\""
+                        ),
+                    ));
+                }
+                CableModel::Rigid | CableModel::Hybrid if state.cable_extension > 1e-9 => {
+                    return Err(problem(
+                        key,
+                        format!("the load would start {distance:.3} m from the vehicle, beyond the {l} m cable"),
+                    ));
+                }
+                CableModel::Rigid | CableModel::Hybrid if state.cable_extension > 0.0 => {
+                    state.cable_extension = 0.0;
+                }
+                _ => {}
+            }
+        }
         let load_z = state.load_position(params.load.cable_length).z;
-        if load_z - self.bodies.load_radius < 0.0 {
+        // With a ground contact the load may rest on it (the contact pushes it out).
+        if load_z - self.bodies.load_radius < -1e-9 {
             return Err(problem(
                 if i.position.is_some() { "initial.position" } else { "load.cable_length" },
                 format!("the load would start {:.3} m below the ground (z = 0)", self.bodies.load_radius - load_z),

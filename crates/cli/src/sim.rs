@@ -13,9 +13,9 @@ use slung_control::{
 };
 use slung_dynamics::SlungLoadModel;
 
-use crate::log::{McapLog, SceneSample, StateMessage};
+use crate::log::{EventKind, EventMessage, McapLog, SceneSample, StateMessage};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
-use crate::summary::{Outcome, Summary};
+use crate::summary::{CableSummary, Outcome, Summary};
 
 /// Obstacles farther than this from every body are not measured by the monitor, m.
 const MONITOR_RANGE: f64 = 5.0;
@@ -53,6 +53,8 @@ struct Line {
     direction: Vector2<f64>,
     target: Vector3<f64>,
     cruise: (f64, f64),
+    /// When the reference starts along the line, s (passages before it are transients).
+    line_start: f64,
     /// Distances along the line where the reference's constant-speed part starts and ends, m.
     cruise_span: (f64, f64),
     speed: f64,
@@ -122,6 +124,64 @@ struct Watch<'a> {
     last_time: f64,
     last_position: Vector3<f64>,
     contact: Option<slung_avoidance::Contact>,
+    cable: Option<CableWatch>,
+}
+
+/// Events of a cable that can go slack and of a ground the load can rest on.
+#[derive(Default)]
+struct CableWatch {
+    ground: bool,
+    summary: CableSummary,
+    /// Slack and on-ground at the previous step (none before the first).
+    previous: Option<(bool, bool)>,
+    load_on_ground: bool,
+    load_xy: Vector2<f64>,
+}
+
+impl CableWatch {
+    /// Updates with step `r` and returns the events it brought, in time order.
+    fn update(&mut self, r: &StepRecord<'_>, load: &Vector3<f64>, load_radius: f64, dt: f64) -> Vec<EventMessage> {
+        let slack = r.state.cable_slack();
+        let on_ground = self.ground && load.z <= load_radius;
+        let mut events = Vec::new();
+        let event = |t, event| EventMessage { t, event, impulse: 0.0, closing_speed: 0.0 };
+        if let Some(j) = r.jerk {
+            let s = &mut self.summary;
+            s.jerks += 1;
+            s.peak_jerk_impulse = s.peak_jerk_impulse.max(j.impulse);
+            s.jerk_energy_lost += j.energy_lost;
+            events.push(EventMessage {
+                t: r.time - dt + j.time_in_step,
+                event: EventKind::Jerk,
+                impulse: j.impulse,
+                closing_speed: j.closing_speed,
+            });
+        }
+        if let Some((was_slack, was_on_ground)) = self.previous {
+            // The ground first: a load that touches down makes the cable go slack.
+            if was_on_ground && !on_ground {
+                self.summary.lift_off_s.get_or_insert(r.time);
+                events.push(event(r.time, EventKind::LiftOff));
+            } else if on_ground && !was_on_ground {
+                self.summary.set_down_s = Some(r.time);
+                events.push(event(r.time, EventKind::TouchDown));
+            }
+            if slack && !was_slack {
+                self.summary.slack_events += 1;
+                events.push(event(r.time, EventKind::Slack));
+            } else if !slack && was_slack && r.jerk.is_none() {
+                events.push(event(r.time, EventKind::Taut));
+            }
+        }
+        if slack {
+            self.summary.slack_s += dt;
+        }
+        self.summary.peak_tension = self.summary.peak_tension.max(r.derivative.cable_tension);
+        self.previous = Some((slack, on_ground));
+        self.load_on_ground = on_ground;
+        self.load_xy = load.xy();
+        events
+    }
 }
 
 impl Observer for Watch<'_> {
@@ -148,7 +208,7 @@ impl Observer for Watch<'_> {
             if r.time >= line.cruise.0 && r.time <= line.cruise.1 {
                 self.fit.add(r.time, along);
             }
-            if self.cruise_passage.0.is_none() && along >= line.cruise_span.0 {
+            if self.cruise_passage.0.is_none() && along >= line.cruise_span.0 && r.time >= line.line_start {
                 self.cruise_passage.0 = Some(r.time);
             }
             if self.cruise_passage.1.is_none() && along >= line.cruise_span.1 {
@@ -160,10 +220,17 @@ impl Observer for Watch<'_> {
                 self.time_to_target = Some(r.time);
             }
         }
+        let events = match &mut self.cable {
+            Some(c) => c.update(r, &load, self.scenario.bodies.load_radius, self.scenario.timing.physics_dt),
+            None => Vec::new(),
+        };
         if let Some(log) = self.log.as_deref_mut()
             && self.log_error.is_none()
         {
             let result = (|| -> Result<()> {
+                for event in &events {
+                    log.event(event)?;
+                }
                 if r.step.is_multiple_of(self.state_every) {
                     log.state(&state_message(r, &load))?;
                 }
@@ -285,6 +352,7 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
                 direction: m.direction(),
                 target: Vector3::new(target.x, target.y, m.params().cruise_height),
                 cruise: m.cruise_window(),
+                line_start: m.line_window().0,
                 cruise_span: (along(m.cruise_window().0), along(m.cruise_window().1)),
                 speed: m.cruise_speed(),
             };
@@ -315,7 +383,11 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
         scenario,
         forest,
         line,
-        monitor: ClearanceMonitor::new(scenario.bodies, MONITOR_RANGE),
+        monitor: if scenario.params.ground.is_some() {
+            ClearanceMonitor::new(scenario.bodies, MONITOR_RANGE).with_ground_contact()
+        } else {
+            ClearanceMonitor::new(scenario.bodies, MONITOR_RANGE)
+        },
         log: options.log,
         log_error: None,
         state_every: every(scenario.log.rate_hz),
@@ -335,6 +407,8 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
         last_time: 0.0,
         last_position: scenario.initial.position,
         contact: None,
+        cable: (scenario.params.load.cable.can_go_slack() || scenario.params.ground.is_some())
+            .then(|| CableWatch { ground: scenario.params.ground.is_some(), ..CableWatch::default() }),
     };
     let mut sensor = Sensor::new(scenario.sensor, seed);
     let result = sim.run(controller.as_mut(), reference, Some(&adapter), &mut sensor, scenario.initial, &mut watch);
@@ -346,13 +420,18 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
     }
     let (outcome, reason, final_state) = match result {
         Ok(RunEnd::Completed { state }) => {
-            let outcome = match &watch.line {
-                Some(line) => {
+            let slow = state.velocity.norm() <= scenario.success.arrival_speed;
+            let outcome = match (&watch.line, &watch.cable) {
+                // With a ground and a landing, delivery is the load set down at the target.
+                (Some(line), Some(cable)) if cable.ground && lands(scenario) => {
+                    let close = (cable.load_xy - line.target.xy()).norm() <= scenario.success.arrival_tolerance;
+                    if cable.load_on_ground && close && slow { Outcome::Delivered } else { Outcome::TimedOut }
+                }
+                (Some(line), _) => {
                     let close = (state.position - line.target).norm() <= scenario.success.arrival_tolerance;
-                    let slow = state.velocity.norm() <= scenario.success.arrival_speed;
                     if close && slow { Outcome::Delivered } else { Outcome::TimedOut }
                 }
-                None => Outcome::Completed,
+                (None, _) => Outcome::Completed,
             };
             (outcome, None, Some(state))
         }
@@ -396,5 +475,21 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
         rotor_saturation_s: watch.saturated_steps as f64 * dt,
         final_distance_to_target: line.map(|l| (final_position - l.target).norm()),
         first_contact: watch.contact,
+        cable: watch.cable.as_ref().map(|c| {
+            let mut summary = c.summary;
+            if !c.load_on_ground {
+                summary.set_down_s = None;
+            }
+            summary.set_down_distance_to_target = match (c.load_on_ground, line) {
+                (true, Some(l)) => Some((c.load_xy - l.target.xy()).norm()),
+                _ => None,
+            };
+            summary
+        }),
     })
+}
+
+/// Whether the scenario's mission lands at the target.
+fn lands(scenario: &Scenario) -> bool {
+    matches!(&scenario.reference, ReferenceSpec::Mission(m) if m.params().land)
 }

@@ -97,6 +97,32 @@ pub struct Summary {
     pub final_distance_to_target: Option<f64>,
     /// The first contact, if any.
     pub first_contact: Option<Contact>,
+    /// Slack-cable and ground events, for runs whose model has them (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable: Option<CableSummary>,
+}
+
+/// What the slack-capable cable and the ground did over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CableSummary {
+    /// Times the cable went slack.
+    pub slack_events: u32,
+    /// Inelastic jerks of the hybrid cable.
+    pub jerks: u32,
+    /// Largest jerk impulse, N·s.
+    pub peak_jerk_impulse: f64,
+    /// Kinetic energy lost in jerks, J.
+    pub jerk_energy_lost: f64,
+    /// Time spent slack, s.
+    pub slack_s: f64,
+    /// Largest cable tension, N.
+    pub peak_tension: f64,
+    /// First time the load left the ground, s.
+    pub lift_off_s: Option<f64>,
+    /// Last time the load touched the ground, if it ended there, s.
+    pub set_down_s: Option<f64>,
+    /// Horizontal distance of the resting load from the target at the end, m.
+    pub set_down_distance_to_target: Option<f64>,
 }
 
 fn opt(value: Option<f64>, unit: &str, scale: f64, digits: usize) -> String {
@@ -134,6 +160,16 @@ impl Summary {
             ("rotor saturation time", format!("{:.3} s", self.rotor_saturation_s)),
             ("final distance to target", opt(self.final_distance_to_target, "m", 1.0, 4)),
         ];
+        let mut rows = rows;
+        if let Some(c) = &self.cable {
+            rows.push(("slack events / jerks", format!("{} / {}", c.slack_events, c.jerks)));
+            rows.push(("peak jerk impulse", format!("{:.4} N·s", c.peak_jerk_impulse)));
+            rows.push(("time slack", format!("{:.3} s", c.slack_s)));
+            rows.push(("peak cable tension", format!("{:.3} N", c.peak_tension)));
+            rows.push(("load lift-off", opt(c.lift_off_s, "s", 1.0, 3)));
+            rows.push(("load set-down", opt(c.set_down_s, "s", 1.0, 3)));
+            rows.push(("set-down distance to target", opt(c.set_down_distance_to_target, "m", 1.0, 3)));
+        }
         let width = rows.iter().map(|(k, _)| k.chars().count()).max().unwrap_or(0);
         let mut out = String::new();
         for (key, value) in rows {

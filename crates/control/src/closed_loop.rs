@@ -8,8 +8,8 @@ use std::ops::ControlFlow;
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{
-    Actuation, AirVelocity, Dynamics, Integrator, MotorLag, RotorAllocation, RotorForces, SlungLoadModel, State,
-    StateDerivative, Wind, WindParams,
+    Actuation, AirVelocity, CableJerk, Dynamics, Integrator, MotorLag, RotorAllocation, RotorForces, SlungLoadModel,
+    State, StateDerivative, Wind, WindParams,
 };
 
 use crate::{ControlError, ControlOutput, Controller, Reference, ReferenceSample, Sensor};
@@ -94,6 +94,9 @@ pub struct StepRecord<'a> {
     pub field_force: &'a Vector2<f64>,
     /// Whether the controller ran at this step.
     pub control_tick: bool,
+    /// The cable's jerk during the step that led to this state (hybrid cable only), with
+    /// its time relative to the step start.
+    pub jerk: Option<CableJerk>,
 }
 
 /// Watches a run step by step (logging, metrics, collision checks) and may stop it.
@@ -154,7 +157,17 @@ const MAX_SPEED: f64 = 1e3;
 const MAX_ANGULAR_SPEED: f64 = 1e3;
 const MAX_DISTANCE: f64 = 1e7;
 
-fn check_state(state: &State, outputs: &StateDerivative, time: f64, step: u64) -> Result<(), Divergence> {
+/// The load closer to the vehicle than this fraction of the cable length has hit it (or the
+/// slack-cable equations near their singularity at zero distance).
+const MIN_LOAD_DISTANCE_FRACTION: f64 = 0.1;
+
+fn check_state(
+    state: &State,
+    outputs: &StateDerivative,
+    cable_length: f64,
+    time: f64,
+    step: u64,
+) -> Result<(), Divergence> {
     let fail = |quantity, value| Err(Divergence { quantity, value, time, step });
     if let Some(quantity) = state.first_non_finite() {
         return fail(quantity, f64::NAN);
@@ -173,7 +186,14 @@ fn check_state(state: &State, outputs: &StateDerivative, time: f64, step: u64) -
     }
     if outputs.cable_tension < 0.0 {
         // The rigid cable would have to push: the taut-cable model no longer holds.
-        return fail("cable tension (negative: cable would go slack)", outputs.cable_tension);
+        return fail(
+            "cable tension (negative: the cable would go slack; [cable] model = \"hybrid\" lets it)",
+            outputs.cable_tension,
+        );
+    }
+    let distance = cable_length + state.cable_extension;
+    if distance < MIN_LOAD_DISTANCE_FRACTION * cable_length {
+        return fail("vehicle-to-load distance (the slack load reached the vehicle)", distance);
     }
     Ok(())
 }
@@ -248,6 +268,7 @@ impl<M: Dynamics> ClosedLoop<M> {
         let ticks_per_control = timing.control_period / dt;
         let mut tick_count = 0u64;
         let mut wind = (!self.wind.is_calm()).then(|| Wind::new(self.wind, self.wind_seed));
+        let mut jerk = None;
         for step in 0..=steps {
             let time = step as f64 * dt;
             sensor.record(time, &state);
@@ -278,7 +299,7 @@ impl<M: Dynamics> ClosedLoop<M> {
                     AirVelocity { at_vehicle: wind.velocity_at(&state.position), at_load: wind.velocity_at(&load) };
             }
             let derivative = self.model.derivative(&state, &actuation);
-            check_state(&state, &derivative, time, step)?;
+            check_state(&state, &derivative, self.cable_length, time, step)?;
             let record = StepRecord {
                 step,
                 time,
@@ -289,6 +310,7 @@ impl<M: Dynamics> ClosedLoop<M> {
                 reference: &reference_now,
                 field_force: &field_force,
                 control_tick,
+                jerk,
             };
             if let ControlFlow::Break(reason) = observer.observe(&record) {
                 return Ok(RunEnd::Stopped { time, reason, state });
@@ -299,12 +321,14 @@ impl<M: Dynamics> ClosedLoop<M> {
             if let Some(wind) = &mut wind {
                 wind.advance(dt);
             }
-            state = self.integrator.step(&self.model, &state, &actuation, dt).map_err(|e| match e {
+            let stepped = self.model.step(&self.integrator, &state, &actuation, dt).map_err(|e| match e {
                 slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
                     LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
                 }
                 other => LoopError::Dynamics(other),
             })?;
+            state = stepped.state;
+            jerk = stepped.jerk;
         }
         Ok(RunEnd::Completed { state })
     }

@@ -179,6 +179,8 @@ impl PflController {
         let (m, m_c, l, g) = (p.vehicle.mass, p.load.mass, p.load.cable_length, p.gravity);
         let specific = acceleration + Vector3::new(0.0, 0.0, g);
         match self.gains.load_compensation {
+            // A slack cable pulls nothing (the hybrid and elastic cables of slung-dynamics).
+            LoadCompensation::Full if measured.cable_slack() => (m * specific, Vector3::zeros()),
             LoadCompensation::Full => {
                 let n = measured.cable_direction;
                 // Rigid cable: T = m_c (l|ṅ|² − n·(a + g e₃)); a slack cable pulls nothing.
@@ -260,7 +262,7 @@ impl Controller for PflController {
             reference.acceleration.y + gains.y.law(position_error.y, velocity_error.y),
             reference.acceleration.z + gains.z.law(position_error.z, velocity_error.z),
         );
-        if gains.load_compensation == LoadCompensation::Full {
+        if gains.load_compensation == LoadCompensation::Full && !measured.cable_slack() {
             // The load's horizontal offset from the vehicle and its rate: l n_xy, l ṅ_xy.
             let l = p.load.cable_length;
             let (offset, offset_rate) = (l * measured.cable_direction.xy(), l * measured.cable_direction_rate.xy());

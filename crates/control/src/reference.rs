@@ -85,6 +85,10 @@ pub struct MissionParams {
     pub hold_s: f64,
     /// Land at the target after the hold.
     pub land: bool,
+    /// Height the landing descends to, m (default: the start height). Above the cable length
+    /// the load stays in the air; below it the load is set down on the ground and the cable
+    /// goes slack (with a ground contact and a slack-capable cable).
+    pub land_height: Option<f64>,
 }
 
 impl Default for MissionParams {
@@ -100,6 +104,7 @@ impl Default for MissionParams {
             settle_s: 1.0,
             hold_s: 3.0,
             land: false,
+            land_height: None,
         }
     }
 }
@@ -144,6 +149,7 @@ pub struct Mission {
     takeoff_s: f64,
     turn_s: f64,
     land_s: f64,
+    land_height: f64,
 }
 
 impl Mission {
@@ -175,6 +181,11 @@ impl Mission {
         let ramp_s = 1.5 * speed / params.forward_acceleration;
         let cruise_s = (length - speed * ramp_s) / speed;
         let takeoff_s = (params.cruise_height - start_height).abs() / params.climb_speed;
+        let land_height = params.land_height.unwrap_or(start_height);
+        if !(land_height.is_finite() && land_height >= 0.0) {
+            return Err(ControlError::InvalidParameter { name: "mission.land_height", value: land_height });
+        }
+        let land_s = (params.cruise_height - land_height).abs() / params.climb_speed;
         let turn_angle = wrap_angle(line_yaw - start_yaw).abs();
         let turn_s = turn_angle / params.turn_rate;
         let t_turn = takeoff_s + params.settle_s;
@@ -197,7 +208,8 @@ impl Mission {
             t_land: t_arrive + params.hold_s,
             takeoff_s,
             turn_s,
-            land_s: takeoff_s,
+            land_s,
+            land_height,
             params,
         })
     }
@@ -304,8 +316,12 @@ impl Reference for Mission {
             (self.start_height + dz * s, dz * ds / self.takeoff_s, dz * dds / self.takeoff_s.powi(2))
         } else if p.land && t > self.t_land {
             let (s, ds, dds) = min_jerk((t - self.t_land) / self.land_s);
-            let dz = self.start_height - p.cruise_height;
-            (p.cruise_height + dz * s, dz * ds / self.land_s, dz * dds / self.land_s.powi(2))
+            let dz = self.land_height - p.cruise_height;
+            if self.land_s > 0.0 {
+                (p.cruise_height + dz * s, dz * ds / self.land_s, dz * dds / self.land_s.powi(2))
+            } else {
+                (p.cruise_height, 0.0, 0.0)
+            }
         } else {
             (p.cruise_height, 0.0, 0.0)
         };

@@ -1,7 +1,7 @@
 //! Time integrators, as strategies chosen by value (never by flags).
 //!
-//! Every method integrates the state as a point of ℝ¹⁹ (position, velocity, quaternion,
-//! body rates, cable direction and rate) and then projects it back onto the constraint
+//! Every method integrates the state as a point of ℝ²¹ (position, velocity, quaternion,
+//! body rates, cable direction and rate, cable extension and rate) and then projects it back onto the constraint
 //! manifold ([`State::projected`]), which keeps |q| = 1, |n| = 1 and n·ṅ = 0 at round-off
 //! level. The input is held constant over a step (zero-order hold).
 
@@ -53,6 +53,8 @@ fn advance(state: &State, terms: &[(f64, &StateDerivative)], h: f64) -> State {
         next.angular_velocity_body += c * k.angular_acceleration_body;
         next.cable_direction += c * k.cable_direction_rate;
         next.cable_direction_rate += c * k.cable_direction_acceleration;
+        next.cable_extension += c * k.cable_extension_rate;
+        next.cable_extension_rate += c * k.cable_extension_acceleration;
     }
     // Renormalised by `projected`; the unchecked wrap only holds the raw 4-vector meanwhile.
     next.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
@@ -113,6 +115,7 @@ fn error_norm(a: &State, b: &State, tol: &DormandPrinceTolerances) -> f64 {
     visit(a.angular_velocity_body.as_slice(), b.angular_velocity_body.as_slice());
     visit(a.cable_direction.as_slice(), b.cable_direction.as_slice());
     visit(a.cable_direction_rate.as_slice(), b.cable_direction_rate.as_slice());
+    visit(&[a.cable_extension, a.cable_extension_rate], &[b.cable_extension, b.cable_extension_rate]);
     worst
 }
 

@@ -16,6 +16,8 @@
 //! - [`SlungLoadModel`]: the equations of motion, a pure function of state and [`Actuation`].
 //! - [`RotorAllocation`]: the X-frame map between rotor forces and thrust + body torques.
 //! - [`Integrator`]: fixed-step Euler / Heun / RK4 and adaptive Dormand–Prince 5(4).
+//! - Beyond the paper, all off by default: drag and wind ([`DragParams`], [`Wind`]), a cable
+//!   that can go slack ([`CableModel`]) and a ground to rest on ([`GroundParams`]).
 //!
 //! ```
 //! use slung_dynamics::{Actuation, Integrator, SlungLoadModel, State, SystemParams};
@@ -34,6 +36,7 @@
 //! ```
 
 mod aero;
+mod contact;
 mod error;
 mod integrator;
 mod model;
@@ -42,6 +45,7 @@ mod rotors;
 mod state;
 
 pub use aero::{DragParams, Wind, WindParams, drag_force};
+pub use contact::{CableJerk, CableModel, GroundParams, Stepped, jerk_taut};
 pub use error::DynamicsError;
 pub use integrator::{DormandPrinceTolerances, Integrator};
 pub use model::{Actuation, AirVelocity, Dynamics, ExternalForces, Outputs, SlungLoadModel, StateDerivative};

@@ -20,7 +20,10 @@
 
 use nalgebra::{Quaternion, Vector3};
 
-use crate::{RotorAllocation, RotorForces, State, SystemParams};
+use crate::{
+    CableJerk, CableModel, DynamicsError, Integrator, RotorAllocation, RotorForces, State, Stepped, SystemParams,
+    jerk_taut,
+};
 
 /// What the rotors apply: collective thrust along body +z and body torques.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -81,6 +84,10 @@ pub struct StateDerivative {
     pub cable_direction_rate: Vector3<f64>,
     /// n̈, 1/s².
     pub cable_direction_acceleration: Vector3<f64>,
+    /// ė, m/s.
+    pub cable_extension_rate: f64,
+    /// ë, m/s².
+    pub cable_extension_acceleration: f64,
     /// Cable tension T, N (negative means the rigid-cable model no longer holds).
     pub cable_tension: f64,
 }
@@ -102,6 +109,18 @@ pub struct Outputs {
 pub trait Dynamics {
     /// The state derivative for `state` under `input`. Must have no side effects.
     fn derivative(&self, state: &State, input: &Actuation) -> StateDerivative;
+
+    /// One physics step of `integrator`, with the model's discrete events (the hybrid
+    /// cable's jerk). The default has none.
+    fn step(
+        &self,
+        integrator: &Integrator,
+        state: &State,
+        input: &Actuation,
+        dt: f64,
+    ) -> Result<Stepped, DynamicsError> {
+        Ok(Stepped { state: integrator.step(self, state, input, dt)?, jerk: None })
+    }
 }
 
 /// The coupled rigid-body + rigid-cable point-mass model.
@@ -147,11 +166,16 @@ impl SlungLoadModel {
         let kinetic = 0.5 * m * state.velocity.norm_squared()
             + 0.5 * w.dot(&(p.vehicle.inertia * w))
             + 0.5 * m_c * state.load_velocity(l).norm_squared();
-        kinetic + g * (m * state.position.z + m_c * state.load_position(l).z)
+        let stretch = state.cable_extension.max(0.0);
+        let elastic = match p.load.cable {
+            CableModel::Elastic { stiffness, .. } => 0.5 * stiffness * stretch * stretch,
+            _ => 0.0,
+        };
+        kinetic + g * (m * state.position.z + m_c * state.load_position(l).z) + elastic
     }
 
-    /// Power delivered by thrust, torques, external forces and drag, W (the cable is
-    /// workless).
+    /// Power delivered by thrust, torques, external forces, drag and ground contact, W (the
+    /// rigid cable is workless; an elastic cable's spring is in the energy, its damper is not).
     pub fn input_power(&self, state: &State, input: &Actuation) -> f64 {
         let l = self.params.load.cable_length;
         let body_z = state.world_from_body * Vector3::z();
@@ -176,19 +200,28 @@ impl SlungLoadModel {
             let load_velocity = state.load_velocity(self.params.load.cable_length);
             on_load += crate::drag_force(d.load_drag_area, d.air_density, &(load_velocity - input.air.at_load));
         }
+        if let Some(ground) = &self.params.ground {
+            let l = self.params.load.cable_length;
+            on_vehicle += ground.force(ground.vehicle_clearance, &state.position, &state.velocity);
+            on_load += ground.force(ground.load_clearance, &state.load_position(l), &state.load_velocity(l));
+        }
         (on_vehicle, on_load)
     }
-}
 
-impl Dynamics for SlungLoadModel {
+    /// The derivative with the rigid cable's constraint: the tension from n·n̈ = −|ṅ|².
     #[inline]
-    fn derivative(&self, state: &State, input: &Actuation) -> StateDerivative {
+    fn taut(
+        &self,
+        state: &State,
+        input: &Actuation,
+        on_vehicle: Vector3<f64>,
+        on_load: Vector3<f64>,
+    ) -> StateDerivative {
         let p = &self.params;
         let (m, m_c, l, g) = (p.vehicle.mass, p.load.mass, p.load.cable_length, p.gravity);
         let n = state.cable_direction;
         let n_rate = state.cable_direction_rate;
         let body_z = state.world_from_body * Vector3::z();
-        let (on_vehicle, on_load) = self.forces_from_outside(state, input);
         let applied = input.thrust * body_z + on_vehicle;
 
         let tension = (m_c * m * l * n_rate.norm_squared() + m * n.dot(&on_load) - m_c * n.dot(&applied)) / (m + m_c);
@@ -196,21 +229,133 @@ impl Dynamics for SlungLoadModel {
         let acceleration = (applied + tension * n) / m + gravity;
         let load_acceleration = (on_load - tension * n) / m_c + gravity;
         let cable_direction_acceleration = (load_acceleration - acceleration) / l;
+        self.with_attitude(state, input, acceleration, cable_direction_acceleration, 0.0, tension)
+    }
 
+    /// The derivative with a given cable tension (N) and the distance free: slack or elastic.
+    #[inline]
+    fn free(
+        &self,
+        state: &State,
+        input: &Actuation,
+        on_vehicle: Vector3<f64>,
+        on_load: Vector3<f64>,
+        tension: f64,
+    ) -> StateDerivative {
+        let p = &self.params;
+        let (m, m_c, g) = (p.vehicle.mass, p.load.mass, p.gravity);
+        let n = state.cable_direction;
+        let n_rate = state.cable_direction_rate;
+        let distance = p.load.cable_length + state.cable_extension;
+        let body_z = state.world_from_body * Vector3::z();
+        let gravity = Vector3::new(0.0, 0.0, -g);
+        let acceleration = (input.thrust * body_z + on_vehicle + tension * n) / m + gravity;
+        let load_acceleration = (on_load - tension * n) / m_c + gravity;
+        let relative = load_acceleration - acceleration;
+        let extension_acceleration = n.dot(&relative) + distance * n_rate.norm_squared();
+        let cable_direction_acceleration =
+            (relative - extension_acceleration * n - 2.0 * state.cable_extension_rate * n_rate) / distance;
+        self.with_attitude(state, input, acceleration, cable_direction_acceleration, extension_acceleration, tension)
+    }
+
+    /// Completes a derivative with the attitude dynamics (decoupled from the load).
+    #[inline]
+    fn with_attitude(
+        &self,
+        state: &State,
+        input: &Actuation,
+        acceleration: Vector3<f64>,
+        cable_direction_acceleration: Vector3<f64>,
+        cable_extension_acceleration: f64,
+        cable_tension: f64,
+    ) -> StateDerivative {
         let w = state.angular_velocity_body;
-        let j = &p.vehicle.inertia;
+        let j = &self.params.vehicle.inertia;
         let angular_acceleration_body = self.inertia_inverse * (input.torque_body - w.cross(&(j * w)));
         let attitude_rate = state.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5;
-
         StateDerivative {
             velocity: state.velocity,
             acceleration,
             attitude_rate,
             angular_acceleration_body,
-            cable_direction_rate: n_rate,
+            cable_direction_rate: state.cable_direction_rate,
             cable_direction_acceleration,
-            cable_tension: tension,
+            cable_extension_rate: state.cable_extension_rate,
+            cable_extension_acceleration,
+            cable_tension,
         }
+    }
+}
+
+impl Dynamics for SlungLoadModel {
+    #[inline]
+    fn derivative(&self, state: &State, input: &Actuation) -> StateDerivative {
+        let (on_vehicle, on_load) = self.forces_from_outside(state, input);
+        match self.params.load.cable {
+            CableModel::Rigid => self.taut(state, input, on_vehicle, on_load),
+            CableModel::Hybrid => {
+                if state.cable_on_taut_manifold() {
+                    let taut = self.taut(state, input, on_vehicle, on_load);
+                    if taut.cable_tension >= 0.0 {
+                        return taut;
+                    }
+                }
+                self.free(state, input, on_vehicle, on_load, 0.0)
+            }
+            CableModel::Elastic { stiffness, damping } => {
+                let e = state.cable_extension;
+                let tension =
+                    if e > 0.0 { (stiffness * e + damping * state.cable_extension_rate).max(0.0) } else { 0.0 };
+                self.free(state, input, on_vehicle, on_load, tension)
+            }
+        }
+    }
+
+    fn step(
+        &self,
+        integrator: &Integrator,
+        state: &State,
+        input: &Actuation,
+        dt: f64,
+    ) -> Result<Stepped, DynamicsError> {
+        let after = integrator.step(self, state, input, dt)?;
+        if self.params.load.cable != CableModel::Hybrid || after.cable_extension <= 0.0 {
+            return Ok(Stepped { state: after, jerk: None });
+        }
+        let (m, m_c) = (self.params.vehicle.mass, self.params.load.mass);
+        if !state.cable_slack() {
+            // Left the taut manifold and came back within the step: jerk at its end.
+            let (jerked, jerk) = jerk_taut(&after, m, m_c);
+            return Ok(Stepped { state: jerked, jerk: Some(CableJerk { time_in_step: dt, ..jerk }) });
+        }
+        // The cable straightened inside the step: find when by bisection on the step length,
+        // so the impulse acts on the state at that instant (to ~1e-9 of the step).
+        let (mut short, mut long, mut at_long) = (0.0, dt, after);
+        while long - short > 1e-9 * dt {
+            let mid = 0.5 * (short + long);
+            let trial = integrator.step(self, state, input, mid)?;
+            if trial.cable_extension > 0.0 {
+                (long, at_long) = (mid, trial);
+            } else {
+                short = mid;
+            }
+        }
+        let (jerked, jerk) = jerk_taut(&at_long, m, m_c);
+        let jerk = CableJerk { time_in_step: long, ..jerk };
+        if long >= dt {
+            return Ok(Stepped { state: jerked, jerk: Some(jerk) });
+        }
+        let mut rest = integrator.step(self, &jerked, input, dt - long)?;
+        let mut jerk = jerk;
+        if rest.cable_extension > 0.0 {
+            // A second straightening in the same step (only if it went slack again at once):
+            // take it at the step's end rather than chase it, and report the sum.
+            let (again, second) = jerk_taut(&rest, m, m_c);
+            rest = again;
+            jerk.impulse += second.impulse;
+            jerk.energy_lost += second.energy_lost;
+        }
+        Ok(Stepped { state: rest, jerk: Some(jerk) })
     }
 }
 

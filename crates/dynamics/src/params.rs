@@ -50,8 +50,11 @@ pub struct VehicleParams {
 pub struct LoadParams {
     /// Load mass m_c, kg (a point mass).
     pub mass: f64,
-    /// Cable length l, m (rigid, massless, attached at the vehicle's centre of mass).
+    /// Cable length l, m (massless, attached at the vehicle's centre of mass).
     pub cable_length: f64,
+    /// How the cable behaves: the paper's always-taut rigid cable by default.
+    #[serde(default)]
+    pub cable: crate::CableModel,
 }
 
 /// All fixed parameters of the coupled system.
@@ -67,6 +70,10 @@ pub struct SystemParams {
     /// Aerodynamic drag of vehicle and load (none by default).
     #[serde(default)]
     pub drag: crate::DragParams,
+    /// The ground plane z = 0 as a contact for vehicle and load (none by default: the paper's
+    /// model flies without one).
+    #[serde(default)]
+    pub ground: Option<crate::GroundParams>,
 }
 
 impl VehicleParams {
@@ -102,9 +109,10 @@ impl SystemParams {
     pub fn ardrone_paper(cable_length: f64) -> Self {
         Self {
             vehicle: VehicleParams::ardrone(),
-            load: LoadParams { mass: 0.050, cable_length },
+            load: LoadParams { mass: 0.050, cable_length, cable: crate::CableModel::Rigid },
             gravity: 9.81,
             drag: crate::DragParams::default(),
+            ground: None,
         }
     }
 
@@ -149,6 +157,16 @@ impl SystemParams {
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(DynamicsError::InvalidParameter { name, value, reason: "must be finite and >= 0" });
+            }
+        }
+        if let crate::CableModel::Elastic { stiffness, damping } = self.load.cable {
+            positive("cable.stiffness", stiffness)?;
+            if !(damping.is_finite() && damping >= 0.0) {
+                return Err(DynamicsError::InvalidParameter {
+                    name: "cable.damping",
+                    value: damping,
+                    reason: "must be finite and >= 0",
+                });
             }
         }
         if !(v.motor_time_constant.is_finite() && v.motor_time_constant >= 0.0) {

@@ -22,6 +22,14 @@ pub struct State {
     pub cable_direction: Vector3<f64>,
     /// Time derivative of `cable_direction`, 1/s; always orthogonal to it.
     pub cable_direction_rate: Vector3<f64>,
+    /// Distance from vehicle to load minus the cable length, m: exactly 0 while the cable is
+    /// taut (always, for the paper's rigid cable), negative while slack, positive while an
+    /// elastic cable stretches.
+    #[serde(default)]
+    pub cable_extension: f64,
+    /// Time derivative of `cable_extension`, m/s.
+    #[serde(default)]
+    pub cable_extension_rate: f64,
 }
 
 /// The paper's two load angles (eq. 5): ξ_c = ξ − l Λ with
@@ -53,6 +61,8 @@ impl State {
             angular_velocity_body: Vector3::zeros(),
             cable_direction: -Vector3::z(),
             cable_direction_rate: Vector3::zeros(),
+            cable_extension: 0.0,
+            cable_extension_rate: 0.0,
         }
     }
 
@@ -64,14 +74,43 @@ impl State {
         self
     }
 
-    /// Load position ξ_c = ξ + l n, m.
+    /// Load position ξ_c = ξ + (l + e) n, m, for a cable of length l = `cable_length`.
+    #[inline]
     pub fn load_position(&self, cable_length: f64) -> Vector3<f64> {
-        self.position + cable_length * self.cable_direction
+        self.position + (cable_length + self.cable_extension) * self.cable_direction
     }
 
-    /// Load velocity, m/s.
+    /// Load velocity ξ̇ + (l + e) ṅ + ė n, m/s.
+    #[inline]
     pub fn load_velocity(&self, cable_length: f64) -> Vector3<f64> {
-        self.velocity + cable_length * self.cable_direction_rate
+        let v = self.velocity + (cable_length + self.cable_extension) * self.cable_direction_rate;
+        // The branch keeps the taut cable's arithmetic exactly that of the paper's model.
+        if self.cable_extension_rate == 0.0 { v } else { v + self.cable_extension_rate * self.cable_direction }
+    }
+
+    /// Whether the cable is slack (the load closer to the vehicle than the cable length).
+    pub fn cable_slack(&self) -> bool {
+        self.cable_extension < 0.0
+    }
+
+    /// Whether the state is on the rigid cable's taut manifold: e = ė = 0 exactly.
+    pub fn cable_on_taut_manifold(&self) -> bool {
+        self.cable_extension == 0.0 && self.cable_extension_rate == 0.0
+    }
+
+    /// The same state with the load at `load_position` (world, m) moving at `load_velocity`
+    /// (m/s), for a cable of length `cable_length` (m): the cable direction points at the load
+    /// and the extension is its distance minus the length (negative: slack). Use it for a load
+    /// resting on the ground or thrown; the distance must be positive.
+    pub fn with_load_at(mut self, load_position: Vector3<f64>, load_velocity: Vector3<f64>, cable_length: f64) -> Self {
+        let offset = load_position - self.position;
+        let distance = offset.norm().max(1e-9);
+        self.cable_direction = offset / distance;
+        self.cable_extension = distance - cable_length;
+        let relative = load_velocity - self.velocity;
+        self.cable_extension_rate = relative.dot(&self.cable_direction);
+        self.cable_direction_rate = (relative - self.cable_extension_rate * self.cable_direction) / distance;
+        self
     }
 
     /// Roll φ, pitch θ, yaw ψ (ZYX: `world_from_body = Rz(ψ) Ry(θ) Rx(φ)`, paper eq. 7), rad.
@@ -132,6 +171,8 @@ impl State {
             Some("cable_direction")
         } else if !finite(&self.cable_direction_rate) {
             Some("cable_direction_rate")
+        } else if !(self.cable_extension.is_finite() && self.cable_extension_rate.is_finite()) {
+            Some("cable_extension")
         } else {
             None
         }

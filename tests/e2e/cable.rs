@@ -1,0 +1,91 @@
+//! The slack-capable cable and the ground through the whole stack: lift-off at take-off,
+//! set-down at delivery, the logged events, and no change at all while the cable stays taut.
+
+use slung_cli::log::{EVENT_TOPIC, EventKind, EventMessage, McapLog};
+use slung_cli::scenario::{ReferenceSpec, Scenario};
+use slung_cli::sim::{RunOptions, forest_of, run};
+use slung_cli::summary::{Outcome, Summary};
+use slung_control::Reference;
+
+use crate::common::{fly, load, load_edited, temp_dir, trajectory};
+
+const GROUND: &str = "ground-take-off-set-down";
+
+/// Runs with a log and returns the summary and the logged events.
+fn fly_logged(scenario: &Scenario) -> (Summary, Vec<EventMessage>, usize) {
+    let dir = temp_dir();
+    let path = dir.path().join("run.mcap");
+    let forest = forest_of(scenario).unwrap();
+    let mut log = McapLog::create(&path, scenario, &forest).unwrap();
+    let summary =
+        run(scenario, &forest, scenario.seed, RunOptions { log: Some(&mut log), ..RunOptions::default() }).unwrap();
+    log.finish(&summary.to_metadata()).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let summary_of_file = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let event_channels = summary_of_file.channels.values().filter(|c| c.topic == EVENT_TOPIC).count();
+    let mut events = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic == EVENT_TOPIC {
+            events.push(serde_json::from_slice(&message.data).unwrap());
+        }
+    }
+    (summary, events, event_channels)
+}
+
+#[test]
+fn the_load_lifts_off_when_the_cable_straightens_and_is_set_down_at_the_target() {
+    let scenario = load(GROUND);
+    let (summary, events, _) = fly_logged(&scenario);
+    assert_eq!(summary.outcome, Outcome::Delivered, "{:?}", summary.reason);
+    let cable = summary.cable.expect("a cable summary");
+    assert_eq!(cable.jerks, 1, "one jerk at take-off");
+    // The load rests r_l high, 0.31 m beside the vehicle: the cable straightens when the
+    // vehicle is √(l² − 0.31²) above it. The vehicle tracks the reference's climb closely, so
+    // lift-off comes when the reference passes that height.
+    let ReferenceSpec::Mission(mission) = &scenario.reference else { panic!("a mission") };
+    let l = scenario.params.load.cable_length;
+    let offset = scenario.bodies.vehicle_radius + scenario.bodies.load_radius;
+    let taut_height = scenario.bodies.load_radius + (l * l - offset * offset).sqrt();
+    let reference_crossing =
+        (0..100_000).map(|k| k as f64 * 1e-4).find(|t| mission.sample(*t).position.z >= taut_height).unwrap();
+    let lift_off = cable.lift_off_s.expect("lift-off");
+    assert!((lift_off - reference_crossing).abs() < 0.05, "lift-off {lift_off} s, reference {reference_crossing} s");
+    let set_down = cable.set_down_s.expect("set-down");
+    assert!(set_down > mission.arrival_time(), "set down at {set_down} s, before arriving");
+    assert!(cable.set_down_distance_to_target.unwrap() < 0.05);
+    // Events: the jerk lifts the load, the load flies until it touches down, then the cable
+    // goes slack; in time order.
+    let kinds: Vec<EventKind> = events.iter().map(|e| e.event).collect();
+    assert_eq!(kinds, [EventKind::Jerk, EventKind::LiftOff, EventKind::TouchDown, EventKind::Slack], "{events:?}");
+    assert!(events.windows(2).all(|w| w[0].t <= w[1].t));
+    assert!((events[0].impulse - cable.peak_jerk_impulse).abs() < 1e-15 && events[0].impulse > 0.0);
+}
+
+#[test]
+fn an_elastic_cable_lifts_the_load_without_a_jerk() {
+    let scenario = load_edited(GROUND, |t| {
+        t.replace("model = \"hybrid\"", "model = \"elastic\"\nstiffness = 2000.0\ndamping = 0.5")
+    });
+    let hybrid = fly(&load(GROUND)).cable.unwrap();
+    let summary = fly(&scenario);
+    assert_eq!(summary.outcome, Outcome::Delivered, "{:?}", summary.reason);
+    let cable = summary.cable.unwrap();
+    assert_eq!(cable.jerks, 0);
+    // It must stretch by m_c g / k = 0.25 mm before the load leaves: a little later.
+    let delay = cable.lift_off_s.unwrap() - hybrid.lift_off_s.unwrap();
+    assert!((0.0..0.1).contains(&delay), "elastic lift-off {delay} s after the hybrid one");
+    // The spring takes the impact the jerk gave as an impulse: a peak tension above the weight.
+    assert!(cable.peak_tension > scenario.params.load.mass * scenario.params.gravity);
+}
+
+#[test]
+fn a_hybrid_cable_that_stays_taut_changes_nothing_and_logs_no_events() {
+    let rigid = load("paper-exp3");
+    let hybrid = load_edited("paper-exp3", |t| format!("{t}\n[cable]\nmodel = \"hybrid\"\n"));
+    assert_eq!(trajectory(&rigid), trajectory(&hybrid));
+    let (summary, events, channels) = fly_logged(&hybrid);
+    assert_eq!(summary.cable.unwrap().slack_events, 0);
+    assert!(events.is_empty());
+    assert_eq!(channels, 0, "a log without events has no event channel");
+}
