@@ -100,3 +100,37 @@ fn a_blind_lidar_sees_nothing_and_the_vehicle_hits_the_trunk() {
         fly(&load_edited("paper-exp2", |t| format!("{t}\n[lidar]\nrange = 0.5\nfield_of_view_deg = 1.0\nbeams = 1\n")));
     assert_eq!(s.outcome, Outcome::Collided);
 }
+
+/// A position error moves a LIDAR's local map with the vehicle (the rays leave from the truth,
+/// the trunks are placed relative to the estimate), so the field's push is unchanged; a
+/// global map stays put and the push changes.
+#[test]
+fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
+    use nalgebra::{Vector2, Vector3};
+    use slung_avoidance::{Lidar, LidarParams, RepulsiveField};
+    use slung_cli::sim::{FieldAdapter, forest_of};
+    use slung_control::ForceField;
+
+    let scenario = load("paper-exp2");
+    let forest = forest_of(&scenario).unwrap();
+    let field = RepulsiveField::new(scenario.field);
+    let lidar = |noise| {
+        let params = LidarParams { range_std: noise, beams: 2880, ..LidarParams::default() };
+        Some(std::cell::RefCell::new(Lidar::new(params, 1)))
+    };
+    // 1 m from the trunk's centre, inside ΔD = 1.1 m; the estimate is 0.3 m closer.
+    let truth = Vector3::new(-1.0, 0.05, 1.5);
+    let error = Vector3::new(0.3, -0.05, 0.0);
+    let (velocity, heading) = (Vector3::new(0.3, 0.0, 0.0), Vector2::x());
+    let global = FieldAdapter { field: &field, forest: &forest, lidar: None };
+    let local = FieldAdapter { field: &field, forest: &forest, lidar: lidar(0.0) };
+    let exact = global.force(&truth, &velocity, &heading, &truth);
+    assert!(exact.norm() > 0.5, "the trunk pushes: {exact}");
+    let with_lidar = local.force(&(truth + error), &velocity, &heading, &truth);
+    assert!((with_lidar - local.force(&truth, &velocity, &heading, &truth)).norm() < 1e-9);
+    // (The local map's trunk itself is ~2 cm off, which the steep paper field between Δmin
+    // and ΔD turns into ~20% of the push: the LIDAR's own accuracy, tested in its crate.)
+    assert!((with_lidar - exact).norm() < 0.25 * exact.norm(), "LIDAR {with_lidar}, exact {exact}");
+    let with_map = global.force(&(truth + error), &velocity, &heading, &truth);
+    assert!((with_map - exact).norm() > exact.norm(), "global map {with_map}, exact {exact}");
+}

@@ -42,6 +42,14 @@ pub enum Obstacle {
 }
 
 impl Obstacle {
+    /// The same obstacle moved by `offset` in the horizontal plane, m.
+    pub fn translated(&self, offset: &Vector2<f64>) -> Self {
+        match *self {
+            Self::Trunk(t) => Self::Trunk(Trunk { centre: t.centre + offset, ..t }),
+            Self::Box(b) => Self::Box(BoxObstacle { centre: b.centre + offset, ..b }),
+        }
+    }
+
     /// Centre of the footprint, m.
     pub fn centre(&self) -> Vector2<f64> {
         match self {

@@ -356,11 +356,16 @@ impl Aggregate {
 
     /// Fraction of runs delivered.
     pub fn delivery_rate(&self) -> f64 {
-        self.outcomes.get("delivered").copied().unwrap_or(0) as f64 / self.runs.max(1) as f64
+        self.outcome_rate("delivered")
+    }
+
+    /// Fraction of runs that ended with `outcome` (its lower-case name).
+    pub fn outcome_rate(&self, outcome: &str) -> f64 {
+        self.outcomes.get(outcome).copied().unwrap_or(0) as f64 / self.runs.max(1) as f64
     }
 
     /// Header of [`Aggregate::markdown_row`].
-    pub const MARKDOWN_HEADER: &'static str = "| configuration | runs | delivered | time to target p50 (s) | speed loss p50 | min clearance vehicle / load / cable p5 (m) | peak swing p50 / p95 |\n|---|---|---|---|---|---|---|";
+    pub const MARKDOWN_HEADER: &'static str = "| configuration | runs | delivered | collided | time to target p50 (s) | speed loss p50 | min clearance vehicle / load / cable p5 (m) | peak swing p50 / p95 |\n|---|---|---|---|---|---|---|---|";
 
     /// One markdown row for configuration `name`.
     pub fn markdown_row(&self, name: &str) -> String {
@@ -368,9 +373,10 @@ impl Aggregate {
             percentile(values, p).map_or("—".to_string(), |v| format!("{:.*}", digits, v * scale))
         };
         format!(
-            "| {name} | {} | {:.0}% | {} | {}% | {} / {} / {} | {}° / {}° |",
+            "| {name} | {} | {:.0}% | {:.0}% | {} | {}% | {} / {} / {} | {}° / {}° |",
             self.runs,
             100.0 * self.delivery_rate(),
+            100.0 * self.outcome_rate("collided"),
             f(&self.time_to_target, 50.0, 1.0, 1),
             f(&self.speed_loss, 50.0, 100.0, 1),
             f(&self.clearance, 5.0, 1.0, 2),

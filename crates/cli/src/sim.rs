@@ -32,13 +32,22 @@ pub struct FieldAdapter<'a> {
 }
 
 impl ForceField for FieldAdapter<'_> {
-    fn force(&self, position: &Vector3<f64>, velocity: &Vector3<f64>, heading: &Vector2<f64>) -> Vector2<f64> {
+    fn force(
+        &self,
+        position: &Vector3<f64>,
+        velocity: &Vector3<f64>,
+        heading: &Vector2<f64>,
+        true_position: &Vector3<f64>,
+    ) -> Vector2<f64> {
         match &self.lidar {
             None => self.field.sample(self.forest, &position.xy(), &velocity.xy(), heading).force,
             Some(lidar) => {
                 let mut lidar = lidar.borrow_mut();
-                let scan = lidar.scan(self.forest, position, heading);
-                let map = lidar.local_map(&scan, position);
+                // The rays leave from where the vehicle is; the trunks they find are placed
+                // relative to where it thinks it is, so a position error moves them with it.
+                let scan = lidar.scan(self.forest, true_position, heading);
+                let estimate_error = position.xy() - true_position.xy();
+                let map = lidar.local_map(&scan, true_position).iter().map(|o| o.translated(&estimate_error)).collect();
                 // An estimate that fails validation (never seen) leaves the map empty.
                 let local = Forest::try_new(map, self.field.params.sensing_range).unwrap_or_else(|_| Forest::empty());
                 self.field.sample(&local, &position.xy(), &velocity.xy(), heading).force
@@ -191,10 +200,13 @@ impl Observer for Watch<'_> {
         let load = s.load_position(l);
         self.last_time = r.time;
         self.last_position = s.position;
-        let swing = s.swing_angle();
-        self.peak_swing = self.peak_swing.max(swing);
-        self.sum_swing_squared += swing * swing;
-        self.samples += 1;
+        // A slack cable does not swing the load: its angle says where the load lies.
+        if !s.cable_slack() {
+            let swing = s.swing_angle();
+            self.peak_swing = self.peak_swing.max(swing);
+            self.sum_swing_squared += swing * swing;
+            self.samples += 1;
+        }
         self.peak_tilt = self.peak_tilt.max(s.tilt_angle());
         if r.control.saturated {
             self.saturated_steps += 1;

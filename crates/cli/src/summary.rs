@@ -85,9 +85,9 @@ pub struct Summary {
     pub min_clearance_cable: Option<f64>,
     /// Smallest load–ground clearance, m.
     pub min_clearance_load_ground: f64,
-    /// Largest swing of the cable from the vertical, degrees.
+    /// Largest swing of the cable from the vertical while taut, degrees.
     pub peak_swing_deg: f64,
-    /// RMS swing over the run, degrees.
+    /// RMS swing over the run while taut, degrees.
     pub rms_swing_deg: f64,
     /// Largest tilt of the vehicle, degrees.
     pub peak_tilt_deg: f64,

@@ -18,7 +18,17 @@ use crate::{ControlError, ControlOutput, Controller, Reference, ReferenceSample,
 pub trait ForceField {
     /// Force at the measured `position` (world, m) and `velocity` (m/s) for a vehicle
     /// travelling along the unit horizontal `heading`; world x–y, N.
-    fn force(&self, position: &Vector3<f64>, velocity: &Vector3<f64>, heading: &Vector2<f64>) -> Vector2<f64>;
+    ///
+    /// `true_position` is where the vehicle really is: only for simulating sensors that
+    /// measure relative to the vehicle (a LIDAR casts its rays from there). A field that
+    /// works from a map of the world must use the measured `position`.
+    fn force(
+        &self,
+        position: &Vector3<f64>,
+        velocity: &Vector3<f64>,
+        heading: &Vector2<f64>,
+        true_position: &Vector3<f64>,
+    ) -> Vector2<f64>;
 }
 
 /// Rates and length of a run.
@@ -277,7 +287,7 @@ impl<M: Dynamics> ClosedLoop<M> {
                 let measured = sensor.measure(time, &state);
                 reference_now = reference.sample(time);
                 field_force = field.map_or(Vector2::zeros(), |f| {
-                    f.force(&measured.position, &measured.velocity, &heading(&reference_now))
+                    f.force(&measured.position, &measured.velocity, &heading(&reference_now), &state.position)
                 });
                 control = controller.command(time, &measured, &reference_now, &field_force);
                 tick_count += 1;

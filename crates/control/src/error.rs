@@ -12,6 +12,16 @@ pub enum ControlError {
         /// The offending value.
         value: f64,
     },
+    /// A setting is missing or outside its range, with the reason.
+    #[error("`{name}` = {value} is invalid: {reason}")]
+    InvalidSetting {
+        /// Dotted key of the setting.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What was expected.
+        reason: &'static str,
+    },
     /// An open-loop schedule entry is malformed.
     #[error("open-loop schedule entry {index}: {reason}")]
     BadSchedule {

@@ -10,7 +10,7 @@
 //!   (a geometric SE(3) baseline), [`OpenLoopController`] (a replayed schedule), all
 //!   behind the [`Controller`] trait;
 //! - [`Mission`] and [`Hover`] behind the [`Reference`] trait;
-//! - [`Sensor`] (ideal, or seeded noise and latency);
+//! - [`Sensor`] (ideal, or seeded noise and latency, or GPS + IMU navigation errors);
 //! - [`ClosedLoop`], which steps plant and controller at their own rates and reports every
 //!   step to an [`Observer`]; an optional [`ForceField`] (the avoidance field) feeds the
 //!   controller's external-force input.
@@ -47,4 +47,4 @@ pub use geometric::{GeometricController, GeometricGains};
 pub use open_loop::{OpenLoopCommand, OpenLoopController, ScheduleEntry};
 pub use pfl::{LoadCompensation, PflController, PflGains, TanhGains, euler_matrix, saturated_acceleration};
 pub use reference::{Hover, Mission, MissionParams, MissionPhase, Reference, ReferenceSample, wrap_angle};
-pub use sensor::{Sensor, SensorParams};
+pub use sensor::{NavigationErrors, Sensor, SensorParams};

@@ -203,6 +203,7 @@ fn noisy_delayed_sensor_still_delivers() {
         cable_direction_std: 0.5f64.to_radians(),
         cable_direction_rate_std: 0.02,
         latency_s: 0.01,
+        ..SensorParams::default()
     };
     let run = |seed| {
         let mut controller = PflController::new(params.clone(), PflGains::default());
