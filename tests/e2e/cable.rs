@@ -1,26 +1,18 @@
 //! The slack-capable cable and the ground through the whole stack: lift-off at take-off,
 //! set-down at delivery, the logged events, and no change at all while the cable stays taut.
 
-use slung_cli::log::{EVENT_TOPIC, EventKind, EventMessage, McapLog};
+use slung_cli::log::{EVENT_TOPIC, EventKind, EventMessage};
 use slung_cli::scenario::{ReferenceSpec, Scenario};
-use slung_cli::sim::{RunOptions, forest_of, run};
 use slung_cli::summary::{Outcome, Summary};
 use slung_control::Reference;
 
-use crate::common::{fly, load, load_edited, temp_dir, trajectory};
+use crate::common::{fly, load, load_edited, run_logged, trajectory};
 
 const GROUND: &str = "ground-take-off-set-down";
 
-/// Runs with a log and returns the summary and the logged events.
+/// Runs with a log; returns the summary, the logged events and the number of event channels.
 fn fly_logged(scenario: &Scenario) -> (Summary, Vec<EventMessage>, usize) {
-    let dir = temp_dir();
-    let path = dir.path().join("run.mcap");
-    let forest = forest_of(scenario).unwrap();
-    let mut log = McapLog::create(&path, scenario, &forest).unwrap();
-    let summary =
-        run(scenario, &forest, scenario.seed, RunOptions { log: Some(&mut log), ..RunOptions::default() }).unwrap();
-    log.finish(&summary.to_metadata()).unwrap();
-    let bytes = std::fs::read(&path).unwrap();
+    let (summary, bytes) = run_logged(scenario);
     let summary_of_file = mcap::Summary::read(&bytes).unwrap().unwrap();
     let event_channels = summary_of_file.channels.values().filter(|c| c.topic == EVENT_TOPIC).count();
     let mut events = Vec::new();
@@ -88,4 +80,21 @@ fn a_hybrid_cable_that_stays_taut_changes_nothing_and_logs_no_events() {
     assert_eq!(summary.cable.unwrap().slack_events, 0);
     assert!(events.is_empty());
     assert_eq!(channels, 0, "a log without events has no event channel");
+}
+
+#[test]
+fn a_vehicle_that_falls_onto_a_modelled_ground_has_crashed_not_landed() {
+    // Experiment 3 with slow motors: the attitude loop goes unstable (docs/reproduction.md),
+    // the hybrid cable goes slack, and the vehicle comes down hard.
+    let scenario = load_edited("paper-exp3", |t| {
+        format!(
+            "{}\n[cable]\nmodel = \"hybrid\"\n\n[ground]\n",
+            t.replace("[load]", "[vehicle]\nmotor_time_constant_s = 0.08\n\n[load]")
+        )
+    });
+    let summary = fly(&scenario);
+    assert_eq!(summary.outcome, Outcome::Collided, "{:?}", summary.reason);
+    let reason = summary.reason.unwrap();
+    assert!(reason.starts_with("vehicle hit the ground at"), "{reason}");
+    assert!(summary.cable.unwrap().slack_events >= 1);
 }

@@ -47,18 +47,22 @@ pub fn files_in(dir: &Path) -> Vec<String> {
     names
 }
 
-/// The vehicle's lateral offset y when it passes x = `x` (linear interpolation of the log's
-/// state samples, in-process run of `scenario`).
-pub fn trajectory(scenario: &Scenario) -> Vec<(f64, f64, f64)> {
+/// Runs `scenario` in-process with a log; returns the summary and the log's bytes.
+pub fn run_logged(scenario: &Scenario) -> (Summary, Vec<u8>) {
     use slung_cli::log::McapLog;
     let dir = temp_dir();
-    let path = dir.path().join("t.mcap");
+    let path = dir.path().join("run.mcap");
     let forest = forest_of(scenario).unwrap();
     let mut log = McapLog::create(&path, scenario, &forest).unwrap();
     let summary =
         run(scenario, &forest, scenario.seed, RunOptions { log: Some(&mut log), ..RunOptions::default() }).unwrap();
     log.finish(&summary.to_metadata()).unwrap();
-    let bytes = std::fs::read(&path).unwrap();
+    (summary, std::fs::read(&path).unwrap())
+}
+
+/// The vehicle's (t, x, y) at every logged state sample of an in-process run of `scenario`.
+pub fn trajectory(scenario: &Scenario) -> Vec<(f64, f64, f64)> {
+    let (_, bytes) = run_logged(scenario);
     let mut out = Vec::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();

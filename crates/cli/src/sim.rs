@@ -20,6 +20,10 @@ use crate::summary::{CableSummary, Outcome, Summary};
 /// Obstacles farther than this from every body are not measured by the monitor, m.
 const MONITOR_RANGE: f64 = 5.0;
 
+/// With a modelled ground, a vehicle meeting it faster than this has crashed rather than
+/// landed, m/s (a firm landing of a small quadrotor is well under it).
+const HARD_LANDING_SPEED: f64 = 1.0;
+
 /// The avoidance field seen through the control crate's force-field interface.
 pub struct FieldAdapter<'a> {
     /// The field.
@@ -273,6 +277,21 @@ impl Observer for Watch<'_> {
             return ControlFlow::Break(
                 format!("{:?} touched {what} at t = {:.3} s", contact.body, contact.time).to_lowercase(),
             );
+        }
+        if let Some(ground) = &self.scenario.params.ground
+            && s.position.z <= ground.vehicle_clearance
+            && -s.velocity.z > HARD_LANDING_SPEED
+        {
+            let contact = slung_avoidance::Contact {
+                time: r.time,
+                body: slung_avoidance::Body::Vehicle,
+                touched: Touched::Ground,
+            };
+            self.contact = Some(contact);
+            return ControlFlow::Break(format!(
+                "vehicle hit the ground at {:.2} m/s (more than {HARD_LANDING_SPEED} m/s) at t = {:.3} s",
+                -s.velocity.z, r.time
+            ));
         }
         if let Some(bar) = &self.progress
             && r.step.is_multiple_of(1000)

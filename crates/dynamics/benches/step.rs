@@ -1,9 +1,12 @@
-//! One RK4 step of the coupled model, and 10 s simulated at 1 kHz.
+//! One RK4 step of the coupled model, and 10 s simulated at 1 kHz; one step of the hybrid
+//! cable while slack and one with a located jerk.
 //! Run: `cargo bench -p slung-dynamics --bench step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{UnitQuaternion, Vector3};
-use slung_dynamics::{Actuation, CABLE_LENGTH_L2, Integrator, LoadAngles, SlungLoadModel, State, SystemParams};
+use slung_dynamics::{
+    Actuation, CABLE_LENGTH_L2, CableModel, Dynamics, Integrator, LoadAngles, SlungLoadModel, State, SystemParams,
+};
 use std::hint::black_box;
 
 fn swinging_state() -> State {
@@ -29,6 +32,22 @@ fn bench(c: &mut Criterion) {
             }
             s
         })
+    });
+    let mut hybrid_params = params.clone();
+    hybrid_params.load.cable = CableModel::Hybrid;
+    let hybrid = SlungLoadModel::new(hybrid_params);
+    let l = params.load.cable_length;
+    let vehicle = Vector3::new(0.0, 0.0, 2.0);
+    // Slack by 0.2 m and falling: free flight; 0.5 mm short and closing at 1 m/s: the cable
+    // straightens inside the step.
+    let slack = State::hover(vehicle).with_load_at(vehicle - Vector3::z() * (l - 0.2), Vector3::zeros(), l);
+    let straightening = State::hover(vehicle).with_load_at(vehicle - Vector3::z() * (l - 5e-4), -Vector3::z(), l);
+    assert!(hybrid.step(&Integrator::Rk4, &straightening, &input, 1e-3).unwrap().jerk.is_some());
+    c.bench_function("hybrid_slack_step", |b| {
+        b.iter(|| hybrid.step(&Integrator::Rk4, black_box(&slack), black_box(&input), 1e-3))
+    });
+    c.bench_function("hybrid_jerk_step", |b| {
+        b.iter(|| hybrid.step(&Integrator::Rk4, black_box(&straightening), black_box(&input), 1e-3))
     });
 }
 
