@@ -46,12 +46,19 @@ fn the_load_lifts_off_when_the_cable_straightens_and_is_set_down_at_the_target()
     let set_down = cable.set_down_s.expect("set-down");
     assert!(set_down > mission.arrival_time(), "set down at {set_down} s, before arriving");
     assert!(cable.set_down_distance_to_target.unwrap() < 0.05);
-    // Events: the jerk lifts the load, the load flies until it touches down, then the cable
-    // goes slack; in time order.
+    // Events: the vehicle takes off, the jerk lifts the load, the load flies until it
+    // touches down, then the cable goes slack; in time order.
     let kinds: Vec<EventKind> = events.iter().map(|e| e.event).collect();
-    assert_eq!(kinds, [EventKind::Jerk, EventKind::LiftOff, EventKind::TouchDown, EventKind::Slack], "{events:?}");
+    let expected = [
+        EventKind::VehicleLiftOff,
+        EventKind::Jerk,
+        EventKind::LoadLiftOff,
+        EventKind::LoadTouchDown,
+        EventKind::Slack,
+    ];
+    assert_eq!(kinds, expected, "{events:?}");
     assert!(events.windows(2).all(|w| w[0].t <= w[1].t));
-    assert!((events[0].impulse - cable.peak_jerk_impulse).abs() < 1e-15 && events[0].impulse > 0.0);
+    assert!((events[1].impulse - cable.peak_jerk_impulse).abs() < 1e-15 && events[1].impulse > 0.0);
 }
 
 #[test]

@@ -46,9 +46,13 @@ pub enum EventKind {
     /// An elastic cable started pulling again (no jerk).
     Taut,
     /// The load left the ground.
-    LiftOff,
+    LoadLiftOff,
     /// The load touched the ground.
-    TouchDown,
+    LoadTouchDown,
+    /// The vehicle left the ground.
+    VehicleLiftOff,
+    /// The vehicle touched the ground.
+    VehicleTouchDown,
 }
 
 /// One cable or ground event: time, kind and, for a jerk, its size.
@@ -67,7 +71,7 @@ pub struct EventMessage {
 impl EventMessage {
     /// JSON Schema of the message.
     pub fn json_schema() -> &'static str {
-        "{\"title\":\"slung.Event\",\"description\":\"Cable and ground events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"lift_off\",\"touch_down\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
+        "{\"title\":\"slung.Event\",\"description\":\"Cable and ground events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"load_lift_off\",\"load_touch_down\",\"vehicle_lift_off\",\"vehicle_touch_down\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
     }
 }
 /// At most this many obstacles are drawn in the scene (the nearest to the mission line).

@@ -11,7 +11,7 @@ use slung_control::{
     ClosedLoop, Controller, ForceField, GeometricController, LoopError, Observer, OpenLoopController, PflController,
     Reference, RunEnd, Sensor, StepRecord,
 };
-use slung_dynamics::SlungLoadModel;
+use slung_dynamics::{GroundParams, SlungLoadModel};
 
 use crate::log::{EventKind, EventMessage, McapLog, SceneSample, StateMessage};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
@@ -140,22 +140,30 @@ struct Watch<'a> {
     cable: Option<CableWatch>,
 }
 
-/// Events of a cable that can go slack and of a ground the load can rest on.
+/// Events of a cable that can go slack and of a ground vehicle and load can rest on.
 #[derive(Default)]
 struct CableWatch {
     ground: bool,
     summary: CableSummary,
-    /// Slack and on-ground at the previous step (none before the first).
-    previous: Option<(bool, bool)>,
+    /// Slack, load on the ground and vehicle on the ground at the previous step (none before
+    /// the first).
+    previous: Option<(bool, bool, bool)>,
     load_on_ground: bool,
     load_xy: Vector2<f64>,
 }
 
 impl CableWatch {
     /// Updates with step `r` and returns the events it brought, in time order.
-    fn update(&mut self, r: &StepRecord<'_>, load: &Vector3<f64>, load_radius: f64, dt: f64) -> Vec<EventMessage> {
+    fn update(
+        &mut self,
+        r: &StepRecord<'_>,
+        load: &Vector3<f64>,
+        ground: Option<&GroundParams>,
+        dt: f64,
+    ) -> Vec<EventMessage> {
         let slack = r.state.cable_slack();
-        let on_ground = self.ground && load.z <= load_radius;
+        let on_ground = ground.is_some_and(|g| load.z <= g.load_clearance);
+        let vehicle_on_ground = ground.is_some_and(|g| r.state.position.z <= g.vehicle_clearance);
         let mut events = Vec::new();
         let event = |t, event| EventMessage { t, event, impulse: 0.0, closing_speed: 0.0 };
         if let Some(j) = r.jerk {
@@ -170,14 +178,18 @@ impl CableWatch {
                 closing_speed: j.closing_speed,
             });
         }
-        if let Some((was_slack, was_on_ground)) = self.previous {
+        if let Some((was_slack, was_on_ground, vehicle_was_on_ground)) = self.previous {
             // The ground first: a load that touches down makes the cable go slack.
+            if vehicle_was_on_ground != vehicle_on_ground {
+                let kind = if vehicle_on_ground { EventKind::VehicleTouchDown } else { EventKind::VehicleLiftOff };
+                events.push(event(r.time, kind));
+            }
             if was_on_ground && !on_ground {
                 self.summary.lift_off_s.get_or_insert(r.time);
-                events.push(event(r.time, EventKind::LiftOff));
+                events.push(event(r.time, EventKind::LoadLiftOff));
             } else if on_ground && !was_on_ground {
                 self.summary.set_down_s = Some(r.time);
-                events.push(event(r.time, EventKind::TouchDown));
+                events.push(event(r.time, EventKind::LoadTouchDown));
             }
             if slack && !was_slack {
                 self.summary.slack_events += 1;
@@ -190,7 +202,7 @@ impl CableWatch {
             self.summary.slack_s += dt;
         }
         self.summary.peak_tension = self.summary.peak_tension.max(r.derivative.cable_tension);
-        self.previous = Some((slack, on_ground));
+        self.previous = Some((slack, on_ground, vehicle_on_ground));
         self.load_on_ground = on_ground;
         self.load_xy = load.xy();
         events
@@ -237,7 +249,7 @@ impl Observer for Watch<'_> {
             }
         }
         let events = match &mut self.cable {
-            Some(c) => c.update(r, &load, self.scenario.bodies.load_radius, self.scenario.timing.physics_dt),
+            Some(c) => c.update(r, &load, self.scenario.params.ground.as_ref(), self.scenario.timing.physics_dt),
             None => Vec::new(),
         };
         if let Some(log) = self.log.as_deref_mut()

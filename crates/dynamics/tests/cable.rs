@@ -26,6 +26,12 @@ fn vehicle_only_hover(params: &SystemParams) -> Actuation {
 
 #[test]
 fn slack_load_flies_a_parabola_and_the_jerk_lands_at_the_analytic_time() {
+    for integrator in [Integrator::Rk4, Integrator::DormandPrince(Default::default())] {
+        parabola_then_jerk(integrator);
+    }
+}
+
+fn parabola_then_jerk(integrator: Integrator) {
     let params = params_with(CableModel::Hybrid);
     let model = SlungLoadModel::new(params.clone());
     let (l, g) = (params.load.cable_length, params.gravity);
@@ -53,7 +59,7 @@ fn slack_load_flies_a_parabola_and_the_jerk_lands_at_the_analytic_time() {
     let mut jerk = None;
     while jerk.is_none() {
         let before = state;
-        let stepped = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
+        let stepped = model.step(&integrator, &state, &input, dt).unwrap();
         state = stepped.state;
         if let Some(j) = stepped.jerk {
             jerk = Some((t + j.time_in_step, j, before));
@@ -66,7 +72,7 @@ fn slack_load_flies_a_parabola_and_the_jerk_lands_at_the_analytic_time() {
         assert!(t < 1.0, "the cable never straightened");
     }
     let (time, jerk, before) = jerk.unwrap();
-    assert!((time - t_jerk).abs() < 1e-8, "jerk at {time}, analytic {t_jerk}");
+    assert!((time - t_jerk).abs() < 1e-8, "{integrator:?}: jerk at {time}, analytic {t_jerk}");
     // The impulse: closing speed is the load's speed along the cable at the jerk.
     let r = (load0 - vehicle + throw * t_jerk - Vector3::z() * 0.5 * g * t_jerk * t_jerk).normalize();
     let closing = (throw - Vector3::z() * g * t_jerk).dot(&r);
