@@ -19,15 +19,9 @@ for scenario in paper-exp2 paper-exp3 paper-fig2; do
   $slung batch out/$scenario-geometric.toml -o out/$scenario-geometric -q || true
   echo "## $scenario"; cat out/$scenario-fields/aggregate.md; tail -n +3 out/$scenario-compensation/aggregate.md; tail -n +3 out/$scenario-geometric/aggregate.md; echo
 done
-# Slack cable and ground: take-off speed and cable model on the floor-to-floor delivery.
-mkdir -p out/ground
-for variant in "hybrid 0.2" "hybrid 0.3" "hybrid 0.5" "hybrid 1.0" "500 0.5" "2000 0.5" "10000 0.5"; do
-  set -- $variant
-  if [ "$1" = hybrid ]; then cable='model = "hybrid"'; else cable="model = \"elastic\"\nstiffness = $1.0\ndamping = 0.2"; fi
-  sed -e "s/^model = \"hybrid\".*/$cable/" -e "s/^climb_speed = 0.3 .*/climb_speed = $2/" \
-    scenarios/ground-take-off-set-down.toml > out/ground/$1-$2.toml
-  echo "## ground: cable $1, climb $2 m/s"; $slung run out/ground/$1-$2.toml || true
-done
+# Slack cable and ground: take-off speed and cable on the floor-to-floor delivery.
+$slung batch studies/ground-cable.toml -o out/ground-cable -q || true
+echo "## ground-cable (cable metrics in out/ground-cable/runs.csv)"; cat out/ground-cable/aggregate.md; echo
 # The motor-lag case whose cable went slack, now with the hybrid cable.
 { sed 's/^\[load\]/[vehicle]\nmotor_time_constant_s = 0.08\n\n[load]/' scenarios/paper-exp3.toml; printf '\n[cable]\nmodel = "hybrid"\n'; } > out/exp3-lag80-hybrid.toml
 echo "## exp3, 80 ms motor lag, hybrid cable"; $slung run out/exp3-lag80-hybrid.toml || true

@@ -279,7 +279,8 @@ pub fn shard_range(len: usize, shard: (usize, usize)) -> std::ops::Range<usize> 
 /// CSV header of the rows.
 pub const CSV_HEADER: &str = "run,seed,group,outcome,error,time_to_target_s,forward_speed_loss,min_clearance_vehicle,\
 min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,peak_tilt_deg,rotor_saturation_s,\
-final_distance_to_target,parameters";
+final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
+set_down_distance_to_target,parameters";
 
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
@@ -289,6 +290,7 @@ fn csv_field(text: &str) -> String {
 pub fn csv_line(row: &Row) -> String {
     let o = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     let s = row.summary.as_ref();
+    let cable = s.and_then(|s| s.cable.as_ref());
     let parameters: Vec<String> = row.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
     [
         row.run.to_string(),
@@ -306,6 +308,14 @@ pub fn csv_line(row: &Row) -> String {
         o(s.map(|s| s.peak_tilt_deg)),
         o(s.map(|s| s.rotor_saturation_s)),
         o(s.and_then(|s| s.final_distance_to_target)),
+        // Slack cable and ground: empty for runs whose model has neither.
+        o(cable.map(|c| f64::from(c.slack_events))),
+        o(cable.map(|c| f64::from(c.jerks))),
+        o(cable.map(|c| c.peak_jerk_impulse)),
+        o(cable.map(|c| c.peak_tension)),
+        o(cable.and_then(|c| c.lift_off_s)),
+        o(cable.and_then(|c| c.set_down_s)),
+        o(cable.and_then(|c| c.set_down_distance_to_target)),
         csv_field(&parameters.join(";")),
     ]
     .join(",")
