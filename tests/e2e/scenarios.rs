@@ -187,3 +187,11 @@ fn the_canopy_shelters_the_vehicle_from_the_wind() {
     assert_ne!(open.outcome, Outcome::Delivered);
     assert!(open.max_deviation_left.unwrap() > 5.0, "blown {} m aside", open.max_deviation_left.unwrap());
 }
+
+#[test]
+fn a_mission_that_lands_is_delivered_where_it_lands() {
+    let s = fly(&load_edited("paper-exp1", |t| t.replace("hold_s = 4.0", "hold_s = 4.0\nland = true")));
+    assert_eq!(s.outcome, Outcome::Delivered, "{:?}", s.reason);
+    // It ends at the start height below the target, not at the cruise height.
+    assert!(s.final_distance_to_target.unwrap() < 0.02, "{:?}", s.final_distance_to_target);
+}

@@ -64,7 +64,10 @@ impl ForceField for FieldAdapter<'_> {
 struct Line {
     start: Vector2<f64>,
     direction: Vector2<f64>,
+    /// The target at cruise height (arrival).
     target: Vector3<f64>,
+    /// Where the mission ends: the target at the final height (after a landing, if any).
+    end: Vector3<f64>,
     cruise: (f64, f64),
     /// When the reference starts along the line, s (passages before it are transients).
     line_start: f64,
@@ -394,6 +397,7 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
                 start: m.params().start,
                 direction: m.direction(),
                 target: Vector3::new(target.x, target.y, m.params().cruise_height),
+                end: Vector3::new(target.x, target.y, m.final_height()),
                 cruise: m.cruise_window(),
                 line_start: m.line_window().0,
                 cruise_span: (along(m.cruise_window().0), along(m.cruise_window().1)),
@@ -471,7 +475,7 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
                     if cable.load_on_ground && close && slow { Outcome::Delivered } else { Outcome::TimedOut }
                 }
                 (Some(line), _) => {
-                    let close = (state.position - line.target).norm() <= scenario.success.arrival_tolerance;
+                    let close = (state.position - line.end).norm() <= scenario.success.arrival_tolerance;
                     if close && slow { Outcome::Delivered } else { Outcome::TimedOut }
                 }
                 (None, _) => Outcome::Completed,
@@ -516,7 +520,7 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
         rms_swing_deg: (watch.sum_swing_squared / watch.samples.max(1) as f64).sqrt().to_degrees(),
         peak_tilt_deg: watch.peak_tilt.to_degrees(),
         rotor_saturation_s: watch.saturated_steps as f64 * dt,
-        final_distance_to_target: line.map(|l| (final_position - l.target).norm()),
+        final_distance_to_target: line.map(|l| (final_position - l.end).norm()),
         first_contact: watch.contact,
         cable: watch.cable.as_ref().map(|c| {
             let mut summary = c.summary;

@@ -93,7 +93,8 @@ pub struct Summary {
     pub peak_tilt_deg: f64,
     /// Time with at least one rotor command clipped, s.
     pub rotor_saturation_s: f64,
-    /// Distance from the target at the end, m.
+    /// Distance from where the mission ends (the target, at the landing height if it lands) at
+    /// the end, m.
     pub final_distance_to_target: Option<f64>,
     /// The first contact, if any.
     pub first_contact: Option<Contact>,

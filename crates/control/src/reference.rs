@@ -239,6 +239,11 @@ impl Mission {
         if self.params.land { self.t_land + self.land_s } else { self.t_land }
     }
 
+    /// Height the mission ends at: the landing height if it lands, else the cruise height, m.
+    pub fn final_height(&self) -> f64 {
+        if self.params.land { self.land_height } else { self.params.cruise_height }
+    }
+
     /// The forward speed actually flown, m/s.
     pub fn cruise_speed(&self) -> f64 {
         self.speed
