@@ -5,7 +5,7 @@ cd "$(dirname "$0")/../.."
 cargo build --release --quiet
 slung=target/release/slung
 mkdir -p out/figures
-for s in paper-exp1 paper-exp2 paper-exp3 paper-load-stabilisation paper-fig2 forest; do
+for s in paper-exp1 paper-exp2 paper-exp3 paper-load-stabilisation paper-fig2 forest ground-take-off-set-down; do
   $slung run scenarios/$s.toml -o out/figures/$s.mcap -q
   $slung plot out/figures/$s.mcap -o out/figures/$s
 done
@@ -25,3 +25,4 @@ copy paper-load-stabilisation load_angles
 copy paper-fig2 top_view
 copy forest top_view
 copy compare-exp3 compare_top_view
+copy ground-take-off-set-down cable

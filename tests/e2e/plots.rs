@@ -27,3 +27,15 @@ fn plot_and_compare_write_svg_and_png_figures() {
     let svg = std::fs::read_to_string(d.join("cmp/compare_x.svg")).unwrap();
     assert!(svg.contains("paper-exp2") && svg.contains("paper-exp3"), "legends name the runs");
 }
+
+#[test]
+fn a_run_with_a_slack_cable_gets_the_cable_figure() {
+    let dir = temp_dir();
+    let d = dir.path();
+    let scenario = scenario_path("ground-take-off-set-down");
+    assert!(slung(d, &["run", scenario.to_str().unwrap(), "-o", "g.mcap", "-q"]).status.success());
+    let out = slung(d, &["plot", "g.mcap", "-o", "figures"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let svg = std::fs::read_to_string(d.join("figures/cable.svg")).unwrap();
+    assert!(svg.contains("cable tension") && svg.contains("cable length"));
+}

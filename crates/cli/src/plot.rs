@@ -363,7 +363,39 @@ pub fn plot_run(run: &LoggedRun, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         )
     }));
+    let params = &run.scenario.params;
+    if params.load.cable.can_go_slack() || params.ground.is_some() {
+        files.extend(both!(dir, "cable", (960, 900), |root| cable_panels(&root, run)));
+    }
     Ok(files)
+}
+
+/// Heights, vehicle-to-load distance against the cable length, and tension: where the cable
+/// goes slack, jerks taut, and where the load lifts off and is set down.
+fn cable_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &LoggedRun) -> Result<()> {
+    let name = &run.scenario.name;
+    let l = run.scenario.params.load.cable_length;
+    let panels = root.split_evenly((3, 1));
+    time_panel(
+        &panels[0],
+        &format!("{name}: heights"),
+        "z [m]",
+        &[series(run, "vehicle", VEHICLE, false, |s| s.z), series(run, "load", LOAD, false, |s| s.load_z)],
+    )?;
+    let distance =
+        |s: &StateMessage| ((s.x - s.load_x).powi(2) + (s.y - s.load_y).powi(2) + (s.z - s.load_z).powi(2)).sqrt();
+    time_panel(
+        &panels[1],
+        &format!("{name}: vehicle to load (slack below the cable length)"),
+        "distance [m]",
+        &[series(run, "distance", VEHICLE, false, distance), series(run, "cable length", LOAD, true, |_| l)],
+    )?;
+    time_panel(
+        &panels[2],
+        &format!("{name}: cable tension"),
+        "tension [N]",
+        &[series(run, "tension", VEHICLE, false, |s| s.tension)],
+    )
 }
 
 /// Writes overlays of several runs into `dir`: top view, along-line position, swing.
