@@ -29,7 +29,7 @@ fn plot_and_compare_write_svg_and_png_figures() {
 }
 
 #[test]
-fn a_run_with_a_slack_cable_gets_the_cable_figure() {
+fn a_run_with_a_slack_cable_gets_the_cable_figure_and_its_events_export() {
     let dir = temp_dir();
     let d = dir.path();
     let scenario = scenario_path("ground-take-off-set-down");
@@ -38,4 +38,9 @@ fn a_run_with_a_slack_cable_gets_the_cable_figure() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let svg = std::fs::read_to_string(d.join("figures/cable.svg")).unwrap();
     assert!(svg.contains("cable tension") && svg.contains("cable length"));
+    let out = slung(d, &["export", "g.mcap", "--csv", "g.csv", "--events", "events.csv"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let events = std::fs::read_to_string(d.join("events.csv")).unwrap();
+    let kinds: Vec<&str> = events.lines().skip(1).map(|l| l.split(',').nth(1).unwrap()).collect();
+    assert_eq!(kinds, ["vehicle_lift_off", "jerk", "load_lift_off", "load_touch_down", "slack"], "{events}");
 }

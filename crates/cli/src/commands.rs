@@ -159,12 +159,31 @@ pub struct ExportArgs {
     /// CSV file to write.
     #[arg(long, value_name = "OUT.csv")]
     pub csv: PathBuf,
+    /// Also write the cable and ground events (`/slung/events`) as CSV here.
+    #[arg(long, value_name = "EVENTS.csv")]
+    pub events: Option<PathBuf>,
 }
 
 impl ExportArgs {
     /// Writes the CSV.
     pub fn run(&self) -> Result<()> {
         let bytes = read_log(&self.log)?;
+        if let Some(path) = &self.events {
+            let mut text = String::from("t,event,impulse,closing_speed\n");
+            let mut rows = 0usize;
+            for message in mcap::MessageStream::new(&bytes)? {
+                let message = message?;
+                if message.channel.topic == crate::log::EVENT_TOPIC {
+                    let e: crate::log::EventMessage = serde_json::from_slice(&message.data)?;
+                    let kind = serde_json::to_value(e.event)?;
+                    let kind = kind.as_str().unwrap_or_default();
+                    text.push_str(&format!("{},{kind},{},{}\n", e.t, e.impulse, e.closing_speed));
+                    rows += 1;
+                }
+            }
+            write_atomically(path, &text)?;
+            eprintln!("wrote {rows} events to {}", path.display());
+        }
         let mut text = STATE_COLUMNS.join(",");
         text.push('\n');
         let mut rows = 0usize;
