@@ -244,3 +244,52 @@ fn resting_load_sinks_by_its_weight_over_the_stiffness_and_lifts_off_when_the_ca
     let lift_off = lift_off.expect("the load never lifted off");
     assert!(lift_off - jerk_time < 5e-3, "lift-off {lift_off} s, jerk {jerk_time} s");
 }
+
+proptest::proptest! {
+    // Deterministic: the same 64 cases on every run.
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 64,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2020),
+        ..Default::default()
+    })]
+
+    /// Any straightening in any direction: over the step the total momentum changes by the
+    /// external impulse alone (thrust and gravity, held), so the jerk's internal impulse
+    /// cancels, and the cable ends taut.
+    #[test]
+    fn a_jerk_in_any_configuration_keeps_the_momentum_balance(
+        theta in -1.4f64..1.4,
+        phi in -1.4f64..1.4,
+        closing in 0.2f64..2.0,
+        fraction_of_step in 0.05f64..0.6,
+        tangential in -1.0f64..1.0,
+        roll in -0.3f64..0.3,
+        pitch in -0.3f64..0.3,
+        thrust in 0.0f64..8.0,
+    ) {
+        let params = params_with(CableModel::Hybrid);
+        let model = SlungLoadModel::new(params.clone());
+        let (m, m_c, l, g) = (params.vehicle.mass, params.load.mass, params.load.cable_length, params.gravity);
+        let direction = LoadAngles { theta, phi }.cable_direction();
+        let tangent = direction.cross(&Vector3::new(0.3, 0.5, 0.8)).normalize();
+        let mut state = State::hover(Vector3::new(0.0, 0.0, 5.0));
+        state.world_from_body = nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+        state.velocity = Vector3::new(0.1, -0.2, 0.3);
+        let load_velocity = state.velocity + closing * direction + tangential * tangent;
+        // Short of the length by what the closing speed covers in part of the step.
+        let dt = 1e-3;
+        let short_by = fraction_of_step * closing * dt;
+        state = state.with_load_at(state.position + (l - short_by) * direction, load_velocity, l);
+        let input = Actuation { thrust, ..Actuation::default() };
+        let stepped = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
+        let jerk = stepped.jerk.expect("the cable straightens within the step");
+        proptest::prop_assert!(jerk.impulse > 0.0 && jerk.time_in_step < dt);
+        let body_z = state.world_from_body * Vector3::z();
+        let external = (thrust * body_z - Vector3::z() * (m + m_c) * g) * dt;
+        let change = momentum(&params, &stepped.state) - momentum(&params, &state);
+        proptest::prop_assert!((change - external).norm() < 1e-9, "momentum off by {}", (change - external).norm());
+        let after = stepped.state;
+        proptest::prop_assert!(after.cable_on_taut_manifold() || after.cable_slack());
+    }
+}
