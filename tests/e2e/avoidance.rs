@@ -128,9 +128,9 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     assert!(exact.norm() > 0.5, "the trunk pushes: {exact}");
     let with_lidar = local.force(&(truth + error), &velocity, &heading, &truth);
     assert!((with_lidar - local.force(&truth, &velocity, &heading, &truth)).norm() < 1e-9);
-    // (The local map's trunk itself is ~2 cm off, which the steep paper field between Δmin
-    // and ΔD turns into ~20% of the push: the LIDAR's own accuracy, tested in its crate.)
-    assert!((with_lidar - exact).norm() < 0.25 * exact.norm(), "LIDAR {with_lidar}, exact {exact}");
+    // The local map's trunk is a millimetre or two off (tested in its crate), which the steep
+    // paper field between Δmin and ΔD turns into a few percent of the push.
+    assert!((with_lidar - exact).norm() < 0.05 * exact.norm(), "LIDAR {with_lidar}, exact {exact}");
     let with_map = global.force(&(truth + error), &velocity, &heading, &truth);
     assert!((with_map - exact).norm() > exact.norm(), "global map {with_map}, exact {exact}");
 }

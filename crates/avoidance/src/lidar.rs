@@ -134,27 +134,49 @@ impl Lidar {
         hits
     }
 
-    /// The local map of a scan: one trunk per obstacle seen. Its centre lies one estimated
-    /// radius behind the mean hit point along the mean beam; the radius is half the chord
-    /// between the outermost hits (at least half the beam spacing at that range). Trunk
-    /// heights are unknown and taken as 100 m (trunks are never flown over).
+    /// The local map of a scan taken from `position`: one trunk per obstacle seen.
+    ///
+    /// A trunk of radius r whose centre is D away fills the angle 2β with sin β = r / D. The
+    /// outermost beams that hit it lie on average half a beam spacing inside its edges, so
+    /// β ≈ half their angle + half a spacing. The beam nearest the bisector measures the near
+    /// side, t ≈ D − r. Hence r = t sin β / (1 − sin β) and the centre lies t + r along the
+    /// bisector. This uses the beam angles (exact) and one range, and has no bias of its own
+    /// (a mean of the hit points would sit inside the circle). Trunk heights are unknown and
+    /// taken as 100 m (trunks are never flown over).
     pub fn local_map(&self, scan: &[Hit], position: &Vector3<f64>) -> Vec<Obstacle> {
         let mut order: Vec<usize> = (0..scan.len()).collect();
         order.sort_by_key(|&k| scan[k].obstacle);
         let mut map = Vec::new();
         let spacing = self.params.field_of_view_deg.to_radians() / self.params.beams as f64;
+        let origin = position.xy();
         let mut k = 0;
         while k < order.len() {
             let id = scan[order[k]].obstacle;
             let group: Vec<&Hit> = order[k..].iter().map(|&j| &scan[j]).take_while(|h| h.obstacle == id).collect();
             k += group.len();
-            let mean_point = group.iter().map(|h| h.point).sum::<Vector2<f64>>() / group.len() as f64;
-            let mean_direction = group.iter().map(|h| h.direction).sum::<Vector2<f64>>().normalize();
-            let chord =
-                group.iter().flat_map(|a| group.iter().map(move |b| (a.point - b.point).norm())).fold(0.0, f64::max);
-            let range = (mean_point - position.xy()).norm();
-            let radius = (0.5 * chord).max(0.5 * spacing * range).max(0.01);
-            map.push(Obstacle::Trunk(Trunk { centre: mean_point + mean_direction * radius, radius, height: 100.0 }));
+            // Beam angles about the mean beam (no wrap-around: a trunk fills less than π).
+            let mean = group.iter().map(|h| h.direction).sum::<Vector2<f64>>().normalize();
+            let angle = |h: &Hit| mean.perp(&h.direction).atan2(mean.dot(&h.direction));
+            let (low, high) = group
+                .iter()
+                .map(|h| angle(h))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| (lo.min(a), hi.max(a)));
+            let middle = 0.5 * (low + high);
+            let bisector = Vector2::new(
+                mean.x * middle.cos() - mean.y * middle.sin(),
+                mean.x * middle.sin() + mean.y * middle.cos(),
+            );
+            let sin_half = (0.5 * (high - low) + 0.5 * spacing).sin().min(0.95);
+            let nearest_beam =
+                group.iter().max_by(|a, b| a.direction.dot(&bisector).total_cmp(&b.direction.dot(&bisector)));
+            let Some(beam) = nearest_beam else { continue };
+            let near_side = (beam.point - origin).dot(&beam.direction).max(0.0);
+            let radius = (near_side * sin_half / (1.0 - sin_half)).max(0.01);
+            map.push(Obstacle::Trunk(Trunk {
+                centre: origin + bisector * (near_side + radius),
+                radius,
+                height: 100.0,
+            }));
         }
         map
     }
@@ -189,6 +211,28 @@ mod tests {
         assert_eq!(seen(LidarParams::default()), vec![0, 3]);
         assert_eq!(seen(LidarParams { field_of_view_deg: 120.0, ..LidarParams::default() }), vec![0]);
         assert_eq!(seen(LidarParams { range: 15.0, ..LidarParams::default() }), vec![0, 2, 3]);
+    }
+
+    #[test]
+    fn without_noise_the_local_map_has_no_bias_to_speak_of() {
+        // The estimator's own error, from 0.5 m to 6 m: the angular quantisation only.
+        let at = Vector3::new(0.0, 0.0, 1.5);
+        for (distance, radius) in [(0.5, 0.15), (0.9, 0.15), (2.0, 0.25), (4.0, 0.1), (6.0, 0.3)] {
+            let forest = Forest::try_new(vec![trunk(distance, 0.3 * distance, radius)], 3.0).unwrap();
+            let mut lidar =
+                Lidar::new(LidarParams { beams: 1440, range: 8.0, range_std: 0.0, ..LidarParams::default() }, 1);
+            let scan = lidar.scan(&forest, &at, &Vector2::x());
+            let map = lidar.local_map(&scan, &at);
+            let truth = &forest.obstacles()[0];
+            let centre_error = (map[0].centre() - truth.centre()).norm();
+            let radius_error = (map[0].footprint_radius() - truth.footprint_radius()).abs();
+            // Half a beam spacing (0.125°) at the distance, plus a millimetre.
+            let bound = 0.5 * 0.25f64.to_radians() * distance * 1.044 + 1e-3;
+            assert!(
+                centre_error < 2.0 * bound && radius_error < 2.0 * bound,
+                "{distance} m: centre {centre_error}, radius {radius_error}, bound {bound}"
+            );
+        }
     }
 
     #[test]
