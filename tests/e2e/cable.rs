@@ -105,3 +105,20 @@ fn a_vehicle_that_falls_onto_a_modelled_ground_has_crashed_not_landed() {
     assert!(reason.starts_with("vehicle hit the ground at"), "{reason}");
     assert!(summary.cable.unwrap().slack_events >= 1);
 }
+
+#[test]
+fn hovering_low_over_a_ground_the_load_rests_below_and_lifts_off_on_the_climb() {
+    // Starting 0.5 m up with a 0.873 m cable, the load rests on the ground, slack. The hover
+    // point 1.5 m up makes the vehicle climb: the cable jerks taut and lifts the load.
+    let text = "name = \"low-hover\"\nduration_s = 8.0\n[cable]\nmodel = \"hybrid\"\n[ground]\n\
+                [initial]\nposition = [0.0, 0.0, 0.5]\n[hover]\nposition = [0.0, 0.0, 1.5]\n";
+    let scenario = Scenario::parse(text, "low-hover.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert!(scenario.initial.cable_slack());
+    let load = scenario.initial.load_position(scenario.params.load.cable_length);
+    assert!((load - nalgebra::Vector3::new(0.0, 0.0, scenario.bodies.load_radius)).norm() < 1e-12);
+    let summary = fly(&scenario);
+    assert_eq!(summary.outcome, Outcome::Completed, "{:?}", summary.reason);
+    let cable = summary.cable.unwrap();
+    assert_eq!(cable.jerks, 1);
+    assert!(cable.lift_off_s.is_some() && cable.set_down_s.is_none());
+}

@@ -689,6 +689,14 @@ impl RawScenario {
                 position.y,
                 self.bodies.load_radius,
             )),
+            // Too low for the load to hang: it rests on the ground below the vehicle.
+            (None, Some(_))
+                if position.z - params.load.cable_length < self.bodies.load_radius
+                    && i.load_angles_deg == [0.0; 2]
+                    && i.load_angle_rates == [0.0; 2] =>
+            {
+                Some(Vector3::new(position.x, position.y, self.bodies.load_radius))
+            }
             _ => None,
         };
         let [theta, phi] = i.load_angles_deg.map(f64::to_radians);
