@@ -6,7 +6,7 @@ use slung_cli::scenario::{ReferenceSpec, Scenario};
 use slung_cli::summary::{Outcome, Summary};
 use slung_control::Reference;
 
-use crate::common::{fly, load, load_edited, run_logged, trajectory};
+use crate::common::{fly, load, load_edited, messages_on, run_logged, trajectory};
 
 const GROUND: &str = "ground-take-off-set-down";
 
@@ -15,14 +15,7 @@ fn fly_logged(scenario: &Scenario) -> (Summary, Vec<EventMessage>, usize) {
     let (summary, bytes) = run_logged(scenario);
     let summary_of_file = mcap::Summary::read(&bytes).unwrap().unwrap();
     let event_channels = summary_of_file.channels.values().filter(|c| c.topic == EVENT_TOPIC).count();
-    let mut events = Vec::new();
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let message = message.unwrap();
-        if message.channel.topic == EVENT_TOPIC {
-            events.push(serde_json::from_slice(&message.data).unwrap());
-        }
-    }
-    (summary, events, event_channels)
+    (summary, messages_on(&bytes, EVENT_TOPIC), event_channels)
 }
 
 #[test]

@@ -60,18 +60,21 @@ pub fn run_logged(scenario: &Scenario) -> (Summary, Vec<u8>) {
     (summary, std::fs::read(&path).unwrap())
 }
 
+/// The JSON messages on `topic` of a log, decoded, in log order.
+pub fn messages_on<T: serde::de::DeserializeOwned>(bytes: &[u8], topic: &str) -> Vec<T> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect()
+}
+
 /// The vehicle's (t, x, y) at every logged state sample of an in-process run of `scenario`.
 pub fn trajectory(scenario: &Scenario) -> Vec<(f64, f64, f64)> {
     let (_, bytes) = run_logged(scenario);
-    let mut out = Vec::new();
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let message = message.unwrap();
-        if message.channel.topic == slung_cli::log::STATE_TOPIC {
-            let s: slung_cli::log::StateMessage = serde_json::from_slice(&message.data).unwrap();
-            out.push((s.t, s.x, s.y));
-        }
-    }
-    out
+    let states: Vec<slung_cli::log::StateMessage> = messages_on(&bytes, slung_cli::log::STATE_TOPIC);
+    states.iter().map(|s| (s.t, s.x, s.y)).collect()
 }
 
 /// y at the first sample with x ≥ `x`.

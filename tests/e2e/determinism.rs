@@ -1,6 +1,6 @@
 //! Same scenario and seed, same output.
 
-use crate::common::{fly, load, load_edited, scenario_path, slung, temp_dir};
+use crate::common::{fly, load, load_edited, run_logged, scenario_path, slung, temp_dir};
 
 #[test]
 fn same_scenario_and_seed_give_byte_identical_logs_and_summaries() {
@@ -61,17 +61,7 @@ fn fnv1a(hash: &mut u64, bytes: &[u8]) {
 
 /// Hash of every logged state value and of the summary of a shipped scenario.
 fn golden_hash(name: &str) -> u64 {
-    use slung_cli::log::McapLog;
-    use slung_cli::sim::{RunOptions, forest_of, run};
-    let scenario = load(name);
-    let dir = temp_dir();
-    let path = dir.path().join("g.mcap");
-    let forest = forest_of(&scenario).unwrap();
-    let mut log = McapLog::create(&path, &scenario, &forest).unwrap();
-    let summary =
-        run(&scenario, &forest, scenario.seed, RunOptions { log: Some(&mut log), ..RunOptions::default() }).unwrap();
-    log.finish(&summary.to_metadata()).unwrap();
-    let bytes = std::fs::read(&path).unwrap();
+    let (summary, bytes) = run_logged(&load(name));
     let mut hash = 0xcbf2_9ce4_8422_2325;
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();

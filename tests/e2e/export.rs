@@ -1,6 +1,6 @@
 //! `slung export` writes exactly what was logged.
 
-use crate::common::{scenario_path, slung, temp_dir};
+use crate::common::{messages_on, scenario_path, slung, temp_dir};
 
 #[test]
 fn csv_values_equal_the_logged_values() {
@@ -13,19 +13,13 @@ fn csv_values_equal_the_logged_values() {
     let mut lines = csv.lines();
     assert_eq!(lines.next().unwrap(), slung_cli::log::STATE_COLUMNS.join(","));
     let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
-    let mut rows = 0;
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let message = message.unwrap();
-        if message.channel.topic != slung_cli::log::STATE_TOPIC {
-            continue;
-        }
-        let logged: slung_cli::log::StateMessage = serde_json::from_slice(&message.data).unwrap();
+    let states: Vec<slung_cli::log::StateMessage> = messages_on(&bytes, slung_cli::log::STATE_TOPIC);
+    for (rows, logged) in states.iter().enumerate() {
         let row: Vec<f64> =
             lines.next().expect("one row per state message").split(',').map(|v| v.parse().unwrap()).collect();
         assert_eq!(row, logged.values().to_vec(), "row {rows}");
         assert!(row.iter().all(|v| v.is_finite()));
-        rows += 1;
     }
     assert!(lines.next().is_none());
-    assert!(rows > 1000);
+    assert!(states.len() > 1000);
 }

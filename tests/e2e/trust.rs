@@ -7,7 +7,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use slung_cli::scenario::Scenario;
 
-use crate::common::{files_in, scenario_path, slung, temp_dir};
+use crate::common::{files_in, messages_on, scenario_path, slung, temp_dir};
 
 /// Every bad-input message, snapshotted so that they stay good (paths made relative).
 #[test]
@@ -69,13 +69,8 @@ fn diverging(dir: &Path, name: &str, body: &str) -> (Option<i32>, String) {
 
 fn logged_states_are_finite_and_outcome_is(dir: &Path, log: &str, outcome: &str) {
     let bytes = std::fs::read(dir.join(log)).unwrap();
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let message = message.unwrap();
-        if message.channel.topic == slung_cli::log::STATE_TOPIC {
-            let s: slung_cli::log::StateMessage = serde_json::from_slice(&message.data).unwrap();
-            assert!(s.values().iter().all(|v| v.is_finite()));
-        }
-    }
+    let states: Vec<slung_cli::log::StateMessage> = messages_on(&bytes, slung_cli::log::STATE_TOPIC);
+    assert!(states.iter().all(|s| s.values().iter().all(|v| v.is_finite())));
     let inspect = slung(dir, &["inspect", log]);
     let text = String::from_utf8_lossy(&inspect.stdout);
     assert!(text.contains(&format!("outcome: {outcome}")), "{text}");

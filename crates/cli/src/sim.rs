@@ -146,12 +146,10 @@ struct Watch<'a> {
 /// Events of a cable that can go slack and of a ground vehicle and load can rest on.
 #[derive(Default)]
 struct CableWatch {
-    ground: bool,
     summary: CableSummary,
     /// Slack, load on the ground and vehicle on the ground at the previous step (none before
     /// the first).
     previous: Option<(bool, bool, bool)>,
-    load_on_ground: bool,
     load_xy: Vector2<f64>,
 }
 
@@ -206,9 +204,13 @@ impl CableWatch {
         }
         self.summary.peak_tension = self.summary.peak_tension.max(r.derivative.cable_tension);
         self.previous = Some((slack, on_ground, vehicle_on_ground));
-        self.load_on_ground = on_ground;
         self.load_xy = load.xy();
         events
+    }
+
+    /// Whether the load rested on the ground at the last step.
+    fn load_on_ground(&self) -> bool {
+        self.previous.is_some_and(|(_, on_ground, _)| on_ground)
     }
 }
 
@@ -455,7 +457,7 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
         last_position: scenario.initial.position,
         contact: None,
         cable: (scenario.params.load.cable.can_go_slack() || scenario.params.ground.is_some())
-            .then(|| CableWatch { ground: scenario.params.ground.is_some(), ..CableWatch::default() }),
+            .then(CableWatch::default),
     };
     let mut sensor = Sensor::new(scenario.sensor, seed);
     let result = sim.run(controller.as_mut(), reference, Some(&adapter), &mut sensor, scenario.initial, &mut watch);
@@ -470,9 +472,9 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
             let slow = state.velocity.norm() <= scenario.success.arrival_speed;
             let outcome = match (&watch.line, &watch.cable) {
                 // With a ground and a landing, delivery is the load set down at the target.
-                (Some(line), Some(cable)) if cable.ground && lands(scenario) => {
+                (Some(line), Some(cable)) if scenario.params.ground.is_some() && lands(scenario) => {
                     let close = (cable.load_xy - line.target.xy()).norm() <= scenario.success.arrival_tolerance;
-                    if cable.load_on_ground && close && slow { Outcome::Delivered } else { Outcome::TimedOut }
+                    if cable.load_on_ground() && close && slow { Outcome::Delivered } else { Outcome::TimedOut }
                 }
                 (Some(line), _) => {
                     let close = (state.position - line.end).norm() <= scenario.success.arrival_tolerance;
@@ -524,10 +526,10 @@ pub fn run(scenario: &Scenario, forest: &Forest, seed: u64, options: RunOptions<
         first_contact: watch.contact,
         cable: watch.cable.as_ref().map(|c| {
             let mut summary = c.summary;
-            if !c.load_on_ground {
+            if !c.load_on_ground() {
                 summary.set_down_s = None;
             }
-            summary.set_down_distance_to_target = match (c.load_on_ground, line) {
+            summary.set_down_distance_to_target = match (c.load_on_ground(), line) {
                 (true, Some(l)) => Some((c.load_xy - l.target.xy()).norm()),
                 _ => None,
             };

@@ -190,20 +190,23 @@ impl SlungLoadModel {
     #[inline]
     fn forces_from_outside(&self, state: &State, input: &Actuation) -> (Vector3<f64>, Vector3<f64>) {
         let d = &self.params.drag;
+        let l = self.params.load.cable_length;
         let mut on_vehicle = input.external.on_vehicle;
         let mut on_load = input.external.on_load;
         if d.vehicle_drag_area > 0.0 {
             on_vehicle +=
                 crate::drag_force(d.vehicle_drag_area, d.air_density, &(state.velocity - input.air.at_vehicle));
         }
-        if d.load_drag_area > 0.0 {
-            let load_velocity = state.load_velocity(self.params.load.cable_length);
-            on_load += crate::drag_force(d.load_drag_area, d.air_density, &(load_velocity - input.air.at_load));
+        // The load's velocity once, for drag and ground alike (none for the paper's model).
+        let load_velocity = (d.load_drag_area > 0.0 || self.params.ground.is_some()).then(|| state.load_velocity(l));
+        if let Some(v) = load_velocity
+            && d.load_drag_area > 0.0
+        {
+            on_load += crate::drag_force(d.load_drag_area, d.air_density, &(v - input.air.at_load));
         }
-        if let Some(ground) = &self.params.ground {
-            let l = self.params.load.cable_length;
+        if let (Some(ground), Some(v)) = (&self.params.ground, load_velocity) {
             on_vehicle += ground.force(ground.vehicle_clearance, &state.position, &state.velocity);
-            on_load += ground.force(ground.load_clearance, &state.load_position(l), &state.load_velocity(l));
+            on_load += ground.force(ground.load_clearance, &state.load_position(l), &v);
         }
         (on_vehicle, on_load)
     }
