@@ -1,11 +1,13 @@
 //! The repulsive fields flown in closed loop.
 
-use slung_cli::summary::{Outcome, Summary};
+use slung::{Outcome, Summary};
 
-use crate::common::{fly, load, load_edited, trajectory, y_at_x};
+use crate::common::{fly, load, load_edited, replace, trajectory, y_at_x};
 
-fn with_field(name: &str, field: &str) -> Summary {
-    fly(&load_edited(name, |t| t.replace("kind = \"paper\"", field)))
+/// `name` flown with `[avoidance]` keys set to `settings` (the rest as in the file).
+fn with_field(name: &str, settings: &[(&str, &str)]) -> Summary {
+    let overrides = settings.iter().map(|(key, value)| (*key, toml::Value::String(value.to_string())));
+    fly(&load(name).with_overrides(overrides).unwrap())
 }
 
 #[test]
@@ -37,14 +39,14 @@ fn a_pair_too_close_to_pass_between_is_passed_on_one_side() {
 
 #[test]
 fn without_avoidance_the_vehicle_hits_the_trunk() {
-    let s = with_field("paper-exp2", "kind = \"none\"");
+    let s = with_field("paper-exp2", &[("avoidance.kind", "none")]);
     assert_eq!(s.outcome, Outcome::Collided);
     assert!(s.reason.unwrap().contains("touched obstacle 0"));
 }
 
 #[test]
 fn the_literal_away_reading_of_eq_21_fails_the_mission() {
-    let s = with_field("paper-exp2", "kind = \"paper\"\npaper_direction = \"away\"");
+    let s = with_field("paper-exp2", &[("avoidance.kind", "paper"), ("avoidance.paper_direction", "away")]);
     assert!(s.forward_speed_loss.is_none_or(|l| l > 0.3), "loss {:?}", s.forward_speed_loss);
     assert_ne!(s.outcome, Outcome::Delivered);
 }
@@ -52,9 +54,9 @@ fn the_literal_away_reading_of_eq_21_fails_the_mission() {
 #[test]
 fn the_anticipating_field_keeps_more_clearance_and_no_less_speed_than_the_paper_field() {
     for name in ["paper-exp2", "paper-exp3", "paper-fig2"] {
-        let paper = with_field(name, "kind = \"paper\"");
-        let improved = with_field(name, "kind = \"anticipating\"");
-        let away = with_field(name, "kind = \"paper\"\npaper_direction = \"away\"");
+        let paper = with_field(name, &[("avoidance.kind", "paper")]);
+        let improved = with_field(name, &[("avoidance.kind", "anticipating")]);
+        let away = with_field(name, &[("avoidance.kind", "paper"), ("avoidance.paper_direction", "away")]);
         assert_eq!(improved.outcome, Outcome::Delivered, "{name}");
         let loss = |s: &Summary| s.forward_speed_loss.unwrap_or(1.0);
         assert!(loss(&improved) <= loss(&paper) + 0.005, "{name}: loss {} vs {}", loss(&improved), loss(&paper));
@@ -76,7 +78,7 @@ fn in_the_forest_at_1_m_per_s_only_the_anticipating_field_delivers() {
     assert_eq!(improved.outcome, Outcome::Delivered, "{:?}", improved.reason);
     assert!(improved.forward_speed_loss.unwrap().abs() < 0.01);
     assert!(improved.min_clearance_vehicle.unwrap() > 0.2);
-    let paper = fly(&load_edited("forest", |t| t.replace("kind = \"anticipating\"", "kind = \"paper\"")));
+    let paper = fly(&load_edited("forest", |t| replace(t, "kind = \"anticipating\"", "kind = \"paper\"")));
     assert_eq!(paper.outcome, Outcome::Collided);
 }
 
@@ -107,23 +109,23 @@ fn a_blind_lidar_sees_nothing_and_the_vehicle_hits_the_trunk() {
 #[test]
 fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     use nalgebra::{Vector2, Vector3};
-    use slung_avoidance::{Lidar, LidarParams, RepulsiveField};
-    use slung_cli::sim::{FieldAdapter, forest_of};
-    use slung_control::ForceField;
+    use slung::avoidance::{Lidar, LidarParams, RepulsiveField};
+    use slung::control::ForceField;
+    use slung::sim::FieldAdapter;
 
     let scenario = load("paper-exp2");
-    let forest = forest_of(&scenario).unwrap();
-    let field = RepulsiveField::new(scenario.field);
+    let forest = scenario.forest();
+    let field = || RepulsiveField::new(*scenario.field());
     let lidar = |noise| {
         let params = LidarParams { range_std: noise, beams: 2880, ..LidarParams::default() };
-        Some(std::cell::RefCell::new(Lidar::new(params, 1)))
+        Some(Lidar::new(params, 1))
     };
     // 1 m from the trunk's centre, inside ΔD = 1.1 m; the estimate is 0.3 m closer.
     let truth = Vector3::new(-1.0, 0.05, 1.5);
     let error = Vector3::new(0.3, -0.05, 0.0);
     let (velocity, heading) = (Vector3::new(0.3, 0.0, 0.0), Vector2::x());
-    let global = FieldAdapter { field: &field, forest: &forest, lidar: None };
-    let local = FieldAdapter { field: &field, forest: &forest, lidar: lidar(0.0) };
+    let global = FieldAdapter::new(field(), forest, None);
+    let local = FieldAdapter::new(field(), forest, lidar(0.0));
     let exact = global.force(&truth, &velocity, &heading, &truth);
     assert!(exact.norm() > 0.5, "the trunk pushes: {exact}");
     let with_lidar = local.force(&(truth + error), &velocity, &heading, &truth);

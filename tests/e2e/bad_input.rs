@@ -1,12 +1,10 @@
 //! Broken scenarios (`tests/bad/`): exit code 2, a message naming file, line, column and key,
 //! no panic, and nothing written.
 
-use std::path::Path;
-
 use crate::common::{files_in, scenario_path, slung, temp_dir};
 
 fn corpus() -> Vec<(String, String, Option<String>)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("bad");
+    let dir = crate::common::root().join("tests").join("bad");
     files_in(&dir)
         .into_iter()
         .map(|name| {
@@ -45,7 +43,7 @@ fn every_broken_scenario_is_rejected_with_file_line_column_and_key() {
 
 #[test]
 fn errors_point_at_the_offending_line() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("bad");
+    let dir = crate::common::root().join("tests").join("bad");
     for (file, line) in
         [("negative_cable_length.toml", 8), ("misspelled_load_key.toml", 7), ("overlapping_trunks.toml", 26)]
     {

@@ -86,16 +86,16 @@ fn per_run_logs_are_written_when_asked() {
 /// The studies behind `docs/reproduction.md` must keep loading as the schema grows.
 #[test]
 fn every_shipped_study_loads_with_its_base_scenario() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let dir = crate::common::root().join("studies");
     let mut studies = 0;
     for name in crate::common::files_in(&dir) {
         let path = dir.join(&name);
         let Some(stem) = name.strip_suffix(".toml") else { continue };
         if stem.ends_with("-base") {
-            slung_cli::scenario::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            slung::Scenario::from_path(&path).unwrap_or_else(|e| panic!("{e}"));
             continue;
         }
-        let batch = slung_cli::batch::Batch::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let batch = slung::sim::Batch::load(&path).unwrap_or_else(|e| panic!("{e}"));
         for index in 0..batch.len().min(4) {
             let (_, _, scenario) = batch.scenario(index);
             scenario.unwrap_or_else(|e| panic!("{name} run {index}: {e}"));

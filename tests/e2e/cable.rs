@@ -1,12 +1,12 @@
 //! The slack-capable cable and the ground through the whole stack: lift-off at take-off,
 //! set-down at delivery, the logged events, and no change at all while the cable stays taut.
 
-use slung_cli::log::{EVENT_TOPIC, EventKind, EventMessage};
-use slung_cli::scenario::{ReferenceSpec, Scenario};
-use slung_cli::summary::{Outcome, Summary};
-use slung_control::Reference;
+use slung::Scenario;
+use slung::control::Reference;
+use slung::sim::{EVENT_TOPIC, EventKind, EventMessage, ReferenceSpec};
+use slung::{Outcome, Summary};
 
-use crate::common::{fly, load, load_edited, messages_on, run_logged, trajectory};
+use crate::common::{fly, load, load_edited, messages_on, replace, run_logged, trajectory};
 
 const GROUND: &str = "ground-take-off-set-down";
 
@@ -28,10 +28,10 @@ fn the_load_lifts_off_when_the_cable_straightens_and_is_set_down_at_the_target()
     // The load rests r_l high, 0.31 m beside the vehicle: the cable straightens when the
     // vehicle is √(l² − 0.31²) above it. The vehicle tracks the reference's climb closely, so
     // lift-off comes when the reference passes that height.
-    let ReferenceSpec::Mission(mission) = &scenario.reference else { panic!("a mission") };
-    let l = scenario.params.load.cable_length;
-    let offset = scenario.bodies.vehicle_radius + scenario.bodies.load_radius;
-    let taut_height = scenario.bodies.load_radius + (l * l - offset * offset).sqrt();
+    let ReferenceSpec::Mission(mission) = scenario.reference() else { panic!("a mission") };
+    let l = scenario.params().load.cable_length;
+    let offset = scenario.bodies().vehicle_radius + scenario.bodies().load_radius;
+    let taut_height = scenario.bodies().load_radius + (l * l - offset * offset).sqrt();
     let reference_crossing =
         (0..100_000).map(|k| k as f64 * 1e-4).find(|t| mission.sample(*t).position.z >= taut_height).unwrap();
     let lift_off = cable.lift_off_s.expect("lift-off");
@@ -57,7 +57,7 @@ fn the_load_lifts_off_when_the_cable_straightens_and_is_set_down_at_the_target()
 #[test]
 fn an_elastic_cable_lifts_the_load_without_a_jerk() {
     let scenario = load_edited(GROUND, |t| {
-        t.replace("model = \"hybrid\"", "model = \"elastic\"\nstiffness = 2000.0\ndamping = 0.5")
+        replace(t, "model = \"hybrid\"", "model = \"elastic\"\nstiffness = 2000.0\ndamping = 0.5")
     });
     let hybrid = fly(&load(GROUND)).cable.unwrap();
     let summary = fly(&scenario);
@@ -68,7 +68,7 @@ fn an_elastic_cable_lifts_the_load_without_a_jerk() {
     let delay = cable.lift_off_s.unwrap() - hybrid.lift_off_s.unwrap();
     assert!((0.0..0.1).contains(&delay), "elastic lift-off {delay} s after the hybrid one");
     // The spring takes the impact the jerk gave as an impulse: a peak tension above the weight.
-    assert!(cable.peak_tension > scenario.params.load.mass * scenario.params.gravity);
+    assert!(cable.peak_tension > scenario.params().load.mass * scenario.params().gravity);
 }
 
 #[test]
@@ -89,7 +89,7 @@ fn a_vehicle_that_falls_onto_a_modelled_ground_has_crashed_not_landed() {
     let scenario = load_edited("paper-exp3", |t| {
         format!(
             "{}\n[cable]\nmodel = \"hybrid\"\n\n[ground]\n",
-            t.replace("[load]", "[vehicle]\nmotor_time_constant_s = 0.08\n\n[load]")
+            replace(t, "[load]", "[vehicle]\nmotor_time_constant_s = 0.08\n\n[load]")
         )
     });
     let summary = fly(&scenario);
@@ -105,10 +105,10 @@ fn hovering_low_over_a_ground_the_load_rests_below_and_lifts_off_on_the_climb() 
     // point 1.5 m up makes the vehicle climb: the cable jerks taut and lifts the load.
     let text = "name = \"low-hover\"\nduration_s = 8.0\n[cable]\nmodel = \"hybrid\"\n[ground]\n\
                 [initial]\nposition = [0.0, 0.0, 0.5]\n[hover]\nposition = [0.0, 0.0, 1.5]\n";
-    let scenario = Scenario::parse(text, "low-hover.toml").unwrap_or_else(|e| panic!("{e}"));
-    assert!(scenario.initial.cable_slack());
-    let load = scenario.initial.load_position(scenario.params.load.cable_length);
-    assert!((load - nalgebra::Vector3::new(0.0, 0.0, scenario.bodies.load_radius)).norm() < 1e-12);
+    let scenario = Scenario::from_toml_named(text, "low-hover.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert!(scenario.initial().cable_slack());
+    let load = scenario.initial().load_position(scenario.params().load.cable_length);
+    assert!((load - nalgebra::Vector3::new(0.0, 0.0, scenario.bodies().load_radius)).norm() < 1e-12);
     let summary = fly(&scenario);
     assert_eq!(summary.outcome, Outcome::Completed, "{:?}", summary.reason);
     let cable = summary.cable.unwrap();

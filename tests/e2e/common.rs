@@ -3,30 +3,43 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use slung_cli::scenario::Scenario;
-use slung_cli::sim::{RunOptions, forest_of, run};
-use slung_cli::summary::Summary;
+use slung::sim::{STATE_TOPIC, StateMessage};
+use slung::{Scenario, Summary};
+
+/// The workspace root (the tests are built as slung-cli's, two levels below it).
+pub fn root() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    root.canonicalize().unwrap_or(root)
+}
 
 /// Path of a shipped scenario.
 pub fn scenario_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(format!("{name}.toml"))
+    root().join("scenarios").join(format!("{name}.toml"))
 }
 
 /// Loads a shipped scenario.
 pub fn load(name: &str) -> Scenario {
-    Scenario::load(&scenario_path(name)).unwrap_or_else(|e| panic!("{e}"))
+    Scenario::from_path(scenario_path(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Replaces `from` by `to` in `text`, failing the test when `from` is not there: an edit that
+/// silently does nothing would test the unedited scenario.
+pub fn replace(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "the scenario text has no `{from}` to replace");
+    text.replace(from, to)
 }
 
 /// Loads a shipped scenario with its text changed by `edit` first.
 pub fn load_edited(name: &str, edit: impl Fn(&str) -> String) -> Scenario {
     let text = std::fs::read_to_string(scenario_path(name)).unwrap();
-    Scenario::parse(&edit(&text), name).unwrap_or_else(|e| panic!("{e}"))
+    let edited = edit(&text);
+    assert_ne!(edited, text, "the edit of {name} changed nothing");
+    Scenario::from_toml_named(&edited, name).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Runs a scenario in-process with its own seed.
 pub fn fly(scenario: &Scenario) -> Summary {
-    let forest = forest_of(scenario).unwrap();
-    run(scenario, &forest, scenario.seed, RunOptions::default()).unwrap()
+    scenario.simulation().run().unwrap()
 }
 
 /// The `slung` binary with `args`, run in `dir`.
@@ -49,14 +62,9 @@ pub fn files_in(dir: &Path) -> Vec<String> {
 
 /// Runs `scenario` in-process with a log; returns the summary and the log's bytes.
 pub fn run_logged(scenario: &Scenario) -> (Summary, Vec<u8>) {
-    use slung_cli::log::McapLog;
     let dir = temp_dir();
     let path = dir.path().join("run.mcap");
-    let forest = forest_of(scenario).unwrap();
-    let mut log = McapLog::create(&path, scenario, &forest).unwrap();
-    let summary =
-        run(scenario, &forest, scenario.seed, RunOptions { log: Some(&mut log), ..RunOptions::default() }).unwrap();
-    log.finish(&summary.to_metadata()).unwrap();
+    let summary = scenario.simulation().log(&path).run().unwrap();
     (summary, std::fs::read(&path).unwrap())
 }
 
@@ -73,7 +81,7 @@ pub fn messages_on<T: serde::de::DeserializeOwned>(bytes: &[u8], topic: &str) ->
 /// The vehicle's (t, x, y) at every logged state sample of an in-process run of `scenario`.
 pub fn trajectory(scenario: &Scenario) -> Vec<(f64, f64, f64)> {
     let (_, bytes) = run_logged(scenario);
-    let states: Vec<slung_cli::log::StateMessage> = messages_on(&bytes, slung_cli::log::STATE_TOPIC);
+    let states: Vec<StateMessage> = messages_on(&bytes, STATE_TOPIC);
     states.iter().map(|s| (s.t, s.x, s.y)).collect()
 }
 

@@ -1,6 +1,6 @@
 //! Same scenario and seed, same output.
 
-use crate::common::{fly, load, load_edited, run_logged, scenario_path, slung, temp_dir};
+use crate::common::{fly, load, load_edited, replace, run_logged, scenario_path, slung, temp_dir};
 
 #[test]
 fn same_scenario_and_seed_give_byte_identical_logs_and_summaries() {
@@ -21,19 +21,17 @@ fn same_scenario_and_seed_give_byte_identical_logs_and_summaries() {
 #[test]
 fn the_seed_drives_sensor_noise_and_nothing_else() {
     let noisy = |seed: u64| {
-        let mut s = load_edited("paper-exp2", |t| {
-            t.replace("[controller]", "[sensor]\nposition_std = 0.003\nvelocity_std = 0.01\n\n[controller]")
+        let s = load_edited("paper-exp2", |t| {
+            replace(t, "[controller]", "[sensor]\nposition_std = 0.003\nvelocity_std = 0.01\n\n[controller]")
         });
-        s.seed = seed;
-        fly(&s)
+        s.simulation().seed(seed).run().unwrap()
     };
     assert_eq!(noisy(1), noisy(1));
     assert_ne!(noisy(1), noisy(2));
     // An ideal sensor ignores the seed.
-    let mut a = load("paper-exp2");
+    let a = load("paper-exp2");
     let b = fly(&a);
-    a.seed = 99;
-    let mut c = fly(&a);
+    let mut c = a.simulation().seed(99).run().unwrap();
     c.seed = b.seed;
     assert_eq!(b, c);
 }
@@ -65,7 +63,7 @@ fn golden_hash(name: &str) -> u64 {
     let mut hash = 0xcbf2_9ce4_8422_2325;
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
-        if message.channel.topic == slung_cli::log::STATE_TOPIC {
+        if message.channel.topic == slung::sim::STATE_TOPIC {
             fnv1a(&mut hash, &message.data);
         }
     }

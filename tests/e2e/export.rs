@@ -11,9 +11,9 @@ fn csv_values_equal_the_logged_values() {
     assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
     let csv = std::fs::read_to_string(dir.path().join("run.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next().unwrap(), slung_cli::log::STATE_COLUMNS.join(","));
+    assert_eq!(lines.next().unwrap(), slung::sim::STATE_COLUMNS.join(","));
     let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
-    let states: Vec<slung_cli::log::StateMessage> = messages_on(&bytes, slung_cli::log::STATE_TOPIC);
+    let states: Vec<slung::sim::StateMessage> = messages_on(&bytes, slung::sim::STATE_TOPIC);
     for (rows, logged) in states.iter().enumerate() {
         let row: Vec<f64> =
             lines.next().expect("one row per state message").split(',').map(|v| v.parse().unwrap()).collect();

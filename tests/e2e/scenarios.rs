@@ -2,13 +2,13 @@
 
 use std::collections::BTreeSet;
 
-use slung_cli::summary::Outcome;
+use slung::Outcome;
 
-use crate::common::{files_in, fly, load, load_edited, scenario_path, slung, temp_dir, trajectory, y_at_x};
+use crate::common::{files_in, fly, load, load_edited, replace, scenario_path, slung, temp_dir, trajectory, y_at_x};
 
 #[test]
 fn every_shipped_scenario_meets_its_success_criteria() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let dir = crate::common::root().join("scenarios");
     let names: Vec<String> =
         files_in(&dir).into_iter().filter_map(|f| f.strip_suffix(".toml").map(String::from)).collect();
     assert!(names.len() >= 6, "shipped scenarios: {names:?}");
@@ -56,11 +56,10 @@ fn paper_exp3_deviates_left_of_the_first_obstacle_again_near_the_side_pair_then_
 #[test]
 fn cable_length_does_not_change_the_outcome_of_experiments_2_and_3() {
     for name in ["paper-exp2", "paper-exp3"] {
-        for length in ["0.873", "0.505"] {
-            let s = fly(&load_edited(name, |t| {
-                t.replace("cable_length = 0.873", &format!("cable_length = {length}"))
-                    .replace("cable_length = 0.505", &format!("cable_length = {length}"))
-            }));
+        for length in [0.873, 0.505] {
+            let scenario = load(name).with_overrides([("load.cable_length", toml::Value::Float(length))]).unwrap();
+            assert_eq!(scenario.params().load.cable_length, length);
+            let s = fly(&scenario);
             assert_eq!(s.outcome, Outcome::Delivered, "{name} with l = {length}: {:?}", s.reason);
         }
     }
@@ -107,7 +106,7 @@ fn logs_open_with_the_mcap_reader_and_hold_the_documented_topics() {
     assert_eq!(topics, BTreeSet::from(["/slung/state".to_string(), "/slung/scene".to_string(), "/tf".to_string()]));
     let scenario = load("paper-exp3");
     // 100 Hz: every 10th physics step of 1 ms, the first included.
-    assert_eq!(states, scenario.timing.steps() as usize / 10 + 1);
+    assert_eq!(states, scenario.timing().steps() as usize / 10 + 1);
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let names: Vec<String> =
         summary.metadata_indexes.iter().map(|i| mcap::read::metadata(&bytes, i).unwrap().name).collect();
@@ -168,7 +167,7 @@ fn an_open_loop_schedule_replays_thrust_and_torques() {
         .filter(|m| m.channel.topic == "/slung/state")
         .last()
         .unwrap();
-    let state: slung_cli::log::StateMessage = serde_json::from_slice(&last.data).unwrap();
+    let state: slung::sim::StateMessage = serde_json::from_slice(&last.data).unwrap();
     assert!((state.t - 3.0).abs() < 1e-9);
     let expected = 0.5 * 0.001 / 25.55e-3 * 4.0;
     // The command changes at a 30 Hz tick: t = 1.0 s falls on tick 30 exactly.
@@ -183,14 +182,14 @@ fn the_canopy_shelters_the_vehicle_from_the_wind() {
     // hold (no integral action) and it is blown off the line.
     let sheltered = fly(&load("forest-wind"));
     assert_eq!(sheltered.outcome, Outcome::Delivered, "{:?}", sheltered.reason);
-    let open = fly(&load_edited("forest-wind", |t| t.replace("canopy_height = 15.0", "canopy_height = 0.0")));
+    let open = fly(&load_edited("forest-wind", |t| replace(t, "canopy_height = 15.0", "canopy_height = 0.0")));
     assert_ne!(open.outcome, Outcome::Delivered);
     assert!(open.max_deviation_left.unwrap() > 5.0, "blown {} m aside", open.max_deviation_left.unwrap());
 }
 
 #[test]
 fn a_mission_that_lands_is_delivered_where_it_lands() {
-    let s = fly(&load_edited("paper-exp1", |t| t.replace("hold_s = 4.0", "hold_s = 4.0\nland = true")));
+    let s = fly(&load_edited("paper-exp1", |t| replace(t, "hold_s = 4.0", "hold_s = 4.0\nland = true")));
     assert_eq!(s.outcome, Outcome::Delivered, "{:?}", s.reason);
     // It ends at the start height below the target, not at the cruise height.
     assert!(s.final_distance_to_target.unwrap() < 0.02, "{:?}", s.final_distance_to_target);

@@ -5,18 +5,18 @@ use std::path::Path;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
-use slung_cli::scenario::Scenario;
+use slung::Scenario;
 
 use crate::common::{files_in, messages_on, scenario_path, slung, temp_dir};
 
 /// Every bad-input message, snapshotted so that they stay good (paths made relative).
 #[test]
 fn bad_input_messages_stay_good() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::root();
     let dir = root.join("tests").join("bad");
     let mut report = String::new();
     for name in files_in(&dir) {
-        let out = slung(root, &["check", &format!("tests/bad/{name}")]);
+        let out = slung(&root, &["check", &format!("tests/bad/{name}")]);
         report.push_str(String::from_utf8_lossy(&out.stderr).trim());
         report.push('\n');
     }
@@ -53,8 +53,8 @@ fn fuzzed_scenarios_never_panic_and_errors_are_located() {
                 }
             }
             let text = lines.join("\n");
-            if let Err(e) = Scenario::parse(&text, "fuzz.toml") {
-                prop_assert!(e.line >= 1 && e.column >= 1, "unlocated error: {e}");
+            if let Err(e) = Scenario::from_toml_named(&text, "fuzz.toml") {
+                prop_assert!(e.location.is_some_and(|l| l.line >= 1 && l.column >= 1), "unlocated error: {e}");
             }
             Ok(())
         })
@@ -69,7 +69,7 @@ fn diverging(dir: &Path, name: &str, body: &str) -> (Option<i32>, String) {
 
 fn logged_states_are_finite_and_outcome_is(dir: &Path, log: &str, outcome: &str) {
     let bytes = std::fs::read(dir.join(log)).unwrap();
-    let states: Vec<slung_cli::log::StateMessage> = messages_on(&bytes, slung_cli::log::STATE_TOPIC);
+    let states: Vec<slung::sim::StateMessage> = messages_on(&bytes, slung::sim::STATE_TOPIC);
     assert!(states.iter().all(|s| s.values().iter().all(|v| v.is_finite())));
     let inspect = slung(dir, &["inspect", log]);
     let text = String::from_utf8_lossy(&inspect.stdout);

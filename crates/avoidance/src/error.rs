@@ -27,3 +27,14 @@ pub enum AvoidanceError {
         reason: &'static str,
     },
 }
+
+impl AvoidanceError {
+    /// The parameter at fault (`avoidance.influence_distance`, `lidar.range`) or, for an
+    /// obstacle, its field (`radius`), as data.
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            Self::InvalidObstacle { field, .. } => Some(field),
+            Self::InvalidParameter { name, .. } => Some(name),
+        }
+    }
+}

@@ -8,51 +8,31 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
+use slung_sim::{EVENT_TOPIC, EventMessage, Outcome, STATE_COLUMNS, STATE_TOPIC, Scenario, StateMessage};
 
-use crate::log::{McapLog, STATE_COLUMNS, STATE_TOPIC, StateMessage};
-use crate::scenario::{Scenario, ScenarioError};
-use crate::sim::{RunOptions, forest_of, run};
-use crate::summary::Outcome;
+use crate::error::{BadInput, BatchPartial, RunFailed, from_sim};
+use crate::observers::{Interrupt, Progress};
 
 /// The scenario `slung run` flies when given none: the paper's four-obstacle experiment.
 pub const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/paper-exp3.toml");
 
-/// Bad input: the scenario, an argument or an output path. Exit code 2.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
-
-impl From<ScenarioError> for BadInput {
-    fn from(e: ScenarioError) -> Self {
-        Self(e.to_string())
-    }
-}
-
-/// A run that finished with an outcome other than success; carries its exit code.
-#[derive(Debug, thiserror::Error)]
-#[error("run ended: {}", outcome.as_str())]
-pub struct RunFailed {
-    /// How it ended.
-    pub outcome: Outcome,
-}
-
 fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     match path {
-        Some(p) => Ok(Scenario::load(p).map_err(BadInput::from)?),
-        None => Ok(Scenario::parse(DEFAULT_SCENARIO, "<embedded paper-exp3.toml>").map_err(BadInput::from)?),
+        Some(p) => Ok(Scenario::from_path(p).map_err(BadInput::from)?),
+        None => Ok(Scenario::from_toml_named(DEFAULT_SCENARIO, "<embedded paper-exp3.toml>").map_err(BadInput::from)?),
     }
 }
 
 /// Writes `text` to `path` through a temporary file, so a crash never leaves half a file.
 fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let temp = crate::log::temporary_path(path);
+    let temp = slung_sim::temporary_path(path);
     std::fs::write(&temp, text).map_err(|e| BadInput(format!("cannot write {}: {e}", path.display())))?;
     std::fs::rename(&temp, path).with_context(|| format!("cannot move {} into place", path.display()))
 }
 
 /// Checks that a file can be created at `path`, without leaving anything there.
 fn check_writable(path: &Path) -> Result<()> {
-    let temp = crate::log::temporary_path(path);
+    let temp = slung_sim::temporary_path(path);
     std::fs::File::create(&temp).map_err(|e| BadInput(format!("cannot write {}: {e}", path.display())))?;
     let _ = std::fs::remove_file(&temp);
     Ok(())
@@ -81,15 +61,10 @@ impl RunArgs {
     /// Runs; the outcome decides the exit code.
     pub fn run(&self) -> Result<()> {
         let scenario = load_scenario(self.scenario.as_deref())?;
-        let forest = forest_of(&scenario)?;
-        let seed = self.seed.unwrap_or(scenario.seed);
+        let seed = self.seed.unwrap_or(scenario.seed());
         if let Some(path) = &self.summary {
             check_writable(path)?;
         }
-        let mut log = match &self.output {
-            Some(path) => Some(McapLog::create(path, &scenario, &forest).map_err(|e| BadInput(format!("{e:#}")))?),
-            None => None,
-        };
         let interrupt = Arc::new(AtomicBool::new(false));
         {
             let flag = interrupt.clone();
@@ -100,12 +75,15 @@ impl RunArgs {
                 }
             });
         }
-        let progress = !self.quiet && std::io::stderr().is_terminal() && scenario.timing.steps() > 200_000;
-        let summary =
-            run(&scenario, &forest, seed, RunOptions { log: log.as_mut(), progress, interrupt: Some(&interrupt) })?;
-        if let Some(log) = log {
-            log.finish(&summary.to_metadata())?;
+        let mut stop = Interrupt(&interrupt);
+        let mut progress = (!self.quiet && std::io::stderr().is_terminal() && scenario.timing().steps() > 200_000)
+            .then(|| Progress::new(scenario.timing().steps()));
+        let mut simulation = scenario.simulation().seed(seed).observer(&mut stop).observer(&mut progress);
+        if let Some(path) = &self.output {
+            simulation = simulation.log(path);
         }
+        let summary = simulation.run().map_err(from_sim)?;
+        drop(progress);
         if let Some(path) = &self.summary {
             write_atomically(path, &(serde_json::to_string_pretty(&summary)? + "\n"))?;
         }
@@ -133,13 +111,14 @@ impl CheckArgs {
     /// Validates and describes.
     pub fn run(&self) -> Result<()> {
         let s = load_scenario(Some(&self.scenario))?;
+        let timing = s.timing();
         println!(
             "{}: ok — {} obstacles, {:.1} s at dt = {} s, controller every {:.4} s",
-            s.name,
-            s.obstacles.len(),
-            s.timing.duration,
-            s.timing.physics_dt,
-            s.timing.control_period
+            s.name(),
+            s.obstacles().len(),
+            timing.duration,
+            timing.physics_dt,
+            timing.control_period
         );
         Ok(())
     }
@@ -173,11 +152,9 @@ impl ExportArgs {
             let mut rows = 0usize;
             for message in mcap::MessageStream::new(&bytes)? {
                 let message = message?;
-                if message.channel.topic == crate::log::EVENT_TOPIC {
-                    let e: crate::log::EventMessage = serde_json::from_slice(&message.data)?;
-                    let kind = serde_json::to_value(e.event)?;
-                    let kind = kind.as_str().unwrap_or_default();
-                    text.push_str(&format!("{},{kind},{},{}\n", e.t, e.impulse, e.closing_speed));
+                if message.channel.topic == EVENT_TOPIC {
+                    let e: EventMessage = serde_json::from_slice(&message.data)?;
+                    text.push_str(&format!("{},{},{},{}\n", e.t, e.event.as_str(), e.impulse, e.closing_speed));
                     rows += 1;
                 }
             }
@@ -356,16 +333,6 @@ impl ForestArgs {
     }
 }
 
-/// A batch in which some runs could not run or diverged. Exit code 5.
-#[derive(Debug, thiserror::Error)]
-#[error("{failed} of {total} runs failed")]
-pub struct BatchPartial {
-    /// Failed runs.
-    pub failed: usize,
-    /// All runs.
-    pub total: usize,
-}
-
 fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     let (k, n) = text.split_once('/').ok_or("expected K/N, e.g. 3/8")?;
     let (k, n): (usize, usize) =
@@ -407,7 +374,7 @@ fn print_failures(failures: &[crate::batch::Failure]) {
 impl BatchArgs {
     /// Runs the batch.
     pub fn run(&self) -> Result<()> {
-        let batch = crate::batch::Batch::load(&self.spec).map_err(BadInput::from)?;
+        let batch = slung_sim::Batch::load(&self.spec).map_err(BadInput::from)?;
         let range = crate::batch::shard_range(batch.len(), self.shard.unwrap_or((1, 1)));
         let writer = crate::batch::ResultsWriter::create(&self.output).map_err(|e| BadInput(format!("{e:#}")))?;
         let log_dir = batch.spec.logs.then(|| self.output.join("logs"));
@@ -424,11 +391,12 @@ impl BatchArgs {
             bar
         });
         let mut writer = writer;
-        pool.install(|| {
-            crate::batch::run_range(&batch, range.clone(), log_dir.as_deref(), progress.as_ref(), |row| {
-                writer.write(row)
-            })
-        })?;
+        let done = || {
+            if let Some(bar) = &progress {
+                bar.inc(1);
+            }
+        };
+        pool.install(|| batch.run_range(range.clone(), log_dir.as_deref(), &done, |row| writer.write(&row)))?;
         if let Some(bar) = &progress {
             bar.finish_and_clear();
         }
@@ -469,7 +437,7 @@ impl MergeArgs {
             if line.is_empty() {
                 return Ok(usize::MAX);
             }
-            let row: crate::batch::Row =
+            let row: slung_sim::Row =
                 serde_json::from_str(&line).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
             Ok(row.run)
         };
@@ -481,7 +449,7 @@ impl MergeArgs {
         for (_, dir) in shards {
             let path = dir.join("runs.jsonl");
             for line in std::io::BufReader::new(std::fs::File::open(&path)?).lines() {
-                let row: crate::batch::Row =
+                let row: slung_sim::Row =
                     serde_json::from_str(&line?).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
                 if row.run != next {
                     bail!(BadInput(format!(

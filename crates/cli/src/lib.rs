@@ -1,25 +1,26 @@
 //! # slung-cli
 //!
-//! The `slung` command line: TOML scenarios in, MCAP logs, CSV and mission summaries out.
-//! The binary itself is the root package's `src/main.rs`, which calls [`main`].
+//! The `slung` command line: TOML scenarios in, MCAP logs, CSV, figures and mission summaries
+//! out. The binary (`src/main.rs`) calls [`main`]. Everything a run is made of lives in the
+//! library crate `slung-sim`; this crate adds what only a command line needs: argument parsing,
+//! exit codes, batch result files, shards and merge, progress bars, Ctrl-C and plots.
 //!
 //! Exit codes: 0 delivered (or completed, without a target); 2 bad input (scenario, arguments,
 //! output paths); 3 mission failed (collided or timed out); 4 diverged; 5 a batch in which
 //! some runs failed or diverged; 130 interrupted; 1 anything else.
 //!
 //! ```
-//! let scenario = slung_cli::scenario::Scenario::parse(slung_cli::commands::DEFAULT_SCENARIO, "exp3").unwrap();
-//! assert_eq!(scenario.name, "paper-exp3");
+//! use clap::Parser;
+//! let cli = slung_cli::Cli::try_parse_from(["slung", "run", "scenarios/paper-exp3.toml", "--seed", "7"]).unwrap();
+//! let slung_cli::Command::Run(args) = cli.command else { panic!("a run") };
+//! assert_eq!(args.seed, Some(7));
 //! ```
 
 pub mod batch;
 pub mod commands;
-pub mod location;
-pub mod log;
+pub mod error;
+pub mod observers;
 pub mod plot;
-pub mod scenario;
-pub mod sim;
-pub mod summary;
 
 use std::process::ExitCode;
 
@@ -75,15 +76,13 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            if let Some(failed) = error.downcast_ref::<commands::RunFailed>() {
-                return ExitCode::from(failed.outcome.exit_code());
+            let code = error::exit_code(&error);
+            // A failed run's summary already said how it ended; a partial batch listed its
+            // failures.
+            if error.downcast_ref::<error::RunFailed>().is_none() {
+                if code == 5 { eprintln!("error: {error}") } else { eprintln!("error: {error:#}") }
             }
-            if error.downcast_ref::<commands::BatchPartial>().is_some() {
-                eprintln!("error: {error}");
-                return ExitCode::from(5);
-            }
-            eprintln!("error: {error:#}");
-            if error.downcast_ref::<commands::BadInput>().is_some() { ExitCode::from(2) } else { ExitCode::from(1) }
+            ExitCode::from(code)
         }
     }
 }

@@ -10,9 +10,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use slung_avoidance::{ClearanceMonitor, Forest, Obstacle};
 
-use crate::log::{STATE_TOPIC, StateMessage};
-use crate::scenario::{ReferenceSpec, Scenario};
-use crate::sim::forest_of;
+use slung_sim::{MONITOR_RANGE, STATE_TOPIC, Scenario, StateMessage};
+
+use crate::error::BadInput;
 
 const FONT: &str = "sans-serif";
 const SIZE: (u32, u32) = (960, 600);
@@ -56,7 +56,7 @@ impl LoggedRun {
     pub fn read(path: &Path) -> Result<Self> {
         let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
         let summary = mcap::Summary::read(&bytes)
-            .map_err(|e| crate::commands::BadInput(format!("{}: not a readable MCAP file: {e}", path.display())))?
+            .map_err(|e| BadInput(format!("{}: not a readable MCAP file: {e}", path.display())))?
             .context("the log has no summary section")?;
         let mut toml = None;
         for index in &summary.metadata_indexes {
@@ -66,8 +66,8 @@ impl LoggedRun {
             }
         }
         let toml = toml.context("the log does not embed its scenario")?;
-        let scenario =
-            Scenario::parse(&toml, &format!("{} (embedded scenario)", path.display())).map_err(|e| anyhow!("{e}"))?;
+        let scenario = Scenario::from_toml_named(&toml, &format!("{} (embedded scenario)", path.display()))
+            .map_err(|e| anyhow!("{e}"))?;
         let mut states = Vec::new();
         for message in mcap::MessageStream::new(&bytes)? {
             let message = message?;
@@ -80,10 +80,7 @@ impl LoggedRun {
     }
 
     fn line(&self) -> Option<(nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)> {
-        match &self.scenario.reference {
-            ReferenceSpec::Mission(m) => Some((m.params().start, m.params().target)),
-            ReferenceSpec::Hover(_) => None,
-        }
+        self.scenario.mission().map(|m| (m.params().start, m.params().target))
     }
 }
 
@@ -252,7 +249,7 @@ fn series(run: &LoggedRun, label: &str, color: RGBColor, dashed: bool, f: impl F
 
 /// Clearances (vehicle, load, cable) at every state sample, m; ∞ → not drawn.
 fn clearances(run: &LoggedRun, forest: &Forest) -> [Vec<(f64, f64)>; 3] {
-    let mut monitor = ClearanceMonitor::new(run.scenario.bodies, 5.0);
+    let mut monitor = ClearanceMonitor::new(*run.scenario.bodies(), MONITOR_RANGE);
     let mut out: [Vec<(f64, f64)>; 3] = Default::default();
     for s in &run.states {
         let (c, _) =
@@ -269,8 +266,8 @@ fn clearances(run: &LoggedRun, forest: &Forest) -> [Vec<(f64, f64)>; 3] {
 /// Writes the single-run figures into `dir`; returns the files written.
 pub fn plot_run(run: &LoggedRun, dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let forest = forest_of(&run.scenario)?;
-    let name = &run.scenario.name;
+    let forest = run.scenario.forest();
+    let name = run.scenario.name();
     let mut files = Vec::new();
     let vehicle: Vec<(f64, f64)> = run.states.iter().map(|s| (s.x, s.y)).collect();
     let load: Vec<(f64, f64)> = run.states.iter().map(|s| (s.load_x, s.load_y)).collect();
@@ -309,7 +306,7 @@ pub fn plot_run(run: &LoggedRun, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         )
     }));
-    let clear = clearances(run, &forest);
+    let clear = clearances(run, forest);
     let direction = run.line().map(|(a, b)| (b - a).normalize());
     files.extend(both!(dir, "speed_clearance_forces", (960, 900), |root| {
         let panels = root.split_evenly((3, 1));
@@ -363,7 +360,7 @@ pub fn plot_run(run: &LoggedRun, dir: &Path) -> Result<Vec<PathBuf>> {
             ],
         )
     }));
-    let params = &run.scenario.params;
+    let params = run.scenario.params();
     if params.load.cable.can_go_slack() || params.ground.is_some() {
         files.extend(both!(dir, "cable", (960, 900), |root| cable_panels(&root, run)));
     }
@@ -373,8 +370,8 @@ pub fn plot_run(run: &LoggedRun, dir: &Path) -> Result<Vec<PathBuf>> {
 /// Heights, vehicle-to-load distance against the cable length, and tension: where the cable
 /// goes slack, jerks taut, and where the load lifts off and is set down.
 fn cable_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &LoggedRun) -> Result<()> {
-    let name = &run.scenario.name;
-    let l = run.scenario.params.load.cable_length;
+    let name = run.scenario.name();
+    let l = run.scenario.params().load.cable_length;
     let panels = root.split_evenly((3, 1));
     time_panel(
         &panels[0],
@@ -402,7 +399,7 @@ fn cable_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &LoggedR
 pub fn plot_comparison(runs: &[LoggedRun], dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let first = runs.first().context("nothing to compare")?;
-    let forest = forest_of(&first.scenario)?;
+    let forest = first.scenario.forest();
     let color = |i: usize| PALETTE[i % PALETTE.len()];
     let paths: Vec<PathSeries> = runs
         .iter()

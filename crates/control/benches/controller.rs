@@ -15,11 +15,11 @@ fn bench(c: &mut Criterion) {
         ..Default::default()
     };
     let force = Vector2::new(0.0, 0.8);
-    let mut pfl = PflController::new(params.clone(), PflGains::default());
+    let mut pfl = PflController::try_new(params.clone(), PflGains::default()).unwrap();
     c.bench_function("pfl_command", |b| {
         b.iter(|| pfl.command(0.0, black_box(&state), black_box(&reference), black_box(&force)))
     });
-    let mut geometric = GeometricController::new(params, GeometricGains::default());
+    let mut geometric = GeometricController::try_new(params, GeometricGains::default()).unwrap();
     c.bench_function("geometric_command", |b| {
         b.iter(|| geometric.command(0.0, black_box(&state), black_box(&reference), black_box(&force)))
     });

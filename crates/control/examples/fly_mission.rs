@@ -5,9 +5,10 @@ use std::ops::ControlFlow;
 
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
-    ClosedLoop, Mission, MissionParams, Observer, PflController, PflGains, RunEnd, Sensor, StepRecord, Timing,
+    ClosedLoop, Flight, Mission, MissionParams, MissionStart, Observer, PflController, PflGains, RunEnd, StepRecord,
+    Timing,
 };
-use slung_dynamics::{CABLE_LENGTH_L1, Integrator, SlungLoadModel, State, SystemParams};
+use slung_dynamics::{CABLE_LENGTH_L1, SlungLoadModel, State, SystemParams};
 
 /// Prints the state once a second and keeps the largest load swing.
 struct Printer {
@@ -42,13 +43,14 @@ fn main() {
         ..MissionParams::default()
     };
     let start_height = params.load.cable_length + 0.3;
-    let mission = Mission::try_new(mission_params, start_height, 0.0).expect("valid mission");
-    let mut controller = PflController::new(params.clone(), PflGains::default());
+    let mission =
+        Mission::try_new(mission_params, MissionStart { height: start_height, yaw: 0.0 }).expect("valid mission");
+    let mut controller = PflController::try_new(params.clone(), PflGains::default()).expect("valid gains");
     let timing = Timing { duration: mission.end_time(), ..Timing::default() };
-    let sim = ClosedLoop::new(SlungLoadModel::new(params), Integrator::Rk4, timing);
+    let sim = ClosedLoop::new(SlungLoadModel::new(params), timing).expect("valid timing");
     let mut printer = Printer { peak_swing: 0.0 };
     let start = State::hover(Vector3::new(0.0, 0.0, start_height));
-    match sim.run(&mut controller, &mission, None, &mut Sensor::ideal(), start, &mut printer) {
+    match sim.run(Flight::new(&mut controller, &mission, start).observer(&mut printer)) {
         Ok(RunEnd::Completed { state }) => println!(
             "arrived {:.4} m from the target, peak swing {:.2}°",
             (state.position - Vector3::new(4.0, 3.0, 1.5)).norm(),

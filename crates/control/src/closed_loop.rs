@@ -9,7 +9,7 @@ use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{
     Actuation, AirVelocity, CableJerk, Dynamics, Integrator, MotorLag, RotorAllocation, RotorForces, SlungLoadModel,
-    State, StateDerivative, Wind, WindParams,
+    State, StateDerivative, VehicleParams, Wind, WindParams,
 };
 
 use crate::{ControlError, ControlOutput, Controller, Reference, ReferenceSample, Sensor};
@@ -62,16 +62,22 @@ impl Timing {
             }
         }
         if self.physics_dt > self.control_period {
-            return Err(ControlError::Timing(format!(
-                "physics_dt = {} s is larger than control_period = {} s",
-                self.physics_dt, self.control_period
-            )));
+            return Err(ControlError::Timing {
+                name: "timing.physics_dt",
+                reason: format!(
+                    "physics_dt = {} s is larger than control_period = {} s",
+                    self.physics_dt, self.control_period
+                ),
+            });
         }
         if self.duration / self.physics_dt > 1e10 {
-            return Err(ControlError::Timing(format!(
-                "duration / physics_dt = {:.3e} steps is absurd (limit 1e10)",
-                self.duration / self.physics_dt
-            )));
+            return Err(ControlError::Timing {
+                name: "timing.duration",
+                reason: format!(
+                    "duration / physics_dt = {:.3e} steps is absurd (limit 1e10)",
+                    self.duration / self.physics_dt
+                ),
+            });
         }
         Ok(())
     }
@@ -125,6 +131,26 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn observe(&mut self, record: &StepRecord<'_>) -> ControlFlow<String> {
         self.0.observe(record)?;
         self.1.observe(record)
+    }
+}
+
+impl<T: Observer + ?Sized> Observer for &mut T {
+    fn observe(&mut self, record: &StepRecord<'_>) -> ControlFlow<String> {
+        (**self).observe(record)
+    }
+}
+
+/// An absent observer watches nothing.
+impl<T: Observer> Observer for Option<T> {
+    fn observe(&mut self, record: &StepRecord<'_>) -> ControlFlow<String> {
+        self.as_mut().map_or(ControlFlow::Continue(()), |o| o.observe(record))
+    }
+}
+
+/// Observers in order; the first to break ends the run.
+impl<T: Observer> Observer for Vec<T> {
+    fn observe(&mut self, record: &StepRecord<'_>) -> ControlFlow<String> {
+        self.iter_mut().try_for_each(|o| o.observe(record))
     }
 }
 
@@ -208,64 +234,89 @@ fn check_state(
     Ok(())
 }
 
-/// The closed loop's fixed parts.
+/// The closed loop's fixed parts: the plant, its rotors, the integrator, the rates and the
+/// wind. Build it with [`ClosedLoop::new`], adjust it with the `with_*` methods, fly it with
+/// [`ClosedLoop::run`].
 #[derive(Debug, Clone)]
 pub struct ClosedLoop<M: Dynamics = SlungLoadModel> {
-    /// The plant.
-    pub model: M,
-    /// Rotor geometry of the plant.
-    pub allocation: RotorAllocation,
-    /// Physical rotor limit, N.
-    pub rotor_force_max: f64,
-    /// Motor time constant, s (0: none).
-    pub motor_time_constant: f64,
-    /// Integration method.
-    pub integrator: Integrator,
-    /// Rates and duration.
-    pub timing: Timing,
-    /// Cable length, m (to find the load for the wind).
-    pub cable_length: f64,
-    /// The wind (calm by default).
-    pub wind: WindParams,
-    /// Seed of the gusts.
-    pub wind_seed: u64,
+    model: M,
+    allocation: RotorAllocation,
+    rotor_force_max: f64,
+    motor_time_constant: f64,
+    integrator: Integrator,
+    timing: Timing,
+    /// Where the load hangs below the vehicle, m (the wind is sampled there).
+    cable_length: f64,
+    wind: WindParams,
+    wind_seed: u64,
 }
 
 impl ClosedLoop<SlungLoadModel> {
-    /// The loop for the standard model with the parameters' rotors and motor lag.
-    pub fn new(model: SlungLoadModel, integrator: Integrator, timing: Timing) -> Self {
-        let vehicle = &model.params().vehicle;
-        Self {
-            allocation: RotorAllocation::new(vehicle),
-            rotor_force_max: vehicle.rotor_force_max,
-            motor_time_constant: vehicle.motor_time_constant,
-            cable_length: model.params().load.cable_length,
-            wind: WindParams::default(),
-            wind_seed: 0,
-            model,
-            integrator,
-            timing,
-        }
+    /// The loop for the standard model with its own rotors and motor lag, RK4 and calm air.
+    /// Fails on inconsistent `timing` or a rotor geometry that cannot be inverted.
+    pub fn new(model: SlungLoadModel, timing: Timing) -> Result<Self, ControlError> {
+        let vehicle = model.params().vehicle.clone();
+        let cable_length = model.params().load.cable_length;
+        Self::for_model(model, &vehicle, cable_length, timing)
     }
 }
 
-/// Unit horizontal direction of travel: the reference velocity's, else the reference yaw's.
-fn heading(reference: &ReferenceSample) -> Vector2<f64> {
-    let v = reference.velocity.xy();
-    if v.norm() > 1e-6 { v.normalize() } else { Vector2::new(reference.yaw.cos(), reference.yaw.sin()) }
-}
-
 impl<M: Dynamics> ClosedLoop<M> {
-    /// Runs from `initial` until the duration is simulated or the observer stops the run.
-    pub fn run(
-        &self,
-        controller: &mut dyn Controller,
-        reference: &dyn Reference,
-        field: Option<&dyn ForceField>,
-        sensor: &mut Sensor,
-        initial: State,
-        observer: &mut dyn Observer,
-    ) -> Result<RunEnd, LoopError> {
+    /// The loop for any plant `model` flown by rotors of `vehicle`, with the load
+    /// `cable_length` (m) below it.
+    pub fn for_model(
+        model: M,
+        vehicle: &VehicleParams,
+        cable_length: f64,
+        timing: Timing,
+    ) -> Result<Self, ControlError> {
+        timing.validate()?;
+        Ok(Self {
+            allocation: RotorAllocation::try_new(vehicle)?,
+            rotor_force_max: vehicle.rotor_force_max,
+            motor_time_constant: vehicle.motor_time_constant,
+            cable_length,
+            wind: WindParams::default(),
+            wind_seed: 0,
+            model,
+            integrator: Integrator::Rk4,
+            timing,
+        })
+    }
+
+    /// The same loop integrated with `integrator`.
+    pub fn with_integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        self
+    }
+
+    /// The same loop in `wind`, whose gusts draw from the stream `seed`.
+    pub fn with_wind(mut self, wind: WindParams, seed: u64) -> Self {
+        self.wind = wind;
+        self.wind_seed = seed;
+        self
+    }
+
+    /// The plant.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// Rates and duration.
+    pub fn timing(&self) -> &Timing {
+        &self.timing
+    }
+
+    /// Flies `flight` until the duration is simulated or the observer stops it.
+    pub fn run(&self, flight: Flight<'_>) -> Result<RunEnd, LoopError> {
+        let Flight { controller, reference, initial, field, sensor, observer } = flight;
+        let mut ideal = Sensor::ideal();
+        let sensor = sensor.unwrap_or(&mut ideal);
+        let mut silent = ();
+        let observer: &mut dyn Observer = match observer {
+            Some(observer) => observer,
+            None => &mut silent,
+        };
         let timing = &self.timing;
         let dt = timing.physics_dt;
         let steps = timing.steps();
@@ -342,6 +393,61 @@ impl<M: Dynamics> ClosedLoop<M> {
         }
         Ok(RunEnd::Completed { state })
     }
+}
+
+/// What one run flies: a controller tracking a reference from an initial state, and
+/// optionally an avoidance field, a sensor (ideal by default) and an observer.
+///
+/// ```
+/// # use nalgebra::Vector3;
+/// # use slung_control::{ClosedLoop, Flight, Hover, PflController, PflGains, RunEnd, Timing};
+/// # use slung_dynamics::{CABLE_LENGTH_L1, SlungLoadModel, State, SystemParams};
+/// let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+/// let mut controller = PflController::try_new(params.clone(), PflGains::default()).unwrap();
+/// let hover = Hover { position: Vector3::new(0.0, 0.0, 1.5), yaw: 0.0 };
+/// let sim = ClosedLoop::new(SlungLoadModel::new(params), Timing { duration: 5.0, ..Timing::default() }).unwrap();
+/// let end = sim.run(Flight::new(&mut controller, &hover, State::hover(hover.position))).unwrap();
+/// assert!(matches!(end, RunEnd::Completed { .. }));
+/// ```
+pub struct Flight<'a> {
+    controller: &'a mut dyn Controller,
+    reference: &'a dyn Reference,
+    initial: State,
+    field: Option<&'a dyn ForceField>,
+    sensor: Option<&'a mut Sensor>,
+    observer: Option<&'a mut dyn Observer>,
+}
+
+impl<'a> Flight<'a> {
+    /// `controller` tracks `reference` from `initial`, with an ideal sensor, no field and
+    /// nobody watching.
+    pub fn new(controller: &'a mut dyn Controller, reference: &'a dyn Reference, initial: State) -> Self {
+        Self { controller, reference, initial, field: None, sensor: None, observer: None }
+    }
+
+    /// The controller also realises this horizontal force field.
+    pub fn field(mut self, field: &'a dyn ForceField) -> Self {
+        self.field = Some(field);
+        self
+    }
+
+    /// The controller sees the state through this sensor.
+    pub fn sensor(mut self, sensor: &'a mut Sensor) -> Self {
+        self.sensor = Some(sensor);
+        self
+    }
+
+    /// Every physics step is reported to this observer (compose several as a tuple).
+    pub fn observer(mut self, observer: &'a mut dyn Observer) -> Self {
+        self.observer = Some(observer);
+        self
+    }
+}
+
+/// Unit horizontal direction of travel: the reference velocity's, else the reference yaw's.
+fn heading(reference: &ReferenceSample) -> Vector2<f64> {
+    let v = reference.velocity.xy();
+    if v.norm() > 1e-6 { v.normalize() } else { Vector2::new(reference.yaw.cos(), reference.yaw.sin()) }
 }
 
 /// Why a run could not finish.

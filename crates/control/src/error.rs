@@ -31,9 +31,28 @@ pub enum ControlError {
         reason: &'static str,
     },
     /// The timing of the loop is inconsistent.
-    #[error("timing: {0}")]
-    Timing(String),
+    #[error("timing: {reason}")]
+    Timing {
+        /// Dotted key of the setting at fault.
+        name: &'static str,
+        /// What is inconsistent, with the numbers.
+        reason: String,
+    },
     /// The plant diverged.
     #[error(transparent)]
     Dynamics(#[from] slung_dynamics::DynamicsError),
+}
+
+impl ControlError {
+    /// The dotted key of the setting at fault (`mission.forward_speed`, `timing.duration`),
+    /// as data, so that callers can point at it without reading the message.
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            Self::InvalidParameter { name, .. } | Self::InvalidSetting { name, .. } | Self::Timing { name, .. } => {
+                Some(name)
+            }
+            Self::BadSchedule { .. } => Some("controller.schedule"),
+            Self::Dynamics(e) => e.key(),
+        }
+    }
 }

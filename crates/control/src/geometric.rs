@@ -58,10 +58,11 @@ pub struct GeometricController {
 }
 
 impl GeometricController {
-    /// A controller for `params` (it uses vehicle + load mass as one rigid mass).
-    pub fn new(params: SystemParams, gains: GeometricGains) -> Self {
-        let allocation = RotorAllocation::new(&params.vehicle);
-        Self { gains, params, allocation }
+    /// A controller for `params` (it uses vehicle + load mass as one rigid mass). Fails on a
+    /// vehicle whose rotors cannot be allocated.
+    pub fn try_new(params: SystemParams, gains: GeometricGains) -> Result<Self, crate::ControlError> {
+        let allocation = RotorAllocation::try_new(&params.vehicle)?;
+        Ok(Self { gains, params, allocation })
     }
 }
 

@@ -17,17 +17,18 @@
 //!
 //! ```
 //! use nalgebra::Vector3;
-//! use slung_control::{ClosedLoop, Mission, MissionParams, PflController, PflGains, Sensor, Timing};
-//! use slung_dynamics::{CABLE_LENGTH_L1, Integrator, SlungLoadModel, State, SystemParams};
+//! use slung_control::{ClosedLoop, Flight, Mission, MissionParams, MissionStart, PflController, PflGains, RunEnd, Timing};
+//! use slung_dynamics::{CABLE_LENGTH_L1, SlungLoadModel, State, SystemParams};
 //!
 //! let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
-//! let mission = Mission::try_new(MissionParams::default(), 0.9, 0.0).unwrap();
-//! let mut controller = PflController::new(params.clone(), PflGains::default());
+//! let mission = Mission::try_new(MissionParams::default(), MissionStart { height: 0.9, yaw: 0.0 }).unwrap();
+//! let mut controller = PflController::try_new(params.clone(), PflGains::default()).unwrap();
 //! let timing = Timing { duration: mission.end_time(), ..Timing::default() };
-//! let sim = ClosedLoop::new(SlungLoadModel::new(params), Integrator::Rk4, timing);
+//! let sim = ClosedLoop::new(SlungLoadModel::new(params), timing).unwrap();
 //! let start = State::hover(Vector3::new(-1.6, 0.0, 0.9));
-//! let end = sim.run(&mut controller, &mission, None, &mut Sensor::ideal(), start, &mut ()).unwrap();
-//! let slung_control::RunEnd::Completed { state } = end else { panic!("stopped early") };
+//! let RunEnd::Completed { state } = sim.run(Flight::new(&mut controller, &mission, start)).unwrap() else {
+//!     panic!("stopped early")
+//! };
 //! assert!((state.position - Vector3::new(1.6, 0.0, 1.5)).norm() < 0.05);
 //! ```
 
@@ -40,11 +41,13 @@ mod pfl;
 mod reference;
 mod sensor;
 
-pub use closed_loop::{ClosedLoop, Divergence, ForceField, LoopError, Observer, RunEnd, StepRecord, Timing};
+pub use closed_loop::{ClosedLoop, Divergence, Flight, ForceField, LoopError, Observer, RunEnd, StepRecord, Timing};
 pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;
 pub use geometric::{GeometricController, GeometricGains};
 pub use open_loop::{OpenLoopCommand, OpenLoopController, ScheduleEntry};
 pub use pfl::{LoadCompensation, PflController, PflGains, TanhGains, euler_matrix, saturated_acceleration};
-pub use reference::{Hover, Mission, MissionParams, MissionPhase, Reference, ReferenceSample, wrap_angle};
+pub use reference::{
+    Hover, Mission, MissionParams, MissionPhase, MissionStart, Reference, ReferenceSample, wrap_angle,
+};
 pub use sensor::{NavigationErrors, Sensor, SensorParams};

@@ -47,7 +47,7 @@ impl OpenLoopController {
     /// A controller for `vehicle` replaying `schedule`. Entries must have strictly increasing,
     /// finite, non-negative start times and finite values.
     pub fn try_new(vehicle: &VehicleParams, schedule: &[ScheduleEntry]) -> Result<Self, ControlError> {
-        let allocation = RotorAllocation::new(vehicle);
+        let allocation = RotorAllocation::try_new(vehicle)?;
         let mut entries = Vec::with_capacity(schedule.len());
         let mut previous = f64::NEG_INFINITY;
         for (index, entry) in schedule.iter().enumerate() {

@@ -166,10 +166,12 @@ pub struct PflController {
 }
 
 impl PflController {
-    /// A controller for the system `params` (its model of the plant).
-    pub fn new(params: SystemParams, gains: PflGains) -> Self {
-        let allocation = RotorAllocation::new(&params.vehicle);
-        Self { gains, params, allocation }
+    /// A controller for the system `params` (its model of the plant). Fails on gains out of
+    /// range or a vehicle whose rotors cannot be allocated.
+    pub fn try_new(params: SystemParams, gains: PflGains) -> Result<Self, crate::ControlError> {
+        gains.validate()?;
+        let allocation = RotorAllocation::try_new(&params.vehicle)?;
+        Ok(Self { gains, params, allocation })
     }
 
     /// The desired world force f_d and the estimated cable force, for a commanded
@@ -335,7 +337,7 @@ mod tests {
     #[test]
     fn hover_command_carries_total_weight_level() {
         let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
-        let mut controller = PflController::new(params.clone(), PflGains::default());
+        let mut controller = PflController::try_new(params.clone(), PflGains::default()).unwrap();
         let state = State::hover(Vector3::new(0.0, 0.0, 1.0));
         let reference = ReferenceSample { position: state.position, ..Default::default() };
         let out = controller.command(0.0, &state, &reference, &Vector2::zeros());

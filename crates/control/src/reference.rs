@@ -129,6 +129,15 @@ pub enum MissionPhase {
     Land,
 }
 
+/// Where the vehicle is when a [`Mission`] starts: at rest below the line's start.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MissionStart {
+    /// Height of the vehicle, m (world z up).
+    pub height: f64,
+    /// Yaw ψ of the vehicle, rad.
+    pub yaw: f64,
+}
+
 /// The paper's mission as a reference trajectory (times in s from the start of the run).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {
@@ -153,8 +162,12 @@ pub struct Mission {
 }
 
 impl Mission {
-    /// A mission starting from rest at height `start_height` (m) with yaw `start_yaw` (rad).
-    pub fn try_new(params: MissionParams, start_height: f64, start_yaw: f64) -> Result<Self, ControlError> {
+    /// A mission that starts from rest at `start` (below `params.start`).
+    pub fn try_new(params: MissionParams, start: MissionStart) -> Result<Self, ControlError> {
+        let MissionStart { height: start_height, yaw: start_yaw } = start;
+        if !(start_height.is_finite() && start_yaw.is_finite()) {
+            return Err(ControlError::InvalidParameter { name: "initial.position", value: start_height + start_yaw });
+        }
         let positive = |name, value: f64| {
             if value.is_finite() && value > 0.0 { Ok(()) } else { Err(ControlError::InvalidParameter { name, value }) }
         };
@@ -361,12 +374,14 @@ mod tests {
     fn mission() -> Mission {
         let params =
             MissionParams { start: Vector2::new(0.0, 0.0), target: Vector2::new(3.0, 4.0), ..Default::default() };
-        Mission::try_new(params, 0.0, 0.0).unwrap()
+        Mission::try_new(params, MissionStart::default()).unwrap()
     }
 
     #[test]
     fn reference_is_consistent_with_its_derivatives() {
-        let landing = Mission::try_new(MissionParams { land: true, ..mission().params().clone() }, 0.0, 0.0).unwrap();
+        let landing =
+            Mission::try_new(MissionParams { land: true, ..mission().params().clone() }, MissionStart::default())
+                .unwrap();
         assert_eq!(landing.phase_at(landing.end_time() - 0.1), MissionPhase::Land);
         assert!(landing.sample(landing.end_time() + 1.0).position.z.abs() < 1e-12, "lands at the start height");
         for m in [mission(), landing] {
@@ -411,8 +426,8 @@ mod tests {
     #[test]
     fn bad_mission_is_an_error() {
         let params = MissionParams { forward_speed: 0.0, ..Default::default() };
-        assert!(Mission::try_new(params, 0.0, 0.0).is_err());
+        assert!(Mission::try_new(params, MissionStart::default()).is_err());
         let params = MissionParams { target: Vector2::new(-1.6, 0.0), ..Default::default() };
-        assert!(Mission::try_new(params, 0.0, 0.0).is_err());
+        assert!(Mission::try_new(params, MissionStart::default()).is_err());
     }
 }

@@ -4,10 +4,11 @@ use std::ops::ControlFlow;
 
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
-    ClosedLoop, Controller, GeometricController, GeometricGains, Hover, LoadCompensation, Mission, MissionParams,
-    MissionPhase, Observer, PflController, PflGains, Reference, Sensor, SensorParams, StepRecord, Timing,
+    ClosedLoop, Controller, Flight, GeometricController, GeometricGains, Hover, LoadCompensation, Mission,
+    MissionParams, MissionPhase, MissionStart, Observer, PflController, PflGains, Reference, Sensor, SensorParams,
+    StepRecord, Timing,
 };
-use slung_dynamics::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, Integrator, LoadAngles, SlungLoadModel, State, SystemParams};
+use slung_dynamics::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, LoadAngles, SlungLoadModel, State, SystemParams};
 
 /// Collects what the tests assert on.
 #[derive(Default)]
@@ -37,9 +38,9 @@ fn fly(
     start: State,
     timing: Timing,
 ) -> Trace {
-    let sim = ClosedLoop::new(SlungLoadModel::new(params.clone()), Integrator::Rk4, timing);
+    let sim = ClosedLoop::new(SlungLoadModel::new(params.clone()), timing).expect("valid timing");
     let mut trace = Trace::default();
-    sim.run(controller, reference, None, &mut Sensor::ideal(), start, &mut trace).expect("run diverged");
+    sim.run(Flight::new(controller, reference, start).observer(&mut trace)).expect("run diverged");
     trace
 }
 
@@ -48,7 +49,7 @@ fn hover_from_an_offset_converges_without_large_overshoot() {
     let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
     let target = Vector3::new(0.0, 0.0, 1.5);
     let start = State::hover(Vector3::new(-0.5, 0.3, 1.2));
-    let mut controller = PflController::new(params.clone(), PflGains::default());
+    let mut controller = PflController::try_new(params.clone(), PflGains::default()).unwrap();
     let trace = fly(
         &params,
         &mut controller,
@@ -83,7 +84,7 @@ fn load_stabilisation(compensation: LoadCompensation, cable_length: f64) -> (f64
     let position = Vector3::new(0.0, 0.0, 1.5);
     let start = State::hover(position).with_load_angles(LoadAngles { theta: 30f64.to_radians(), phi: 0.0 });
     let gains = PflGains { load_compensation: compensation, ..PflGains::default() };
-    let mut controller = PflController::new(params.clone(), gains);
+    let mut controller = PflController::try_new(params.clone(), gains).unwrap();
     let trace = fly(
         &params,
         &mut controller,
@@ -127,7 +128,7 @@ fn obstacle_free_mission(
     let params = SystemParams::ardrone_paper(cable_length);
     let start_height = 0.2 + cable_length;
     let mission_params = MissionParams { start: start_xy, target: target_xy, ..MissionParams::default() };
-    let mission = Mission::try_new(mission_params, start_height, 0.0).unwrap();
+    let mission = Mission::try_new(mission_params, MissionStart { height: start_height, yaw: 0.0 }).unwrap();
     let start = State::hover(Vector3::new(start_xy.x, start_xy.y, start_height));
     let timing = Timing { duration: mission.end_time(), control_period, ..Timing::default() };
     let trace = fly(&params, controller, &mission, start, timing);
@@ -154,7 +155,7 @@ fn obstacle_free_mission_tracks_the_line_at_30_and_100_hz() {
     let diagonal = (Vector2::new(-1.0, -1.2), Vector2::new(1.5, 1.4));
     for (rate_hz, (start, target)) in [(30.0, paper_line), (100.0, paper_line), (30.0, diagonal), (100.0, diagonal)] {
         let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
-        let mut controller = PflController::new(params, PflGains::default());
+        let mut controller = PflController::try_new(params, PflGains::default()).unwrap();
         let f = obstacle_free_mission(CABLE_LENGTH_L1, 1.0 / rate_hz, &mut controller, start, target);
         println!(
             "mission l1 @ {rate_hz} Hz to {target:?}: cross-track RMS {:.4} m, speed error {:.4}, peak swing {:.2}°, arrival error {:.4} m, peak tilt {:.2}°",
@@ -171,7 +172,7 @@ fn obstacle_free_mission_tracks_the_line_at_30_and_100_hz() {
 #[test]
 fn geometric_baseline_flies_the_same_mission() {
     let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
-    let mut controller = GeometricController::new(params, GeometricGains::default());
+    let mut controller = GeometricController::try_new(params, GeometricGains::default()).unwrap();
     let f = obstacle_free_mission(
         CABLE_LENGTH_L1,
         1.0 / 30.0,
@@ -189,12 +190,12 @@ fn geometric_baseline_flies_the_same_mission() {
 #[test]
 fn noisy_delayed_sensor_still_delivers() {
     let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
-    let mission = Mission::try_new(MissionParams::default(), 1.1, 0.0).unwrap();
+    let mission = Mission::try_new(MissionParams::default(), MissionStart { height: 1.1, yaw: 0.0 }).unwrap();
     let sim = ClosedLoop::new(
         SlungLoadModel::new(params.clone()),
-        Integrator::Rk4,
         Timing { duration: mission.end_time(), ..Timing::default() },
-    );
+    )
+    .unwrap();
     let sensor_params = SensorParams {
         position_std: 0.002,
         velocity_std: 0.01,
@@ -206,17 +207,11 @@ fn noisy_delayed_sensor_still_delivers() {
         ..SensorParams::default()
     };
     let run = |seed| {
-        let mut controller = PflController::new(params.clone(), PflGains::default());
+        let mut controller = PflController::try_new(params.clone(), PflGains::default()).unwrap();
         let mut trace = Trace::default();
-        sim.run(
-            &mut controller,
-            &mission,
-            None,
-            &mut Sensor::new(sensor_params, seed),
-            State::hover(Vector3::new(-1.6, 0.0, 1.1)),
-            &mut trace,
-        )
-        .unwrap();
+        let mut sensor = Sensor::new(sensor_params, seed);
+        let start = State::hover(Vector3::new(-1.6, 0.0, 1.1));
+        sim.run(Flight::new(&mut controller, &mission, start).sensor(&mut sensor).observer(&mut trace)).unwrap();
         trace
     };
     let a = run(3);

@@ -31,3 +31,13 @@ pub enum DynamicsError {
         min_step: f64,
     },
 }
+
+impl DynamicsError {
+    /// The parameter at fault (`vehicle.mass`, `load.cable_length`), as data.
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            Self::InvalidParameter { name, .. } => Some(name),
+            Self::NonFinite { .. } | Self::StepSizeUnderflow { .. } => None,
+        }
+    }
+}

@@ -40,8 +40,21 @@ pub struct RotorAllocation {
 }
 
 impl RotorAllocation {
-    /// The allocation of a vehicle's X frame.
-    pub fn new(vehicle: &VehicleParams) -> Self {
+    /// The allocation of a vehicle's X frame. Fails unless the arm length k1 and the yaw
+    /// moment per thrust k2 are finite and > 0: otherwise the mixer has no inverse.
+    pub fn try_new(vehicle: &VehicleParams) -> Result<Self, crate::DynamicsError> {
+        for (name, value) in [
+            ("vehicle.arm_length", vehicle.arm_length),
+            ("vehicle.yaw_moment_per_thrust", vehicle.yaw_moment_per_thrust),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(crate::DynamicsError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite and > 0 for the rotor mixer to be invertible",
+                });
+            }
+        }
         let a = vehicle.arm_length / std::f64::consts::SQRT_2;
         let k2 = vehicle.yaw_moment_per_thrust;
         #[rustfmt::skip]
@@ -51,9 +64,14 @@ impl RotorAllocation {
             -a, a, a, -a,
             k2, -k2, k2, -k2,
         );
-        // Proven invertible: rows are mutually orthogonal and non-zero when a, k2 > 0.
-        let mixer_inverse = mixer.try_inverse().expect("X-frame mixer is invertible for a, k2 > 0");
-        Self { mixer, mixer_inverse }
+        // The rows are mutually orthogonal and non-zero for a, k2 > 0 (checked above), so the
+        // inverse exists; a failure here could only come from overflow of huge values.
+        let mixer_inverse = mixer.try_inverse().ok_or(crate::DynamicsError::InvalidParameter {
+            name: "vehicle.arm_length",
+            value: vehicle.arm_length,
+            reason: "the rotor mixer is singular",
+        })?;
+        Ok(Self { mixer, mixer_inverse })
     }
 
     /// Collective thrust (N, along body +z) and body torque (N·m) produced by `forces`.
@@ -125,7 +143,7 @@ mod tests {
 
     #[test]
     fn allocation_round_trips() {
-        let alloc = RotorAllocation::new(&VehicleParams::ardrone());
+        let alloc = RotorAllocation::try_new(&VehicleParams::ardrone()).unwrap();
         let torque = Vector3::new(0.01, -0.02, 0.003);
         let forces = alloc.forces_for(4.2, &torque);
         let (thrust, back) = alloc.wrench(&forces);
@@ -136,7 +154,7 @@ mod tests {
     #[test]
     fn rotor_signs_follow_paper_eq_8() {
         let v = VehicleParams::ardrone();
-        let alloc = RotorAllocation::new(&v);
+        let alloc = RotorAllocation::try_new(&v).unwrap();
         // Rotor 1 alone (front-left) lifts the left side (+τ_x) and the nose (−τ_y about
         // the left-pointing y axis), and its reaction torque yaws the body +z.
         let (_, t) = alloc.wrench(&RotorForces(Vector4::new(1.0, 0.0, 0.0, 0.0)));
@@ -147,7 +165,7 @@ mod tests {
 
     #[test]
     fn closed_form_equals_svd_pseudo_inverse_of_eq_13() {
-        let alloc = RotorAllocation::new(&VehicleParams::ardrone());
+        let alloc = RotorAllocation::try_new(&VehicleParams::ardrone()).unwrap();
         let attitude = UnitQuaternion::from_euler_angles(0.2, -0.15, 0.7);
         let force = Vector3::new(0.8, -0.5, 4.1);
         let torque = Vector3::new(0.004, -0.01, 0.002);
@@ -186,5 +204,18 @@ mod tests {
         assert!(hit);
         assert_eq!(f.0, Vector4::new(0.0, 0.5, 2.0, 1.0));
         assert!(!RotorForces(Vector4::repeat(1.0)).saturated(2.0).1);
+    }
+
+    /// Regression (#13): a zero yaw moment per thrust reached the mixer from a scenario and
+    /// panicked; it is an error naming the parameter.
+    #[test]
+    fn a_singular_mixer_is_an_error_not_a_panic() {
+        for (arm, k2) in [(0.178, 0.0), (0.0, 0.01), (f64::NAN, 0.01), (0.178, -1.0)] {
+            let vehicle = VehicleParams { arm_length: arm, yaw_moment_per_thrust: k2, ..VehicleParams::ardrone() };
+            let error = RotorAllocation::try_new(&vehicle).unwrap_err();
+            let expected =
+                if arm.is_finite() && arm > 0.0 { "vehicle.yaw_moment_per_thrust" } else { "vehicle.arm_length" };
+            assert_eq!(error.key(), Some(expected));
+        }
     }
 }

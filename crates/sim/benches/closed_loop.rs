@@ -1,29 +1,19 @@
 //! The `paper-exp3` mission end to end (30 Hz controller, 1 kHz physics, clearance monitor),
 //! without and with the MCAP log at 100 Hz; and a batch of 1,000 short missions on 1 and on 2
-//! threads. Run: `cargo bench -p slung-cli --bench closed_loop`.
+//! threads. Run: `cargo bench -p slung-sim --bench closed_loop`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use slung_cli::commands::DEFAULT_SCENARIO;
-use slung_cli::log::McapLog;
-use slung_cli::scenario::Scenario;
-use slung_cli::sim::{RunOptions, forest_of, run};
+use slung_sim::{Batch, Outcome, Scenario};
 
 fn bench(c: &mut Criterion) {
-    let scenario = Scenario::parse(DEFAULT_SCENARIO, "paper-exp3").unwrap();
-    let forest = forest_of(&scenario).unwrap();
+    let scenario =
+        Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml")).unwrap();
     let mut group = c.benchmark_group("paper_exp3");
     group.sample_size(20);
-    group.bench_function("no_log", |b| b.iter(|| run(&scenario, &forest, 0, RunOptions::default()).unwrap()));
+    group.bench_function("no_log", |b| b.iter(|| scenario.simulation().seed(0).run().unwrap()));
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bench.mcap");
-    group.bench_function("mcap_log_100hz", |b| {
-        b.iter(|| {
-            let mut log = McapLog::create(&path, &scenario, &forest).unwrap();
-            let summary =
-                run(&scenario, &forest, 0, RunOptions { log: Some(&mut log), ..RunOptions::default() }).unwrap();
-            log.finish(&summary.to_metadata()).unwrap();
-        })
-    });
+    group.bench_function("mcap_log_100hz", |b| b.iter(|| scenario.simulation().seed(0).log(&path).run().unwrap()));
     group.finish();
 
     // A 1 km × 1 km forest of 100,000 trunks (1,000/ha): the first 60 s of the flight across it.
@@ -32,12 +22,11 @@ fn bench(c: &mut Criterion) {
         [load]\ncable_length = 0.505\n[avoidance]\nkind = \"anticipating\"\n\
         [forest]\nseed = 3\narea_min = [0.0, 0.0]\narea_max = [1000.0, 1000.0]\ndensity_per_ha = 1000.0\nmin_gap = 0.5\n\
         keep_clear = [[-3.0, 500.0], [1003.0, 500.0]]\n";
-    let big = Scenario::parse(forest_text, "forest-1km").unwrap();
-    assert_eq!(big.obstacles.len(), 100_000);
-    let big_forest = forest_of(&big).unwrap();
+    let big = Scenario::from_toml_named(forest_text, "forest-1km").unwrap();
+    assert_eq!(big.obstacles().len(), 100_000);
     let mut group = c.benchmark_group("forest_1km_100k_trunks");
     group.sample_size(10);
-    group.bench_function("fly_60s", |b| b.iter(|| run(&big, &big_forest, 0, RunOptions::default()).unwrap()));
+    group.bench_function("fly_60s", |b| b.iter(|| big.simulation().seed(0).run().unwrap()));
     group.finish();
 
     // 1,000 runs of a 7.9 s mission (1 m at 0.5 m/s) with a random load mass.
@@ -48,7 +37,7 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     let spec = dir.path().join("batch.toml");
     std::fs::write(&spec, "base = \"short.toml\"\nseed = 1\nruns_per_point = 1000\n[random]\n\"load.mass\" = { uniform = [0.03, 0.07] }\n").unwrap();
-    let batch = slung_cli::batch::Batch::load(&spec).unwrap();
+    let batch = Batch::load(&spec).unwrap();
     let mut group = c.benchmark_group("batch_1000_runs");
     group.sample_size(10);
     for threads in [1, 2] {
@@ -57,11 +46,9 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let mut delivered = 0;
                 pool.install(|| {
-                    slung_cli::batch::run_range(&batch, 0..batch.len(), None, None, |row| {
-                        delivered += usize::from(
-                            row.summary.as_ref().is_some_and(|s| s.outcome == slung_cli::summary::Outcome::Delivered),
-                        );
-                        Ok(())
+                    batch.run_range(0..batch.len(), None, &|| {}, |row| {
+                        delivered += usize::from(row.summary.is_some_and(|s| s.outcome == Outcome::Delivered));
+                        Ok::<(), ()>(())
                     })
                 })
                 .unwrap();

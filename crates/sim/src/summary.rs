@@ -3,49 +3,22 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_avoidance::Contact;
 
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    /// The vehicle reached the target and stopped there with no contact.
-    Delivered,
-    /// A run without a target ran its full duration with no contact.
-    Completed,
-    /// Vehicle, load or cable touched an obstacle or the ground.
-    Collided,
-    /// The state blew up or left the rigid-cable model's validity.
-    Diverged,
-    /// The duration ended before delivery.
-    TimedOut,
-    /// Stopped by the user (Ctrl-C).
-    Interrupted,
-}
+use crate::contact::ContactStop;
+use crate::events::CableEvents;
+use crate::metrics::MissionMetrics;
+use crate::{Outcome, Scenario};
 
-impl Outcome {
-    /// Process exit code for this outcome (see the README).
-    pub fn exit_code(self) -> u8 {
-        match self {
-            Self::Delivered | Self::Completed => 0,
-            Self::Collided | Self::TimedOut => 3,
-            Self::Diverged => 4,
-            Self::Interrupted => 130,
-        }
-    }
-
-    /// Lower-case name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Delivered => "delivered",
-            Self::Completed => "completed",
-            Self::Collided => "collided",
-            Self::Diverged => "diverged",
-            Self::TimedOut => "timed_out",
-            Self::Interrupted => "interrupted",
-        }
-    }
+/// How a run ended, as the summary reports it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Ending {
+    pub(crate) outcome: Outcome,
+    pub(crate) reason: Option<String>,
+    /// Where the vehicle was at the end (at the last good step if the state blew up), m.
+    pub(crate) final_position: Vector3<f64>,
 }
 
 /// Mission metrics of one run. Distances in m, speeds in m/s, times in s, angles in degrees.
@@ -131,6 +104,48 @@ fn opt(value: Option<f64>, unit: &str, scale: f64, digits: usize) -> String {
 }
 
 impl Summary {
+    /// The summary of a run of `scenario` with `seed` that ended as `ending`, from what its
+    /// observers saw.
+    pub(crate) fn new(
+        scenario: &Scenario,
+        seed: u64,
+        ending: Ending,
+        metrics: &MissionMetrics,
+        events: Option<&CableEvents>,
+        contact: &ContactStop<'_>,
+    ) -> Self {
+        let min = contact.minimum();
+        let finite = |v: f64| v.is_finite().then_some(v);
+        let line = metrics.line();
+        let mean_forward_speed = metrics.mean_forward_speed();
+        let deviation = metrics.max_deviation();
+        Self {
+            scenario: scenario.name.clone(),
+            seed,
+            outcome: ending.outcome,
+            reason: ending.reason,
+            simulated_time_s: metrics.last_time(),
+            time_to_target_s: metrics.time_to_target(),
+            commanded_speed: line.map(|l| l.speed),
+            mean_forward_speed,
+            forward_speed_loss: line.and_then(|l| mean_forward_speed.map(|v| 1.0 - v / l.speed)),
+            cruise_linearity_r2: metrics.cruise_linearity_r2(),
+            max_deviation_left: deviation.map(|d| d.0),
+            max_deviation_right: deviation.map(|d| d.1),
+            min_clearance_vehicle: finite(min.vehicle),
+            min_clearance_load: finite(min.load),
+            min_clearance_cable: finite(min.cable),
+            min_clearance_load_ground: min.load_ground,
+            peak_swing_deg: metrics.peak_swing().to_degrees(),
+            rms_swing_deg: metrics.rms_swing().to_degrees(),
+            peak_tilt_deg: metrics.peak_tilt().to_degrees(),
+            rotor_saturation_s: metrics.rotor_saturation_s(),
+            final_distance_to_target: line.map(|l| (ending.final_position - l.end).norm()),
+            first_contact: contact.contact(),
+            cable: events.map(|e| e.summary(line.map(|l| l.target.xy()))),
+        }
+    }
+
     /// The summary as an aligned two-column table.
     pub fn table(&self) -> String {
         let rows: Vec<(&str, String)> = vec![

@@ -1,350 +1,21 @@
-//! Scenario files: a raw TOML layer (`deny_unknown_fields`) parsed first, then one conversion
-//! that validates it into [`Scenario`], with errors that name the file, line, column and key.
-//! Every key is documented with its unit in `docs/scenario.md`.
-
-use std::path::Path;
+//! The one conversion from the raw file layer to a [`Scenario`]: ranges, finiteness and
+//! geometry are checked here, and every part of the run that can be built (forest,
+//! controller, mission) is built here, once. A problem names the dotted key it is about;
+//! [`Scenario::from_toml_named`] turns that key into file:line:column.
 
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
-use serde::{Deserialize, Serialize};
-use slung_avoidance::{BodyGeometry, FieldKind, FieldParams, ForestSpec, LidarParams, Obstacle};
-use slung_control::{GeometricGains, Hover, Mission, MissionParams, PflGains, ScheduleEntry, SensorParams, Timing};
+use slung_avoidance::{FieldKind, Forest};
+use slung_control::{GeometricController, Hover, Mission, MissionStart, OpenLoopController, PflController, Timing};
 use slung_dynamics::{
-    CABLE_LENGTH_L1, CableModel, DragParams, GroundParams, Integrator, LoadAngles, State, SystemParams, VehicleParams,
-    WindParams,
+    CableModel, DragParams, GroundParams, Integrator, LoadAngles, State, SystemParams, VehicleParams, WindParams,
 };
 
-use crate::location::{line_column, path_at, span_of};
+use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
+use crate::schema::{ControllerKind, RawCableModel, RawScenario};
 
-/// A scenario that failed to load: where, which key, and what is wrong.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}:{column}: {}{message}", key.as_ref().map(|k| format!("`{k}`: ")).unwrap_or_default())]
-pub struct ScenarioError {
-    /// The file as given.
-    pub file: String,
-    /// 1-based line.
-    pub line: usize,
-    /// 1-based column.
-    pub column: usize,
-    /// Dotted key, when known.
-    pub key: Option<String>,
-    /// What is wrong.
-    pub message: String,
-}
-
-/// Vehicle preset plus overrides (`[vehicle]`).
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-struct RawVehicle {
-    preset: Option<String>,
-    mass: Option<f64>,
-    inertia_diagonal: Option<[f64; 3]>,
-    arm_length: Option<f64>,
-    yaw_moment_per_thrust: Option<f64>,
-    thrust_coefficient: Option<f64>,
-    rotor_force_max: Option<f64>,
-    motor_time_constant_s: Option<f64>,
-    drag_area: Option<f64>,
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawLoad {
-    mass: f64,
-    cable_length: f64,
-    drag_area: f64,
-}
-
-impl Default for RawLoad {
-    fn default() -> Self {
-        Self { mass: 0.050, cable_length: CABLE_LENGTH_L1, drag_area: 0.0 }
-    }
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawEnvironment {
-    gravity: f64,
-    air_density: f64,
-    wind: WindParams,
-}
-
-impl Default for RawEnvironment {
-    fn default() -> Self {
-        Self { gravity: 9.81, air_density: 1.225, wind: WindParams::default() }
-    }
-}
-
-/// Which cable (`[cable] model`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-enum RawCableModel {
-    #[default]
-    Rigid,
-    Hybrid,
-    Elastic,
-}
-
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-struct RawCable {
-    #[serde(default)]
-    model: RawCableModel,
-    stiffness: Option<f64>,
-    damping: Option<f64>,
-}
-
-/// The ground as a contact (`[ground]`): present means on.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawGround {
-    stiffness: f64,
-    damping: f64,
-    friction: f64,
-    slip_speed: f64,
-    vehicle_clearance: f64,
-}
-
-impl Default for RawGround {
-    fn default() -> Self {
-        let g = GroundParams::default();
-        Self {
-            stiffness: g.stiffness,
-            damping: g.damping,
-            friction: g.friction,
-            slip_speed: g.slip_speed,
-            vehicle_clearance: g.vehicle_clearance,
-        }
-    }
-}
-
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-struct RawInitial {
-    position: Option<[f64; 3]>,
-    load_position: Option<[f64; 3]>,
-    #[serde(default)]
-    velocity: [f64; 3],
-    #[serde(default)]
-    attitude_deg: [f64; 3],
-    #[serde(default)]
-    body_rates: [f64; 3],
-    #[serde(default)]
-    load_angles_deg: [f64; 2],
-    #[serde(default)]
-    load_angle_rates: [f64; 2],
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-struct RawHover {
-    position: [f64; 3],
-    #[serde(default)]
-    yaw_deg: f64,
-}
-
-/// Which controller flies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerKind {
-    /// The paper's partial-feedback-linearization controller.
-    #[default]
-    Pfl,
-    /// The geometric SE(3) baseline.
-    Geometric,
-    /// A replayed schedule of commands.
-    OpenLoop,
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawController {
-    kind: ControllerKind,
-    rate_hz: f64,
-    pfl: PflGains,
-    geometric: GeometricGains,
-    schedule: Vec<ScheduleEntry>,
-}
-
-impl Default for RawController {
-    fn default() -> Self {
-        Self {
-            kind: ControllerKind::Pfl,
-            rate_hz: 30.0,
-            pfl: PflGains::default(),
-            geometric: GeometricGains::default(),
-            schedule: Vec::new(),
-        }
-    }
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-struct RawPhysics {
-    dt: f64,
-    integrator: Integrator,
-}
-
-impl Default for RawPhysics {
-    fn default() -> Self {
-        Self { dt: 1e-3, integrator: Integrator::Rk4 }
-    }
-}
-
-/// Chunk compression of the MCAP log.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LogCompression {
-    /// LZ4: fast (half the time of zstd for `paper-exp3`), about 1.5× larger files.
-    #[default]
-    Lz4,
-    /// Zstandard: the smallest files.
-    Zstd,
-    /// No compression.
-    None,
-}
-
-/// What gets logged and how often.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LogSettings {
-    /// State messages per second of simulated time, Hz.
-    pub rate_hz: f64,
-    /// 3D scene updates per second of simulated time, Hz.
-    pub scene_rate_hz: f64,
-    /// Chunk compression.
-    pub compression: LogCompression,
-}
-
-impl Default for LogSettings {
-    fn default() -> Self {
-        Self { rate_hz: 100.0, scene_rate_hz: 20.0, compression: LogCompression::Lz4 }
-    }
-}
-
-/// When a mission counts as delivered.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SuccessCriteria {
-    /// Largest distance between vehicle and target at the end, m.
-    pub arrival_tolerance: f64,
-    /// Largest vehicle speed at the end, m/s.
-    pub arrival_speed: f64,
-}
-
-impl Default for SuccessCriteria {
-    fn default() -> Self {
-        Self { arrival_tolerance: 0.1, arrival_speed: 0.1 }
-    }
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-struct RawScenario {
-    name: String,
-    #[serde(default)]
-    description: String,
-    #[serde(default)]
-    seed: u64,
-    duration_s: Option<f64>,
-    #[serde(default)]
-    vehicle: RawVehicle,
-    #[serde(default)]
-    load: RawLoad,
-    #[serde(default)]
-    environment: RawEnvironment,
-    #[serde(default)]
-    cable: RawCable,
-    ground: Option<RawGround>,
-    #[serde(default)]
-    initial: RawInitial,
-    mission: Option<MissionParams>,
-    hover: Option<RawHover>,
-    #[serde(default)]
-    controller: RawController,
-    #[serde(default)]
-    avoidance: FieldParams,
-    #[serde(default)]
-    obstacles: Vec<Obstacle>,
-    forest: Option<ForestSpec>,
-    #[serde(default)]
-    sensor: SensorParams,
-    #[serde(default)]
-    physics: RawPhysics,
-    #[serde(default)]
-    log: LogSettings,
-    #[serde(default)]
-    bodies: BodyGeometry,
-    #[serde(default)]
-    success: SuccessCriteria,
-    lidar: Option<LidarParams>,
-}
-
-/// What the vehicle is asked to do.
-#[derive(Debug, Clone)]
-#[expect(clippy::large_enum_variant, reason = "one per scenario: boxing would buy nothing")]
-pub enum ReferenceSpec {
-    /// The paper's mission.
-    Mission(Mission),
-    /// Hold a point.
-    Hover(Hover),
-}
-
-/// The controller and its settings.
-#[derive(Debug, Clone)]
-pub enum ControllerSpec {
-    /// PFL with its gains.
-    Pfl(PflGains),
-    /// Geometric baseline with its gains.
-    Geometric(GeometricGains),
-    /// Open-loop schedule.
-    OpenLoop(Vec<ScheduleEntry>),
-}
-
-/// A validated scenario, ready to run.
-#[derive(Debug, Clone)]
-pub struct Scenario {
-    /// Short name.
-    pub name: String,
-    /// What it shows.
-    pub description: String,
-    /// Seed of every random stream in the run (sensor noise; forests have their own).
-    pub seed: u64,
-    /// Physical parameters.
-    pub params: SystemParams,
-    /// State at t = 0.
-    pub initial: State,
-    /// The reference.
-    pub reference: ReferenceSpec,
-    /// The controller.
-    pub controller: ControllerSpec,
-    /// Rates and duration.
-    pub timing: Timing,
-    /// Integration method.
-    pub integrator: Integrator,
-    /// Avoidance field.
-    pub field: FieldParams,
-    /// All obstacles (listed and generated).
-    pub obstacles: Vec<Obstacle>,
-    /// Sensor model.
-    pub sensor: SensorParams,
-    /// Logging.
-    pub log: LogSettings,
-    /// Body sizes for clearance checks.
-    pub bodies: BodyGeometry,
-    /// Delivery criteria.
-    pub success: SuccessCriteria,
-    /// The wind (calm by default).
-    pub wind: WindParams,
-    /// A LIDAR-like sensor: when given, the field sees only the trunks it detects.
-    pub lidar: Option<LidarParams>,
-    /// The TOML text it came from (embedded in logs).
-    pub source: String,
-}
-
-/// A validation problem before it is located in the file.
-struct Problem {
-    key: String,
-    message: String,
+pub(crate) struct Problem {
+    pub(crate) key: String,
+    pub(crate) message: String,
 }
 
 fn problem(key: impl Into<String>, message: impl Into<String>) -> Problem {
@@ -358,46 +29,27 @@ fn finite(key: &str, values: &[f64]) -> Result<(), Problem> {
     }
 }
 
-/// Maps an error of a library crate (which names its parameters by dotted path) to a problem.
-fn library(key_hint: &str, error: impl std::fmt::Display) -> Problem {
-    let text = error.to_string();
-    // Library errors name the key as `a.b` in backticks; prefer it when present.
-    let key = text.split('`').nth(1).filter(|k| k.contains('.') || !k.contains(' ')).unwrap_or(key_hint).to_string();
-    problem(key, text)
+/// Scenario keys whose library parameter has another name (the libraries name a parameter
+/// by its field; the file may name it with its unit or under another table).
+const KEY_ALIASES: [(&str, &str); 3] = [
+    ("gravity", "environment.gravity"),
+    ("vehicle.inertia", "vehicle.inertia_diagonal"),
+    ("vehicle.motor_time_constant", "vehicle.motor_time_constant_s"),
+];
+
+/// The scenario key of a library parameter.
+fn scenario_key(library_key: &str) -> &str {
+    KEY_ALIASES.iter().find(|(from, _)| *from == library_key).map_or(library_key, |(_, to)| to)
 }
 
-impl Scenario {
-    /// Reads and validates a scenario file.
-    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let file = path.display().to_string();
-        let source = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: file.clone(),
-            line: 0,
-            column: 0,
-            key: None,
-            message: format!("cannot read: {e}"),
-        })?;
-        Self::parse(&source, &file)
-    }
-
-    /// Parses and validates scenario text; `file` names it in errors.
-    pub fn parse(source: &str, file: &str) -> Result<Self, ScenarioError> {
-        let raw: RawScenario = toml::from_str(source).map_err(|e| {
-            let span = e.span().unwrap_or(0..0);
-            let (line, column) = line_column(source, span.start);
-            let key = if span.is_empty() { None } else { path_at(source, &span) };
-            ScenarioError { file: file.to_string(), line, column, key, message: e.message().trim().to_string() }
-        })?;
-        raw.validate(source).map_err(|p| {
-            let span = span_of(source, &p.key).unwrap_or(0..0);
-            let (line, column) = line_column(source, span.start);
-            ScenarioError { file: file.to_string(), line, column, key: Some(p.key), message: p.message }
-        })
-    }
+/// A library error as a problem: at the parameter it names (its key, carried as data), else
+/// at `table`, the part of the scenario that was being built.
+fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display) -> Problem {
+    problem(key.map_or(table, scenario_key), error.to_string())
 }
 
 impl RawScenario {
-    fn validate(self, source: &str) -> Result<Scenario, Problem> {
+    pub(crate) fn validate(self, source: &str) -> Result<Scenario, Problem> {
         let params = self.system_params()?;
         let physics_dt = self.physics.dt;
         if !(physics_dt.is_finite() && physics_dt > 0.0) {
@@ -428,8 +80,8 @@ impl RawScenario {
             (Some(_), Some(_)) => return Err(problem("hover", "give either [mission] or [hover], not both")),
             (Some(m), None) => {
                 finite("mission", &[m.start.x, m.start.y, m.target.x, m.target.y, m.cruise_height])?;
-                let mission =
-                    Mission::try_new(m.clone(), initial.position.z, start_yaw).map_err(|e| library("mission", e))?;
+                let mission = Mission::try_new(m.clone(), MissionStart { height: initial.position.z, yaw: start_yaw })
+                    .map_err(|e| library("mission", e.key(), e))?;
                 ReferenceSpec::Mission(mission)
             }
             (None, Some(h)) => {
@@ -458,14 +110,17 @@ impl RawScenario {
             other => problem("duration_s", other.to_string()),
         })?;
         let controller = match self.controller.kind {
-            ControllerKind::Pfl => {
-                self.controller.pfl.validate().map_err(|e| library("controller.pfl", e))?;
-                ControllerSpec::Pfl(self.controller.pfl.clone())
-            }
+            ControllerKind::Pfl => ControllerSpec::Pfl(
+                PflController::try_new(params.clone(), self.controller.pfl.clone())
+                    .map_err(|e| library("controller.pfl", e.key(), e))?,
+            ),
             ControllerKind::Geometric => {
                 let g = &self.controller.geometric;
                 finite("controller.geometric", &[g.position, g.velocity, g.attitude, g.angular_rate, g.max_tilt_deg])?;
-                ControllerSpec::Geometric(*g)
+                ControllerSpec::Geometric(
+                    GeometricController::try_new(params.clone(), *g)
+                        .map_err(|e| library("controller.geometric", e.key(), e))?,
+                )
             }
             ControllerKind::OpenLoop => {
                 if self.controller.schedule.is_empty() {
@@ -474,20 +129,19 @@ impl RawScenario {
                         "an open-loop controller needs a [[controller.schedule]]",
                     ));
                 }
-                slung_control::OpenLoopController::try_new(&params.vehicle, &self.controller.schedule).map_err(
-                    |e| {
+                let controller =
+                    OpenLoopController::try_new(&params.vehicle, &self.controller.schedule).map_err(|e| {
                         let index = match &e {
                             slung_control::ControlError::BadSchedule { index, .. } => *index,
                             _ => 0,
                         };
                         problem(format!("controller.schedule[{index}]"), e.to_string())
-                    },
-                )?;
-                ControllerSpec::OpenLoop(self.controller.schedule.clone())
+                    })?;
+                ControllerSpec::OpenLoop(controller)
             }
         };
-        self.avoidance.validate().map_err(|e| library("avoidance", e))?;
-        self.sensor.validate().map_err(|e| library("sensor", e))?;
+        self.avoidance.validate().map_err(|e| library("avoidance", e.key(), e))?;
+        self.sensor.validate().map_err(|e| library("sensor", e.key(), e))?;
         let b = &self.bodies;
         if !(b.vehicle_radius.is_finite() && b.vehicle_radius > 0.0) {
             return Err(problem("bodies.vehicle_radius", "must be finite and > 0 m"));
@@ -508,10 +162,10 @@ impl RawScenario {
         if !(s.arrival_speed.is_finite() && s.arrival_speed > 0.0) {
             return Err(problem("success.arrival_speed", "must be finite and > 0 m/s"));
         }
-        let obstacles = self.obstacles(&initial, &reference)?;
+        let forest = self.forest(&initial, &reference)?;
         let wind = self.wind()?;
         if let Some(lidar) = &self.lidar {
-            lidar.validate().map_err(|e| library("lidar", e))?;
+            lidar.validate().map_err(|e| library("lidar", e.key(), e))?;
         }
         Ok(Scenario {
             name: self.name,
@@ -524,7 +178,7 @@ impl RawScenario {
             timing,
             integrator: self.physics.integrator,
             field: self.avoidance,
-            obstacles,
+            forest: std::sync::Arc::new(forest),
             sensor: self.sensor,
             log,
             bodies: self.bodies,
@@ -635,7 +289,7 @@ impl RawScenario {
         })?;
         let (m, m_c) = (params.vehicle.mass, params.load.mass);
         if let Some(ground) = &params.ground {
-            ground.validate(m.min(m_c), params.gravity, self.physics.dt).map_err(|e| library("ground", e))?;
+            ground.validate(m.min(m_c), params.gravity, self.physics.dt).map_err(|e| library("ground", e.key(), e))?;
         }
         if let CableModel::Elastic { stiffness, .. } = cable {
             // RK4 resolves the axial oscillation ω = √(k/μ) only while ω h stays small.
@@ -761,7 +415,9 @@ impl RawScenario {
         Ok(state.projected())
     }
 
-    fn obstacles(&self, initial: &State, reference: &ReferenceSpec) -> Result<Vec<Obstacle>, Problem> {
+    /// The listed and generated obstacles, indexed; none overlapping, none at the start,
+    /// the target or the initial position.
+    fn forest(&self, initial: &State, reference: &ReferenceSpec) -> Result<Forest, Problem> {
         let mut all = Vec::with_capacity(self.obstacles.len());
         for (i, o) in self.obstacles.iter().enumerate() {
             o.validate(i).map_err(|e| {
@@ -774,11 +430,11 @@ impl RawScenario {
             all.push(*o);
         }
         if let Some(spec) = &self.forest {
-            let generated = spec.generate().map_err(|e| library("forest", e))?;
+            let generated = spec.generate().map_err(|e| library("forest", e.key(), e))?;
             all.extend(generated);
         }
-        let forest = slung_avoidance::Forest::try_new(all.clone(), self.avoidance.sensing_range.max(1.0))
-            .map_err(|e| library("obstacles", e))?;
+        let forest = Forest::try_new(all, self.avoidance.sensing_range.max(1.0))
+            .map_err(|e| library("obstacles", e.key(), e))?;
         if let Some((a, b)) = forest.first_overlap() {
             let listed = self.obstacles.len();
             let name = |i: usize| {
@@ -799,7 +455,7 @@ impl RawScenario {
                 None => Ok(()),
             }
         };
-        if self.avoidance.kind != FieldKind::None || !all.is_empty() {
+        if self.avoidance.kind != FieldKind::None || !forest.is_empty() {
             if let ReferenceSpec::Mission(m) = reference {
                 inside(m.params().start, "mission.start", "start")?;
                 inside(m.params().target, "mission.target", "target")?;
@@ -807,6 +463,6 @@ impl RawScenario {
             let key = if self.initial.position.is_some() { "initial.position" } else { "mission.start" };
             inside(initial.position.xy(), key, "initial position")?;
         }
-        Ok(all)
+        Ok(forest)
     }
 }

@@ -1,0 +1,207 @@
+//! Discrete events of a slack-capable cable and of the ground: the cable going slack, its
+//! jerk taut, the load and the vehicle leaving or touching the ground. [`EventDetector`]
+//! finds them step by step; [`CableEvents`] is the observer that sums them up for the
+//! summary, and the MCAP recorder logs them.
+
+use std::ops::ControlFlow;
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+use slung_control::{Observer, StepRecord};
+use slung_dynamics::GroundParams;
+
+use crate::summary::CableSummary;
+
+/// What happened to the cable or the load.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// The cable went slack: the load flies free.
+    Slack,
+    /// The hybrid cable straightened with an inelastic jerk.
+    Jerk,
+    /// An elastic cable started pulling again (no jerk).
+    Taut,
+    /// The load left the ground.
+    LoadLiftOff,
+    /// The load touched the ground.
+    LoadTouchDown,
+    /// The vehicle left the ground.
+    VehicleLiftOff,
+    /// The vehicle touched the ground.
+    VehicleTouchDown,
+}
+
+impl EventKind {
+    /// The snake-case name used in logs and CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Slack => "slack",
+            Self::Jerk => "jerk",
+            Self::Taut => "taut",
+            Self::LoadLiftOff => "load_lift_off",
+            Self::LoadTouchDown => "load_touch_down",
+            Self::VehicleLiftOff => "vehicle_lift_off",
+            Self::VehicleTouchDown => "vehicle_touch_down",
+        }
+    }
+}
+
+/// One cable or ground event: time, kind and, for a jerk, its size.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EventMessage {
+    /// Simulation time, s (for a jerk: its located time inside the step).
+    pub t: f64,
+    /// What happened.
+    pub event: EventKind,
+    /// Impulse along the cable, N·s (jerks; else 0).
+    pub impulse: f64,
+    /// Closing speed before the jerk, m/s (jerks; else 0).
+    pub closing_speed: f64,
+}
+
+impl EventMessage {
+    /// JSON Schema of the message.
+    pub fn json_schema() -> &'static str {
+        "{\"title\":\"slung.Event\",\"description\":\"Cable and ground events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"load_lift_off\",\"load_touch_down\",\"vehicle_lift_off\",\"vehicle_touch_down\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
+    }
+
+    fn at(t: f64, event: EventKind) -> Self {
+        Self { t, event, impulse: 0.0, closing_speed: 0.0 }
+    }
+}
+
+/// Whether the cable was slack and the load and the vehicle rested on the ground at a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Contacts {
+    slack: bool,
+    load_on_ground: bool,
+    vehicle_on_ground: bool,
+}
+
+/// Finds the events of each step by comparing it with the one before.
+#[derive(Debug, Clone)]
+pub struct EventDetector {
+    ground: Option<GroundParams>,
+    physics_dt: f64,
+    previous: Option<Contacts>,
+}
+
+impl EventDetector {
+    /// A detector for a run with this `ground` (if modelled) and physics step, s.
+    pub fn new(ground: Option<GroundParams>, physics_dt: f64) -> Self {
+        Self { ground, physics_dt, previous: None }
+    }
+
+    /// The events that step `r` brought (the load at `load`, world m), in time order.
+    pub fn update(&mut self, r: &StepRecord<'_>, load: &Vector3<f64>) -> Vec<EventMessage> {
+        let now = Contacts {
+            slack: r.state.cable_slack(),
+            load_on_ground: self.ground.as_ref().is_some_and(|g| load.z <= g.load_clearance),
+            vehicle_on_ground: self.ground.as_ref().is_some_and(|g| r.state.position.z <= g.vehicle_clearance),
+        };
+        let mut events = Vec::new();
+        if let Some(j) = r.jerk {
+            events.push(EventMessage {
+                t: r.time - self.physics_dt + j.time_in_step,
+                event: EventKind::Jerk,
+                impulse: j.impulse,
+                closing_speed: j.closing_speed,
+            });
+        }
+        if let Some(was) = self.previous {
+            // The ground first: a load that touches down makes the cable go slack.
+            if was.vehicle_on_ground != now.vehicle_on_ground {
+                let kind = if now.vehicle_on_ground { EventKind::VehicleTouchDown } else { EventKind::VehicleLiftOff };
+                events.push(EventMessage::at(r.time, kind));
+            }
+            if was.load_on_ground && !now.load_on_ground {
+                events.push(EventMessage::at(r.time, EventKind::LoadLiftOff));
+            } else if now.load_on_ground && !was.load_on_ground {
+                events.push(EventMessage::at(r.time, EventKind::LoadTouchDown));
+            }
+            if now.slack && !was.slack {
+                events.push(EventMessage::at(r.time, EventKind::Slack));
+            } else if !now.slack && was.slack && r.jerk.is_none() {
+                events.push(EventMessage::at(r.time, EventKind::Taut));
+            }
+        }
+        self.previous = Some(now);
+        events
+    }
+
+    /// Whether the load rested on the ground at the last step.
+    pub fn load_on_ground(&self) -> bool {
+        self.previous.is_some_and(|c| c.load_on_ground)
+    }
+}
+
+/// Observer that sums up the cable and ground events of a run for its summary.
+#[derive(Debug, Clone)]
+pub struct CableEvents {
+    detector: EventDetector,
+    cable_length: f64,
+    summary: CableSummary,
+    load_xy: Vector2<f64>,
+}
+
+impl CableEvents {
+    /// Events of a run with a `cable_length` m cable, this `ground` and physics step, s.
+    pub fn new(cable_length: f64, ground: Option<GroundParams>, physics_dt: f64) -> Self {
+        Self {
+            detector: EventDetector::new(ground, physics_dt),
+            cable_length,
+            summary: CableSummary::default(),
+            load_xy: Vector2::zeros(),
+        }
+    }
+
+    /// Whether the load rested on the ground at the last step.
+    pub fn load_on_ground(&self) -> bool {
+        self.detector.load_on_ground()
+    }
+
+    /// Where the load was at the last step, horizontally, m.
+    pub fn load_xy(&self) -> Vector2<f64> {
+        self.load_xy
+    }
+
+    /// The summary so far; `target` (x, y, m) gives the set-down distance.
+    pub fn summary(&self, target: Option<Vector2<f64>>) -> CableSummary {
+        let mut summary = self.summary;
+        let on_ground = self.load_on_ground();
+        if !on_ground {
+            summary.set_down_s = None;
+        }
+        summary.set_down_distance_to_target = target.filter(|_| on_ground).map(|t| (self.load_xy - t).norm());
+        summary
+    }
+}
+
+impl Observer for CableEvents {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        let load = r.state.load_position(self.cable_length);
+        let s = &mut self.summary;
+        if let Some(j) = r.jerk {
+            s.jerks += 1;
+            s.peak_jerk_impulse = s.peak_jerk_impulse.max(j.impulse);
+            s.jerk_energy_lost += j.energy_lost;
+        }
+        for event in self.detector.update(r, &load) {
+            match event.event {
+                EventKind::LoadLiftOff => {
+                    s.lift_off_s.get_or_insert(event.t);
+                }
+                EventKind::LoadTouchDown => s.set_down_s = Some(event.t),
+                EventKind::Slack => s.slack_events += 1,
+                EventKind::Jerk | EventKind::Taut | EventKind::VehicleLiftOff | EventKind::VehicleTouchDown => {}
+            }
+        }
+        if r.state.cable_slack() {
+            s.slack_s += self.detector.physics_dt;
+        }
+        s.peak_tension = s.peak_tension.max(r.derivative.cable_tension);
+        self.load_xy = load.xy();
+        ControlFlow::Continue(())
+    }
+}

@@ -1,0 +1,58 @@
+//! # slung-sim
+//!
+//! slung as a library, from scenario file to mission summary: what the `slung` command line
+//! does, without the command line. Units are SI (m, s, kg, N, rad; the summary gives angles in
+//! degrees, as its field names say); the world frame is z up.
+//!
+//! - [`Scenario`]: a TOML scenario parsed ([`schema`]: the raw layer, `deny_unknown_fields`)
+//!   and validated once, holding what it built (forest, controller, mission). Errors are
+//!   [`ScenarioError`]s naming file, line, column and key.
+//! - [`Simulation`]: one run of a scenario, a builder (`.seed(7)`, `.log("run.mcap")`,
+//!   `.observer(&mut mine)`) whose `run` returns the [`Summary`] with its [`Outcome`].
+//! - The observers a run is made of, usable on their own: [`MissionMetrics`],
+//!   [`CableEvents`], [`ContactStop`], and the [`McapRecorder`] log.
+//! - [`StateMessage`]: the logged state, whose one definition gives the CSV columns too.
+//! - [`Batch`]: many variations of a scenario in parallel, seeded per replicate ([`seeds`]).
+//!
+//! ```
+//! let scenario = slung_sim::Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp2.toml"))?;
+//! let summary = scenario.simulation().seed(7).run()?;
+//! assert_eq!(summary.outcome, slung_sim::Outcome::Delivered);
+//! assert!(summary.min_clearance_vehicle.unwrap() > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod batch;
+mod contact;
+mod error;
+mod events;
+mod field;
+mod location;
+mod metrics;
+mod outcome;
+pub mod overrides;
+mod recorder;
+mod scenario;
+pub mod schema;
+pub mod seeds;
+mod simulation;
+mod state;
+mod summary;
+mod validate;
+
+pub use batch::{Batch, BatchSpec, Draw, Row};
+pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
+pub use error::{Location, ScenarioError, SimError};
+pub use events::{CableEvents, EventDetector, EventKind, EventMessage};
+pub use field::FieldAdapter;
+pub use metrics::{Line, MissionMetrics};
+pub use outcome::{Delivery, LoopEnd, Outcome, judge};
+pub use recorder::{
+    EVENT_TOPIC, MAX_DRAWN_OBSTACLES, McapRecorder, RecorderSetup, SCENE_TOPIC, STATE_TOPIC, TF_TOPIC, nanos,
+    temporary_path,
+};
+pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
+pub use schema::{ControllerKind, LogCompression, LogSettings, SuccessCriteria};
+pub use simulation::Simulation;
+pub use state::{STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, StateMessage};
+pub use summary::{CableSummary, Summary};

@@ -1,0 +1,250 @@
+//! Mission metrics, gathered step by step by the [`MissionMetrics`] observer: how the vehicle
+//! followed the desired line (deviation, forward speed, linearity of the cruise, time to
+//! target), how much the load swung and the vehicle tilted, how long the rotors saturated.
+
+use std::ops::ControlFlow;
+
+use nalgebra::{Vector2, Vector3};
+use slung_control::{Mission, Observer, Reference, StepRecord};
+
+/// The straight line of a mission, as the metrics need it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Line {
+    /// Start of the line (x, y), m.
+    pub start: Vector2<f64>,
+    /// Unit direction from start to target (x, y).
+    pub direction: Vector2<f64>,
+    /// The target at cruise height (arrival), m.
+    pub target: Vector3<f64>,
+    /// Where the mission ends: the target at the final height (after a landing, if any), m.
+    pub end: Vector3<f64>,
+    /// Start and end of the reference's constant-speed part, s.
+    pub cruise_window: (f64, f64),
+    /// When the reference starts along the line, s (passages before it are transients).
+    pub line_start: f64,
+    /// Distances along the line where the reference's constant-speed part starts and ends, m.
+    pub cruise_span: (f64, f64),
+    /// Forward speed of the cruise, m/s.
+    pub speed: f64,
+}
+
+impl Line {
+    /// The line of `mission`.
+    pub fn of(mission: &Mission) -> Self {
+        let p = mission.params();
+        let along = |t: f64| (mission.sample(t).position.xy() - p.start).dot(&mission.direction());
+        let cruise = mission.cruise_window();
+        Self {
+            start: p.start,
+            direction: mission.direction(),
+            target: Vector3::new(p.target.x, p.target.y, p.cruise_height),
+            end: Vector3::new(p.target.x, p.target.y, mission.final_height()),
+            cruise_window: cruise,
+            line_start: mission.line_window().0,
+            cruise_span: (along(cruise.0), along(cruise.1)),
+            speed: mission.cruise_speed(),
+        }
+    }
+}
+
+/// Running sums for the cruise's linear fit of distance against time (offset to the first
+/// sample to keep the sums well conditioned).
+#[derive(Debug, Clone, Default)]
+struct Fit {
+    n: f64,
+    t0: f64,
+    s0: f64,
+    st: f64,
+    ss: f64,
+    stt: f64,
+    sss: f64,
+    sts: f64,
+}
+
+impl Fit {
+    fn add(&mut self, t: f64, s: f64) {
+        if self.n == 0.0 {
+            self.t0 = t;
+            self.s0 = s;
+        }
+        let (x, y) = (t - self.t0, s - self.s0);
+        self.n += 1.0;
+        self.st += x;
+        self.ss += y;
+        self.stt += x * x;
+        self.sss += y * y;
+        self.sts += x * y;
+    }
+
+    fn r_squared(&self) -> Option<f64> {
+        let n = self.n;
+        let cov = n * self.sts - self.st * self.ss;
+        let var_t = n * self.stt - self.st * self.st;
+        let var_s = n * self.sss - self.ss * self.ss;
+        (n > 2.0 && var_t > 0.0 && var_s > 0.0).then(|| cov * cov / (var_t * var_s))
+    }
+}
+
+/// The metrics of one run so far.
+#[derive(Debug, Clone)]
+pub struct MissionMetrics {
+    line: Option<Line>,
+    arrival_tolerance: f64,
+    physics_dt: f64,
+    fit: Fit,
+    /// First times the vehicle reached the start and the end of the cruise span, s.
+    cruise_passage: (Option<f64>, Option<f64>),
+    time_to_target: Option<f64>,
+    max_left: f64,
+    max_right: f64,
+    peak_swing: f64,
+    sum_swing_squared: f64,
+    swing_samples: u64,
+    peak_tilt: f64,
+    saturated_steps: u64,
+    last_time: f64,
+    last_position: Vector3<f64>,
+}
+
+impl MissionMetrics {
+    /// Metrics of a run along `line` (none for a hover), arriving within `arrival_tolerance`
+    /// m, from `start` (m), with physics step `physics_dt` (s).
+    pub fn new(line: Option<Line>, arrival_tolerance: f64, physics_dt: f64, start: Vector3<f64>) -> Self {
+        Self {
+            line,
+            arrival_tolerance,
+            physics_dt,
+            fit: Fit::default(),
+            cruise_passage: (None, None),
+            time_to_target: None,
+            max_left: 0.0,
+            max_right: 0.0,
+            peak_swing: 0.0,
+            sum_swing_squared: 0.0,
+            swing_samples: 0,
+            peak_tilt: 0.0,
+            saturated_steps: 0,
+            last_time: 0.0,
+            last_position: start,
+        }
+    }
+
+    /// The mission's line, if it has one.
+    pub fn line(&self) -> Option<&Line> {
+        self.line.as_ref()
+    }
+
+    /// Time of the last step seen, s.
+    pub fn last_time(&self) -> f64 {
+        self.last_time
+    }
+
+    /// Vehicle position at the last step seen, m.
+    pub fn last_position(&self) -> Vector3<f64> {
+        self.last_position
+    }
+
+    /// First time within the arrival tolerance of the target, s.
+    pub fn time_to_target(&self) -> Option<f64> {
+        self.time_to_target
+    }
+
+    /// Mean speed over the span the reference flies at constant speed, timed by the vehicle's
+    /// own passage of its ends (a constant lag behind the reference cancels out), m/s.
+    pub fn mean_forward_speed(&self) -> Option<f64> {
+        match (&self.line, self.cruise_passage) {
+            (Some(l), (Some(a), Some(b))) if b > a => Some((l.cruise_span.1 - l.cruise_span.0) / (b - a)),
+            _ => None,
+        }
+    }
+
+    /// R² of a linear fit of along-line position against time over the cruise.
+    pub fn cruise_linearity_r2(&self) -> Option<f64> {
+        self.line.as_ref().and(self.fit.r_squared())
+    }
+
+    /// Largest distances left and right of the line (both ≥ 0), m.
+    pub fn max_deviation(&self) -> Option<(f64, f64)> {
+        self.line.as_ref().map(|_| (self.max_left, self.max_right))
+    }
+
+    /// Largest swing of the cable from the vertical while taut, rad.
+    pub fn peak_swing(&self) -> f64 {
+        self.peak_swing
+    }
+
+    /// RMS swing while taut, rad.
+    pub fn rms_swing(&self) -> f64 {
+        (self.sum_swing_squared / self.swing_samples.max(1) as f64).sqrt()
+    }
+
+    /// Largest tilt of the vehicle, rad.
+    pub fn peak_tilt(&self) -> f64 {
+        self.peak_tilt
+    }
+
+    /// Time with at least one rotor command clipped, s.
+    pub fn rotor_saturation_s(&self) -> f64 {
+        self.saturated_steps as f64 * self.physics_dt
+    }
+}
+
+impl Observer for MissionMetrics {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        let s = r.state;
+        self.last_time = r.time;
+        self.last_position = s.position;
+        // A slack cable does not swing the load: its angle says where the load lies.
+        if !s.cable_slack() {
+            let swing = s.swing_angle();
+            self.peak_swing = self.peak_swing.max(swing);
+            self.sum_swing_squared += swing * swing;
+            self.swing_samples += 1;
+        }
+        self.peak_tilt = self.peak_tilt.max(s.tilt_angle());
+        if r.control.saturated {
+            self.saturated_steps += 1;
+        }
+        if let Some(line) = &self.line {
+            let offset = s.position.xy() - line.start;
+            let along = offset.dot(&line.direction);
+            let across = line.direction.perp(&offset);
+            self.max_left = self.max_left.max(across);
+            self.max_right = self.max_right.max(-across);
+            if r.time >= line.cruise_window.0 && r.time <= line.cruise_window.1 {
+                self.fit.add(r.time, along);
+            }
+            if self.cruise_passage.0.is_none() && along >= line.cruise_span.0 && r.time >= line.line_start {
+                self.cruise_passage.0 = Some(r.time);
+            }
+            if self.cruise_passage.1.is_none() && along >= line.cruise_span.1 {
+                self.cruise_passage.1 = Some(r.time);
+            }
+            if self.time_to_target.is_none() && (s.position - line.target).norm() <= self.arrival_tolerance {
+                self.time_to_target = Some(r.time);
+            }
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_straight_line_at_constant_speed_fits_perfectly_and_a_quadratic_does_not() {
+        let mut line = Fit::default();
+        let mut curve = Fit::default();
+        for i in 0..100 {
+            let t = 10.0 + 0.01 * f64::from(i);
+            line.add(t, 3.0 + 0.3 * t);
+            curve.add(t, (t - 10.0).powi(2));
+        }
+        assert!((line.r_squared().unwrap() - 1.0).abs() < 1e-12);
+        let r2 = curve.r_squared().unwrap();
+        // The analytic R² of y = x² sampled uniformly on [0, 1): 15/16 = 0.9375 (continuum).
+        assert!((r2 - 0.9375).abs() < 0.005, "{r2}");
+        assert_eq!(Fit::default().r_squared(), None);
+    }
+}

@@ -1,0 +1,522 @@
+//! The MCAP log: topics, messages and the safe write (temporary file, renamed when complete),
+//! as an [`Observer`] a library user can attach to any run. Chunks are LZ4-compressed by
+//! default (`log.compression`). `docs/log-format.md` lists what is written.
+//!
+//! - `/slung/state` (JSON, [`StateMessage`]): the flat state for plots, at `log.rate_hz`.
+//! - `/slung/scene` (`foxglove.SceneUpdate`, protobuf): trunks, vehicle, load, cable,
+//!   reference and repulsive force for Foxglove's 3D panel, at `log.scene_rate_hz`.
+//! - `/tf` (`foxglove.FrameTransforms`): `world` → `body`, with the scene.
+//! - `/slung/events` (JSON, [`EventMessage`]): cable and ground events, in logs that have any.
+//! - metadata `scenario` (name, seed, the TOML text) and `summary` (the run's outcome), and the
+//!   scenario file as an attachment.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use foxglove::Encode;
+use foxglove::schemas::{
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3,
+    Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3 as FoxVector3,
+};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
+use slung_avoidance::{BodyGeometry, Forest, Obstacle};
+use slung_control::{Observer, StepRecord};
+
+use crate::events::{EventDetector, EventMessage};
+use crate::schema::{LogCompression, LogSettings};
+use crate::state::StateMessage;
+use crate::{Scenario, SimError, Summary};
+
+/// State topic.
+pub const STATE_TOPIC: &str = "/slung/state";
+/// Scene topic.
+pub const SCENE_TOPIC: &str = "/slung/scene";
+/// Transform topic.
+pub const TF_TOPIC: &str = "/tf";
+/// Cable and ground event topic (only in logs that have events).
+pub const EVENT_TOPIC: &str = "/slung/events";
+
+/// At most this many obstacles are drawn in the scene (the nearest to the mission line).
+pub const MAX_DRAWN_OBSTACLES: usize = 20_000;
+
+/// Time in ns for MCAP records; simulation time starts at 0.
+pub fn nanos(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
+}
+
+fn timestamp(t: f64) -> Timestamp {
+    let ns = nanos(t);
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+fn point(v: &Vector3<f64>) -> Point3 {
+    Point3 { x: v.x, y: v.y, z: v.z }
+}
+
+fn pose(position: &Vector3<f64>, rotation: &UnitQuaternion<f64>) -> Pose {
+    let q = rotation.quaternion();
+    Pose {
+        position: Some(FoxVector3 { x: position.x, y: position.y, z: position.z }),
+        orientation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+    }
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+/// What the scene shows at one instant.
+struct SceneSample {
+    time: f64,
+    vehicle: Vector3<f64>,
+    attitude: UnitQuaternion<f64>,
+    load: Vector3<f64>,
+    reference: Vector3<f64>,
+    /// Repulsive force, N (world x–y).
+    repulsive: Vector2<f64>,
+}
+
+/// What a recorder needs of a run: what to write, how often, and the static scene. Build it
+/// with [`Scenario::recorder_setup`], or by hand for a loop assembled without a scenario.
+#[derive(Debug, Clone)]
+pub struct RecorderSetup<'a> {
+    /// Scenario name, for the `scenario` metadata.
+    pub name: &'a str,
+    /// Seed of the run, for the `scenario` metadata.
+    pub seed: u64,
+    /// The scenario's TOML text, embedded as metadata and attachment (empty: none).
+    pub source: &'a str,
+    /// Rates and compression.
+    pub settings: LogSettings,
+    /// Physics step of the run, s (the rates are counted in steps).
+    pub physics_dt: f64,
+    /// Cable length, m (the load hangs there).
+    pub cable_length: f64,
+    /// Sizes of vehicle and load, as drawn.
+    pub bodies: BodyGeometry,
+    /// The obstacles, drawn once.
+    pub forest: &'a Forest,
+    /// The mission's line (start, target, cruise height), drawn once.
+    pub line: Option<(Vector2<f64>, Vector2<f64>, f64)>,
+    /// Where the vehicle starts (the centre of the drawn obstacles when there is no line), m.
+    pub start: Vector3<f64>,
+    /// Events to log: a detector for runs whose cable can go slack or that have a ground.
+    pub events: Option<EventDetector>,
+}
+
+impl Scenario {
+    /// What an [`McapRecorder`] needs to log a run of this scenario with `seed`.
+    pub fn recorder_setup(&self, seed: u64) -> RecorderSetup<'_> {
+        let params = &self.params;
+        let events = (params.load.cable.can_go_slack() || params.ground.is_some())
+            .then(|| EventDetector::new(params.ground, self.timing.physics_dt));
+        RecorderSetup {
+            name: &self.name,
+            seed,
+            source: &self.source,
+            settings: self.log,
+            physics_dt: self.timing.physics_dt,
+            cable_length: params.load.cable_length,
+            bodies: self.bodies,
+            forest: &self.forest,
+            line: self.mission().map(|m| (m.params().start, m.params().target, m.params().cruise_height)),
+            start: self.initial.position,
+            events,
+        }
+    }
+}
+
+/// An MCAP log being written to a temporary file next to its path; [`McapRecorder::finish`]
+/// completes it and moves it into place. Dropped unfinished (a failed run), it removes the
+/// temporary file: no half-written log is ever left under the final name.
+pub struct McapRecorder {
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    temp_path: PathBuf,
+    final_path: PathBuf,
+    state_channel: u16,
+    scene_channel: u16,
+    tf_channel: u16,
+    /// Added at the first event, so logs without events have no event channel.
+    event_channel: Option<u16>,
+    sequence: u32,
+    buffer: Vec<u8>,
+    static_scene: Option<SceneUpdate>,
+    state_every: u64,
+    scene_every: u64,
+    cable_length: f64,
+    bodies: BodyGeometry,
+    events: Option<EventDetector>,
+    /// The first write error; the run is stopped at it and `finish` reports it.
+    error: Option<String>,
+}
+
+/// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
+pub fn temporary_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".{}.tmp", std::process::id()));
+    path.with_file_name(name)
+}
+
+fn add_encoded_channel<T: Encode>(writer: &mut mcap::Writer<BufWriter<File>>, topic: &str) -> Result<u16, String> {
+    let schema = T::get_schema().ok_or("foxglove schema missing")?;
+    let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
+    writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())
+}
+
+impl McapRecorder {
+    /// Opens the temporary file next to `path` (so an unwritable location fails before the
+    /// run) and writes the scenario and the static scene.
+    pub fn create(path: impl AsRef<Path>, setup: &RecorderSetup<'_>) -> Result<Self, SimError> {
+        let path = path.as_ref();
+        let temp_path = temporary_path(path);
+        let file =
+            File::create(&temp_path).map_err(|source| SimError::CreateLog { path: path.to_path_buf(), source })?;
+        let fail = |message: String| {
+            let _ = std::fs::remove_file(&temp_path);
+            SimError::WriteLog { path: path.to_path_buf(), message }
+        };
+        let (writer, channels) = Self::open(file, setup).map_err(fail)?;
+        let every = |rate: f64| ((1.0 / (rate * setup.physics_dt)).round() as u64).max(1);
+        Ok(Self {
+            writer: Some(writer),
+            temp_path,
+            final_path: path.to_path_buf(),
+            state_channel: channels[0],
+            scene_channel: channels[1],
+            tf_channel: channels[2],
+            event_channel: None,
+            sequence: 0,
+            buffer: Vec::with_capacity(4096),
+            static_scene: Some(static_scene(setup)),
+            state_every: every(setup.settings.rate_hz),
+            scene_every: every(setup.settings.scene_rate_hz),
+            cable_length: setup.cable_length,
+            bodies: setup.bodies,
+            events: setup.events.clone(),
+            error: None,
+        })
+    }
+
+    /// The writer with its schemas, channels (state, scene, tf), metadata and attachment.
+    fn open(file: File, setup: &RecorderSetup<'_>) -> Result<(mcap::Writer<BufWriter<File>>, [u16; 3]), String> {
+        let options = mcap::WriteOptions::new()
+            .profile("")
+            .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
+            .compression(match setup.settings.compression {
+                LogCompression::Lz4 => Some(mcap::Compression::Lz4),
+                LogCompression::Zstd => Some(mcap::Compression::Zstd),
+                LogCompression::None => None,
+            });
+        let e = |e: mcap::McapError| e.to_string();
+        let mut writer = options.create(BufWriter::new(file)).map_err(e)?;
+        let state_schema =
+            writer.add_schema("slung.State", "jsonschema", StateMessage::json_schema().as_bytes()).map_err(e)?;
+        let state_channel = writer.add_channel(state_schema, STATE_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
+        let scene_channel = add_encoded_channel::<SceneUpdate>(&mut writer, SCENE_TOPIC)?;
+        let tf_channel = add_encoded_channel::<FrameTransforms>(&mut writer, TF_TOPIC)?;
+        let mut metadata = BTreeMap::new();
+        metadata.insert("name".to_string(), setup.name.to_string());
+        metadata.insert("seed".to_string(), setup.seed.to_string());
+        metadata.insert("toml".to_string(), setup.source.to_string());
+        writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).map_err(e)?;
+        writer
+            .attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: "scenario.toml".into(),
+                media_type: "application/toml".into(),
+                data: std::borrow::Cow::Borrowed(setup.source.as_bytes()),
+            })
+            .map_err(e)?;
+        Ok((writer, [state_channel, scene_channel, tf_channel]))
+    }
+
+    fn write(&mut self, channel_id: u16, t: f64) -> Result<(), String> {
+        self.sequence += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: nanos(t),
+            publish_time: nanos(t),
+        };
+        let writer = self.writer.as_mut().ok_or("log already finished")?;
+        writer.write_to_known_channel(&header, &self.buffer).map_err(|e| e.to_string())
+    }
+
+    /// Writes one state sample.
+    pub fn state(&mut self, message: &StateMessage) -> Result<(), String> {
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, message).map_err(|e| e.to_string())?;
+        self.write(self.state_channel, message.t)
+    }
+
+    /// Writes one cable or ground event.
+    pub fn event(&mut self, message: &EventMessage) -> Result<(), String> {
+        let channel = match self.event_channel {
+            Some(channel) => channel,
+            None => {
+                let writer = self.writer.as_mut().ok_or("log already finished")?;
+                let e = |e: mcap::McapError| e.to_string();
+                let schema = writer
+                    .add_schema("slung.Event", "jsonschema", EventMessage::json_schema().as_bytes())
+                    .map_err(e)?;
+                let channel = writer.add_channel(schema, EVENT_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
+                self.event_channel = Some(channel);
+                channel
+            }
+        };
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, message).map_err(|e| e.to_string())?;
+        self.write(channel, message.t)
+    }
+
+    /// Writes one scene update and transform.
+    fn scene(&mut self, s: &SceneSample) -> Result<(), String> {
+        if let Some(scene) = self.static_scene.take() {
+            self.buffer.clear();
+            scene.encode(&mut self.buffer).map_err(|e| e.to_string())?;
+            self.write(self.scene_channel, s.time)?;
+        }
+        let ts = Some(timestamp(s.time));
+        let force_len = s.repulsive.norm();
+        let mut arrows = Vec::new();
+        if force_len > 1e-6 {
+            let direction = Vector3::new(s.repulsive.x, s.repulsive.y, 0.0) / force_len;
+            let rotation =
+                UnitQuaternion::rotation_between(&Vector3::x(), &direction).unwrap_or_else(UnitQuaternion::identity);
+            // Drawn at 0.2 m per newton.
+            arrows.push(ArrowPrimitive {
+                pose: Some(pose(&s.vehicle, &rotation)),
+                shaft_length: 0.2 * force_len,
+                shaft_diameter: 0.02,
+                head_length: 0.08,
+                head_diameter: 0.05,
+                color: color(0.9, 0.1, 0.1, 1.0),
+            });
+        }
+        let moving = SceneEntity {
+            timestamp: ts,
+            frame_id: "world".into(),
+            id: "vehicle".into(),
+            cubes: vec![CubePrimitive {
+                pose: Some(pose(&s.vehicle, &s.attitude)),
+                size: Some(FoxVector3 {
+                    x: 2.0 * self.bodies.vehicle_radius,
+                    y: 2.0 * self.bodies.vehicle_radius,
+                    z: 0.08,
+                }),
+                color: color(0.1, 0.3, 0.9, 0.9),
+            }],
+            spheres: vec![
+                SpherePrimitive {
+                    pose: Some(pose(&s.load, &UnitQuaternion::identity())),
+                    size: Some(FoxVector3 {
+                        x: 2.0 * self.bodies.load_radius,
+                        y: 2.0 * self.bodies.load_radius,
+                        z: 2.0 * self.bodies.load_radius,
+                    }),
+                    color: color(0.9, 0.2, 0.1, 1.0),
+                },
+                SpherePrimitive {
+                    pose: Some(pose(&s.reference, &UnitQuaternion::identity())),
+                    size: Some(FoxVector3 { x: 0.05, y: 0.05, z: 0.05 }),
+                    color: color(0.1, 0.8, 0.2, 0.8),
+                },
+            ],
+            lines: vec![LinePrimitive {
+                r#type: 0,
+                thickness: 0.01,
+                points: vec![point(&s.vehicle), point(&s.load)],
+                color: color(0.2, 0.2, 0.2, 1.0),
+                ..LinePrimitive::default()
+            }],
+            arrows,
+            ..SceneEntity::default()
+        };
+        self.buffer.clear();
+        SceneUpdate { deletions: vec![], entities: vec![moving] }
+            .encode(&mut self.buffer)
+            .map_err(|e| e.to_string())?;
+        self.write(self.scene_channel, s.time)?;
+        let q = s.attitude.quaternion();
+        let tf = FrameTransforms {
+            transforms: vec![FrameTransform {
+                timestamp: ts,
+                parent_frame_id: "world".into(),
+                child_frame_id: "body".into(),
+                translation: Some(FoxVector3 { x: s.vehicle.x, y: s.vehicle.y, z: s.vehicle.z }),
+                rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+            }],
+        };
+        self.buffer.clear();
+        tf.encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.tf_channel, s.time)
+    }
+
+    /// The write error that stopped the run, if any (the log is then left unfinished and
+    /// removed when dropped).
+    pub fn take_error(&mut self) -> Result<(), SimError> {
+        match self.error.take() {
+            Some(message) => Err(SimError::WriteLog { path: self.final_path.clone(), message }),
+            None => Ok(()),
+        }
+    }
+
+    /// Writes the summary, completes the file and moves it to its final path.
+    pub fn finish(mut self, summary: &Summary) -> Result<(), SimError> {
+        self.take_error()?;
+        let path = self.final_path.clone();
+        let fail = |message: String| SimError::WriteLog { path: path.clone(), message };
+        let mut writer = self.writer.take().ok_or_else(|| fail("log already finished".into()))?;
+        let metadata = summary.to_metadata();
+        let result = (|| -> Result<(), String> {
+            let e = |e: mcap::McapError| e.to_string();
+            writer.write_metadata(&mcap::records::Metadata { name: "summary".into(), metadata }).map_err(e)?;
+            writer.finish().map_err(e)?;
+            let file = writer.into_inner();
+            file.into_inner().map_err(|e| e.into_error().to_string())?.sync_all().map_err(|e| e.to_string())?;
+            std::fs::rename(&self.temp_path, &self.final_path).map_err(|e| format!("cannot move it into place: {e}"))
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.temp_path);
+        }
+        result.map_err(fail)
+    }
+
+    fn record(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
+        let s = r.state;
+        let load = s.load_position(self.cable_length);
+        if let Some(detector) = &mut self.events {
+            for event in detector.update(r, &load) {
+                self.event(&event)?;
+            }
+        }
+        if r.step.is_multiple_of(self.state_every) {
+            self.state(&StateMessage::from_step(r, &load))?;
+        }
+        if r.step.is_multiple_of(self.scene_every) {
+            self.scene(&SceneSample {
+                time: r.time,
+                vehicle: s.position,
+                attitude: s.world_from_body,
+                load,
+                reference: r.reference.position,
+                repulsive: *r.field_force,
+            })?;
+        }
+        Ok(())
+    }
+}
+
+impl Observer for McapRecorder {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        if self.error.is_some() {
+            return ControlFlow::Break("the log could not be written".into());
+        }
+        match self.record(r) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.error = Some(e);
+                ControlFlow::Break("the log could not be written".into())
+            }
+        }
+    }
+}
+
+impl Drop for McapRecorder {
+    fn drop(&mut self) {
+        // Unfinished (an error before `finish`): leave nothing half-written behind.
+        if self.writer.is_some() {
+            let _ = std::fs::remove_file(&self.temp_path);
+        }
+    }
+}
+
+/// Trunks, boxes and the desired line, drawn once with no expiry.
+fn static_scene(setup: &RecorderSetup<'_>) -> SceneUpdate {
+    let line = setup.line;
+    let mut obstacles: Vec<&Obstacle> = setup.forest.obstacles().iter().collect();
+    if obstacles.len() > MAX_DRAWN_OBSTACLES {
+        let anchor = line.map_or(setup.start.xy(), |(a, _, _)| a);
+        let distance = |o: &Obstacle| match line {
+            Some((a, b, _)) => {
+                let ab = b - a;
+                let s = ((o.centre() - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+                (o.centre() - (a + ab * s)).norm()
+            }
+            None => (o.centre() - anchor).norm(),
+        };
+        obstacles.sort_by(|x, y| distance(x).total_cmp(&distance(y)));
+        obstacles.truncate(MAX_DRAWN_OBSTACLES);
+    }
+    let trunk_color = color(0.45, 0.3, 0.15, 1.0);
+    let mut cylinders = Vec::new();
+    let mut cubes = Vec::new();
+    for o in obstacles {
+        match o {
+            Obstacle::Trunk(t) => cylinders.push(CylinderPrimitive {
+                pose: Some(pose(&Vector3::new(t.centre.x, t.centre.y, 0.5 * t.height), &UnitQuaternion::identity())),
+                size: Some(FoxVector3 { x: 2.0 * t.radius, y: 2.0 * t.radius, z: t.height }),
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color: trunk_color,
+            }),
+            Obstacle::Box(b) => cubes.push(CubePrimitive {
+                pose: Some(pose(
+                    &Vector3::new(b.centre.x, b.centre.y, 0.5 * b.height),
+                    &UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw),
+                )),
+                size: Some(FoxVector3 { x: 2.0 * b.half_size.x, y: 2.0 * b.half_size.y, z: b.height }),
+                color: trunk_color,
+            }),
+        }
+    }
+    let mut entities = vec![SceneEntity {
+        timestamp: Some(timestamp(0.0)),
+        frame_id: "world".into(),
+        id: "obstacles".into(),
+        cylinders,
+        cubes,
+        ..SceneEntity::default()
+    }];
+    if let Some((a, b, z)) = line {
+        entities.push(SceneEntity {
+            timestamp: Some(timestamp(0.0)),
+            frame_id: "world".into(),
+            id: "desired_line".into(),
+            lines: vec![LinePrimitive {
+                r#type: 0,
+                thickness: 0.01,
+                points: vec![point(&Vector3::new(a.x, a.y, z)), point(&Vector3::new(b.x, b.y, z))],
+                color: color(0.1, 0.3, 0.9, 0.6),
+                ..LinePrimitive::default()
+            }],
+            ..SceneEntity::default()
+        });
+    }
+    SceneUpdate { deletions: vec![], entities }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Regression: without serde_json's `float_roundtrip`, parsed floats could be one ULP off,
+    /// so merged batch shards and exported CSV differed in the last digit from the original.
+    #[test]
+    fn json_floats_round_trip_exactly() {
+        let mut x: u64 = 0x1234_5678_9abc_def0;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let value = f64::from_bits(x);
+            if !value.is_finite() {
+                continue;
+            }
+            let text = serde_json::to_string(&value).unwrap();
+            assert_eq!(serde_json::from_str::<f64>(&text).unwrap().to_bits(), value.to_bits(), "{text}");
+        }
+    }
+}

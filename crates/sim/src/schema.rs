@@ -1,0 +1,255 @@
+//! The scenario file as written: serde types that mirror the TOML (`deny_unknown_fields`, so
+//! a misspelt key is an error), before any check. [`crate::Scenario`] is what they validate
+//! into. Every key is documented with its unit in `docs/scenario.md`.
+
+use serde::{Deserialize, Serialize};
+use slung_avoidance::{BodyGeometry, FieldParams, ForestSpec, LidarParams, Obstacle};
+use slung_control::{GeometricGains, MissionParams, PflGains, ScheduleEntry, SensorParams};
+use slung_dynamics::{CABLE_LENGTH_L1, GroundParams, Integrator, WindParams};
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawVehicle {
+    pub(crate) preset: Option<String>,
+    pub(crate) mass: Option<f64>,
+    pub(crate) inertia_diagonal: Option<[f64; 3]>,
+    pub(crate) arm_length: Option<f64>,
+    pub(crate) yaw_moment_per_thrust: Option<f64>,
+    pub(crate) thrust_coefficient: Option<f64>,
+    pub(crate) rotor_force_max: Option<f64>,
+    pub(crate) motor_time_constant_s: Option<f64>,
+    pub(crate) drag_area: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct RawLoad {
+    pub(crate) mass: f64,
+    pub(crate) cable_length: f64,
+    pub(crate) drag_area: f64,
+}
+
+impl Default for RawLoad {
+    fn default() -> Self {
+        Self { mass: 0.050, cable_length: CABLE_LENGTH_L1, drag_area: 0.0 }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct RawEnvironment {
+    pub(crate) gravity: f64,
+    pub(crate) air_density: f64,
+    pub(crate) wind: WindParams,
+}
+
+impl Default for RawEnvironment {
+    fn default() -> Self {
+        Self { gravity: 9.81, air_density: 1.225, wind: WindParams::default() }
+    }
+}
+
+/// Which cable (`[cable] model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum RawCableModel {
+    #[default]
+    Rigid,
+    Hybrid,
+    Elastic,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawCable {
+    #[serde(default)]
+    pub(crate) model: RawCableModel,
+    pub(crate) stiffness: Option<f64>,
+    pub(crate) damping: Option<f64>,
+}
+
+/// The ground as a contact (`[ground]`): present means on.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct RawGround {
+    pub(crate) stiffness: f64,
+    pub(crate) damping: f64,
+    pub(crate) friction: f64,
+    pub(crate) slip_speed: f64,
+    pub(crate) vehicle_clearance: f64,
+}
+
+impl Default for RawGround {
+    fn default() -> Self {
+        let g = GroundParams::default();
+        Self {
+            stiffness: g.stiffness,
+            damping: g.damping,
+            friction: g.friction,
+            slip_speed: g.slip_speed,
+            vehicle_clearance: g.vehicle_clearance,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawInitial {
+    pub(crate) position: Option<[f64; 3]>,
+    pub(crate) load_position: Option<[f64; 3]>,
+    #[serde(default)]
+    pub(crate) velocity: [f64; 3],
+    #[serde(default)]
+    pub(crate) attitude_deg: [f64; 3],
+    #[serde(default)]
+    pub(crate) body_rates: [f64; 3],
+    #[serde(default)]
+    pub(crate) load_angles_deg: [f64; 2],
+    #[serde(default)]
+    pub(crate) load_angle_rates: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawHover {
+    pub(crate) position: [f64; 3],
+    #[serde(default)]
+    pub(crate) yaw_deg: f64,
+}
+
+/// Which controller flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The paper's partial-feedback-linearization controller.
+    #[default]
+    Pfl,
+    /// The geometric SE(3) baseline.
+    Geometric,
+    /// A replayed schedule of commands.
+    OpenLoop,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct RawController {
+    pub(crate) kind: ControllerKind,
+    pub(crate) rate_hz: f64,
+    pub(crate) pfl: PflGains,
+    pub(crate) geometric: GeometricGains,
+    pub(crate) schedule: Vec<ScheduleEntry>,
+}
+
+impl Default for RawController {
+    fn default() -> Self {
+        Self {
+            kind: ControllerKind::Pfl,
+            rate_hz: 30.0,
+            pfl: PflGains::default(),
+            geometric: GeometricGains::default(),
+            schedule: Vec::new(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub(crate) struct RawPhysics {
+    pub(crate) dt: f64,
+    pub(crate) integrator: Integrator,
+}
+
+impl Default for RawPhysics {
+    fn default() -> Self {
+        Self { dt: 1e-3, integrator: Integrator::Rk4 }
+    }
+}
+
+/// Chunk compression of the MCAP log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogCompression {
+    /// LZ4: fast (half the time of zstd for `paper-exp3`), about 1.5× larger files.
+    #[default]
+    Lz4,
+    /// Zstandard: the smallest files.
+    Zstd,
+    /// No compression.
+    None,
+}
+
+/// What gets logged and how often.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogSettings {
+    /// State messages per second of simulated time, Hz.
+    pub rate_hz: f64,
+    /// 3D scene updates per second of simulated time, Hz.
+    pub scene_rate_hz: f64,
+    /// Chunk compression.
+    pub compression: LogCompression,
+}
+
+impl Default for LogSettings {
+    fn default() -> Self {
+        Self { rate_hz: 100.0, scene_rate_hz: 20.0, compression: LogCompression::Lz4 }
+    }
+}
+
+/// When a mission counts as delivered.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuccessCriteria {
+    /// Largest distance between vehicle and target at the end, m.
+    pub arrival_tolerance: f64,
+    /// Largest vehicle speed at the end, m/s.
+    pub arrival_speed: f64,
+}
+
+impl Default for SuccessCriteria {
+    fn default() -> Self {
+        Self { arrival_tolerance: 0.1, arrival_speed: 0.1 }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawScenario {
+    pub(crate) name: String,
+    #[serde(default)]
+    pub(crate) description: String,
+    #[serde(default)]
+    pub(crate) seed: u64,
+    pub(crate) duration_s: Option<f64>,
+    #[serde(default)]
+    pub(crate) vehicle: RawVehicle,
+    #[serde(default)]
+    pub(crate) load: RawLoad,
+    #[serde(default)]
+    pub(crate) environment: RawEnvironment,
+    #[serde(default)]
+    pub(crate) cable: RawCable,
+    pub(crate) ground: Option<RawGround>,
+    #[serde(default)]
+    pub(crate) initial: RawInitial,
+    pub(crate) mission: Option<MissionParams>,
+    pub(crate) hover: Option<RawHover>,
+    #[serde(default)]
+    pub(crate) controller: RawController,
+    #[serde(default)]
+    pub(crate) avoidance: FieldParams,
+    #[serde(default)]
+    pub(crate) obstacles: Vec<Obstacle>,
+    pub(crate) forest: Option<ForestSpec>,
+    #[serde(default)]
+    pub(crate) sensor: SensorParams,
+    #[serde(default)]
+    pub(crate) physics: RawPhysics,
+    #[serde(default)]
+    pub(crate) log: LogSettings,
+    #[serde(default)]
+    pub(crate) bodies: BodyGeometry,
+    #[serde(default)]
+    pub(crate) success: SuccessCriteria,
+    pub(crate) lidar: Option<LidarParams>,
+}

@@ -1,0 +1,132 @@
+//! The logged state: one flat sample per `log.rate_hz`, world frame (z up), SI units, angles
+//! in rad. One table below defines each column once (name, meaning, where its value comes
+//! from); the message struct, the CSV column list, the values in column order and the JSON
+//! Schema are all generated from it, so they cannot drift apart.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use slung_control::StepRecord;
+use slung_dynamics::{LoadAngles, State};
+
+/// What a column's value is computed from at one step.
+struct Source<'a> {
+    record: &'a StepRecord<'a>,
+    state: &'a State,
+    load: &'a Vector3<f64>,
+    euler: Vector3<f64>,
+    angles: LoadAngles,
+}
+
+macro_rules! state_columns {
+    (|$source:ident| { $( $name:ident : $doc:literal => $value:expr, )* }) => {
+        /// One flat state sample: world frame (z up), SI units, angles in rad. The field order
+        /// is the column order of `slung export --csv`.
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+        pub struct StateMessage {
+            $( #[doc = $doc] pub $name: f64, )*
+        }
+
+        /// Column names of [`StateMessage`], in order.
+        pub const STATE_COLUMNS: [&str; STATE_COLUMN_COUNT] = [ $( stringify!($name), )* ];
+
+        /// Meaning and unit of each column, in order.
+        pub const STATE_COLUMN_DOCS: [&str; STATE_COLUMN_COUNT] = [ $( $doc, )* ];
+
+        impl StateMessage {
+            /// The values in column order.
+            pub fn values(&self) -> [f64; STATE_COLUMN_COUNT] {
+                [ $( self.$name, )* ]
+            }
+
+            fn from_source($source: &Source<'_>) -> Self {
+                Self { $( $name: $value, )* }
+            }
+        }
+    };
+}
+
+/// Number of columns of the logged state.
+pub const STATE_COLUMN_COUNT: usize = 33;
+
+state_columns!(|c| {
+    t: "Simulation time, s." => c.record.time,
+    x: "Vehicle position x, m." => c.state.position.x,
+    y: "Vehicle position y, m." => c.state.position.y,
+    z: "Vehicle position z (height), m." => c.state.position.z,
+    vx: "Vehicle velocity x, m/s." => c.state.velocity.x,
+    vy: "Vehicle velocity y, m/s." => c.state.velocity.y,
+    vz: "Vehicle velocity z, m/s." => c.state.velocity.z,
+    roll: "Roll φ (ZYX Euler angles), rad." => c.euler.x,
+    pitch: "Pitch θ (ZYX Euler angles), rad." => c.euler.y,
+    yaw: "Yaw ψ (ZYX Euler angles), rad." => c.euler.z,
+    p: "Body rate about body x, rad/s." => c.state.angular_velocity_body.x,
+    q: "Body rate about body y, rad/s." => c.state.angular_velocity_body.y,
+    r: "Body rate about body z, rad/s." => c.state.angular_velocity_body.z,
+    load_x: "Load position x, m." => c.load.x,
+    load_y: "Load position y, m." => c.load.y,
+    load_z: "Load position z, m." => c.load.z,
+    load_theta: "The paper's load angle θ_c, rad." => c.angles.theta,
+    load_phi: "The paper's load angle φ_c, rad." => c.angles.phi,
+    swing: "Angle of the cable from the downward vertical, rad." => c.state.swing_angle(),
+    tension: "Cable tension, N." => c.record.derivative.cable_tension,
+    f1: "Applied rotor force 1 (front-left), N." => c.record.applied_rotor_forces.0.x,
+    f2: "Applied rotor force 2 (rear-left), N." => c.record.applied_rotor_forces.0.y,
+    f3: "Applied rotor force 3 (rear-right), N." => c.record.applied_rotor_forces.0.z,
+    f4: "Applied rotor force 4 (front-right), N." => c.record.applied_rotor_forces.0.w,
+    ref_x: "Reference position x, m." => c.record.reference.position.x,
+    ref_y: "Reference position y, m." => c.record.reference.position.y,
+    ref_z: "Reference position z, m." => c.record.reference.position.z,
+    ref_vx: "Reference velocity x, m/s." => c.record.reference.velocity.x,
+    ref_vy: "Reference velocity y, m/s." => c.record.reference.velocity.y,
+    ref_vz: "Reference velocity z, m/s." => c.record.reference.velocity.z,
+    ref_yaw: "Reference yaw, rad." => c.record.reference.yaw,
+    repulsive_fx: "Repulsive force x (world), N." => c.record.field_force.x,
+    repulsive_fy: "Repulsive force y (world), N." => c.record.field_force.y,
+});
+
+impl StateMessage {
+    /// The sample of step `record`, whose load hangs at `load` (world, m).
+    pub fn from_step(record: &StepRecord<'_>, load: &Vector3<f64>) -> Self {
+        let state = record.state;
+        Self::from_source(&Source { record, state, load, euler: state.euler_angles(), angles: state.load_angles() })
+    }
+
+    /// JSON Schema of the message (for Foxglove and other readers), with each column's
+    /// meaning and unit.
+    pub fn json_schema() -> String {
+        let properties: Vec<String> = STATE_COLUMNS
+            .iter()
+            .zip(STATE_COLUMN_DOCS)
+            .map(|(name, doc)| format!("\"{name}\":{{\"type\":\"number\",\"description\":\"{doc}\"}}"))
+            .collect();
+        format!(
+            "{{\"title\":\"slung.State\",\"description\":\"Flat state of the slung simulator: SI units, world frame z up, angles in rad\",\"type\":\"object\",\"properties\":{{{}}}}}",
+            properties.join(",")
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_struct_values_and_schema_agree() {
+        // Give every field its own value through serde, by column name.
+        let object: serde_json::Map<String, serde_json::Value> = STATE_COLUMNS
+            .iter()
+            .enumerate()
+            .map(|(i, name)| ((*name).to_string(), serde_json::json!(i as f64)))
+            .collect();
+        let message: StateMessage = serde_json::from_value(serde_json::Value::Object(object)).unwrap();
+        let expected: Vec<f64> = (0..STATE_COLUMN_COUNT).map(|i| i as f64).collect();
+        assert_eq!(message.values().to_vec(), expected, "values() follows the column order");
+        let json = serde_json::to_string(&message).unwrap();
+        let positions: Vec<usize> = STATE_COLUMNS.iter().map(|k| json.find(&format!("\"{k}\":")).unwrap()).collect();
+        assert!(positions.windows(2).all(|w| w[0] < w[1]), "JSON field order is the column order");
+        let schema: serde_json::Value = serde_json::from_str(&StateMessage::json_schema()).unwrap();
+        let properties = schema["properties"].as_object().unwrap();
+        assert_eq!(properties.len(), STATE_COLUMN_COUNT);
+        assert_eq!(properties["tension"]["description"], "Cable tension, N.");
+    }
+}
