@@ -10,6 +10,7 @@
 //! - `export`: CSV equals what was logged;
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
+//! - `embedding`: a crate that depends on `slung` alone gets no command-line crate;
 //! - `trust`: error-message snapshots, a bounded fuzz of parse + validate, divergence
 //!   detection, a killed run.
 
@@ -26,6 +27,8 @@ mod batch;
 mod cable;
 #[path = "e2e/determinism.rs"]
 mod determinism;
+#[path = "e2e/embedding.rs"]
+mod embedding;
 #[path = "e2e/export.rs"]
 mod export;
 #[path = "e2e/plots.rs"]

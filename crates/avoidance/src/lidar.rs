@@ -66,7 +66,7 @@ pub struct Hit {
 /// The sensor and its random stream.
 #[derive(Debug, Clone)]
 pub struct Lidar {
-    /// Settings.
+    /// Range, field of view, beams and noise of the sensor.
     pub params: LidarParams,
     rng: ChaCha8Rng,
     near: Vec<usize>,

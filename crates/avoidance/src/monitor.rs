@@ -27,11 +27,11 @@ impl Default for BodyGeometry {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Body {
-    /// The quadrotor.
+    /// The quadrotor, a sphere of `vehicle_radius` around its centre of mass.
     Vehicle,
-    /// The load.
+    /// The load, a sphere of `load_radius`.
     Load,
-    /// The cable.
+    /// The cable, the segment from the vehicle to the load.
     Cable,
 }
 

@@ -169,7 +169,7 @@ pub struct Failure {
     pub run: usize,
     /// Its seed, to rerun it alone.
     pub seed: u64,
-    /// Why.
+    /// The error that stopped it, or the divergence the summary reports.
     pub reason: String,
 }
 

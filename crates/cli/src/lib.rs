@@ -36,7 +36,7 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// The subcommands.
+/// The subcommands, one clap struct each (see `commands`).
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run a scenario, print its mission summary, optionally log it.

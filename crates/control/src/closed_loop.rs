@@ -3,6 +3,8 @@
 //! `physics_dt`, the controller every `control_period` with its command held in between
 //! (zero-order hold, like the AR.Drone's 30 Hz link). It knows nothing of files.
 
+use std::borrow::Borrow;
+use std::marker::PhantomData;
 use std::ops::ControlFlow;
 
 use nalgebra::{Vector2, Vector3};
@@ -297,7 +299,7 @@ impl<M: Dynamics> ClosedLoop<M> {
         self
     }
 
-    /// The plant.
+    /// The plant model the loop integrates.
     pub fn model(&self) -> &M {
         &self.model
     }
@@ -305,6 +307,18 @@ impl<M: Dynamics> ClosedLoop<M> {
     /// Rates and duration.
     pub fn timing(&self) -> &Timing {
         &self.timing
+    }
+
+    /// The physical half of the loop, ready to step from `initial`: motor lag, rotor limits,
+    /// wind, integrator and the divergence checks, without controller or reference. An
+    /// environment that chooses the command itself steps it; [`ClosedLoop::run`] is built on it.
+    pub fn plant(&self, initial: State) -> Plant<&Self, M> {
+        Plant::new(self, initial)
+    }
+
+    /// [`ClosedLoop::plant`], owning the loop (for an environment that keeps it).
+    pub fn into_plant(self, initial: State) -> Plant<Self, M> {
+        Plant::new(self, initial)
     }
 
     /// Flies `flight` until the duration is simulated or the observer stops it.
@@ -318,24 +332,21 @@ impl<M: Dynamics> ClosedLoop<M> {
             None => &mut silent,
         };
         let timing = &self.timing;
-        let dt = timing.physics_dt;
         let steps = timing.steps();
-        let mut state = initial;
-        let mut lag = MotorLag::new(self.motor_time_constant, RotorForces::default());
+        let mut plant = self.plant(initial);
         let mut control = ControlOutput::default();
         let mut reference_now = ReferenceSample::default();
         let mut field_force = Vector2::zeros();
         let mut next_tick = 0u64;
-        let ticks_per_control = timing.control_period / dt;
+        let ticks_per_control = timing.control_period / timing.physics_dt;
         let mut tick_count = 0u64;
-        let mut wind = (!self.wind.is_calm()).then(|| Wind::new(self.wind, self.wind_seed));
-        let mut jerk = None;
-        for step in 0..=steps {
-            let time = step as f64 * dt;
-            sensor.record(time, &state);
+        loop {
+            let (step, time) = (plant.step, plant.time());
+            sensor.record(time, &plant.state);
             let control_tick = step == next_tick;
             if control_tick {
-                let measured = sensor.measure(time, &state);
+                let state = &plant.state;
+                let measured = sensor.measure(time, state);
                 reference_now = reference.sample(time);
                 field_force = field.map_or(Vector2::zeros(), |f| {
                     f.force(&measured.position, &measured.velocity, &heading(&reference_now), &state.position)
@@ -345,53 +356,132 @@ impl<M: Dynamics> ClosedLoop<M> {
                 // Tick times computed from the count, so non-integer ratios do not drift.
                 next_tick = (tick_count as f64 * ticks_per_control).round() as u64;
             }
-            let applied = if lag.time_constant > 0.0 {
-                let now = lag.forces;
-                lag.advance(&control.rotor_forces, dt);
-                now
-            } else {
-                control.rotor_forces
-            };
-            let (applied, _) = applied.saturated(self.rotor_force_max);
-            let mut actuation = Actuation::from_rotor_forces(&self.allocation, &applied);
-            if let Some(wind) = &wind {
-                let load = state.load_position(self.cable_length);
-                actuation.air =
-                    AirVelocity { at_vehicle: wind.velocity_at(&state.position), at_load: wind.velocity_at(&load) };
-            }
-            let derivative = self.model.derivative(&state, &actuation);
-            check_state(&state, &derivative, self.cable_length, time, step)?;
+            let now = plant.actuate(&control.rotor_forces)?;
             let record = StepRecord {
                 step,
                 time,
-                state: &state,
-                derivative: &derivative,
+                state: &plant.state,
+                derivative: &now.derivative,
                 control: &control,
-                applied_rotor_forces: &applied,
+                applied_rotor_forces: &now.applied,
                 reference: &reference_now,
                 field_force: &field_force,
                 control_tick,
-                jerk,
+                jerk: plant.jerk,
             };
             if let ControlFlow::Break(reason) = observer.observe(&record) {
-                return Ok(RunEnd::Stopped { time, reason, state });
+                return Ok(RunEnd::Stopped { time, reason, state: plant.state });
             }
             if step == steps {
-                break;
+                return Ok(RunEnd::Completed { state: plant.state });
             }
-            if let Some(wind) = &mut wind {
-                wind.advance(dt);
-            }
-            let stepped = self.model.step(&self.integrator, &state, &actuation, dt).map_err(|e| match e {
+            plant.advance(&now.actuation)?;
+        }
+    }
+}
+
+/// The plant of a [`ClosedLoop`] being stepped: state, motor lag, wind and the cable's last
+/// jerk. Each physics step is [`Plant::actuate`] (what acts on the plant now, checked) then
+/// [`Plant::advance`] (one integrator step).
+#[derive(Debug, Clone)]
+pub struct Plant<L: Borrow<ClosedLoop<M>>, M: Dynamics = SlungLoadModel> {
+    closed_loop: L,
+    state: State,
+    lag: MotorLag,
+    wind: Option<Wind>,
+    step: u64,
+    jerk: Option<CableJerk>,
+    model: PhantomData<M>,
+}
+
+/// What acts on the plant during one physics step.
+#[derive(Debug, Clone, Copy)]
+pub struct Acting {
+    /// Rotor forces applied (after motor lag and saturation), N.
+    pub applied: RotorForces,
+    /// Thrust, torques and the air the bodies move through.
+    pub actuation: Actuation,
+    /// The model's derivative now: accelerations and the cable tension.
+    pub derivative: StateDerivative,
+}
+
+impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
+    fn new(closed_loop: L, initial: State) -> Self {
+        let cl = closed_loop.borrow();
+        let lag = MotorLag::new(cl.motor_time_constant, RotorForces::default());
+        let wind = (!cl.wind.is_calm()).then(|| Wind::new(cl.wind, cl.wind_seed));
+        Self { closed_loop, state: initial, lag, wind, step: 0, jerk: None, model: PhantomData }
+    }
+
+    /// The loop this plant belongs to.
+    pub fn closed_loop(&self) -> &ClosedLoop<M> {
+        self.closed_loop.borrow()
+    }
+
+    /// The true state now.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Physics steps taken.
+    pub fn steps_taken(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulation time, s.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.closed_loop.borrow().timing.physics_dt
+    }
+
+    /// The cable's jerk during the last step, if it had one (hybrid cable only).
+    pub fn last_jerk(&self) -> Option<CableJerk> {
+        self.jerk
+    }
+
+    /// What `commanded` rotor forces (N) do now, through the motor lag (which this advances
+    /// by one step) and the rotor limits; fails if the state has blown up.
+    pub fn actuate(&mut self, commanded: &RotorForces) -> Result<Acting, Divergence> {
+        let time = self.time();
+        let closed_loop: &ClosedLoop<M> = self.closed_loop.borrow();
+        let dt = closed_loop.timing.physics_dt;
+        let applied = if self.lag.time_constant > 0.0 {
+            let now = self.lag.forces;
+            self.lag.advance(commanded, dt);
+            now
+        } else {
+            *commanded
+        };
+        let (applied, _) = applied.saturated(closed_loop.rotor_force_max);
+        let mut actuation = Actuation::from_rotor_forces(&closed_loop.allocation, &applied);
+        if let Some(wind) = &self.wind {
+            let load = self.state.load_position(closed_loop.cable_length);
+            actuation.air =
+                AirVelocity { at_vehicle: wind.velocity_at(&self.state.position), at_load: wind.velocity_at(&load) };
+        }
+        let derivative = closed_loop.model.derivative(&self.state, &actuation);
+        check_state(&self.state, &derivative, closed_loop.cable_length, time, self.step)?;
+        Ok(Acting { applied, actuation, derivative })
+    }
+
+    /// One physics step under `actuation` (from [`Plant::actuate`]).
+    pub fn advance(&mut self, actuation: &Actuation) -> Result<(), LoopError> {
+        let (time, step) = (self.time(), self.step);
+        let closed_loop: &ClosedLoop<M> = self.closed_loop.borrow();
+        let dt = closed_loop.timing.physics_dt;
+        if let Some(wind) = &mut self.wind {
+            wind.advance(dt);
+        }
+        let stepped =
+            closed_loop.model.step(&closed_loop.integrator, &self.state, actuation, dt).map_err(|e| match e {
                 slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
                     LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
                 }
                 other => LoopError::Dynamics(other),
             })?;
-            state = stepped.state;
-            jerk = stepped.jerk;
-        }
-        Ok(RunEnd::Completed { state })
+        self.state = stepped.state;
+        self.jerk = stepped.jerk;
+        self.step += 1;
+        Ok(())
     }
 }
 

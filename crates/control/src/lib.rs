@@ -41,7 +41,9 @@ mod pfl;
 mod reference;
 mod sensor;
 
-pub use closed_loop::{ClosedLoop, Divergence, Flight, ForceField, LoopError, Observer, RunEnd, StepRecord, Timing};
+pub use closed_loop::{
+    Acting, ClosedLoop, Divergence, Flight, ForceField, LoopError, Observer, Plant, RunEnd, StepRecord, Timing,
+};
 pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;
 pub use geometric::{GeometricController, GeometricGains};

@@ -31,7 +31,7 @@ pub enum OpenLoopCommand {
 pub struct ScheduleEntry {
     /// Time from which the command holds, s.
     pub start_s: f64,
-    /// The command.
+    /// What the rotors are asked for from `start_s` on: a wrench or four rotor forces.
     #[serde(flatten)]
     pub command: OpenLoopCommand,
 }

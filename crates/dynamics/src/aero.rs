@@ -99,7 +99,7 @@ impl WindParams {
 /// The wind of one run: its settings, the gust state and its random stream.
 #[derive(Debug, Clone)]
 pub struct Wind {
-    /// Settings.
+    /// Mean wind, gust intensity and length scale, canopy profile.
     pub params: WindParams,
     gust: Vector3<f64>,
     rng: ChaCha8Rng,

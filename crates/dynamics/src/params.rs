@@ -61,7 +61,7 @@ pub struct LoadParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SystemParams {
-    /// The quadrotor.
+    /// The quadrotor: mass, inertia, rotor geometry and limits (Table 1).
     pub vehicle: VehicleParams,
     /// The load and its cable.
     pub load: LoadParams,

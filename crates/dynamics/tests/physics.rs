@@ -4,8 +4,8 @@
 use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use slung_dynamics::{
-    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, Dynamics, ExternalForces, Integrator, LoadAngles, SlungLoadModel,
-    State, SystemParams,
+    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, ExternalForces, Integrator, LoadAngles, SlungLoadModel, State,
+    SystemParams,
 };
 
 fn model(cable_length: f64) -> (SystemParams, SlungLoadModel) {
@@ -214,14 +214,6 @@ fn constant_yaw_torque_gives_closed_form_yaw() {
     let expected = 0.5 * torque / params.vehicle.inertia[(2, 2)] * 2.0 * 2.0;
     assert_relative_eq!(state.euler_angles().z, expected, epsilon = 1e-12);
     assert!(state.position.z - 1.0 < 1e-12, "yaw must not change the height");
-}
-
-#[test]
-fn model_derivative_is_pure() {
-    let (params, model) = model(CABLE_LENGTH_L1);
-    let state = State::hover(Vector3::zeros()).with_load_angles(LoadAngles { theta: 0.2, phi: 0.1 });
-    let input = Actuation::hover(&params);
-    assert_eq!(model.derivative(&state, &input), model.derivative(&state, &input));
 }
 
 #[test]

@@ -87,7 +87,7 @@ impl Row {
 
 /// A loaded batch: the spec and the base scenario's TOML.
 pub struct Batch {
-    /// The spec.
+    /// The specification as read (base, seed, grid, random draws).
     pub spec: BatchSpec,
     base_text: String,
     base_name: String,

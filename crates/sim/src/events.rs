@@ -10,8 +10,6 @@ use serde::{Deserialize, Serialize};
 use slung_control::{Observer, StepRecord};
 use slung_dynamics::GroundParams;
 
-use crate::summary::CableSummary;
-
 /// What happened to the cable or the load.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -69,6 +67,29 @@ impl EventMessage {
     fn at(t: f64, event: EventKind) -> Self {
         Self { t, event, impulse: 0.0, closing_speed: 0.0 }
     }
+}
+
+/// What the slack-capable cable and the ground did over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CableSummary {
+    /// Times the cable went slack.
+    pub slack_events: u32,
+    /// Inelastic jerks of the hybrid cable.
+    pub jerks: u32,
+    /// Largest jerk impulse, N·s.
+    pub peak_jerk_impulse: f64,
+    /// Kinetic energy lost in jerks, J.
+    pub jerk_energy_lost: f64,
+    /// Time spent slack, s.
+    pub slack_s: f64,
+    /// Largest cable tension, N.
+    pub peak_tension: f64,
+    /// First time the load left the ground, s.
+    pub lift_off_s: Option<f64>,
+    /// Last time the load touched the ground, if it ended there, s.
+    pub set_down_s: Option<f64>,
+    /// Horizontal distance of the resting load from the target at the end, m.
+    pub set_down_distance_to_target: Option<f64>,
 }
 
 /// Whether the cable was slack and the load and the vehicle rested on the ground at a step.

@@ -38,12 +38,13 @@ pub mod seeds;
 mod simulation;
 mod state;
 mod summary;
+mod trace;
 mod validate;
 
 pub use batch::{Batch, BatchSpec, Draw, Row};
 pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
 pub use error::{Location, ScenarioError, SimError};
-pub use events::{CableEvents, EventDetector, EventKind, EventMessage};
+pub use events::{CableEvents, CableSummary, EventDetector, EventKind, EventMessage};
 pub use field::FieldAdapter;
 pub use metrics::{Line, MissionMetrics};
 pub use outcome::{Delivery, LoopEnd, Outcome, judge};
@@ -54,5 +55,6 @@ pub use recorder::{
 pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
 pub use schema::{ControllerKind, LogCompression, LogSettings, SuccessCriteria};
 pub use simulation::Simulation;
-pub use state::{STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, StateMessage};
-pub use summary::{CableSummary, Summary};
+pub use state::{STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, StateMessage, steps_between};
+pub use summary::Summary;
+pub use trace::Trace;

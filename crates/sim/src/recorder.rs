@@ -27,7 +27,7 @@ use slung_control::{Observer, StepRecord};
 
 use crate::events::{EventDetector, EventMessage};
 use crate::schema::{LogCompression, LogSettings};
-use crate::state::StateMessage;
+use crate::state::{StateMessage, steps_between};
 use crate::{Scenario, SimError, Summary};
 
 /// State topic.
@@ -179,7 +179,7 @@ impl McapRecorder {
             SimError::WriteLog { path: path.to_path_buf(), message }
         };
         let (writer, channels) = Self::open(file, setup).map_err(fail)?;
-        let every = |rate: f64| ((1.0 / (rate * setup.physics_dt)).round() as u64).max(1);
+        let every = |rate: f64| steps_between(rate, setup.physics_dt);
         Ok(Self {
             writer: Some(writer),
             temp_path,

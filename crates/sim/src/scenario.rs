@@ -1,17 +1,11 @@
-//! The validated scenario: everything a run needs, built and checked once from a TOML file.
-//! [`Scenario::from_path`] and [`Scenario::from_toml`] parse the raw layer
-//! ([`crate::schema`]), then one conversion validates it ([`crate::validate`]) with errors that
-//! name the file, line, column and key.
-
-use std::path::Path;
+//! The validated scenario: everything a run needs, built and checked once from a TOML file
+//! ([`Scenario::from_path`], [`Scenario::from_toml`], in the validation module).
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
 use slung_control::{GeometricController, Hover, Mission, OpenLoopController, PflController, SensorParams, Timing};
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
-use crate::location::path_at;
-use crate::schema::{LogSettings, RawScenario, SuccessCriteria};
-use crate::{ScenarioError, Simulation};
+use crate::schema::{LogSettings, SuccessCriteria};
 
 /// What the vehicle is asked to do.
 #[derive(Debug, Clone)]
@@ -60,64 +54,10 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// Reads and validates a scenario file.
-    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
-        let path = path.as_ref();
-        let file = path.display().to_string();
-        let source = std::fs::read_to_string(path).map_err(|e| ScenarioError::unreadable(&file, &e))?;
-        Self::from_toml_named(&source, &file)
-    }
-
-    /// Validates scenario text (errors name it `<toml>`).
-    pub fn from_toml(source: &str) -> Result<Self, ScenarioError> {
-        Self::from_toml_named(source, "<toml>")
-    }
-
-    /// Validates scenario text; `file` names it in errors.
-    pub fn from_toml_named(source: &str, file: &str) -> Result<Self, ScenarioError> {
-        let raw: RawScenario = toml::from_str(source).map_err(|e| {
-            let span = e.span().unwrap_or(0..0);
-            let key = if span.is_empty() { None } else { path_at(source, &span) };
-            ScenarioError::at(file, source, span.start, key, e.message().trim().to_string())
-        })?;
-        raw.validate(source).map_err(|p| {
-            let span = crate::location::span_of(source, &p.key).unwrap_or(0..0);
-            ScenarioError::at(file, source, span.start, Some(p.key), p.message)
-        })
-    }
-
-    /// This scenario with some keys set to other values, validated again. Keys are dotted
-    /// paths as in batch files (`mission.forward_speed`, `load.mass`); tables on the way are
-    /// created. Errors name this scenario and the key.
-    pub fn with_overrides<'k>(
-        &self,
-        overrides: impl IntoIterator<Item = (&'k str, toml::Value)>,
-    ) -> Result<Self, ScenarioError> {
-        let file = format!("{} (with overrides)", self.name);
-        let fail = |key: &str, message: String| ScenarioError {
-            file: file.clone(),
-            location: None,
-            key: Some(key.to_string()),
-            message,
-        };
-        let mut table: toml::Table =
-            toml::from_str(&self.source).map_err(|e| fail("", format!("the scenario text no longer parses: {e}")))?;
-        for (key, value) in overrides {
-            crate::overrides::set(&mut table, key, value).map_err(|message| fail(key, message))?;
-        }
-        let text = toml::to_string(&table).map_err(|e| fail("", e.to_string()))?;
-        Self::from_toml_named(&text, &file)
-    }
-
     /// The same scenario with another default seed (the one [`Scenario::simulation`] starts from).
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self
-    }
-
-    /// A run of this scenario, to configure and start with [`Simulation::run`].
-    pub fn simulation(&self) -> Simulation<'_> {
-        Simulation::new(self)
     }
 
     /// Short name.

@@ -30,6 +30,13 @@ use crate::seeds::{Stream, stream_seed};
 use crate::summary::{Ending, Summary};
 use crate::{Scenario, SimError};
 
+impl Scenario {
+    /// A run of this scenario, to configure and start with [`Simulation::run`].
+    pub fn simulation(&self) -> Simulation<'_> {
+        Simulation::new(self)
+    }
+}
+
 /// A run of a scenario being set up: a seed, an optional log, observers. Start it with
 /// [`Simulation::run`]; the scenario itself is not changed, so it can be run again.
 pub struct Simulation<'a> {

@@ -45,6 +45,12 @@ macro_rules! state_columns {
     };
 }
 
+/// Physics steps between two samples at `rate_hz` (Hz) with physics step `physics_dt` (s):
+/// samples fall on whole steps, at least one step apart.
+pub fn steps_between(rate_hz: f64, physics_dt: f64) -> u64 {
+    ((1.0 / (rate_hz * physics_dt)).round() as u64).max(1)
+}
+
 /// Number of columns of the logged state.
 pub const STATE_COLUMN_COUNT: usize = 33;
 

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use slung_avoidance::Contact;
 
 use crate::contact::ContactStop;
-use crate::events::CableEvents;
+use crate::events::{CableEvents, CableSummary};
 use crate::metrics::MissionMetrics;
 use crate::{Outcome, Scenario};
 
@@ -74,29 +74,6 @@ pub struct Summary {
     /// Slack-cable and ground events, for runs whose model has them (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cable: Option<CableSummary>,
-}
-
-/// What the slack-capable cable and the ground did over a run.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct CableSummary {
-    /// Times the cable went slack.
-    pub slack_events: u32,
-    /// Inelastic jerks of the hybrid cable.
-    pub jerks: u32,
-    /// Largest jerk impulse, N·s.
-    pub peak_jerk_impulse: f64,
-    /// Kinetic energy lost in jerks, J.
-    pub jerk_energy_lost: f64,
-    /// Time spent slack, s.
-    pub slack_s: f64,
-    /// Largest cable tension, N.
-    pub peak_tension: f64,
-    /// First time the load left the ground, s.
-    pub lift_off_s: Option<f64>,
-    /// Last time the load touched the ground, if it ended there, s.
-    pub set_down_s: Option<f64>,
-    /// Horizontal distance of the resting load from the target at the end, m.
-    pub set_down_distance_to_target: Option<f64>,
 }
 
 fn opt(value: Option<f64>, unit: &str, scale: f64, digits: usize) -> String {

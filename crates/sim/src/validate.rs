@@ -3,6 +3,8 @@
 //! controller, mission) is built here, once. A problem names the dotted key it is about;
 //! [`Scenario::from_toml_named`] turns that key into file:line:column.
 
+use std::path::Path;
+
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use slung_avoidance::{FieldKind, Forest};
 use slung_control::{GeometricController, Hover, Mission, MissionStart, OpenLoopController, PflController, Timing};
@@ -10,8 +12,61 @@ use slung_dynamics::{
     CableModel, DragParams, GroundParams, Integrator, LoadAngles, State, SystemParams, VehicleParams, WindParams,
 };
 
+use crate::ScenarioError;
+use crate::location::{path_at, span_of};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
 use crate::schema::{ControllerKind, RawCableModel, RawScenario};
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let source = std::fs::read_to_string(path).map_err(|e| ScenarioError::unreadable(&file, &e))?;
+        Self::from_toml_named(&source, &file)
+    }
+
+    /// Validates scenario text (errors name it `<toml>`).
+    pub fn from_toml(source: &str) -> Result<Self, ScenarioError> {
+        Self::from_toml_named(source, "<toml>")
+    }
+
+    /// Validates scenario text; `file` names it in errors.
+    pub fn from_toml_named(source: &str, file: &str) -> Result<Self, ScenarioError> {
+        let raw: RawScenario = toml::from_str(source).map_err(|e| {
+            let span = e.span().unwrap_or(0..0);
+            let key = if span.is_empty() { None } else { path_at(source, &span) };
+            ScenarioError::at(file, source, span.start, key, e.message().trim().to_string())
+        })?;
+        raw.validate(source).map_err(|p| {
+            let span = span_of(source, &p.key).unwrap_or(0..0);
+            ScenarioError::at(file, source, span.start, Some(p.key), p.message)
+        })
+    }
+
+    /// This scenario with some keys set to other values, validated again. Keys are dotted
+    /// paths as in batch files (`mission.forward_speed`, `load.mass`); tables on the way are
+    /// created. Errors name this scenario and the key.
+    pub fn with_overrides<'k>(
+        &self,
+        overrides: impl IntoIterator<Item = (&'k str, toml::Value)>,
+    ) -> Result<Self, ScenarioError> {
+        let file = format!("{} (with overrides)", self.name);
+        let fail = |key: &str, message: String| ScenarioError {
+            file: file.clone(),
+            location: None,
+            key: Some(key.to_string()),
+            message,
+        };
+        let mut table: toml::Table =
+            toml::from_str(&self.source).map_err(|e| fail("", format!("the scenario text no longer parses: {e}")))?;
+        for (key, value) in overrides {
+            crate::overrides::set(&mut table, key, value).map_err(|message| fail(key, message))?;
+        }
+        let text = toml::to_string(&table).map_err(|e| fail("", e.to_string()))?;
+        Self::from_toml_named(&text, &file)
+    }
+}
 
 pub(crate) struct Problem {
     pub(crate) key: String,
@@ -464,5 +519,77 @@ impl RawScenario {
             inside(initial.position.xy(), key, "initial position")?;
         }
         Ok(forest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HOVER: &str = "name = \"h\"\nduration_s = 1.0\n[hover]\nposition = [0.0, 0.0, 1.5]\n";
+
+    fn error(text: &str) -> ScenarioError {
+        Scenario::from_toml_named(text, "t.toml").expect_err("invalid")
+    }
+
+    #[test]
+    fn a_library_parameter_is_reported_at_its_scenario_key_and_line() {
+        // The dynamics crate names it `gravity`; the file has it under [environment].
+        let e = error(&format!("{HOVER}\n[environment]\ngravity = -9.81\n"));
+        assert_eq!(e.key.as_deref(), Some("environment.gravity"));
+        assert_eq!(e.location, Some(crate::Location { line: 7, column: 11 }));
+        let e = error(&format!("{HOVER}\n[vehicle]\nmotor_time_constant_s = -0.1\n"));
+        assert_eq!(e.key.as_deref(), Some("vehicle.motor_time_constant_s"));
+        let e = error(&format!("{HOVER}\n[controller.pfl]\nmax_tilt_deg = 95.0\n"));
+        assert_eq!(e.key.as_deref(), Some("controller.pfl.max_tilt_deg"));
+        assert_eq!(
+            e.to_string(),
+            "t.toml:7:16: `controller.pfl.max_tilt_deg`: `controller.pfl.max_tilt_deg` = 95 is invalid"
+        );
+    }
+
+    #[test]
+    fn a_zero_yaw_moment_is_an_error_not_a_panic() {
+        let e = error(&format!("{HOVER}\n[vehicle]\nyaw_moment_per_thrust = 0.0\n"));
+        assert_eq!(e.key.as_deref(), Some("vehicle.yaw_moment_per_thrust"));
+    }
+
+    #[test]
+    fn the_forest_is_built_once_with_listed_and_generated_obstacles() {
+        let text = format!(
+            "{HOVER}\n[[obstacles]]\nshape = \"trunk\"\ncentre = [5.0, 5.0]\nradius = 0.2\nheight = 3.0\n\n\
+             [forest]\nseed = 1\narea_min = [10.0, -5.0]\narea_max = [30.0, 5.0]\ndensity_per_ha = 400.0\n"
+        );
+        let scenario = Scenario::from_toml(&text).unwrap();
+        // 400 per hectare over 200 m²: about 8 generated, plus the listed one.
+        let n = scenario.obstacles().len();
+        assert!((4..=13).contains(&n), "{n} obstacles");
+        assert_eq!(scenario.forest().len(), n);
+        assert!(scenario.obstacles().iter().any(|o| (o.centre() - nalgebra::Vector2::new(5.0, 5.0)).norm() < 1e-12));
+    }
+
+    #[test]
+    fn the_start_inside_a_trunk_names_the_initial_position() {
+        let text = "name = \"m\"\n[mission]\nstart = [0.0, 0.0]\ntarget = [5.0, 0.0]\n\n\
+                    [[obstacles]]\nshape = \"trunk\"\ncentre = [0.1, 0.0]\nradius = 0.2\nheight = 3.0\n";
+        assert_eq!(error(text).key.as_deref(), Some("mission.start"));
+    }
+
+    #[test]
+    fn overrides_are_validated_again_and_name_their_key() {
+        let scenario = Scenario::from_toml(HOVER).unwrap();
+        let heavier = scenario.with_overrides([("load.mass", toml::Value::Float(0.08))]).unwrap();
+        assert_eq!((heavier.params().load.mass, scenario.params().load.mass), (0.08, 0.05));
+        let e = scenario.with_overrides([("load.mass", toml::Value::Float(-1.0))]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("load.mass"));
+        let e = scenario.with_overrides([("name.first", toml::Value::Integer(1))]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("name.first"));
+    }
+
+    #[test]
+    fn an_unreadable_file_is_named_without_a_location() {
+        let e = Scenario::from_path("/nonexistent/scenario.toml").unwrap_err();
+        assert_eq!(e.location, None);
+        assert!(e.to_string().starts_with("/nonexistent/scenario.toml: cannot read: "), "{e}");
     }
 }
