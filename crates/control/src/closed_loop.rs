@@ -375,7 +375,7 @@ impl<M: Dynamics> ClosedLoop<M> {
             if step == steps {
                 return Ok(RunEnd::Completed { state: plant.state });
             }
-            plant.advance(&now.actuation)?;
+            plant.advance(&now)?;
         }
     }
 }
@@ -463,21 +463,23 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
         Ok(Acting { applied, actuation, derivative })
     }
 
-    /// One physics step under `actuation` (from [`Plant::actuate`]).
-    pub fn advance(&mut self, actuation: &Actuation) -> Result<(), LoopError> {
+    /// One physics step under what [`Plant::actuate`] found acting (its derivative is the
+    /// integrator's first stage).
+    pub fn advance(&mut self, acting: &Acting) -> Result<(), LoopError> {
         let (time, step) = (self.time(), self.step);
         let closed_loop: &ClosedLoop<M> = self.closed_loop.borrow();
         let dt = closed_loop.timing.physics_dt;
         if let Some(wind) = &mut self.wind {
             wind.advance(dt);
         }
-        let stepped =
-            closed_loop.model.step(&closed_loop.integrator, &self.state, actuation, dt).map_err(|e| match e {
-                slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
-                    LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
-                }
-                other => LoopError::Dynamics(other),
-            })?;
+        let model = &closed_loop.model;
+        let stepped = model.step_from(&closed_loop.integrator, &self.state, &acting.actuation, &acting.derivative, dt);
+        let stepped = stepped.map_err(|e| match e {
+            slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
+                LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
+            }
+            other => LoopError::Dynamics(other),
+        })?;
         self.state = stepped.state;
         self.jerk = stepped.jerk;
         self.step += 1;

@@ -77,23 +77,36 @@ impl Integrator {
         input: &Actuation,
         dt: f64,
     ) -> Result<State, DynamicsError> {
+        self.step_from(model, state, input, &model.derivative(state, input), dt)
+    }
+
+    /// [`Integrator::step`] given `start`, the model's derivative at `state` under `input`
+    /// (which a caller that needed it anyway has): every method's first stage is that
+    /// derivative, so it is not evaluated again. The result is the same to the bit.
+    pub fn step_from<M: Dynamics + ?Sized>(
+        &self,
+        model: &M,
+        state: &State,
+        input: &Actuation,
+        start: &StateDerivative,
+        dt: f64,
+    ) -> Result<State, DynamicsError> {
         let f = |s: &State| model.derivative(s, input);
         let next = match self {
-            Self::Euler => advance(state, &[(1.0, &f(state))], dt).projected(),
+            Self::Euler => advance(state, &[(1.0, start)], dt).projected(),
             Self::Heun => {
-                let k1 = f(state);
-                let k2 = f(&advance(state, &[(1.0, &k1)], dt));
-                advance(state, &[(0.5, &k1), (0.5, &k2)], dt).projected()
+                let k2 = f(&advance(state, &[(1.0, start)], dt));
+                advance(state, &[(0.5, start), (0.5, &k2)], dt).projected()
             }
-            Self::Rk4 => rk4(&f, state, dt),
-            Self::DormandPrince(tol) => return dormand_prince(&f, state, dt, tol),
+            Self::Rk4 => rk4(&f, state, start, dt),
+            Self::DormandPrince(tol) => return dormand_prince(&f, state, start, dt, tol),
         };
         checked(next, dt)
     }
 }
 
-fn rk4(f: &impl Fn(&State) -> StateDerivative, state: &State, dt: f64) -> State {
-    let k1 = f(state);
+fn rk4(f: &impl Fn(&State) -> StateDerivative, state: &State, k1: &StateDerivative, dt: f64) -> State {
+    let k1 = *k1;
     let k2 = f(&advance(state, &[(0.5, &k1)], dt));
     let k3 = f(&advance(state, &[(0.5, &k2)], dt));
     let k4 = f(&advance(state, &[(1.0, &k3)], dt));
@@ -122,6 +135,7 @@ fn error_norm(a: &State, b: &State, tol: &DormandPrinceTolerances) -> f64 {
 fn dormand_prince(
     f: &impl Fn(&State) -> StateDerivative,
     state: &State,
+    start: &StateDerivative,
     dt: f64,
     tol: &DormandPrinceTolerances,
 ) -> Result<State, DynamicsError> {
@@ -138,9 +152,10 @@ fn dormand_prince(
     let mut t = 0.0;
     let mut h = dt;
     let mut y = *state;
+    // The first stage at y: the caller's derivative until the first accepted sub-step moves y.
+    let mut k1 = *start;
     while t < dt {
         h = h.min(dt - t);
-        let k1 = f(&y);
         let k2 = f(&advance(&y, &[(A21, &k1)], h));
         let k3 = f(&advance(&y, &[(A3[0], &k1), (A3[1], &k2)], h));
         let k4 = f(&advance(&y, &[(A4[0], &k1), (A4[1], &k2), (A4[2], &k3)], h));
@@ -156,6 +171,9 @@ fn dormand_prince(
         if err <= 1.0 {
             t += h;
             y = checked(fifth.projected(), h)?;
+            if t < dt {
+                k1 = f(&y);
+            }
         }
         let factor = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
         h *= factor;

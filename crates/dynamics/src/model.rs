@@ -111,7 +111,7 @@ pub trait Dynamics {
     fn derivative(&self, state: &State, input: &Actuation) -> StateDerivative;
 
     /// One physics step of `integrator`, with the model's discrete events (the hybrid
-    /// cable's jerk). The default has none.
+    /// cable's jerk).
     fn step(
         &self,
         integrator: &Integrator,
@@ -119,7 +119,21 @@ pub trait Dynamics {
         input: &Actuation,
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
-        Ok(Stepped { state: integrator.step(self, state, input, dt)?, jerk: None })
+        self.step_from(integrator, state, input, &self.derivative(state, input), dt)
+    }
+
+    /// [`Dynamics::step`] given `start`, the derivative at `state` under `input`, which the
+    /// step then does not evaluate again (the same result to the bit). The default has no
+    /// discrete events.
+    fn step_from(
+        &self,
+        integrator: &Integrator,
+        state: &State,
+        input: &Actuation,
+        start: &StateDerivative,
+        dt: f64,
+    ) -> Result<Stepped, DynamicsError> {
+        Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None })
     }
 }
 
@@ -314,14 +328,15 @@ impl Dynamics for SlungLoadModel {
         }
     }
 
-    fn step(
+    fn step_from(
         &self,
         integrator: &Integrator,
         state: &State,
         input: &Actuation,
+        start: &StateDerivative,
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
-        let after = integrator.step(self, state, input, dt)?;
+        let after = integrator.step_from(self, state, input, start, dt)?;
         if self.params.load.cable != CableModel::Hybrid || after.cable_extension <= 0.0 {
             return Ok(Stepped { state: after, jerk: None });
         }
@@ -336,7 +351,7 @@ impl Dynamics for SlungLoadModel {
         let (mut short, mut long, mut at_long) = (0.0, dt, after);
         while long - short > 1e-9 * dt {
             let mid = 0.5 * (short + long);
-            let trial = integrator.step(self, state, input, mid)?;
+            let trial = integrator.step_from(self, state, input, start, mid)?;
             if trial.cable_extension > 0.0 {
                 (long, at_long) = (mid, trial);
             } else {
