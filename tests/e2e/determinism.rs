@@ -75,11 +75,11 @@ fn golden_hash(name: &str) -> u64 {
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
 /// that debug and release builds compute the same bits.
 const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0x9434d907d1de4968),
+    ("forest", 0xdbfced57a4f55958),
     ("paper-exp1", 0x99b343300fdfd6d5),
-    ("paper-exp2", 0xfef9f9fff4292c81),
+    ("paper-exp2", 0x93748477675c0b3c),
     ("paper-exp3", 0x21d0b133932b97ca),
-    ("paper-fig2", 0x6d17a179849c3470),
+    ("paper-fig2", 0xa0b2d66d7de5d095),
     ("paper-load-stabilisation", 0xb82bfe7fdca3fef2),
 ];
 

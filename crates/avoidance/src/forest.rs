@@ -124,7 +124,10 @@ impl Forest {
 
     /// Distance from a sphere to obstacle `i` (0 when touching), m.
     pub fn distance_to_sphere(&self, i: usize, centre: &Vector3<f64>, radius: f64) -> f64 {
-        self.shapes[i].distance_to_sphere(centre, radius)
+        match &self.obstacles[i] {
+            Obstacle::Trunk(t) => crate::cylinder::sphere_distance(t, centre, radius),
+            Obstacle::Box(_) => self.shapes[i].distance_to_sphere(centre, radius),
+        }
     }
 
     /// Distance along the unit `direction` from `origin` to obstacle `i`, if within `max` m.
@@ -134,7 +137,12 @@ impl Forest {
 
     /// Distance from a segment to obstacle `i` (0 when touching), m.
     pub fn distance_to_segment(&self, i: usize, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-        self.shapes[i].distance_to_segment(a, b)
+        match &self.obstacles[i] {
+            Obstacle::Trunk(t) => {
+                crate::cylinder::segment_distance(t, a, b).unwrap_or_else(|| self.shapes[i].distance_to_segment(a, b))
+            }
+            Obstacle::Box(_) => self.shapes[i].distance_to_segment(a, b),
+        }
     }
 
     /// The first pair of obstacles whose footprints overlap (original indices), if any.
