@@ -13,6 +13,8 @@
 //!   [`CableEvents`], [`ContactStop`], and the [`McapRecorder`] log.
 //! - [`StateMessage`]: the logged state, whose one definition gives the CSV columns too.
 //! - [`Batch`]: many variations of a scenario in parallel, seeded per replicate ([`seeds`]).
+//! - [`env`](mod@env): learning environments stepped one controller period at a time (the core of the
+//!   Python package's Gymnasium environments), with a top-view [`render`].
 //!
 //! ```
 //! let scenario = slung_sim::Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp2.toml"))?;
@@ -24,6 +26,7 @@
 
 mod batch;
 mod contact;
+pub mod env;
 mod error;
 mod events;
 mod field;
@@ -32,6 +35,7 @@ mod metrics;
 mod outcome;
 pub mod overrides;
 mod recorder;
+pub mod render;
 mod scenario;
 pub mod schema;
 pub mod seeds;

@@ -1,0 +1,107 @@
+"""Gymnasium environments of slung: the quadrotor and its slung load, flown by a policy.
+
+``SlungEnv(task="forest" | "hover", render_mode=None, **settings)`` is one environment and
+``SlungVectorEnv(num_envs, task, **settings)`` steps ``num_envs`` of them in Rust in one call
+(next-step autoreset, Gymnasium's default). Both are registered as ``slung/Forest-v0`` and
+``slung/Hover-v0``.
+
+Action (``Box(-1, 1, (3,))``): the vehicle's commanded acceleration in the world frame (x, y,
+z up), as a fraction of ``max_horizontal_acceleration`` and ``max_vertical_acceleration``
+(3 m/s² each), held for one controller period (30 Hz) while the physics runs at 1 kHz. slung's
+PFL controller realises it (thrust and attitude, load compensation and swing damping, yaw held
+along the line, tilt limited to 25°).
+
+Observation (``Box(-inf, inf, (19 + 4 K,), float32)``, K = ``nearest_trunks`` = 8): height;
+velocity (3); roll, pitch, yaw relative to the line; body rates (3); cable direction and its
+rate (3 + 3); target minus position (3); the K nearest trunks within ``sensing_range`` (5 m),
+nearest first, as (dx, dy, surface distance, radius), padded with (0, 0, 5, 0).
+
+Reward, with keyword weights: forest: ``reward_progress * Δs / (v T)`` (1 per step at the
+commanded ``forward_speed``) ``- reward_swing * (swing/15°)² - reward_tilt * (tilt/25°)²
+- reward_clearance * max(0, 1 - clearance/clearance_margin)``, ``+ reward_delivery`` on
+arrival, ``- reward_collision`` on contact, leaving the area or divergence. Hover: ``-
+reward_position * |p - p_hover|`` with the same swing and tilt terms. Terminated on delivery,
+contact, leaving the area or divergence; truncated at ``time_limit_s`` (60 s forest, 15 s
+hover). ``reset(seed=...)`` grows a new seeded forest (hover: a new initial swing).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ._slung import EnvCore, VecEnvCore
+
+__all__ = ["SlungEnv", "SlungVectorEnv"]
+
+_RENDER_FPS = 30
+
+
+def _spaces(observation_size: int) -> tuple[spaces.Box, spaces.Box]:
+    observation = spaces.Box(-np.inf, np.inf, shape=(observation_size,), dtype=np.float32)
+    action = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float64)
+    return observation, action
+
+
+class SlungEnv(gym.Env):
+    """One slung environment (see the module doc for action, observation and reward)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": _RENDER_FPS}
+
+    def __init__(self, task: str = "forest", render_mode: str | None = None, **settings: float) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
+        self.task = task
+        self.render_mode = render_mode
+        self._core = EnvCore(task, **settings)
+        self.observation_space, self.action_space = _spaces(self._core.observation_size)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        # The forest and the initial swing come from the core's own seeded stream, so that a
+        # vector of these environments draws the same episodes.
+        observation = self._core.reset(seed)
+        return observation, {}
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64).reshape(3)
+        return self._core.step(action)
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._core.render(256)
+        return None
+
+
+class SlungVectorEnv(VectorEnv):
+    """``num_envs`` slung environments stepped together in Rust, on all cores, with the GIL
+    released; sub-environment i is seeded ``seed + i``. Equal, step for step, to ``num_envs``
+    ``SlungEnv`` stepped alike with next-step autoreset."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": _RENDER_FPS, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, task: str = "forest", render_mode: str | None = None, **settings: float) -> None:
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self._core = VecEnvCore(num_envs, task, **settings)
+        self.single_observation_space, self.single_action_space = _spaces(self._core.observation_size)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        return self._core.reset(seed), {}
+
+    def step(self, actions):
+        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3)
+        return self._core.step(actions)
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._core.render(0, 256)
+        return None

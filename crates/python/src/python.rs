@@ -1,0 +1,498 @@
+//! The Python bindings: `slung._slung`, wrapped by the package `slung` (python/slung).
+
+use std::convert::Infallible;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+use slung_sim::{Batch, STATE_COLUMNS, Scenario, ScenarioError, Summary, Trace};
+
+use slung_sim::env::{EnvConfig, EnvCore, StepInfo, StepResult};
+
+create_exception!(
+    slung,
+    PyScenarioError,
+    PyValueError,
+    "A scenario that does not load: `file`, `line` and `column` (None when the file could not be read), `key` (the dotted key, or None) and `message`."
+);
+
+fn scenario_error(py: Python<'_>, e: &ScenarioError) -> PyErr {
+    let error = PyScenarioError::new_err(e.to_string());
+    let value = error.value(py);
+    let set = |name: &str, v: Py<PyAny>| value.setattr(name, v);
+    let attributes = (|| -> PyResult<()> {
+        set("file", e.file.clone().into_pyobject(py)?.into_any().unbind())?;
+        set("line", e.location.map(|l| l.line).into_pyobject(py)?.into_any().unbind())?;
+        set("column", e.location.map(|l| l.column).into_pyobject(py)?.into_any().unbind())?;
+        set("key", e.key.clone().into_pyobject(py)?.into_any().unbind())?;
+        set("message", e.message.clone().into_pyobject(py)?.into_any().unbind())
+    })();
+    match attributes {
+        Ok(()) => error,
+        Err(other) => other,
+    }
+}
+
+/// A JSON-serialisable Rust value as the Python object `json.loads` makes of it.
+fn to_python<T: serde::Serialize>(py: Python<'_>, value: &T) -> PyResult<Py<PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
+/// A Python value given for a scenario key, as TOML.
+fn to_toml(key: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if let Ok(b) = value.extract::<bool>() {
+        return Ok(toml::Value::Boolean(b));
+    }
+    if value.is_instance_of::<pyo3::types::PyInt>() {
+        return Ok(toml::Value::Integer(value.extract::<i64>()?));
+    }
+    if let Ok(f) = value.extract::<f64>() {
+        return Ok(toml::Value::Float(f));
+    }
+    if let Ok(s) = value.extract::<String>() {
+        return Ok(toml::Value::String(s));
+    }
+    if let Ok(d) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in d.iter() {
+            let k: String = k.extract()?;
+            let nested = to_toml(&format!("{key}.{k}"), &v)?;
+            table.insert(k, nested);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if let Ok(items) = value.try_iter() {
+        return Ok(toml::Value::Array(items.map(|v| to_toml(key, &v?)).collect::<PyResult<_>>()?));
+    }
+    Err(PyValueError::new_err(format!("`{key}`: cannot set a scenario key to {value}")))
+}
+
+/// A validated scenario: what a run needs, built and checked once.
+#[pyclass(name = "Scenario", module = "slung", frozen)]
+pub struct PyScenario {
+    inner: Arc<Scenario>,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads and validates a scenario file; raises ScenarioError naming file, line, column, key.
+    #[staticmethod]
+    fn from_path(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        Scenario::from_path(&path).map(|s| Self { inner: Arc::new(s) }).map_err(|e| scenario_error(py, &e))
+    }
+
+    /// Validates scenario text (TOML).
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "<toml>"))]
+    fn from_toml(py: Python<'_>, text: &str, name: &str) -> PyResult<Self> {
+        Scenario::from_toml_named(text, name).map(|s| Self { inner: Arc::new(s) }).map_err(|e| scenario_error(py, &e))
+    }
+
+    /// This scenario with dotted keys set (as in batch files), validated again.
+    fn with_overrides(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut values = Vec::with_capacity(overrides.len());
+        for (key, value) in overrides.iter() {
+            let key: String = key.extract()?;
+            let value = to_toml(&key, &value)?;
+            values.push((key, value));
+        }
+        self.inner
+            .with_overrides(values.iter().map(|(k, v)| (k.as_str(), v.clone())))
+            .map(|s| Self { inner: Arc::new(s) })
+            .map_err(|e| scenario_error(py, &e))
+    }
+
+    /// Runs the scenario (with the GIL released) and returns its summary, state and events.
+    /// `seed` defaults to the scenario's; with `log`, an MCAP log is written there too.
+    #[pyo3(signature = (seed = None, log = None))]
+    fn run(&self, py: Python<'_>, seed: Option<u64>, log: Option<PathBuf>) -> PyResult<PyRun> {
+        let scenario = self.inner.clone();
+        let result = py.detach(move || {
+            let mut trace = scenario.trace();
+            let mut simulation = scenario.simulation().seed(seed.unwrap_or(scenario.seed())).observer(&mut trace);
+            if let Some(path) = log {
+                simulation = simulation.log(path);
+            }
+            simulation.run().map(|summary| (summary, trace))
+        });
+        let (summary, trace) = result.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(PyRun { summary, trace })
+    }
+
+    /// Short name.
+    #[getter]
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    /// What the scenario shows.
+    #[getter]
+    fn description(&self) -> &str {
+        self.inner.description()
+    }
+
+    /// The default seed of a run.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed()
+    }
+
+    /// Simulated time of a run, s.
+    #[getter]
+    fn duration_s(&self) -> f64 {
+        self.inner.timing().duration
+    }
+
+    /// Number of obstacles (listed and generated).
+    #[getter]
+    fn obstacle_count(&self) -> usize {
+        self.inner.obstacles().len()
+    }
+
+    /// The TOML text it came from.
+    #[getter]
+    fn toml(&self) -> &str {
+        self.inner.source()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scenario({:?}, {} obstacles, {} s)", self.inner.name(), self.obstacle_count(), self.duration_s())
+    }
+}
+
+/// One finished run: its summary, the logged state as numpy arrays, and the events.
+#[pyclass(name = "Run", module = "slung", frozen)]
+pub struct PyRun {
+    summary: Summary,
+    trace: Trace,
+}
+
+#[pymethods]
+impl PyRun {
+    /// The mission summary (the fields of `slung run --summary`).
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_python(py, &self.summary)
+    }
+
+    /// How the run ended: "delivered", "completed", "collided", "timed_out", "diverged".
+    #[getter]
+    fn outcome(&self) -> &'static str {
+        self.summary.outcome.as_str()
+    }
+
+    /// The logged state: one float64 array per CSV column of `slung export` (same values).
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let rows = self.trace.states.len();
+        let mut columns: Vec<Vec<f64>> = (0..STATE_COLUMNS.len()).map(|_| Vec::with_capacity(rows)).collect();
+        for state in &self.trace.states {
+            for (column, value) in columns.iter_mut().zip(state.values()) {
+                column.push(value);
+            }
+        }
+        let dict = PyDict::new(py);
+        for (name, column) in STATE_COLUMNS.iter().zip(columns) {
+            dict.set_item(name, PyArray1::from_vec(py, column))?;
+        }
+        Ok(dict)
+    }
+
+    /// The cable and ground events: dicts of t, event, impulse, closing_speed.
+    #[getter]
+    fn events(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_python(py, &self.trace.event_log)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Run({:?}, {}, {} samples)", self.summary.scenario, self.outcome(), self.trace.states.len())
+    }
+}
+
+/// Runs a batch spec (as `slung batch`) on Rust threads with the GIL released; returns one
+/// dict per run, in run order: run, seed, group, parameters, summary (or None) and error.
+#[pyfunction]
+#[pyo3(signature = (spec_path, threads = None))]
+fn batch(py: Python<'_>, spec_path: PathBuf, threads: Option<usize>) -> PyResult<Py<PyAny>> {
+    let batch = Batch::load(&spec_path).map_err(|e| scenario_error(py, &e))?;
+    let rows = py.detach(move || {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
+        let mut rows = Vec::with_capacity(batch.len());
+        pool.install(|| {
+            batch.run_range(0..batch.len(), None, &|| {}, |row| {
+                rows.push(row);
+                Ok::<(), Infallible>(())
+            })
+        })
+        .unwrap_or_else(|never| match never {});
+        Ok::<_, rayon::ThreadPoolBuildError>(rows)
+    });
+    let rows = rows.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    to_python(py, &rows)
+}
+
+fn env_config(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<EnvConfig> {
+    let mut config = match task {
+        "forest" => EnvConfig::forest(),
+        "hover" => EnvConfig::hover(),
+        other => return Err(PyValueError::new_err(format!("unknown task `{other}` (forest, hover)"))),
+    };
+    if let Some(settings) = settings {
+        for (key, value) in settings.iter() {
+            let key: String = key.extract()?;
+            let value: f64 = value.extract().map_err(|_| PyValueError::new_err(format!("`{key}` needs a number")))?;
+            config.set(&key, value).map_err(PyValueError::new_err)?;
+        }
+    }
+    Ok(config)
+}
+
+fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("time", info.time)?;
+    d.set_item("delivered", info.delivered)?;
+    d.set_item("collided", info.collided)?;
+    d.set_item("out_of_bounds", info.out_of_bounds)?;
+    d.set_item("diverged", info.diverged)?;
+    d.set_item("swing_deg", info.swing_deg)?;
+    d.set_item("tilt_deg", info.tilt_deg)?;
+    d.set_item("clearance", info.clearance)?;
+    d.set_item("progress", info.progress)?;
+    Ok(d)
+}
+
+/// The infos of N sub-environments as Gymnasium's vector info: one array per key.
+fn batched_info<'py>(py: Python<'py>, infos: &[StepInfo]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let floats = |f: fn(&StepInfo) -> f64| PyArray1::from_vec(py, infos.iter().map(f).collect());
+    let flags = |f: fn(&StepInfo) -> bool| PyArray1::from_vec(py, infos.iter().map(f).collect());
+    d.set_item("time", floats(|i| i.time))?;
+    d.set_item("delivered", flags(|i| i.delivered))?;
+    d.set_item("collided", flags(|i| i.collided))?;
+    d.set_item("out_of_bounds", flags(|i| i.out_of_bounds))?;
+    d.set_item("diverged", flags(|i| i.diverged))?;
+    d.set_item("swing_deg", floats(|i| i.swing_deg))?;
+    d.set_item("tilt_deg", floats(|i| i.tilt_deg))?;
+    d.set_item("clearance", floats(|i| i.clearance))?;
+    d.set_item("progress", floats(|i| i.progress))?;
+    Ok(d)
+}
+
+fn action_of(action: &[f64]) -> PyResult<[f64; 3]> {
+    <[f64; 3]>::try_from(action)
+        .map_err(|_| PyValueError::new_err(format!("an action has 3 numbers, not {}", action.len())))
+}
+
+/// The stepping core of one environment (see slung.envs for the Gymnasium class).
+#[pyclass(name = "EnvCore", module = "slung._slung")]
+pub struct PyEnvCore {
+    core: EnvCore,
+}
+
+#[pymethods]
+impl PyEnvCore {
+    /// An environment for `task` ("forest" or "hover") with settings overridden by name.
+    #[new]
+    #[pyo3(signature = (task, **settings))]
+    fn new(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let core = EnvCore::new(env_config(task, settings)?).map_err(PyValueError::new_err)?;
+        Ok(Self { core })
+    }
+
+    /// Starts an episode; returns the first observation (float32).
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyArray1<f32>> {
+        PyArray1::from_vec(py, self.core.reset(seed))
+    }
+
+    /// Flies one action; returns (observation, reward, terminated, truncated, info).
+    #[allow(clippy::type_complexity, reason = "Gymnasium's step tuple")]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
+        let action = action_of(action.as_slice()?)?;
+        let StepResult { observation, reward, terminated, truncated, info } =
+            self.core.step(&action).map_err(PyRuntimeError::new_err)?;
+        Ok((PyArray1::from_vec(py, observation), reward, terminated, truncated, info_dict(py, &info)?))
+    }
+
+    /// The top view, `size` × `size` RGB pixels (uint8).
+    #[pyo3(signature = (size = 256))]
+    fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let image = self.core.render(size);
+        let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// Numbers in one observation.
+    #[getter]
+    fn observation_size(&self) -> usize {
+        self.core.config().observation_size()
+    }
+
+    /// Actions per second, Hz.
+    #[getter]
+    fn control_rate_hz(&self) -> f64 {
+        self.core.config().control_rate_hz
+    }
+
+    /// Episode length, s.
+    #[getter]
+    fn time_limit_s(&self) -> f64 {
+        self.core.config().time_limit_s
+    }
+}
+
+/// N environments stepped together in Rust (on all cores), with next-step autoreset.
+#[pyclass(name = "VecEnvCore", module = "slung._slung")]
+pub struct PyVecEnvCore {
+    cores: Vec<EnvCore>,
+    /// Which sub-environments ended at the last step and reset at the next.
+    pending_reset: Vec<bool>,
+}
+
+#[pymethods]
+impl PyVecEnvCore {
+    /// `num_envs` environments for `task`, with the same settings.
+    #[new]
+    #[pyo3(signature = (num_envs, task, **settings))]
+    fn new(num_envs: usize, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        }
+        let config = env_config(task, settings)?;
+        let cores = (0..num_envs).map(|_| EnvCore::new(config.clone())).collect::<Result<Vec<_>, _>>();
+        Ok(Self { cores: cores.map_err(PyValueError::new_err)?, pending_reset: vec![false; num_envs] })
+    }
+
+    /// Resets every sub-environment; sub-environment i is seeded `seed + i`.
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let d = self.cores[0].config().observation_size();
+        let mut out = Vec::with_capacity(self.cores.len() * d);
+        for (i, core) in self.cores.iter_mut().enumerate() {
+            out.extend(core.reset(seed.map(|s| s.wrapping_add(i as u64))));
+        }
+        self.pending_reset.fill(false);
+        let array =
+            Array2::from_shape_vec((self.cores.len(), d), out).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// Steps every sub-environment with its row of `actions` (N × 3), the GIL released.
+    /// Returns (observations, rewards, terminations, truncations, infos: one array per key).
+    #[allow(clippy::type_complexity, reason = "Gymnasium's step tuple")]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyDict>,
+    )> {
+        let actions = actions.as_array();
+        let n = self.cores.len();
+        if actions.shape() != [n, 3] {
+            return Err(PyValueError::new_err(format!("actions must have shape ({n}, 3), not {:?}", actions.shape())));
+        }
+        let actions: Vec<[f64; 3]> = actions.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        let cores = &mut self.cores;
+        let pending = &mut self.pending_reset;
+        let results: Vec<Result<StepResult, String>> = py.detach(|| {
+            // A few sub-environments per task: a step is ~10 µs, rayon's hand-off ~1 µs.
+            cores
+                .par_iter_mut()
+                .zip(pending.par_iter_mut())
+                .zip(actions.par_iter())
+                .with_min_len(4)
+                .map(|((core, pending), action)| {
+                    if std::mem::take(pending) {
+                        // Next-step autoreset: this step starts the new episode, its action unused.
+                        let observation = core.reset(None);
+                        return Ok(StepResult {
+                            observation,
+                            reward: 0.0,
+                            terminated: false,
+                            truncated: false,
+                            info: StepInfo::default(),
+                        });
+                    }
+                    let result = core.step(action)?;
+                    *pending = result.terminated || result.truncated;
+                    Ok(result)
+                })
+                .collect()
+        });
+        let d = self.cores[0].config().observation_size();
+        let mut observations = Vec::with_capacity(n * d);
+        let (mut rewards, mut terminated, mut truncated) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut infos = Vec::with_capacity(n);
+        for result in results {
+            let r = result.map_err(PyRuntimeError::new_err)?;
+            observations.extend(r.observation);
+            rewards.push(r.reward);
+            terminated.push(r.terminated);
+            truncated.push(r.truncated);
+            infos.push(r.info);
+        }
+        let observations =
+            Array2::from_shape_vec((n, d), observations).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((
+            observations.into_pyarray(py),
+            PyArray1::from_vec(py, rewards),
+            PyArray1::from_vec(py, terminated),
+            PyArray1::from_vec(py, truncated),
+            batched_info(py, &infos)?,
+        ))
+    }
+
+    /// Number of sub-environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.cores.len()
+    }
+
+    /// Numbers in one observation.
+    #[getter]
+    fn observation_size(&self) -> usize {
+        self.cores[0].config().observation_size()
+    }
+
+    /// The top view of sub-environment `index`.
+    #[pyo3(signature = (index = 0, size = 256))]
+    fn render<'py>(&self, py: Python<'py>, index: usize, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let core = self.cores.get(index).ok_or_else(|| PyValueError::new_err(format!("no sub-environment {index}")))?;
+        let image = core.render(size);
+        let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+}
+
+/// The module `slung._slung`.
+#[pymodule]
+pub fn _slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyRun>()?;
+    m.add_class::<PyEnvCore>()?;
+    m.add_class::<PyVecEnvCore>()?;
+    m.add_function(wrap_pyfunction!(batch, m)?)?;
+    m.add("ScenarioError", m.py().get_type::<PyScenarioError>())?;
+    m.add("STATE_COLUMNS", STATE_COLUMNS.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,131 @@
+"""The Gymnasium environments: the API checker, rollouts, physics sense, the vector env."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import slung  # noqa: F401  (registers the environments)
+from slung.envs import SlungEnv, SlungVectorEnv
+
+
+@pytest.mark.parametrize("env_id, colours", [("slung/Forest-v0", 5), ("slung/Hover-v0", 3)])
+def test_the_gymnasium_checker_passes(env_id, colours):
+    env = gym.make(env_id, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        # Unbounded observations are deliberate: velocities and rates have no hard limit.
+        warnings.filterwarnings("ignore", message=".*Box observation space m.*infinity")
+        check_env(env.unwrapped)
+    frame = env.unwrapped.render()
+    assert frame.shape == (256, 256, 3) and frame.dtype == np.uint8
+    # Background, vehicle, load; in the forest also trunks, the line and the target.
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) >= colours, "the top view draws what it shows"
+
+
+def test_a_random_policy_rollout_ends():
+    env = gym.make("slung/Forest-v0")
+    env.action_space.seed(0)
+    _, _ = env.reset(seed=0)
+    limit = int(env.unwrapped._core.time_limit_s * env.unwrapped._core.control_rate_hz) + 1
+    for steps in range(1, limit + 1):
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert np.isfinite(reward)
+        if terminated or truncated:
+            break
+    assert terminated or truncated, f"no end after {steps} steps"
+    assert steps <= limit
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(env.action_space.sample())
+
+
+def test_the_same_seed_grows_the_same_forest_and_another_seed_another():
+    env = SlungEnv("forest")
+    a, _ = env.reset(seed=7)
+    b, _ = env.reset(seed=7)
+    c, _ = env.reset(seed=8)
+    np.testing.assert_array_equal(a, b)
+    trunks = slice(19, None)
+    assert not np.array_equal(a[trunks], c[trunks]) or env._core.observation_size == 19
+
+
+def test_flying_the_line_makes_progress_and_a_swing_damping_policy_damps_the_swing():
+    # A controller of our own, through the action: accelerate to 1 m/s, then hold the speed.
+    env = SlungEnv("forest", density_per_ha=0.0)
+    observation, _ = env.reset(seed=1)
+    total, progress = 0.0, 0.0
+    for _ in range(150):  # 5 s
+        speed = observation[1]
+        observation, reward, terminated, truncated, info = env.step(np.array([np.clip(1.0 - speed, -1, 1), 0.0, 0.0]))
+        total += reward
+        progress = info["progress"]
+        assert not terminated
+    # 1 m/s reached within about a second: a little over 4 m in 5 s.
+    assert 3.8 < progress < 5.0
+    assert total > 100.0
+
+    def swing_after(policy, seconds=10.0):
+        hover = SlungEnv("hover")
+        observation, _ = hover.reset(seed=2)
+        swings = []
+        for _ in range(int(30 * seconds)):
+            observation, _, terminated, _, info = hover.step(policy(observation))
+            swings.append(info["swing_deg"])
+            assert not terminated
+        return max(swings[:30]), max(swings[-30:])
+
+    # Zero acceleration: the load compensation holds the vehicle nearly still, and the load
+    # goes on swinging; only slowly does the swing fade (measured 22.9° to 7.0° in 10 s: the
+    # cancellation holds at the 30 Hz ticks, and between them the vehicle gives a little).
+    start, end = swing_after(lambda o: np.zeros(3))
+    zero_end = end
+    assert start > 20.0 and end > 0.2 * start
+    # The PFL's own swing law as a policy (observation 13:16 is ṅ, 10:13 is n): it damps.
+    l = 0.505
+
+    def damping(o):
+        a = 3.0 * np.tanh(0.954 * l * o[13:15]) + 2.0 * np.tanh(1.145 * l * o[10:12])
+        return np.array([a[0] / 3.0, a[1] / 3.0, 0.0])
+
+    # Measured 0.03° at the end, from the same 22.9°.
+    start, end = swing_after(damping)
+    assert start > 20.0 and end < 0.01 * start and end < 0.05 * zero_end
+
+
+def test_the_vector_env_equals_single_envs_stepped_alike():
+    n, seed, steps = 4, 11, 700
+    vector = SlungVectorEnv(n, "forest", time_limit_s=4.0)
+    singles = [SlungEnv("forest", time_limit_s=4.0) for _ in range(n)]
+    v_obs, _ = vector.reset(seed=seed)
+    s_obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(singles)])
+    np.testing.assert_array_equal(v_obs, s_obs)
+    rng = np.random.default_rng(0)
+    ended = [False] * n
+    episodes = 0
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, size=(n, 3))
+        v_obs, v_rew, v_term, v_trunc, _ = vector.step(actions)
+        for i, env in enumerate(singles):
+            if ended[i]:
+                # Next-step autoreset: the step after an episode's end starts the next one.
+                obs, rew, term, trunc = env.reset()[0], 0.0, False, False
+                episodes += 1
+            else:
+                obs, rew, term, trunc, _ = env.step(actions[i])
+            ended[i] = term or trunc
+            np.testing.assert_array_equal(v_obs[i], obs)
+            assert (v_rew[i], v_term[i], v_trunc[i]) == (rew, term, trunc)
+    assert episodes >= n, "every sub-environment went through an autoreset"
+
+
+def test_gymnasium_make_vec_uses_the_rust_vector_env():
+    envs = gym.make_vec("slung/Hover-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    assert isinstance(envs.unwrapped, SlungVectorEnv)
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (3, envs.single_observation_space.shape[0])
+    obs, rewards, terminations, truncations, infos = envs.step(np.zeros((3, 3)))
+    assert rewards.shape == (3,) and infos["swing_deg"].shape == (3,)
+    assert obs in envs.observation_space

@@ -1,0 +1,122 @@
+"""Scenarios, runs and batches from Python give what the command line gives."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import slung
+from conftest import ROOT, SCENARIOS
+
+
+def test_run_state_equals_the_csv_export_of_its_log(tmp_path, slung_cli):
+    scenario = slung.Scenario.from_path(SCENARIOS / "paper-exp3.toml")
+    run = scenario.run(log=str(tmp_path / "run.mcap"))
+    assert run.outcome == "delivered"
+    subprocess.run([slung_cli, "export", str(tmp_path / "run.mcap"), "--csv", str(tmp_path / "run.csv")], check=True)
+    with open(tmp_path / "run.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == list(slung.STATE_COLUMNS)
+    exported = np.array(rows[1:], dtype=np.float64)
+    state = run.state
+    assert list(state) == list(slung.STATE_COLUMNS)
+    for j, name in enumerate(slung.STATE_COLUMNS):
+        assert state[name].dtype == np.float64
+        # Bit for bit: the CSV holds shortest round-trip decimals.
+        np.testing.assert_array_equal(state[name], exported[:, j], err_msg=name)
+    assert len(state["t"]) == 2066
+
+
+def test_summary_equals_the_command_lines(tmp_path, slung_cli):
+    path = SCENARIOS / "paper-exp2.toml"
+    subprocess.run([slung_cli, "run", str(path), "--seed", "5", "-q", "--summary", str(tmp_path / "s.json")], check=True)
+    cli = json.loads((tmp_path / "s.json").read_text())
+    assert slung.Scenario.from_path(path).run(seed=5).summary == cli
+
+
+def test_same_seed_same_run_and_the_seed_drives_the_noise():
+    noisy = slung.Scenario.from_path(SCENARIOS / "paper-exp2.toml").with_overrides(
+        {"sensor.position_std": 0.003, "sensor.velocity_std": 0.01}
+    )
+    a, b, c = noisy.run(seed=1), noisy.run(seed=1), noisy.run(seed=2)
+    np.testing.assert_array_equal(a.state["x"], b.state["x"])
+    assert a.summary == b.summary
+    assert not np.array_equal(a.state["x"], c.state["x"])
+
+
+def test_overrides_take_the_batch_keys_and_are_validated():
+    base = slung.Scenario.from_path(SCENARIOS / "paper-exp1.toml")
+    faster = base.with_overrides({"mission.forward_speed": 0.6})
+    assert faster.run().summary["commanded_speed"] == pytest.approx(0.6)
+    assert base.run().summary["commanded_speed"] == pytest.approx(0.3)
+    with pytest.raises(slung.ScenarioError) as error:
+        base.with_overrides({"load.mass": -1.0})
+    assert error.value.key == "load.mass"
+
+
+def _expected_key(path):
+    for line in path.read_text().splitlines():
+        if line.startswith("# expect-key: "):
+            key = line.removeprefix("# expect-key: ").strip()
+            return None if key == "-" else key
+    return None
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "tests" / "bad").glob("*.toml")), ids=lambda p: p.stem)
+def test_scenario_errors_carry_file_line_column_and_key(path):
+    with pytest.raises(slung.ScenarioError) as error:
+        slung.Scenario.from_path(path)
+    e = error.value
+    assert isinstance(e, ValueError)
+    assert e.file == str(path)
+    assert e.line >= 1 and e.column >= 1
+    expected = _expected_key(path)
+    if expected is not None:
+        assert e.key == expected
+    assert e.message and e.message in str(e)
+
+
+def test_an_unreadable_file_has_no_location(tmp_path):
+    with pytest.raises(slung.ScenarioError) as error:
+        slung.Scenario.from_path(tmp_path / "missing.toml")
+    assert (error.value.line, error.value.column, error.value.key) == (None, None, None)
+    assert "cannot read" in error.value.message
+
+
+def test_text_scenarios_and_events():
+    text = (SCENARIOS / "ground-take-off-set-down.toml").read_text()
+    run = slung.Scenario.from_toml(text).run()
+    kinds = [e["event"] for e in run.events]
+    assert "load_lift_off" in kinds and "load_touch_down" in kinds
+    assert all(a["t"] <= b["t"] for a, b in zip(run.events, run.events[1:]))
+
+
+def test_batch_equals_the_command_lines(tmp_path, slung_cli):
+    (tmp_path / "base.toml").write_text(
+        'name = "short"\n[mission]\nstart = [0.0, 0.0]\ntarget = [1.0, 0.0]\nforward_speed = 0.5\n'
+        "hold_s = 0.5\nsettle_s = 0.2\n"
+    )
+    (tmp_path / "spec.toml").write_text(
+        'base = "base.toml"\nseed = 3\nruns_per_point = 3\n[grid]\n"mission.forward_speed" = [0.4, 0.6]\n'
+        '[random]\n"load.mass" = { uniform = [0.03, 0.07] }\n'
+    )
+    rows = slung.batch(str(tmp_path / "spec.toml"), threads=2)
+    subprocess.run([slung_cli, "batch", str(tmp_path / "spec.toml"), "-o", str(tmp_path / "out"), "-q"], check=True)
+    cli = [json.loads(line) for line in (tmp_path / "out" / "runs.jsonl").read_text().splitlines()]
+    assert rows == cli
+    assert [r["run"] for r in rows] == list(range(6))
+    assert rows == slung.batch(str(tmp_path / "spec.toml"), threads=1)
+
+
+def test_the_plotting_example_runs(tmp_path):
+    pytest.importorskip("matplotlib")
+    example = ROOT / "crates" / "python" / "examples" / "plot_run.py"
+    done = subprocess.run([sys.executable, str(example), str(tmp_path / "run.png")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "run.png").stat().st_size > 10_000
+    assert "paper-exp3: delivered" in done.stdout
