@@ -309,6 +309,11 @@ impl<M: Dynamics> ClosedLoop<M> {
         &self.timing
     }
 
+    /// The integration method.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
     /// The physical half of the loop, ready to step from `initial`: motor lag, rotor limits,
     /// wind, integrator and the divergence checks, without controller or reference. An
     /// environment that chooses the command itself steps it; [`ClosedLoop::run`] is built on it.

@@ -328,7 +328,7 @@ impl PyEnvCore {
     /// The top view, `size` × `size` RGB pixels (uint8).
     #[pyo3(signature = (size = 256))]
     fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        let image = self.core.render(size);
+        let image = slung_sim::render::top_view(&self.core, size);
         let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok(array.into_pyarray(py))
@@ -476,7 +476,7 @@ impl PyVecEnvCore {
     #[pyo3(signature = (index = 0, size = 256))]
     fn render<'py>(&self, py: Python<'py>, index: usize, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let core = self.cores.get(index).ok_or_else(|| PyValueError::new_err(format!("no sub-environment {index}")))?;
-        let image = core.render(size);
+        let image = slung_sim::render::top_view(core, size);
         let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok(array.into_pyarray(py))

@@ -396,11 +396,6 @@ impl EnvCore {
         &self.config
     }
 
-    /// The top view now, `size` × `size` pixels, as rows of RGB bytes (see [`crate::render`]).
-    pub fn render(&self, size: usize) -> Vec<u8> {
-        crate::render::top_view(self, size)
-    }
-
     /// The trunks of this episode.
     pub fn forest(&self) -> &Forest {
         &self.forest

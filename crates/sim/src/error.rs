@@ -63,7 +63,4 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
-    /// The parts of the run could not be assembled from the scenario.
-    #[error("cannot assemble the run: {0}")]
-    Assemble(String),
 }

@@ -2,7 +2,9 @@
 //! ([`Scenario::from_path`], [`Scenario::from_toml`], in the validation module).
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
-use slung_control::{GeometricController, Hover, Mission, OpenLoopController, PflController, SensorParams, Timing};
+use slung_control::{
+    ClosedLoop, GeometricController, Hover, Mission, OpenLoopController, PflController, SensorParams, Timing,
+};
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
 use crate::schema::{LogSettings, SuccessCriteria};
@@ -41,7 +43,8 @@ pub struct Scenario {
     pub(crate) reference: ReferenceSpec,
     pub(crate) controller: ControllerSpec,
     pub(crate) timing: Timing,
-    pub(crate) integrator: Integrator,
+    /// The plant's loop (model, rotors, integrator, timing), calm: each run adds its gusts.
+    pub(crate) closed_loop: ClosedLoop,
     pub(crate) field: FieldParams,
     pub(crate) forest: std::sync::Arc<Forest>,
     pub(crate) sensor: SensorParams,
@@ -110,7 +113,7 @@ impl Scenario {
 
     /// Integration method.
     pub fn integrator(&self) -> Integrator {
-        self.integrator
+        self.closed_loop.integrator()
     }
 
     /// Settings of the avoidance field.

@@ -16,8 +16,7 @@
 use std::path::PathBuf;
 
 use slung_avoidance::{Lidar, RepulsiveField};
-use slung_control::{ClosedLoop, Controller, Flight, LoopError, Observer, Reference, RunEnd, Sensor};
-use slung_dynamics::SlungLoadModel;
+use slung_control::{Controller, Flight, LoopError, Observer, Reference, RunEnd, Sensor};
 
 use crate::contact::ContactStop;
 use crate::events::CableEvents;
@@ -73,8 +72,8 @@ impl<'a> Simulation<'a> {
     }
 
     /// Flies the run and returns its summary. A run that collides, times out or diverges is
-    /// not an error: its summary says so. Errors are a log that cannot be written and parts
-    /// that cannot be assembled.
+    /// not an error: its summary says so. The errors are a log that cannot be created or
+    /// written.
     pub fn run(self) -> Result<Summary, SimError> {
         let Self { scenario, seed, log, mut observers } = self;
         let mut recorder = match &log {
@@ -95,7 +94,6 @@ fn fly(
     recorder: Option<&mut McapRecorder>,
     observers: &mut Vec<&mut dyn Observer>,
 ) -> Result<Summary, SimError> {
-    let assemble = |e: slung_control::ControlError| SimError::Assemble(e.to_string());
     let mut controller: Box<dyn Controller> = match &scenario.controller {
         ControllerSpec::Pfl(c) => Box::new(c.clone()),
         ControllerSpec::Geometric(c) => Box::new(c.clone()),
@@ -107,10 +105,7 @@ fn fly(
     };
     let lidar = scenario.lidar.map(|p| Lidar::new(p, stream_seed(seed, Stream::Lidar)));
     let field = FieldAdapter::new(RepulsiveField::new(scenario.field), &scenario.forest, lidar);
-    let sim = ClosedLoop::new(SlungLoadModel::new(scenario.params.clone()), scenario.timing)
-        .map_err(assemble)?
-        .with_integrator(scenario.integrator)
-        .with_wind(scenario.wind, stream_seed(seed, Stream::Gusts));
+    let sim = scenario.closed_loop.clone().with_wind(scenario.wind, stream_seed(seed, Stream::Gusts));
     let params = &scenario.params;
     let cable_length = params.load.cable_length;
     let physics_dt = scenario.timing.physics_dt;

@@ -7,9 +7,12 @@ use std::path::Path;
 
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use slung_avoidance::{FieldKind, Forest};
-use slung_control::{GeometricController, Hover, Mission, MissionStart, OpenLoopController, PflController, Timing};
+use slung_control::{
+    ClosedLoop, GeometricController, Hover, Mission, MissionStart, OpenLoopController, PflController, Timing,
+};
 use slung_dynamics::{
-    CableModel, DragParams, GroundParams, Integrator, LoadAngles, State, SystemParams, VehicleParams, WindParams,
+    CableModel, DragParams, GroundParams, Integrator, LoadAngles, SlungLoadModel, State, SystemParams, VehicleParams,
+    WindParams,
 };
 
 use crate::ScenarioError;
@@ -158,12 +161,15 @@ impl RawScenario {
             (None, ReferenceSpec::Hover(_)) => return Err(problem("duration_s", "required without a [mission]")),
         };
         let timing = Timing { physics_dt, control_period: 1.0 / rate, duration };
-        timing.validate().map_err(|e| match e {
-            slung_control::ControlError::InvalidParameter { name: "timing.duration", .. } => {
-                problem("duration_s", "must be finite and > 0 s")
-            }
-            other => problem("duration_s", other.to_string()),
-        })?;
+        // The plant's loop, built once: it checks the timing and the rotor geometry.
+        let closed_loop = ClosedLoop::new(SlungLoadModel::new(params.clone()), timing)
+            .map_err(|e| match e {
+                slung_control::ControlError::InvalidParameter { name: "timing.duration", .. } => {
+                    problem("duration_s", "must be finite and > 0 s")
+                }
+                other => problem("duration_s", other.to_string()),
+            })?
+            .with_integrator(self.physics.integrator);
         let controller = match self.controller.kind {
             ControllerKind::Pfl => ControllerSpec::Pfl(
                 PflController::try_new(params.clone(), self.controller.pfl.clone())
@@ -231,7 +237,7 @@ impl RawScenario {
             reference,
             controller,
             timing,
-            integrator: self.physics.integrator,
+            closed_loop,
             field: self.avoidance,
             forest: std::sync::Arc::new(forest),
             sensor: self.sensor,
