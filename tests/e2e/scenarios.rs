@@ -67,20 +67,27 @@ fn cable_length_does_not_change_the_outcome_of_experiments_2_and_3() {
 
 #[test]
 fn load_stabilisation_brings_the_load_back_under_the_vehicle() {
-    let scenario = load("paper-load-stabilisation");
-    let s = fly(&scenario);
-    assert_eq!(s.outcome, Outcome::Completed);
-    assert!((s.peak_swing_deg - 30.0).abs() < 0.01);
-    let without = fly(&load_edited("paper-load-stabilisation", |t| {
+    // The paper's own measure: how long the load released from 30° takes to settle.
+    let settling = |scenario: &slung::Scenario| {
+        let mut trace = scenario.trace();
+        let summary = scenario.simulation().observer(&mut trace).run().unwrap();
+        assert_eq!(summary.outcome, Outcome::Completed);
+        let below = |degrees: f64| {
+            let last_above = trace.states.iter().rposition(|s| s.swing.to_degrees() > degrees);
+            last_above.map_or(0.0, |i| trace.states.get(i + 1).map_or(f64::INFINITY, |s| s.t))
+        };
+        (trace.states[0].swing.to_degrees(), below(5.0), below(2.0))
+    };
+    let (start, to_5, to_2) = settling(&load("paper-load-stabilisation"));
+    assert!((start - 30.0).abs() < 1e-9, "released from {start}°");
+    // Measured 2.03 s and 2.21 s; asserted with 20% margin.
+    assert!(to_5 < 2.45 && to_2 < 2.65, "settled below 5° at {to_5} s, below 2° at {to_2} s");
+    // Full load compensation (whose swing feedback is part of the same switch today) against
+    // cancelling the load's weight only: measured 8.85 s and 13.93 s.
+    let (_, without_5, without_2) = settling(&load_edited("paper-load-stabilisation", |t| {
         format!("{t}\n[controller.pfl]\nload_compensation = \"static_weight\"\n")
     }));
-    // RMS over the same 15 s: compensation damps the swing well over twice as fast.
-    assert!(
-        without.rms_swing_deg > 2.0 * s.rms_swing_deg,
-        "RMS swing {} with, {} without",
-        s.rms_swing_deg,
-        without.rms_swing_deg
-    );
+    assert!(without_5 > 7.0 && without_2 > 11.0, "without: below 5° at {without_5} s, below 2° at {without_2} s");
 }
 
 #[test]
