@@ -10,6 +10,7 @@
 //! - `export`: CSV equals what was logged;
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
+//! - `corrupt_logs`: corrupt, truncated and bit-flipped logs refused by every reader;
 //! - `embedding`: a crate that depends on `slung` alone gets no command-line crate;
 //! - `trust`: error-message snapshots, a bounded fuzz of parse + validate, divergence
 //!   detection, a killed run.
@@ -25,6 +26,8 @@ mod bad_input;
 mod batch;
 #[path = "e2e/cable.rs"]
 mod cable;
+#[path = "e2e/corrupt_logs.rs"]
+mod corrupt_logs;
 #[path = "e2e/determinism.rs"]
 mod determinism;
 #[path = "e2e/embedding.rs"]

@@ -70,7 +70,7 @@ fn a_file_that_is_not_mcap_is_bad_input_for_export_and_inspect() {
     for args in [vec!["export", "not.mcap", "--csv", "out.csv"], vec!["inspect", "not.mcap"]] {
         let out = slung(dir.path(), &args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("not a readable MCAP file"));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("not.mcap: not an MCAP file"));
     }
     assert_eq!(files_in(dir.path()), vec!["not.mcap"]);
 }

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
-use slung_sim::{EVENT_TOPIC, EventMessage, Outcome, STATE_COLUMNS, STATE_TOPIC, Scenario, StateMessage};
+use slung_sim::{LogError, LogFile, Outcome, STATE_COLUMNS, Scenario};
 
 use crate::error::{BadInput, BatchPartial, RunFailed, from_sim};
 use crate::observers::{Interrupt, Progress};
@@ -124,10 +124,14 @@ impl CheckArgs {
     }
 }
 
-fn read_log(path: &Path) -> Result<Vec<u8>> {
-    let bytes = std::fs::read(path).map_err(|e| BadInput(format!("cannot read {}: {e}", path.display())))?;
-    mcap::Summary::read(&bytes).map_err(|e| BadInput(format!("{}: not a readable MCAP file: {e}", path.display())))?;
-    Ok(bytes)
+/// A log that cannot be read, or whose CRCs do not check out, is bad input (exit 2).
+pub(crate) fn read_log(path: &Path) -> Result<LogFile> {
+    LogFile::open(path).map_err(|e| BadInput(e.to_string()).into())
+}
+
+/// A log that failed to decode after its CRCs checked out is bad input too.
+fn bad(error: LogError) -> anyhow::Error {
+    BadInput(error.to_string()).into()
 }
 
 /// Export a log's state as CSV (columns: `docs/log-format.md`).
@@ -146,35 +150,25 @@ pub struct ExportArgs {
 impl ExportArgs {
     /// Writes the CSV.
     pub fn run(&self) -> Result<()> {
-        let bytes = read_log(&self.log)?;
+        let log = read_log(&self.log)?;
         if let Some(path) = &self.events {
+            let events = log.events().map_err(bad)?;
             let mut text = String::from("t,event,impulse,closing_speed\n");
-            let mut rows = 0usize;
-            for message in mcap::MessageStream::new(&bytes)? {
-                let message = message?;
-                if message.channel.topic == EVENT_TOPIC {
-                    let e: EventMessage = serde_json::from_slice(&message.data)?;
-                    text.push_str(&format!("{},{},{},{}\n", e.t, e.event.as_str(), e.impulse, e.closing_speed));
-                    rows += 1;
-                }
+            for e in &events {
+                text.push_str(&format!("{},{},{},{}\n", e.t, e.event.as_str(), e.impulse, e.closing_speed));
             }
             write_atomically(path, &text)?;
-            eprintln!("wrote {rows} events to {}", path.display());
+            eprintln!("wrote {} events to {}", events.len(), path.display());
         }
+        let states = log.states().map_err(bad)?;
         let mut text = STATE_COLUMNS.join(",");
         text.push('\n');
-        let mut rows = 0usize;
-        for message in mcap::MessageStream::new(&bytes)? {
-            let message = message?;
-            if message.channel.topic != STATE_TOPIC {
-                continue;
-            }
-            let state: StateMessage = serde_json::from_slice(&message.data)?;
+        for state in &states {
             let values: Vec<String> = state.values().iter().map(|v| v.to_string()).collect();
             text.push_str(&values.join(","));
             text.push('\n');
-            rows += 1;
         }
+        let rows = states.len();
         write_atomically(&self.csv, &text)?;
         eprintln!("wrote {rows} rows × {} columns to {}", STATE_COLUMNS.len(), self.csv.display());
         Ok(())
@@ -191,8 +185,8 @@ pub struct InspectArgs {
 impl InspectArgs {
     /// Prints topics, counts, duration, the scenario and the outcome.
     pub fn run(&self) -> Result<()> {
-        let bytes = read_log(&self.log)?;
-        let summary = mcap::Summary::read(&bytes)?.context("the log has no summary section")?;
+        let log = read_log(&self.log)?;
+        let summary = log.summary();
         if let Some(stats) = &summary.stats {
             println!(
                 "{}: {} messages, {:.3} s of simulated time",
@@ -209,7 +203,7 @@ impl InspectArgs {
             }
         }
         for index in &summary.metadata_indexes {
-            let record = mcap::read::metadata(&bytes, index)?;
+            let record = mcap::read::metadata(log.bytes(), index)?;
             match record.name.as_str() {
                 "scenario" => println!(
                     "scenario: {} (seed {}), {} lines of TOML embedded",

@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use slung_avoidance::{ClearanceMonitor, Forest, Obstacle};
 
-use slung_sim::{MONITOR_RANGE, STATE_TOPIC, Scenario, StateMessage};
+use slung_sim::{MONITOR_RANGE, Scenario, StateMessage};
 
 use crate::error::BadInput;
 
@@ -54,27 +54,12 @@ pub struct LoggedRun {
 impl LoggedRun {
     /// Reads a log: its states and the embedded scenario.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let summary = mcap::Summary::read(&bytes)
-            .map_err(|e| BadInput(format!("{}: not a readable MCAP file: {e}", path.display())))?
-            .context("the log has no summary section")?;
-        let mut toml = None;
-        for index in &summary.metadata_indexes {
-            let record = mcap::read::metadata(&bytes, index)?;
-            if record.name == "scenario" {
-                toml = record.metadata.get("toml").cloned();
-            }
-        }
-        let toml = toml.context("the log does not embed its scenario")?;
+        let log = crate::commands::read_log(path)?;
+        let bad = |e: slung_sim::LogError| BadInput(e.to_string());
+        let toml = log.scenario_toml().map_err(bad)?.context("the log does not embed its scenario")?;
         let scenario = Scenario::from_toml_named(&toml, &format!("{} (embedded scenario)", path.display()))
             .map_err(|e| anyhow!("{e}"))?;
-        let mut states = Vec::new();
-        for message in mcap::MessageStream::new(&bytes)? {
-            let message = message?;
-            if message.channel.topic == STATE_TOPIC {
-                states.push(serde_json::from_slice(&message.data)?);
-            }
-        }
+        let states = log.states().map_err(bad)?;
         let label = path.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
         Ok(Self { label, scenario, states })
     }

@@ -34,6 +34,7 @@ mod location;
 mod metrics;
 mod outcome;
 pub mod overrides;
+mod reading;
 mod recorder;
 pub mod render;
 mod scenario;
@@ -52,6 +53,7 @@ pub use events::{CableEvents, CableSummary, EventDetector, EventKind, EventMessa
 pub use field::FieldAdapter;
 pub use metrics::{Line, MissionMetrics};
 pub use outcome::{Delivery, LoopEnd, Outcome, judge};
+pub use reading::{LogError, LogFile};
 pub use recorder::{
     EVENT_TOPIC, MAX_DRAWN_OBSTACLES, McapRecorder, RecorderSetup, SCENE_TOPIC, STATE_TOPIC, TF_TOPIC, nanos,
     temporary_path,

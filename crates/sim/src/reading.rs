@@ -1,0 +1,229 @@
+//! Reading a log back, trusting nothing: [`LogFile::open`] checks the magic, the data
+//! section's and the summary's CRCs and every chunk's, and names what is wrong ("chunk 3: CRC
+//! mismatch") before any message is decoded. A log that passes has the bytes it was written
+//! with; one that does not is refused whole rather than half read.
+
+use std::borrow::Cow;
+use std::path::{Path, PathBuf};
+
+use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use crate::events::EventMessage;
+use crate::recorder::{EVENT_TOPIC, STATE_TOPIC};
+use crate::state::StateMessage;
+
+/// A log that cannot be used, and why.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LogError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Unreadable {
+        /// The log.
+        path: PathBuf,
+        /// What the file system said.
+        source: std::io::Error,
+    },
+    /// The bytes are not a complete MCAP log, or some of them changed since it was written.
+    #[error("{path}: {problem}")]
+    Corrupt {
+        /// The log.
+        path: PathBuf,
+        /// What is wrong, and where.
+        problem: String,
+    },
+}
+
+/// A log whose every CRC checked out.
+#[derive(Debug)]
+pub struct LogFile {
+    path: PathBuf,
+    bytes: Vec<u8>,
+    summary: mcap::Summary,
+}
+
+fn describe(error: &mcap::McapError) -> String {
+    match error {
+        mcap::McapError::BadMagic => "not an MCAP file (bad magic bytes)".into(),
+        mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => {
+            "truncated: the file ends before its last record (a run that was killed?)".into()
+        }
+        mcap::McapError::BadChunkCrc { .. } => "CRC mismatch".into(),
+        mcap::McapError::BadDataCrc { .. } => "data section: CRC mismatch".into(),
+        mcap::McapError::BadSummaryCrc { .. } => "summary section: CRC mismatch".into(),
+        other => other.to_string(),
+    }
+}
+
+/// Checks every CRC of `bytes`: the data section's and the summary's as the file is scanned,
+/// each chunk's as it is decompressed (numbered from 1 in file order).
+fn verify(bytes: &[u8]) -> Result<(), String> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err("not an MCAP file (it does not start with the MCAP magic bytes)".into());
+    }
+    if bytes.len() < 2 * mcap::MAGIC.len() || !bytes.ends_with(mcap::MAGIC) {
+        return Err("truncated: the file ends before its last record (a run that was killed?)".into());
+    }
+    let options = LinearReaderOptions::default()
+        .with_emit_chunks(true)
+        .with_validate_data_section_crc(true)
+        .with_validate_summary_section_crc(true);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut rest = bytes;
+    let mut chunks = 0usize;
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| describe(&e))? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if opcode != mcap::records::op::CHUNK {
+                    continue;
+                }
+                chunks += 1;
+                let record =
+                    mcap::parse_record(opcode, data).map_err(|e| format!("chunk {chunks}: {}", describe(&e)))?;
+                let Record::Chunk { header, data } = record else { continue };
+                let data: &[u8] = match &data {
+                    Cow::Borrowed(b) => b,
+                    Cow::Owned(v) => v,
+                };
+                // A chunk reader checks the chunk's CRC over its decompressed records.
+                for inner in mcap::read::ChunkReader::new(header, data)
+                    .map_err(|e| format!("chunk {chunks}: {}", describe(&e)))?
+                {
+                    inner.map_err(|e| format!("chunk {chunks}: {}", describe(&e)))?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+impl LogFile {
+    /// Reads the log at `path` and checks it whole.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        let bytes = std::fs::read(&path).map_err(|source| LogError::Unreadable { path: path.clone(), source })?;
+        let corrupt = |problem: String| LogError::Corrupt { path: path.clone(), problem };
+        verify(&bytes).map_err(corrupt)?;
+        let summary = mcap::Summary::read(&bytes)
+            .map_err(|e| corrupt(describe(&e)))?
+            .ok_or_else(|| corrupt("no summary section (not written by a completed run)".into()))?;
+        Ok(Self { path, bytes, summary })
+    }
+
+    /// The file's bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
+
+    /// The summary section (channels, statistics, metadata and attachment indexes).
+    pub fn summary(&self) -> &mcap::Summary {
+        &self.summary
+    }
+
+    /// The metadata record `name` (`scenario`, `summary`), if the log has it.
+    pub fn metadata(&self, name: &str) -> Result<Option<std::collections::BTreeMap<String, String>>, LogError> {
+        for index in &self.summary.metadata_indexes {
+            if index.name == name {
+                let record = mcap::read::metadata(&self.bytes, index).map_err(|e| self.corrupt(&e))?;
+                return Ok(Some(record.metadata));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The scenario's TOML text embedded in the log.
+    pub fn scenario_toml(&self) -> Result<Option<String>, LogError> {
+        Ok(self.metadata("scenario")?.and_then(|m| m.get("toml").cloned()))
+    }
+
+    /// The messages on `topic`, decoded as JSON, in log order.
+    fn decoded<T: serde::de::DeserializeOwned>(&self, topic: &str) -> Result<Vec<T>, LogError> {
+        let mut out = Vec::new();
+        for message in mcap::MessageStream::new(&self.bytes).map_err(|e| self.corrupt(&e))? {
+            let message = message.map_err(|e| self.corrupt(&e))?;
+            if message.channel.topic == topic {
+                let value = serde_json::from_slice(&message.data).map_err(|e| LogError::Corrupt {
+                    path: self.path.clone(),
+                    problem: format!("message {} on {topic}: {e}", message.sequence),
+                })?;
+                out.push(value);
+            }
+        }
+        Ok(out)
+    }
+
+    /// The state samples (`/slung/state`).
+    pub fn states(&self) -> Result<Vec<StateMessage>, LogError> {
+        self.decoded(STATE_TOPIC)
+    }
+
+    /// The cable and ground events (`/slung/events`; none in logs without them).
+    pub fn events(&self) -> Result<Vec<EventMessage>, LogError> {
+        self.decoded(EVENT_TOPIC)
+    }
+
+    fn corrupt(&self, error: &mcap::McapError) -> LogError {
+        LogError::Corrupt { path: self.path.clone(), problem: describe(error) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Scenario;
+
+    fn logged(dir: &Path) -> (PathBuf, Vec<u8>) {
+        let scenario = Scenario::from_toml(
+            "name = \"hover\"\nduration_s = 3.0\n[hover]\nposition = [0.0, 0.0, 1.5]\n[log]\ncompression = \"none\"\n",
+        )
+        .unwrap();
+        let path = dir.join("run.mcap");
+        scenario.simulation().log(&path).run().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        (path, bytes)
+    }
+
+    fn problem_with(dir: &Path, bytes: &[u8]) -> String {
+        let path = dir.join("bad.mcap");
+        std::fs::write(&path, bytes).unwrap();
+        match LogFile::open(&path) {
+            Err(LogError::Corrupt { problem, .. }) => problem,
+            other => panic!("accepted a corrupt log: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn an_intact_log_reads_back_and_any_flipped_byte_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let (path, bytes) = logged(dir.path());
+        let log = LogFile::open(&path).unwrap();
+        assert_eq!(log.states().unwrap().len(), 301);
+        // A byte inside the first chunk's records: its CRC catches it (uncompressed chunks hold
+        // the JSON state as text, which would otherwise decode to wrong numbers or fail late).
+        let first = log.summary().chunk_indexes[0].chunk_start_offset as usize;
+        let mut flipped = bytes.clone();
+        flipped[first + 200] ^= 0x10;
+        assert_eq!(problem_with(dir.path(), &flipped), "chunk 1: CRC mismatch");
+        // Every single-bit flip anywhere past the magic is refused (sampled every 97 bytes).
+        let mut refused = 0;
+        for at in (8..bytes.len() - 8).step_by(97) {
+            let mut one = bytes.clone();
+            one[at] ^= 0x01;
+            let path = dir.path().join("flip.mcap");
+            std::fs::write(&path, &one).unwrap();
+            if LogFile::open(&path).is_err() {
+                refused += 1;
+            }
+        }
+        assert_eq!(refused, (8..bytes.len() - 8).step_by(97).count());
+        assert!(problem_with(dir.path(), &bytes[..bytes.len() / 2]).starts_with("truncated"));
+        assert!(problem_with(dir.path(), b"not a log at all").starts_with("not an MCAP file"));
+    }
+}
