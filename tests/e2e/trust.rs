@@ -122,3 +122,33 @@ fn a_killed_run_leaves_no_file_at_the_requested_path() {
     assert!(!files.contains(&"long.mcap".to_string()), "{files:?}");
     assert!(files.iter().filter(|f| f.ends_with(".tmp")).count() <= 1, "{files:?}");
 }
+
+/// A run killed hard (SIGKILL) leaves its temporary file; `slung recover` keeps every complete
+/// chunk of it as a log that reads, and says how much was lost (issue #15).
+#[test]
+fn a_killed_runs_temporary_file_is_recovered_up_to_its_last_complete_chunk() {
+    let dir = temp_dir();
+    let mut child = crate::common::spawn_long_run(dir.path());
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let temp = files_in(dir.path()).into_iter().find(|f| f.ends_with(".tmp")).expect("the killed run's temporary file");
+    let out = slung(dir.path(), &["recover", &temp, "-o", "recovered.mcap"]);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{said}");
+    assert!(said.contains("recovered") && said.contains("lost about"), "{said}");
+    let export = slung(dir.path(), &["export", "recovered.mcap", "--csv", "state.csv"]);
+    assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("state.csv")).unwrap();
+    let times: Vec<f64> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    // Some simulated seconds were kept, sample after sample at the log's 100 Hz from t = 0.
+    assert!(times.len() > 100, "{} samples kept", times.len());
+    for (i, t) in times.iter().enumerate() {
+        assert!((t - 0.01 * i as f64).abs() < 1e-9, "sample {i} at t = {t}");
+    }
+    let inspect = slung(dir.path(), &["inspect", "recovered.mcap"]);
+    assert!(String::from_utf8_lossy(&inspect.stdout).contains("scenario: long-hover"));
+    // Not a log at all: refused as bad input.
+    std::fs::write(dir.path().join("junk.tmp"), "junk").unwrap();
+    assert_eq!(slung(dir.path(), &["recover", "junk.tmp", "-o", "x.mcap"]).status.code(), Some(2));
+}

@@ -227,6 +227,32 @@ impl InspectArgs {
     }
 }
 
+/// Recover the complete chunks of an unfinished log.
+#[derive(Debug, Args)]
+pub struct RecoverArgs {
+    /// The unfinished log (`LOG.mcap.PID.tmp`, left by a run that was killed).
+    pub log: PathBuf,
+    /// The complete log to write.
+    #[arg(short, long, value_name = "OUT.mcap")]
+    pub output: PathBuf,
+}
+
+impl RecoverArgs {
+    /// Copies every complete, intact chunk and says what was lost.
+    pub fn run(&self) -> Result<()> {
+        let r = slung_sim::recover(&self.log, &self.output).map_err(bad)?;
+        eprintln!(
+            "recovered {} chunks, {} messages up to t = {:.3} s into {}; lost about {} bytes after them",
+            r.chunks,
+            r.messages,
+            r.last_time_s,
+            self.output.display(),
+            r.bytes_lost
+        );
+        Ok(())
+    }
+}
+
 /// Write a forest scenario: seeded random trunks over an area.
 #[derive(Debug, Args)]
 pub struct ForestArgs {

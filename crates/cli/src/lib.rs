@@ -47,6 +47,8 @@ pub enum Command {
     Export(commands::ExportArgs),
     /// Show what a log holds.
     Inspect(commands::InspectArgs),
+    /// Recover the complete chunks of an unfinished log (a killed run's temporary file).
+    Recover(commands::RecoverArgs),
     /// Write a scenario with a seeded random forest.
     Forest(commands::ForestArgs),
     /// Run a batch of scenario variations in parallel.
@@ -67,6 +69,7 @@ pub fn main() -> ExitCode {
         Command::Check(args) => args.run(),
         Command::Export(args) => args.run(),
         Command::Inspect(args) => args.run(),
+        Command::Recover(args) => args.run(),
         Command::Forest(args) => args.run(),
         Command::Batch(args) => args.run(),
         Command::Merge(args) => args.run(),

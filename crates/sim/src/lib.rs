@@ -53,7 +53,7 @@ pub use events::{CableEvents, CableSummary, EventDetector, EventKind, EventMessa
 pub use field::FieldAdapter;
 pub use metrics::{Line, MissionMetrics};
 pub use outcome::{Delivery, LoopEnd, Outcome, judge};
-pub use reading::{LogError, LogFile};
+pub use reading::{LogError, LogFile, Recovered, recover};
 pub use recorder::{
     EVENT_TOPIC, MAX_DRAWN_OBSTACLES, McapRecorder, RecorderSetup, SCENE_TOPIC, STATE_TOPIC, TF_TOPIC, nanos,
     temporary_path,

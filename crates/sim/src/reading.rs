@@ -68,7 +68,8 @@ fn verify(bytes: &[u8]) -> Result<(), String> {
     let options = LinearReaderOptions::default()
         .with_emit_chunks(true)
         .with_validate_data_section_crc(true)
-        .with_validate_summary_section_crc(true);
+        .with_validate_summary_section_crc(true)
+        .with_record_length_limit(bytes.len());
     let mut reader = LinearReader::new_with_options(options);
     let mut rest = bytes;
     let mut chunks = 0usize;
@@ -172,6 +173,124 @@ impl LogFile {
     fn corrupt(&self, error: &mcap::McapError) -> LogError {
         LogError::Corrupt { path: self.path.clone(), problem: describe(error) }
     }
+}
+
+/// What [`recover`] kept of an unfinished log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recovered {
+    /// Complete chunks kept.
+    pub chunks: usize,
+    /// Messages kept.
+    pub messages: usize,
+    /// Log time of the last message kept, s.
+    pub last_time_s: f64,
+    /// Bytes after the last complete chunk, lost (an incomplete chunk, or a damaged one and
+    /// everything after it).
+    pub bytes_lost: usize,
+}
+
+/// Writes to `out` every complete, intact chunk of the unfinished log `path` (the temporary
+/// file a killed run leaves), with the schemas, channels, metadata and attachments before
+/// them, as a complete log; says what was kept and how much was lost. Stops at the first chunk
+/// that is incomplete or fails its CRC.
+pub fn recover(path: impl AsRef<Path>, out: impl AsRef<Path>) -> Result<Recovered, LogError> {
+    let (path, out) = (path.as_ref(), out.as_ref());
+    let bytes = std::fs::read(path).map_err(|source| LogError::Unreadable { path: path.to_path_buf(), source })?;
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(LogError::Corrupt {
+            path: path.to_path_buf(),
+            problem: "not an MCAP file (it does not start with the MCAP magic bytes)".into(),
+        });
+    }
+    let temp = crate::recorder::temporary_path(out);
+    let write_error = |e: &dyn std::fmt::Display| LogError::Corrupt {
+        path: out.to_path_buf(),
+        problem: format!("cannot write: {e}"),
+    };
+    let file = std::fs::File::create(&temp).map_err(|e| write_error(&e))?;
+    let result = copy_complete(&bytes, std::io::BufWriter::new(file));
+    let recovered = match result {
+        Ok(recovered) => recovered,
+        Err(e) => {
+            let _ = std::fs::remove_file(&temp);
+            return Err(write_error(&e));
+        }
+    };
+    std::fs::rename(&temp, out).map_err(|e| write_error(&e))?;
+    Ok(recovered)
+}
+
+fn copy_complete(bytes: &[u8], sink: std::io::BufWriter<std::fs::File>) -> Result<Recovered, mcap::McapError> {
+    let mut writer = mcap::WriteOptions::new().profile("").library("slung recover").create(sink)?;
+    // No record is longer than the file: a killed writer leaves its open chunk with a
+    // placeholder length (all ones), which this turns into an ordinary end of the scan.
+    let options = LinearReaderOptions::default()
+        .with_emit_chunks(true)
+        .with_skip_end_magic(true)
+        .with_record_length_limit(bytes.len());
+    let mut reader = LinearReader::new_with_options(options);
+    let (mut rest, mut consumed) = (bytes, 0usize);
+    let (mut chunks, mut messages, mut last_time, mut kept_until) = (0usize, 0usize, 0u64, 0usize);
+    let mut write = |writer: &mut mcap::Writer<_>, record: Record<'_>| -> Result<(), mcap::McapError> {
+        match record {
+            Record::Schema { header, data } => {
+                writer.add_schema_with_id(header.id, &header.name, &header.encoding, &data)?;
+            }
+            Record::Channel(c) => {
+                writer.add_channel_with_id(c.id, c.schema_id, &c.topic, &c.message_encoding, &c.metadata)?;
+            }
+            Record::Message { header, data } => {
+                writer.write_to_known_channel(&header, &data)?;
+                messages += 1;
+                last_time = last_time.max(header.log_time);
+            }
+            Record::Metadata(m) => writer.write_metadata(&m)?,
+            Record::Attachment { header, data, .. } => writer.attach(&mcap::Attachment {
+                log_time: header.log_time,
+                create_time: header.create_time,
+                name: header.name,
+                media_type: header.media_type,
+                data,
+            })?,
+            _ => {}
+        }
+        Ok(())
+    };
+    while let Some(event) = reader.next_event() {
+        let Ok(event) = event else { break };
+        match event {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+                consumed += n;
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                let Ok(record) = mcap::parse_record(opcode, data) else { break };
+                if let Record::Chunk { header, data } = record {
+                    // A chunk is kept whole or not at all: check it before writing any of it.
+                    let data: &[u8] = &data;
+                    let Ok(inner) = mcap::read::ChunkReader::new(header.clone(), data) else { break };
+                    let Ok(records) = inner.collect::<Result<Vec<_>, _>>() else { break };
+                    for record in records {
+                        write(&mut writer, record)?;
+                    }
+                    chunks += 1;
+                    kept_until = consumed;
+                } else if !matches!(record, Record::DataEnd(_) | Record::Footer(_)) {
+                    write(&mut writer, record)?;
+                }
+            }
+        }
+    }
+    writer.finish()?;
+    Ok(Recovered {
+        chunks,
+        messages,
+        last_time_s: last_time as f64 * 1e-9,
+        bytes_lost: bytes.len().saturating_sub(kept_until),
+    })
 }
 
 #[cfg(test)]
