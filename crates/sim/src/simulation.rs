@@ -150,3 +150,27 @@ fn fly(
     let ending = Ending { outcome, reason, final_position };
     Ok(Summary::new(scenario, seed, ending, &metrics, events.as_ref(), &contact))
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{Outcome, Scenario};
+
+    /// An open-loop schedule may ask for more than the rotors give: it runs, clipped, and the
+    /// summary says for how long (issue #15). Here 0.5 s of a thrust beyond four rotors' limit.
+    #[test]
+    fn an_open_loop_schedule_beyond_the_rotors_reports_its_saturation_time() {
+        let weight = 0.43 * 9.81;
+        let text = format!(
+            "name = \"open\"\nduration_s = 2.0\n[initial]\nposition = [0.0, 0.0, 1.5]\n\
+             [controller]\nkind = \"open_loop\"\n\
+             [[controller.schedule]]\nstart_s = 0.0\nthrust = {weight}\ntorque = [0.0, 0.0, 0.0]\n\
+             [[controller.schedule]]\nstart_s = 1.0\nthrust = 100.0\ntorque = [0.0, 0.0, 0.0]\n\
+             [[controller.schedule]]\nstart_s = 1.5\nthrust = {weight}\ntorque = [0.0, 0.0, 0.0]\n"
+        );
+        let summary = Scenario::from_toml(&text).unwrap().simulation().run().unwrap();
+        assert_eq!(summary.outcome, Outcome::Completed, "{:?}", summary.reason);
+        // Measured: exactly 0.5 s, 500 physics steps of 1 ms (the switches fall on controller
+        // ticks); asserted to the step.
+        assert!((summary.rotor_saturation_s - 0.5).abs() < 1.5e-3, "{} s saturated", summary.rotor_saturation_s);
+    }
+}
