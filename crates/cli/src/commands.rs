@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
-use slung_sim::{LogError, LogFile, Outcome, STATE_COLUMNS, Scenario};
+use slung_sim::{LogError, Outcome, STATE_COLUMNS, Scenario};
 
-use crate::error::{BadInput, BatchPartial, RunFailed, from_sim};
+use crate::error::{BadInput, BatchPartial, RunFailed, from_sim, read_log};
 use crate::observers::{Interrupt, Progress};
 
 /// The scenario `slung run` flies when given none: the paper's four-obstacle experiment.
@@ -122,11 +122,6 @@ impl CheckArgs {
         );
         Ok(())
     }
-}
-
-/// A log that cannot be read, or whose CRCs do not check out, is bad input (exit 2).
-pub(crate) fn read_log(path: &Path) -> Result<LogFile> {
-    LogFile::open(path).map_err(|e| BadInput(e.to_string()).into())
 }
 
 /// A log that failed to decode after its CRCs checked out is bad input too.

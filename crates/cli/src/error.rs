@@ -1,6 +1,9 @@
-//! The errors that choose the exit code (see the README's table).
+//! The errors that choose the exit code (see the README's table), and the one way logs are
+//! opened, so that an unreadable or corrupt one is always bad input.
 
-use slung_sim::{Outcome, ScenarioError, SimError};
+use std::path::Path;
+
+use slung_sim::{LogFile, Outcome, ScenarioError, SimError};
 
 /// Bad input: the scenario, an argument, an output path, a log that cannot be read. Exit 2.
 #[derive(Debug, thiserror::Error)]
@@ -20,6 +23,12 @@ pub fn from_sim(error: SimError) -> anyhow::Error {
         SimError::CreateLog { .. } => BadInput(error.to_string()).into(),
         other => other.into(),
     }
+}
+
+/// Opens a log for reading: one that cannot be read, or whose CRCs do not check out, is bad
+/// input (exit 2).
+pub fn read_log(path: &Path) -> anyhow::Result<LogFile> {
+    LogFile::open(path).map_err(|e| BadInput(e.to_string()).into())
 }
 
 /// A run that finished with an outcome other than success; carries its exit code.

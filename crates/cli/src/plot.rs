@@ -54,7 +54,7 @@ pub struct LoggedRun {
 impl LoggedRun {
     /// Reads a log: its states and the embedded scenario.
     pub fn read(path: &Path) -> Result<Self> {
-        let log = crate::commands::read_log(path)?;
+        let log = crate::error::read_log(path)?;
         let bad = |e: slung_sim::LogError| BadInput(e.to_string());
         let toml = log.scenario_toml().map_err(bad)?.context("the log does not embed its scenario")?;
         let scenario = Scenario::from_toml_named(&toml, &format!("{} (embedded scenario)", path.display()))
