@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
-use slung_sim::{LogError, Outcome, STATE_COLUMNS, Scenario};
+use slung_sim::{Outcome, STATE_COLUMNS, Scenario};
 
 use crate::error::{BadInput, BatchPartial, RunFailed, from_sim, read_log};
 use crate::observers::{Interrupt, Progress};
@@ -124,11 +124,6 @@ impl CheckArgs {
     }
 }
 
-/// A log that failed to decode after its CRCs checked out is bad input too.
-fn bad(error: LogError) -> anyhow::Error {
-    BadInput(error.to_string()).into()
-}
-
 /// Export a log's state as CSV (columns: `docs/log-format.md`).
 #[derive(Debug, Args)]
 pub struct ExportArgs {
@@ -147,7 +142,7 @@ impl ExportArgs {
     pub fn run(&self) -> Result<()> {
         let log = read_log(&self.log)?;
         if let Some(path) = &self.events {
-            let events = log.events().map_err(bad)?;
+            let events = log.events().map_err(BadInput::from)?;
             let mut text = String::from("t,event,impulse,closing_speed\n");
             for e in &events {
                 text.push_str(&format!("{},{},{},{}\n", e.t, e.event.as_str(), e.impulse, e.closing_speed));
@@ -155,7 +150,7 @@ impl ExportArgs {
             write_atomically(path, &text)?;
             eprintln!("wrote {} events to {}", events.len(), path.display());
         }
-        let states = log.states().map_err(bad)?;
+        let states = log.states().map_err(BadInput::from)?;
         let mut text = STATE_COLUMNS.join(",");
         text.push('\n');
         for state in &states {
@@ -235,7 +230,7 @@ pub struct RecoverArgs {
 impl RecoverArgs {
     /// Copies every complete, intact chunk and says what was lost.
     pub fn run(&self) -> Result<()> {
-        let r = slung_sim::recover(&self.log, &self.output).map_err(bad)?;
+        let r = slung_sim::recover(&self.log, &self.output).map_err(BadInput::from)?;
         eprintln!(
             "recovered {} chunks, {} messages up to t = {:.3} s into {}; lost about {} bytes after them",
             r.chunks,

@@ -3,12 +3,19 @@
 
 use std::path::Path;
 
-use slung_sim::{LogFile, Outcome, ScenarioError, SimError};
+use slung_sim::{LogError, LogFile, Outcome, ScenarioError, SimError};
 
 /// Bad input: the scenario, an argument, an output path, a log that cannot be read. Exit 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct BadInput(pub String);
+
+/// A log that cannot be read, fails its CRCs or does not decode.
+impl From<LogError> for BadInput {
+    fn from(e: LogError) -> Self {
+        Self(e.to_string())
+    }
+}
 
 impl From<ScenarioError> for BadInput {
     fn from(e: ScenarioError) -> Self {
@@ -28,7 +35,7 @@ pub fn from_sim(error: SimError) -> anyhow::Error {
 /// Opens a log for reading: one that cannot be read, or whose CRCs do not check out, is bad
 /// input (exit 2).
 pub fn read_log(path: &Path) -> anyhow::Result<LogFile> {
-    LogFile::open(path).map_err(|e| BadInput(e.to_string()).into())
+    Ok(LogFile::open(path).map_err(BadInput::from)?)
 }
 
 /// A run that finished with an outcome other than success; carries its exit code.

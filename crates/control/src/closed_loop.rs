@@ -412,10 +412,21 @@ pub struct Acting {
 
 impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
     fn new(closed_loop: L, initial: State) -> Self {
-        let cl = closed_loop.borrow();
-        let lag = MotorLag::new(cl.motor_time_constant, RotorForces::default());
-        let wind = (!cl.wind.is_calm()).then(|| Wind::new(cl.wind, cl.wind_seed));
-        Self { closed_loop, state: initial, lag, wind, step: 0, jerk: None, model: PhantomData }
+        let lag = MotorLag::new(0.0, RotorForces::default());
+        let mut plant = Self { closed_loop, state: initial, lag, wind: None, step: 0, jerk: None, model: PhantomData };
+        plant.restart(initial);
+        plant
+    }
+
+    /// Starts the plant over from `initial` at t = 0: motors at rest, the gusts from the start
+    /// of their stream (an environment's next episode on the same loop).
+    pub fn restart(&mut self, initial: State) {
+        let cl = self.closed_loop.borrow();
+        self.lag = MotorLag::new(cl.motor_time_constant, RotorForces::default());
+        self.wind = (!cl.wind.is_calm()).then(|| Wind::new(cl.wind, cl.wind_seed));
+        self.state = initial;
+        self.step = 0;
+        self.jerk = None;
     }
 
     /// The loop this plant belongs to.

@@ -254,35 +254,55 @@ fn env_config(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<EnvC
     Ok(config)
 }
 
+/// A named field of a step's info.
+type InfoField<T> = (&'static str, fn(&StepInfo) -> T);
+
+/// The numbers of a step's info, by name.
+const INFO_NUMBERS: [InfoField<f64>; 5] = [
+    ("time", |i| i.time),
+    ("swing_deg", |i| i.swing_deg),
+    ("tilt_deg", |i| i.tilt_deg),
+    ("clearance", |i| i.clearance),
+    ("progress", |i| i.progress),
+];
+
+/// The flags of a step's info, by name.
+const INFO_FLAGS: [InfoField<bool>; 4] = [
+    ("delivered", |i| i.delivered),
+    ("collided", |i| i.collided),
+    ("out_of_bounds", |i| i.out_of_bounds),
+    ("diverged", |i| i.diverged),
+];
+
 fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("time", info.time)?;
-    d.set_item("delivered", info.delivered)?;
-    d.set_item("collided", info.collided)?;
-    d.set_item("out_of_bounds", info.out_of_bounds)?;
-    d.set_item("diverged", info.diverged)?;
-    d.set_item("swing_deg", info.swing_deg)?;
-    d.set_item("tilt_deg", info.tilt_deg)?;
-    d.set_item("clearance", info.clearance)?;
-    d.set_item("progress", info.progress)?;
+    for (name, value) in INFO_NUMBERS {
+        d.set_item(name, value(info))?;
+    }
+    for (name, value) in INFO_FLAGS {
+        d.set_item(name, value(info))?;
+    }
     Ok(d)
 }
 
 /// The infos of N sub-environments as Gymnasium's vector info: one array per key.
 fn batched_info<'py>(py: Python<'py>, infos: &[StepInfo]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let floats = |f: fn(&StepInfo) -> f64| PyArray1::from_vec(py, infos.iter().map(f).collect());
-    let flags = |f: fn(&StepInfo) -> bool| PyArray1::from_vec(py, infos.iter().map(f).collect());
-    d.set_item("time", floats(|i| i.time))?;
-    d.set_item("delivered", flags(|i| i.delivered))?;
-    d.set_item("collided", flags(|i| i.collided))?;
-    d.set_item("out_of_bounds", flags(|i| i.out_of_bounds))?;
-    d.set_item("diverged", flags(|i| i.diverged))?;
-    d.set_item("swing_deg", floats(|i| i.swing_deg))?;
-    d.set_item("tilt_deg", floats(|i| i.tilt_deg))?;
-    d.set_item("clearance", floats(|i| i.clearance))?;
-    d.set_item("progress", floats(|i| i.progress))?;
+    for (name, value) in INFO_NUMBERS {
+        d.set_item(name, PyArray1::from_vec(py, infos.iter().map(value).collect()))?;
+    }
+    for (name, value) in INFO_FLAGS {
+        d.set_item(name, PyArray1::from_vec(py, infos.iter().map(value).collect()))?;
+    }
     Ok(d)
+}
+
+/// The top view of `core` as a `size` × `size` × 3 uint8 array.
+fn top_view<'py>(py: Python<'py>, core: &EnvCore, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let image = slung_sim::render::top_view(core, size);
+    let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(array.into_pyarray(py))
 }
 
 fn action_of(action: &[f64]) -> PyResult<[f64; 3]> {
@@ -328,10 +348,7 @@ impl PyEnvCore {
     /// The top view, `size` × `size` RGB pixels (uint8).
     #[pyo3(signature = (size = 256))]
     fn render<'py>(&self, py: Python<'py>, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        let image = slung_sim::render::top_view(&self.core, size);
-        let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        top_view(py, &self.core, size)
     }
 
     /// Numbers in one observation.
@@ -476,10 +493,7 @@ impl PyVecEnvCore {
     #[pyo3(signature = (index = 0, size = 256))]
     fn render<'py>(&self, py: Python<'py>, index: usize, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let core = self.cores.get(index).ok_or_else(|| PyValueError::new_err(format!("no sub-environment {index}")))?;
-        let image = slung_sim::render::top_view(core, size);
-        let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        top_view(py, core, size)
     }
 }
 

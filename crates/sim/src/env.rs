@@ -337,17 +337,21 @@ pub struct EnvCore {
     near: Vec<usize>,
 }
 
-fn load_position(state: &State, l: f64) -> Vector3<f64> {
-    state.load_position(l)
-}
-
 impl EnvCore {
     /// An environment with `config`, reset with seed 0 (call [`EnvCore::reset`] to choose).
     pub fn new(config: EnvConfig) -> Result<Self, String> {
         config.validate()?;
-        let params = Self::params(&config);
+        let mut params = SystemParams::ardrone_paper(config.cable_length);
+        params.load.mass = config.load_mass;
         let controller = PflController::try_new(params.clone(), Self::gains(&config)).map_err(|e| e.to_string())?;
-        let plant = Self::closed_loop(&config, params)?.into_plant(State::hover(Vector3::zeros()));
+        let timing = Timing {
+            physics_dt: config.physics_dt,
+            control_period: 1.0 / config.control_rate_hz,
+            duration: config.time_limit_s,
+        };
+        // Built once; each episode restarts its plant.
+        let closed_loop = ClosedLoop::new(SlungLoadModel::new(params), timing).map_err(|e| e.to_string())?;
+        let plant = closed_loop.into_plant(State::hover(Vector3::zeros()));
         let mut env = Self {
             rng: ChaCha8Rng::seed_from_u64(0),
             controller,
@@ -374,21 +378,6 @@ impl EnvCore {
         let swing =
             if config.swing_damping { defaults.swing } else { TanhGains { k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0 } };
         PflGains { swing, ..defaults }
-    }
-
-    fn params(config: &EnvConfig) -> SystemParams {
-        let mut params = SystemParams::ardrone_paper(config.cable_length);
-        params.load.mass = config.load_mass;
-        params
-    }
-
-    fn closed_loop(config: &EnvConfig, params: SystemParams) -> Result<ClosedLoop, String> {
-        let timing = Timing {
-            physics_dt: config.physics_dt,
-            control_period: 1.0 / config.control_rate_hz,
-            duration: config.time_limit_s,
-        };
-        ClosedLoop::new(SlungLoadModel::new(params), timing).map_err(|e| e.to_string())
     }
 
     /// The settings.
@@ -424,7 +413,6 @@ impl EnvCore {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         let c = &self.config;
-        let params = Self::params(c);
         let mut initial = State::hover(Vector3::zeros());
         match c.task {
             Task::Forest => {
@@ -465,10 +453,8 @@ impl EnvCore {
             }
         }
         self.line_yaw = 0.0;
-        self.controller = PflController::try_new(params.clone(), Self::gains(c))
-            .unwrap_or_else(|_| unreachable!("default gains on validated parameters"));
-        let closed_loop = Self::closed_loop(c, params).unwrap_or_else(|_| unreachable!("validated timing"));
-        self.plant = closed_loop.into_plant(initial.projected());
+        // The controller holds no state between commands: only the plant starts over.
+        self.plant.restart(initial.projected());
         self.monitor = Self::monitor(&self.config);
         self.along = 0.0;
         self.ticks = 0;
@@ -518,7 +504,7 @@ impl EnvCore {
                 }
             };
             let state = self.plant.state();
-            let load = load_position(state, l);
+            let load = state.load_position(l);
             let ground_hit = state.position.z < BodyGeometry::default().vehicle_radius || load.z < 0.0;
             let touched =
                 check_trunks && self.monitor.update(&self.forest, self.plant.time(), &state.position, &load).is_some();
@@ -566,7 +552,7 @@ impl EnvCore {
         let c = &self.config;
         let w = c.weights;
         let s = *self.plant.state();
-        let load = load_position(&s, c.cable_length);
+        let load = s.load_position(c.cable_length);
         let period = 1.0 / c.control_rate_hz;
         info.time = self.plant.time();
         info.swing_deg = s.swing_angle().to_degrees();

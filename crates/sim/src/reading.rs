@@ -3,7 +3,6 @@
 //! mismatch") before any message is decoded. A log that passes has the bytes it was written
 //! with; one that does not is refused whole rather than half read.
 
-use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use mcap::records::Record;
@@ -56,6 +55,47 @@ fn describe(error: &mcap::McapError) -> String {
     }
 }
 
+/// How a [`scan`] ended early.
+enum ScanError<E> {
+    /// The reader failed: a bad CRC, a truncated record, bad magic.
+    Read(mcap::McapError),
+    /// The visitor failed.
+    Visit(E),
+}
+
+/// Feeds `bytes` to mcap's sans-I/O reader with `options`, handing each record in the file
+/// (chunks whole, unparsed: its opcode and body) to `visit` with the number of bytes read so
+/// far. No record is longer than
+/// the file: a killed writer leaves its open chunk with a placeholder length of all ones,
+/// which this bound turns into an ordinary read error instead of an overflow.
+fn scan<E>(
+    bytes: &[u8],
+    options: LinearReaderOptions,
+    mut visit: impl FnMut(u8, &[u8], usize) -> Result<(), E>,
+) -> Result<(), ScanError<E>> {
+    let mut reader =
+        LinearReader::new_with_options(options.with_emit_chunks(true).with_record_length_limit(bytes.len()));
+    let (mut rest, mut consumed) = (bytes, 0usize);
+    while let Some(event) = reader.next_event() {
+        match event.map_err(ScanError::Read)? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+                consumed += n;
+            }
+            LinearReadEvent::Record { opcode, data } => visit(opcode, data, consumed).map_err(ScanError::Visit)?,
+        }
+    }
+    Ok(())
+}
+
+/// The records of a chunk, decompressed; fails if the chunk's CRC does not match them.
+fn chunk_records<'a>(header: mcap::records::ChunkHeader, data: &'a [u8]) -> mcap::McapResult<Vec<Record<'a>>> {
+    mcap::read::ChunkReader::new(header, data)?.collect()
+}
+
 /// Checks every CRC of `bytes`: the data section's and the summary's as the file is scanned,
 /// each chunk's as it is decompressed (numbered from 1 in file order).
 fn verify(bytes: &[u8]) -> Result<(), String> {
@@ -65,44 +105,24 @@ fn verify(bytes: &[u8]) -> Result<(), String> {
     if bytes.len() < 2 * mcap::MAGIC.len() || !bytes.ends_with(mcap::MAGIC) {
         return Err("truncated: the file ends before its last record (a run that was killed?)".into());
     }
-    let options = LinearReaderOptions::default()
-        .with_emit_chunks(true)
-        .with_validate_data_section_crc(true)
-        .with_validate_summary_section_crc(true)
-        .with_record_length_limit(bytes.len());
-    let mut reader = LinearReader::new_with_options(options);
-    let mut rest = bytes;
+    let options =
+        LinearReaderOptions::default().with_validate_data_section_crc(true).with_validate_summary_section_crc(true);
     let mut chunks = 0usize;
-    while let Some(event) = reader.next_event() {
-        match event.map_err(|e| describe(&e))? {
-            LinearReadEvent::ReadRequest(need) => {
-                let n = need.min(rest.len());
-                reader.insert(n).copy_from_slice(&rest[..n]);
-                reader.notify_read(n);
-                rest = &rest[n..];
-            }
-            LinearReadEvent::Record { opcode, data } => {
-                if opcode != mcap::records::op::CHUNK {
-                    continue;
-                }
-                chunks += 1;
-                let record =
-                    mcap::parse_record(opcode, data).map_err(|e| format!("chunk {chunks}: {}", describe(&e)))?;
-                let Record::Chunk { header, data } = record else { continue };
-                let data: &[u8] = match &data {
-                    Cow::Borrowed(b) => b,
-                    Cow::Owned(v) => v,
-                };
-                // A chunk reader checks the chunk's CRC over its decompressed records.
-                for inner in mcap::read::ChunkReader::new(header, data)
-                    .map_err(|e| format!("chunk {chunks}: {}", describe(&e)))?
-                {
-                    inner.map_err(|e| format!("chunk {chunks}: {}", describe(&e)))?;
-                }
+    scan(bytes, options, |opcode, data, _| {
+        // Only chunks are decoded here: the other records are covered by the section CRCs.
+        if opcode == mcap::records::op::CHUNK {
+            chunks += 1;
+            let in_chunk = |e: mcap::McapError| format!("chunk {chunks}: {}", describe(&e));
+            if let Record::Chunk { header, data } = mcap::parse_record(opcode, data).map_err(in_chunk)? {
+                chunk_records(header, &data).map_err(in_chunk)?;
             }
         }
-    }
-    Ok(())
+        Ok(())
+    })
+    .map_err(|end| match end {
+        ScanError::Read(e) => describe(&e),
+        ScanError::Visit(message) => message,
+    })
 }
 
 impl LogFile {
@@ -222,14 +242,6 @@ pub fn recover(path: impl AsRef<Path>, out: impl AsRef<Path>) -> Result<Recovere
 
 fn copy_complete(bytes: &[u8], sink: std::io::BufWriter<std::fs::File>) -> Result<Recovered, mcap::McapError> {
     let mut writer = mcap::WriteOptions::new().profile("").library("slung recover").create(sink)?;
-    // No record is longer than the file: a killed writer leaves its open chunk with a
-    // placeholder length (all ones), which this turns into an ordinary end of the scan.
-    let options = LinearReaderOptions::default()
-        .with_emit_chunks(true)
-        .with_skip_end_magic(true)
-        .with_record_length_limit(bytes.len());
-    let mut reader = LinearReader::new_with_options(options);
-    let (mut rest, mut consumed) = (bytes, 0usize);
     let (mut chunks, mut messages, mut last_time, mut kept_until) = (0usize, 0usize, 0u64, 0usize);
     let mut write = |writer: &mut mcap::Writer<_>, record: Record<'_>| -> Result<(), mcap::McapError> {
         match record {
@@ -256,33 +268,32 @@ fn copy_complete(bytes: &[u8], sink: std::io::BufWriter<std::fs::File>) -> Resul
         }
         Ok(())
     };
-    while let Some(event) = reader.next_event() {
-        let Ok(event) = event else { break };
-        match event {
-            LinearReadEvent::ReadRequest(need) => {
-                let n = need.min(rest.len());
-                reader.insert(n).copy_from_slice(&rest[..n]);
-                reader.notify_read(n);
-                rest = &rest[n..];
-                consumed += n;
-            }
-            LinearReadEvent::Record { opcode, data } => {
-                let Ok(record) = mcap::parse_record(opcode, data) else { break };
-                if let Record::Chunk { header, data } = record {
-                    // A chunk is kept whole or not at all: check it before writing any of it.
-                    let data: &[u8] = &data;
-                    let Ok(inner) = mcap::read::ChunkReader::new(header.clone(), data) else { break };
-                    let Ok(records) = inner.collect::<Result<Vec<_>, _>>() else { break };
-                    for record in records {
-                        write(&mut writer, record)?;
-                    }
-                    chunks += 1;
-                    kept_until = consumed;
-                } else if !matches!(record, Record::DataEnd(_) | Record::Footer(_)) {
-                    write(&mut writer, record)?;
+    /// Why the copy stopped before the end of the file.
+    enum Stop {
+        /// An incomplete or damaged chunk: everything from it on is lost.
+        Damaged,
+        /// The new log could not be written.
+        Write(mcap::McapError),
+    }
+    let options = LinearReaderOptions::default().with_skip_end_magic(true);
+    let scanned = scan(bytes, options, |opcode, data, consumed| {
+        match mcap::parse_record(opcode, data).map_err(|_| Stop::Damaged)? {
+            Record::Chunk { header, data } => {
+                // A chunk is kept whole or not at all: check it before writing any of it.
+                let records = chunk_records(header, &data).map_err(|_| Stop::Damaged)?;
+                for record in records {
+                    write(&mut writer, record).map_err(Stop::Write)?;
                 }
+                chunks += 1;
+                kept_until = consumed;
             }
+            Record::DataEnd(_) | Record::Footer(_) => {}
+            other => write(&mut writer, other).map_err(Stop::Write)?,
         }
+        Ok(())
+    });
+    if let Err(ScanError::Visit(Stop::Write(e))) = scanned {
+        return Err(e);
     }
     writer.finish()?;
     Ok(Recovered {

@@ -111,8 +111,7 @@ impl Scenario {
     /// What an [`McapRecorder`] needs to log a run of this scenario with `seed`.
     pub fn recorder_setup(&self, seed: u64) -> RecorderSetup<'_> {
         let params = &self.params;
-        let events = (params.load.cable.can_go_slack() || params.ground.is_some())
-            .then(|| EventDetector::new(params.ground, self.timing.physics_dt));
+        let events = self.has_cable_events().then(|| EventDetector::new(params.ground, self.timing.physics_dt));
         RecorderSetup {
             name: &self.name,
             seed,

@@ -166,6 +166,11 @@ impl Scenario {
         &self.source
     }
 
+    /// Whether a run has cable or ground events: its cable can go slack, or it has a ground.
+    pub fn has_cable_events(&self) -> bool {
+        self.params.load.cable.can_go_slack() || self.params.ground.is_some()
+    }
+
     /// Whether the mission lands at the target.
     pub fn lands(&self) -> bool {
         self.mission().is_some_and(|m| m.params().land)

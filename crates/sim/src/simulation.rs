@@ -112,8 +112,7 @@ fn fly(
     let line = scenario.mission().map(Line::of);
     let mut metrics =
         MissionMetrics::new(line, scenario.success.arrival_tolerance, physics_dt, scenario.initial.position);
-    let mut events = (params.load.cable.can_go_slack() || params.ground.is_some())
-        .then(|| CableEvents::new(cable_length, params.ground, physics_dt));
+    let mut events = scenario.has_cable_events().then(|| CableEvents::new(cable_length, params.ground, physics_dt));
     let mut contact = ContactStop::new(&scenario.forest, scenario.bodies, params.ground, cable_length);
     let mut sensor = Sensor::new(scenario.sensor, stream_seed(seed, Stream::Sensor));
     // The order of the observers is the order of their work at each step: metrics and events

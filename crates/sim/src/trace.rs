@@ -24,14 +24,13 @@ pub struct Trace {
 impl Scenario {
     /// An empty trace of a run of this scenario (the same samples as its MCAP log).
     pub fn trace(&self) -> Trace {
-        let setup = self.recorder_setup(self.seed);
+        let state_every = steps_between(self.log.rate_hz, self.timing.physics_dt);
+        let physics_dt = self.timing.physics_dt;
         Trace {
-            cable_length: setup.cable_length,
-            state_every: steps_between(setup.settings.rate_hz, setup.physics_dt),
-            events: setup.events,
-            states: Vec::with_capacity(
-                (self.timing.steps() / steps_between(self.log.rate_hz, self.timing.physics_dt)) as usize + 1,
-            ),
+            cable_length: self.params.load.cable_length,
+            state_every,
+            events: self.has_cable_events().then(|| EventDetector::new(self.params.ground, physics_dt)),
+            states: Vec::with_capacity((self.timing.steps() / state_every) as usize + 1),
             event_log: Vec::new(),
         }
     }

@@ -55,18 +55,18 @@ impl Scenario {
         overrides: impl IntoIterator<Item = (&'k str, toml::Value)>,
     ) -> Result<Self, ScenarioError> {
         let file = format!("{} (with overrides)", self.name);
-        let fail = |key: &str, message: String| ScenarioError {
+        let fail = |key: Option<&str>, message: String| ScenarioError {
             file: file.clone(),
             location: None,
-            key: Some(key.to_string()),
+            key: key.map(String::from),
             message,
         };
         let mut table: toml::Table =
-            toml::from_str(&self.source).map_err(|e| fail("", format!("the scenario text no longer parses: {e}")))?;
+            toml::from_str(&self.source).map_err(|e| fail(None, format!("the scenario text no longer parses: {e}")))?;
         for (key, value) in overrides {
-            crate::overrides::set(&mut table, key, value).map_err(|message| fail(key, message))?;
+            crate::overrides::set(&mut table, key, value).map_err(|message| fail(Some(key), message))?;
         }
-        let text = toml::to_string(&table).map_err(|e| fail("", e.to_string()))?;
+        let text = toml::to_string(&table).map_err(|e| fail(None, e.to_string()))?;
         Self::from_toml_named(&text, &file)
     }
 }
