@@ -126,7 +126,7 @@ impl Forest {
     pub fn distance_to_sphere(&self, i: usize, centre: &Vector3<f64>, radius: f64) -> f64 {
         match &self.obstacles[i] {
             Obstacle::Trunk(t) => crate::cylinder::sphere_distance(t, centre, radius),
-            Obstacle::Box(_) => self.shapes[i].distance_to_sphere(centre, radius),
+            Obstacle::Box(b) => crate::cuboid::sphere_distance(b, centre, radius),
         }
     }
 
@@ -141,7 +141,7 @@ impl Forest {
             Obstacle::Trunk(t) => {
                 crate::cylinder::segment_distance(t, a, b).unwrap_or_else(|| self.shapes[i].distance_to_segment(a, b))
             }
-            Obstacle::Box(_) => self.shapes[i].distance_to_segment(a, b),
+            Obstacle::Box(cuboid) => crate::cuboid::segment_distance(cuboid, a, b),
         }
     }
 

@@ -25,6 +25,7 @@
 //! assert!(sample.force.x == 0.0 && sample.force.y > 0.0);
 //! ```
 
+mod cuboid;
 mod cylinder;
 mod error;
 mod field;

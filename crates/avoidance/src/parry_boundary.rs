@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query::{self, Ray};
-use parry3d_f64::shape::{Ball, Cuboid, Cylinder, Segment, Shape};
+use parry3d_f64::shape::{Cuboid, Cylinder, Segment, Shape};
 
 use crate::Obstacle;
 
@@ -44,8 +44,9 @@ pub(crate) fn placed(obstacle: &Obstacle) -> PlacedShape {
 
 impl PlacedShape {
     /// Distance from a sphere of `radius` at `centre` (world), 0 when touching or inside.
+    #[cfg(test)]
     pub(crate) fn distance_to_sphere(&self, centre: &Vector3<f64>, radius: f64) -> f64 {
-        let ball = Ball::new(radius.max(1e-9));
+        let ball = parry3d_f64::shape::Ball::new(radius.max(1e-9));
         let pose = Pose::from_translation(to_glam(centre));
         // Ball–convex distance is always supported; an unsupported pair would be a bug here.
         query::distance(&pose, &ball, &self.pose, self.shape.as_ref()).map_or(f64::NAN, |d| d.distance)
