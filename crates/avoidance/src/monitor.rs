@@ -1,7 +1,7 @@
 //! Clearance and collision monitoring of the vehicle (a sphere), the load (a sphere) and the
 //! cable (a segment) against every nearby obstacle and the ground (z = 0).
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::Forest;
@@ -93,6 +93,9 @@ impl Clearances {
     }
 }
 
+/// Travel of the vehicle, m, between two spatial queries of the monitor for nearby obstacles.
+const NEAR_MARGIN: f64 = 1.0;
+
 /// Watches clearances over a run; call [`ClearanceMonitor::update`] at every physics step.
 #[derive(Debug, Clone)]
 pub struct ClearanceMonitor {
@@ -101,7 +104,12 @@ pub struct ClearanceMonitor {
     range: f64,
     minimum: Clearances,
     first_contact: Option<Contact>,
+    /// Obstacles within `near_reach` m of `near_anchor` (x–y), a superset of those within
+    /// reach of the bodies while the vehicle stays near the anchor: the spatial query then
+    /// runs once per [`NEAR_MARGIN`] of travel rather than at every step.
     near: Vec<usize>,
+    near_anchor: Vector2<f64>,
+    near_reach: f64,
     /// Whether the ground is a modelled contact (touching it is then no collision).
     ground_is_modelled: bool,
 }
@@ -115,6 +123,8 @@ impl ClearanceMonitor {
             minimum: Clearances::unbounded(),
             first_contact: None,
             near: Vec::new(),
+            near_anchor: Vector2::zeros(),
+            near_reach: f64::NEG_INFINITY,
             ground_is_modelled: false,
         }
     }
@@ -142,15 +152,27 @@ impl ClearanceMonitor {
             ..Clearances::unbounded()
         };
         let reach = (load - vehicle).norm() + g.vehicle_radius.max(g.load_radius) + self.range;
-        forest.near(&vehicle.xy(), reach, &mut self.near);
+        // Every obstacle within `reach` of the vehicle now is within `near_reach` of the anchor
+        // while the vehicle has moved less than the difference (triangle inequality).
+        if (vehicle.xy() - self.near_anchor).norm() + reach > self.near_reach {
+            self.near_anchor = vehicle.xy();
+            self.near_reach = reach + NEAR_MARGIN;
+            forest.near(&self.near_anchor, self.near_reach, &mut self.near);
+        }
         let mut touching = None;
         let floor = self.minimum;
         for &i in &self.near {
+            let o = &forest.obstacles()[i];
+            let footprint = o.footprint_radius();
+            let vehicle_gap = (vehicle.xy() - o.centre()).norm() - footprint;
+            if vehicle_gap >= reach {
+                // In the cached superset but out of range now: as if not queried.
+                continue;
+            }
             // The horizontal gap to the obstacle's enclosing circle bounds every 3-D distance from
             // below: when it cannot beat the run's minimum (and so cannot be a contact either),
-            // the exact (GJK) distance is not needed.
-            let o = &forest.obstacles()[i];
-            let gap = |p: &Vector3<f64>| (p.xy() - o.centre()).norm() - o.footprint_radius();
+            // the exact distance is not needed.
+            let gap = |p: &Vector3<f64>| (p.xy() - o.centre()).norm() - footprint;
             let segment_gap = {
                 let (a, b) = (vehicle.xy(), load.xy());
                 let ab = b - a;
@@ -159,7 +181,7 @@ impl ClearanceMonitor {
             };
             let exact_or_bound =
                 |bound: f64, best: f64, exact: &dyn Fn() -> f64| if bound < best { exact() } else { bound };
-            let v = exact_or_bound(gap(vehicle) - g.vehicle_radius, floor.vehicle.min(now.vehicle), &|| {
+            let v = exact_or_bound(vehicle_gap - g.vehicle_radius, floor.vehicle.min(now.vehicle), &|| {
                 forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
             });
             let l = exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
