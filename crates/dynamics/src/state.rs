@@ -153,7 +153,13 @@ impl State {
 
     /// Angle between the body z axis and the world z axis, rad: the vehicle's tilt.
     pub fn tilt_angle(&self) -> f64 {
-        (self.world_from_body * Vector3::z()).z.clamp(-1.0, 1.0).acos()
+        self.tilt_cosine().clamp(-1.0, 1.0).acos()
+    }
+
+    /// Cosine of [`State::tilt_angle`]: the world z component of the body z axis. Cheaper
+    /// than the angle where only the order matters (the largest tilt has the smallest cosine).
+    pub fn tilt_cosine(&self) -> f64 {
+        (self.world_from_body * Vector3::z()).z
     }
 
     /// Name of the first non-finite part of the state, if any.

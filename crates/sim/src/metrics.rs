@@ -100,7 +100,8 @@ pub struct MissionMetrics {
     peak_swing: f64,
     sum_swing_squared: f64,
     swing_samples: u64,
-    peak_tilt: f64,
+    /// Smallest cosine of the tilt (its largest angle), taken as an angle at the end.
+    lowest_tilt_cosine: f64,
     saturated_steps: u64,
     last_time: f64,
     last_position: Vector3<f64>,
@@ -122,7 +123,7 @@ impl MissionMetrics {
             peak_swing: 0.0,
             sum_swing_squared: 0.0,
             swing_samples: 0,
-            peak_tilt: 0.0,
+            lowest_tilt_cosine: 1.0,
             saturated_steps: 0,
             last_time: 0.0,
             last_position: start,
@@ -180,7 +181,7 @@ impl MissionMetrics {
 
     /// Largest tilt of the vehicle, rad.
     pub fn peak_tilt(&self) -> f64 {
-        self.peak_tilt
+        self.lowest_tilt_cosine.clamp(-1.0, 1.0).acos()
     }
 
     /// Time with at least one rotor command clipped, s.
@@ -201,7 +202,7 @@ impl Observer for MissionMetrics {
             self.sum_swing_squared += swing * swing;
             self.swing_samples += 1;
         }
-        self.peak_tilt = self.peak_tilt.max(s.tilt_angle());
+        self.lowest_tilt_cosine = self.lowest_tilt_cosine.min(s.tilt_cosine());
         if r.control.saturated {
             self.saturated_steps += 1;
         }
