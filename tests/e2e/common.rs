@@ -68,7 +68,7 @@ pub fn run_logged(scenario: &Scenario) -> (Summary, Vec<u8>) {
     (summary, std::fs::read(&path).unwrap())
 }
 
-/// The JSON messages on `topic` of a log, decoded, in log order.
+/// The JSON messages (events) on `topic` of a log, decoded, in log order.
 pub fn messages_on<T: serde::de::DeserializeOwned>(bytes: &[u8], topic: &str) -> Vec<T> {
     mcap::MessageStream::new(bytes)
         .unwrap()
@@ -78,10 +78,20 @@ pub fn messages_on<T: serde::de::DeserializeOwned>(bytes: &[u8], topic: &str) ->
         .collect()
 }
 
+/// The state samples of a log, decoded from their channel's encoding, in log order.
+pub fn states_of(bytes: &[u8]) -> Vec<StateMessage> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == STATE_TOPIC)
+        .map(|m| StateMessage::decode(&m.channel.message_encoding, &m.data).unwrap())
+        .collect()
+}
+
 /// The vehicle's (t, x, y) at every logged state sample of an in-process run of `scenario`.
 pub fn trajectory(scenario: &Scenario) -> Vec<(f64, f64, f64)> {
     let (_, bytes) = run_logged(scenario);
-    let states: Vec<StateMessage> = messages_on(&bytes, STATE_TOPIC);
+    let states = states_of(&bytes);
     states.iter().map(|s| (s.t, s.x, s.y)).collect()
 }
 

@@ -1,6 +1,6 @@
 //! Same scenario and seed, same output.
 
-use crate::common::{fly, load, load_edited, replace, run_logged, scenario_path, slung, temp_dir};
+use crate::common::{fly, load, load_edited, replace, run_logged, scenario_path, slung, states_of, temp_dir};
 
 #[test]
 fn same_scenario_and_seed_give_byte_identical_logs_and_summaries() {
@@ -57,15 +57,15 @@ fn fnv1a(hash: &mut u64, bytes: &[u8]) {
     }
 }
 
-/// Hash of every logged state value and of the summary of a shipped scenario.
+/// Hash of every logged state value and of the summary of a shipped scenario. Each state is
+/// hashed as its JSON text (shortest round-trip floats), whatever its encoding in the log, so
+/// the hashes stayed put when the log moved from JSON to protobuf: the binary encoding
+/// carries every value bit for bit.
 fn golden_hash(name: &str) -> u64 {
     let (summary, bytes) = run_logged(&load(name));
     let mut hash = 0xcbf2_9ce4_8422_2325;
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let message = message.unwrap();
-        if message.channel.topic == slung::sim::STATE_TOPIC {
-            fnv1a(&mut hash, &message.data);
-        }
+    for state in states_of(&bytes) {
+        fnv1a(&mut hash, serde_json::to_string(&state).unwrap().as_bytes());
     }
     fnv1a(&mut hash, serde_json::to_string(&summary).unwrap().as_bytes());
     hash

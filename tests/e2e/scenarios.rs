@@ -105,7 +105,8 @@ fn logs_open_with_the_mcap_reader_and_hold_the_documented_topics() {
         topics.insert(message.channel.topic.clone());
         if message.channel.topic == "/slung/state" {
             states += 1;
-            assert_eq!(message.channel.message_encoding, "json");
+            assert_eq!(message.channel.message_encoding, "protobuf");
+            assert_eq!(message.channel.schema.as_ref().unwrap().name, slung::sim::STATE_SCHEMA_NAME);
             assert!(message.log_time >= last_time, "log time runs forward");
             last_time = message.log_time;
         }
@@ -174,7 +175,7 @@ fn an_open_loop_schedule_replays_thrust_and_torques() {
         .filter(|m| m.channel.topic == "/slung/state")
         .last()
         .unwrap();
-    let state: slung::sim::StateMessage = serde_json::from_slice(&last.data).unwrap();
+    let state = slung::sim::StateMessage::decode(&last.channel.message_encoding, &last.data).unwrap();
     assert!((state.t - 3.0).abs() < 1e-9);
     let expected = 0.5 * 0.001 / 25.55e-3 * 4.0;
     // The command changes at a 30 Hz tick: t = 1.0 s falls on tick 30 exactly.

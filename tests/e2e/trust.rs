@@ -7,7 +7,7 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use slung::Scenario;
 
-use crate::common::{files_in, messages_on, scenario_path, slung, temp_dir};
+use crate::common::{files_in, scenario_path, slung, states_of, temp_dir};
 
 /// Every bad-input message, snapshotted so that they stay good (paths made relative).
 #[test]
@@ -69,7 +69,7 @@ fn diverging(dir: &Path, name: &str, body: &str) -> (Option<i32>, String) {
 
 fn logged_states_are_finite_and_outcome_is(dir: &Path, log: &str, outcome: &str) {
     let bytes = std::fs::read(dir.join(log)).unwrap();
-    let states: Vec<slung::sim::StateMessage> = messages_on(&bytes, slung::sim::STATE_TOPIC);
+    let states = states_of(&bytes);
     assert!(states.iter().all(|s| s.values().iter().all(|v| v.is_finite())));
     let inspect = slung(dir, &["inspect", log]);
     let text = String::from_utf8_lossy(&inspect.stdout);

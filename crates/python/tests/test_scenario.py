@@ -32,6 +32,26 @@ def test_run_state_equals_the_csv_export_of_its_log(tmp_path, slung_cli):
     assert len(state["t"]) == 2066
 
 
+def test_state_log_decodes_with_the_standard_mcap_protobuf_reader(tmp_path):
+    """The log's protobuf schema is all a third-party reader needs: the `mcap` package with
+    its protobuf decoder gives every column of every sample, bit for bit."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    scenario = slung.Scenario.from_path(SCENARIOS / "paper-exp2.toml")
+    run = scenario.run(log=str(tmp_path / "run.mcap"))
+    with open(tmp_path / "run.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        decoded = [
+            (schema.name, channel.message_encoding, message)
+            for schema, channel, _, message in reader.iter_decoded_messages(topics=["/slung/state"])
+        ]
+    assert {(name, encoding) for name, encoding, _ in decoded} == {("slung.State", "protobuf")}
+    for column in slung.STATE_COLUMNS:
+        values = np.array([getattr(message, column) for _, _, message in decoded])
+        np.testing.assert_array_equal(values, run.state[column], err_msg=column)
+
+
 def test_summary_equals_the_command_lines(tmp_path, slung_cli):
     path = SCENARIOS / "paper-exp2.toml"
     subprocess.run([slung_cli, "run", str(path), "--seed", "5", "-q", "--summary", str(tmp_path / "s.json")], check=True)

@@ -45,6 +45,7 @@ mod state;
 mod summary;
 mod trace;
 mod validate;
+mod wire;
 
 pub use batch::{Batch, BatchSpec, Draw, Row};
 pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
@@ -59,8 +60,11 @@ pub use recorder::{
     temporary_path,
 };
 pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
-pub use schema::{ControllerKind, LogCompression, LogSettings, SuccessCriteria};
+pub use schema::{ControllerKind, LogCompression, LogEncoding, LogSettings, SuccessCriteria};
 pub use simulation::Simulation;
-pub use state::{STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, StateMessage, steps_between};
+pub use state::{
+    STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage, steps_between,
+};
 pub use summary::Summary;
 pub use trace::Trace;
+pub use wire::STATE_SCHEMA_NAME;

@@ -164,30 +164,32 @@ impl LogFile {
         Ok(self.metadata("scenario")?.and_then(|m| m.get("toml").cloned()))
     }
 
-    /// The messages on `topic`, decoded as JSON, in log order.
-    fn decoded<T: serde::de::DeserializeOwned>(&self, topic: &str) -> Result<Vec<T>, LogError> {
+    /// The messages on `topic`, decoded by `decode` from their channel's message encoding
+    /// and data, in log order.
+    fn decoded<T>(&self, topic: &str, decode: impl Fn(&str, &[u8]) -> Result<T, String>) -> Result<Vec<T>, LogError> {
         let mut out = Vec::new();
         for message in mcap::MessageStream::new(&self.bytes).map_err(|e| self.corrupt(&e))? {
             let message = message.map_err(|e| self.corrupt(&e))?;
             if message.channel.topic == topic {
-                let value = serde_json::from_slice(&message.data).map_err(|e| LogError::Corrupt {
-                    path: self.path.clone(),
-                    problem: format!("message {} on {topic}: {e}", message.sequence),
-                })?;
+                let value =
+                    decode(&message.channel.message_encoding, &message.data).map_err(|e| LogError::Corrupt {
+                        path: self.path.clone(),
+                        problem: format!("message {} on {topic}: {e}", message.sequence),
+                    })?;
                 out.push(value);
             }
         }
         Ok(out)
     }
 
-    /// The state samples (`/slung/state`).
+    /// The state samples (`/slung/state`), protobuf or JSON.
     pub fn states(&self) -> Result<Vec<StateMessage>, LogError> {
-        self.decoded(STATE_TOPIC)
+        self.decoded(STATE_TOPIC, StateMessage::decode)
     }
 
     /// The cable and ground events (`/slung/events`; none in logs without them).
     pub fn events(&self) -> Result<Vec<EventMessage>, LogError> {
-        self.decoded(EVENT_TOPIC)
+        self.decoded(EVENT_TOPIC, |_, data| serde_json::from_slice(data).map_err(|e| e.to_string()))
     }
 
     fn corrupt(&self, error: &mcap::McapError) -> LogError {

@@ -2,7 +2,8 @@
 //! as an [`Observer`] a library user can attach to any run. Chunks are LZ4-compressed by
 //! default (`log.compression`). `docs/log-format.md` lists what is written.
 //!
-//! - `/slung/state` (JSON, [`StateMessage`]): the flat state for plots, at `log.rate_hz`.
+//! - `/slung/state` ([`StateMessage`], protobuf `slung.State`, or JSON with `log.encoding =
+//!   "json"`): the flat state for plots, at `log.rate_hz`.
 //! - `/slung/scene` (`foxglove.SceneUpdate`, protobuf): trunks, vehicle, load, cable,
 //!   reference and repulsive force for Foxglove's 3D panel, at `log.scene_rate_hz`.
 //! - `/tf` (`foxglove.FrameTransforms`): `world` → `body`, with the scene.
@@ -26,8 +27,9 @@ use slung_avoidance::{BodyGeometry, Forest, Obstacle};
 use slung_control::{Observer, StepRecord};
 
 use crate::events::{EventDetector, EventMessage};
-use crate::schema::{LogCompression, LogSettings};
+use crate::schema::{LogCompression, LogEncoding, LogSettings};
 use crate::state::{StateMessage, steps_between};
+use crate::wire::STATE_SCHEMA_NAME;
 use crate::{Scenario, SimError, Summary};
 
 /// State topic.
@@ -136,6 +138,7 @@ pub struct McapRecorder {
     temp_path: PathBuf,
     final_path: PathBuf,
     state_channel: u16,
+    state_encoding: LogEncoding,
     scene_channel: u16,
     tf_channel: u16,
     /// Added at the first event, so logs without events have no event channel.
@@ -184,6 +187,7 @@ impl McapRecorder {
             temp_path,
             final_path: path.to_path_buf(),
             state_channel: channels[0],
+            state_encoding: setup.settings.encoding,
             scene_channel: channels[1],
             tf_channel: channels[2],
             event_channel: None,
@@ -211,9 +215,18 @@ impl McapRecorder {
             });
         let e = |e: mcap::McapError| e.to_string();
         let mut writer = options.create(BufWriter::new(file)).map_err(e)?;
-        let state_schema =
-            writer.add_schema("slung.State", "jsonschema", StateMessage::json_schema().as_bytes()).map_err(e)?;
-        let state_channel = writer.add_channel(state_schema, STATE_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
+        let state_channel = match setup.settings.encoding {
+            LogEncoding::Protobuf => {
+                let schema = StateMessage::protobuf_schema();
+                let id = writer.add_schema(STATE_SCHEMA_NAME, "protobuf", &schema).map_err(e)?;
+                writer.add_channel(id, STATE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?
+            }
+            LogEncoding::Json => {
+                let schema = StateMessage::json_schema();
+                let id = writer.add_schema(STATE_SCHEMA_NAME, "jsonschema", schema.as_bytes()).map_err(e)?;
+                writer.add_channel(id, STATE_TOPIC, "json", &BTreeMap::new()).map_err(e)?
+            }
+        };
         let scene_channel = add_encoded_channel::<SceneUpdate>(&mut writer, SCENE_TOPIC)?;
         let tf_channel = add_encoded_channel::<FrameTransforms>(&mut writer, TF_TOPIC)?;
         let mut metadata = BTreeMap::new();
@@ -248,7 +261,10 @@ impl McapRecorder {
     /// Writes one state sample.
     pub fn state(&mut self, message: &StateMessage) -> Result<(), String> {
         self.buffer.clear();
-        serde_json::to_writer(&mut self.buffer, message).map_err(|e| e.to_string())?;
+        match self.state_encoding {
+            LogEncoding::Protobuf => message.encode_protobuf(&mut self.buffer),
+            LogEncoding::Json => serde_json::to_writer(&mut self.buffer, message).map_err(|e| e.to_string())?,
+        }
         self.write(self.state_channel, message.t)
     }
 

@@ -178,6 +178,17 @@ pub enum LogCompression {
     None,
 }
 
+/// Encoding of the `/slung/state` messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogEncoding {
+    /// Protobuf (`slung.State`, schema in the file): compact and fast to write.
+    #[default]
+    Protobuf,
+    /// JSON with a JSON Schema: readable with any JSON tool, about 2.5× larger.
+    Json,
+}
+
 /// What gets logged and how often.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -188,11 +199,14 @@ pub struct LogSettings {
     pub scene_rate_hz: f64,
     /// Chunk compression.
     pub compression: LogCompression,
+    /// Encoding of the state messages (scene and transforms are always protobuf, events
+    /// always JSON).
+    pub encoding: LogEncoding,
 }
 
 impl Default for LogSettings {
     fn default() -> Self {
-        Self { rate_hz: 100.0, scene_rate_hz: 20.0, compression: LogCompression::Lz4 }
+        Self { rate_hz: 100.0, scene_rate_hz: 20.0, compression: LogCompression::Lz4, encoding: LogEncoding::Protobuf }
     }
 }
 

@@ -18,10 +18,10 @@ struct Source<'a> {
 }
 
 macro_rules! state_columns {
-    (|$source:ident| { $( $name:ident : $doc:literal => $value:expr, )* }) => {
+    (|$source:ident| { $( $name:ident = $tag:literal : $doc:literal => $value:expr, )* }) => {
         /// One flat state sample: world frame (z up), SI units, angles in rad. The field order
         /// is the column order of `slung export --csv`.
-        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
         pub struct StateMessage {
             $( #[doc = $doc] pub $name: f64, )*
         }
@@ -32,6 +32,9 @@ macro_rules! state_columns {
         /// Meaning and unit of each column, in order.
         pub const STATE_COLUMN_DOCS: [&str; STATE_COLUMN_COUNT] = [ $( $doc, )* ];
 
+        /// Protobuf field number of each column, in order (never reused: see `slung.State`).
+        pub const STATE_FIELD_NUMBERS: [u32; STATE_COLUMN_COUNT] = [ $( $tag, )* ];
+
         impl StateMessage {
             /// The values in column order.
             pub fn values(&self) -> [f64; STATE_COLUMN_COUNT] {
@@ -40,6 +43,14 @@ macro_rules! state_columns {
 
             fn from_source($source: &Source<'_>) -> Self {
                 Self { $( $name: $value, )* }
+            }
+
+            /// The field of protobuf field number `tag`, if the message has one.
+            pub(crate) fn field_mut(&mut self, tag: u32) -> Option<&mut f64> {
+                match tag {
+                    $( $tag => Some(&mut self.$name), )*
+                    _ => None,
+                }
             }
         }
     };
@@ -55,39 +66,39 @@ pub fn steps_between(rate_hz: f64, physics_dt: f64) -> u64 {
 pub const STATE_COLUMN_COUNT: usize = 33;
 
 state_columns!(|c| {
-    t: "Simulation time, s." => c.record.time,
-    x: "Vehicle position x, m." => c.state.position.x,
-    y: "Vehicle position y, m." => c.state.position.y,
-    z: "Vehicle position z (height), m." => c.state.position.z,
-    vx: "Vehicle velocity x, m/s." => c.state.velocity.x,
-    vy: "Vehicle velocity y, m/s." => c.state.velocity.y,
-    vz: "Vehicle velocity z, m/s." => c.state.velocity.z,
-    roll: "Roll φ (ZYX Euler angles), rad." => c.euler.x,
-    pitch: "Pitch θ (ZYX Euler angles), rad." => c.euler.y,
-    yaw: "Yaw ψ (ZYX Euler angles), rad." => c.euler.z,
-    p: "Body rate about body x, rad/s." => c.state.angular_velocity_body.x,
-    q: "Body rate about body y, rad/s." => c.state.angular_velocity_body.y,
-    r: "Body rate about body z, rad/s." => c.state.angular_velocity_body.z,
-    load_x: "Load position x, m." => c.load.x,
-    load_y: "Load position y, m." => c.load.y,
-    load_z: "Load position z, m." => c.load.z,
-    load_theta: "The paper's load angle θ_c, rad." => c.angles.theta,
-    load_phi: "The paper's load angle φ_c, rad." => c.angles.phi,
-    swing: "Angle of the cable from the downward vertical, rad." => c.state.swing_angle(),
-    tension: "Cable tension, N." => c.record.derivative.cable_tension,
-    f1: "Applied rotor force 1 (front-left), N." => c.record.applied_rotor_forces.0.x,
-    f2: "Applied rotor force 2 (rear-left), N." => c.record.applied_rotor_forces.0.y,
-    f3: "Applied rotor force 3 (rear-right), N." => c.record.applied_rotor_forces.0.z,
-    f4: "Applied rotor force 4 (front-right), N." => c.record.applied_rotor_forces.0.w,
-    ref_x: "Reference position x, m." => c.record.reference.position.x,
-    ref_y: "Reference position y, m." => c.record.reference.position.y,
-    ref_z: "Reference position z, m." => c.record.reference.position.z,
-    ref_vx: "Reference velocity x, m/s." => c.record.reference.velocity.x,
-    ref_vy: "Reference velocity y, m/s." => c.record.reference.velocity.y,
-    ref_vz: "Reference velocity z, m/s." => c.record.reference.velocity.z,
-    ref_yaw: "Reference yaw, rad." => c.record.reference.yaw,
-    repulsive_fx: "Repulsive force x (world), N." => c.record.field_force.x,
-    repulsive_fy: "Repulsive force y (world), N." => c.record.field_force.y,
+    t = 1: "Simulation time, s." => c.record.time,
+    x = 2: "Vehicle position x, m." => c.state.position.x,
+    y = 3: "Vehicle position y, m." => c.state.position.y,
+    z = 4: "Vehicle position z (height), m." => c.state.position.z,
+    vx = 5: "Vehicle velocity x, m/s." => c.state.velocity.x,
+    vy = 6: "Vehicle velocity y, m/s." => c.state.velocity.y,
+    vz = 7: "Vehicle velocity z, m/s." => c.state.velocity.z,
+    roll = 8: "Roll φ (ZYX Euler angles), rad." => c.euler.x,
+    pitch = 9: "Pitch θ (ZYX Euler angles), rad." => c.euler.y,
+    yaw = 10: "Yaw ψ (ZYX Euler angles), rad." => c.euler.z,
+    p = 11: "Body rate about body x, rad/s." => c.state.angular_velocity_body.x,
+    q = 12: "Body rate about body y, rad/s." => c.state.angular_velocity_body.y,
+    r = 13: "Body rate about body z, rad/s." => c.state.angular_velocity_body.z,
+    load_x = 14: "Load position x, m." => c.load.x,
+    load_y = 15: "Load position y, m." => c.load.y,
+    load_z = 16: "Load position z, m." => c.load.z,
+    load_theta = 17: "The paper's load angle θ_c, rad." => c.angles.theta,
+    load_phi = 18: "The paper's load angle φ_c, rad." => c.angles.phi,
+    swing = 19: "Angle of the cable from the downward vertical, rad." => c.state.swing_angle(),
+    tension = 20: "Cable tension, N." => c.record.derivative.cable_tension,
+    f1 = 21: "Applied rotor force 1 (front-left), N." => c.record.applied_rotor_forces.0.x,
+    f2 = 22: "Applied rotor force 2 (rear-left), N." => c.record.applied_rotor_forces.0.y,
+    f3 = 23: "Applied rotor force 3 (rear-right), N." => c.record.applied_rotor_forces.0.z,
+    f4 = 24: "Applied rotor force 4 (front-right), N." => c.record.applied_rotor_forces.0.w,
+    ref_x = 25: "Reference position x, m." => c.record.reference.position.x,
+    ref_y = 26: "Reference position y, m." => c.record.reference.position.y,
+    ref_z = 27: "Reference position z, m." => c.record.reference.position.z,
+    ref_vx = 28: "Reference velocity x, m/s." => c.record.reference.velocity.x,
+    ref_vy = 29: "Reference velocity y, m/s." => c.record.reference.velocity.y,
+    ref_vz = 30: "Reference velocity z, m/s." => c.record.reference.velocity.z,
+    ref_yaw = 31: "Reference yaw, rad." => c.record.reference.yaw,
+    repulsive_fx = 32: "Repulsive force x (world), N." => c.record.field_force.x,
+    repulsive_fy = 33: "Repulsive force y (world), N." => c.record.field_force.y,
 });
 
 impl StateMessage {
