@@ -51,6 +51,10 @@ fn the_load_lifts_off_when_the_cable_straightens_and_is_set_down_at_the_target()
     ];
     assert_eq!(kinds, expected, "{events:?}");
     assert!(events.windows(2).all(|w| w[0].t <= w[1].t));
+    // The jerk and the slack onset at their located instants, the ground contacts
+    // interpolated: none falls on the 1 ms step grid.
+    let on_grid = |t: f64| (t * 1e3 - (t * 1e3).round()).abs() < 1e-6;
+    assert!(events[1..].iter().all(|e| !on_grid(e.t)), "{events:?}");
     assert!((events[1].impulse - cable.peak_jerk_impulse).abs() < 1e-15 && events[1].impulse > 0.0);
 }
 

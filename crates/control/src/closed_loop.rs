@@ -115,6 +115,9 @@ pub struct StepRecord<'a> {
     /// The cable's jerk during the step that led to this state (hybrid cable only), with
     /// its time relative to the step start.
     pub jerk: Option<CableJerk>,
+    /// When the cable went slack during the step that led to this state (hybrid cable only),
+    /// s after the step start, located to 1e-9 of the step.
+    pub slack_onset: Option<f64>,
 }
 
 /// Watches a run step by step (logging, metrics, collision checks) and may stop it.
@@ -373,6 +376,7 @@ impl<M: Dynamics> ClosedLoop<M> {
                 field_force: &field_force,
                 control_tick,
                 jerk: plant.jerk,
+                slack_onset: plant.slack_onset,
             };
             if let ControlFlow::Break(reason) = observer.observe(&record) {
                 return Ok(RunEnd::Stopped { time, reason, state: plant.state });
@@ -396,6 +400,7 @@ pub struct Plant<L: Borrow<ClosedLoop<M>>, M: Dynamics = SlungLoadModel> {
     wind: Option<Wind>,
     step: u64,
     jerk: Option<CableJerk>,
+    slack_onset: Option<f64>,
     model: PhantomData<M>,
 }
 
@@ -413,7 +418,16 @@ pub struct Acting {
 impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
     fn new(closed_loop: L, initial: State) -> Self {
         let lag = MotorLag::new(0.0, RotorForces::default());
-        let mut plant = Self { closed_loop, state: initial, lag, wind: None, step: 0, jerk: None, model: PhantomData };
+        let mut plant = Self {
+            closed_loop,
+            state: initial,
+            lag,
+            wind: None,
+            step: 0,
+            jerk: None,
+            slack_onset: None,
+            model: PhantomData,
+        };
         plant.restart(initial);
         plant
     }
@@ -427,6 +441,7 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
         self.state = initial;
         self.step = 0;
         self.jerk = None;
+        self.slack_onset = None;
     }
 
     /// The loop this plant belongs to.
@@ -498,6 +513,7 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
         })?;
         self.state = stepped.state;
         self.jerk = stepped.jerk;
+        self.slack_onset = stepped.slack_onset;
         self.step += 1;
         Ok(())
     }

@@ -180,6 +180,9 @@ pub struct Stepped {
     pub state: State,
     /// The cable's jerk during the step, if it straightened.
     pub jerk: Option<CableJerk>,
+    /// When the taut cable went slack during the step, s after its start (located to 1e-9 of
+    /// the step), if it did.
+    pub slack_onset: Option<f64>,
 }
 
 /// Applies the inelastic jerk to a state whose cable has just straightened (e ≥ 0): the

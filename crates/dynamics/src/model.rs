@@ -133,7 +133,7 @@ pub trait Dynamics {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
-        Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None })
+        Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None, slack_onset: None })
     }
 }
 
@@ -336,44 +336,160 @@ impl Dynamics for SlungLoadModel {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
-        let after = integrator.step_from(self, state, input, start, dt)?;
-        if self.params.load.cable != CableModel::Hybrid || after.cable_extension <= 0.0 {
-            return Ok(Stepped { state: after, jerk: None });
+        if self.params.load.cable == CableModel::Hybrid {
+            self.hybrid_step(integrator, state, input, start, dt, 0)
+        } else {
+            Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None, slack_onset: None })
         }
-        let (m, m_c) = (self.params.vehicle.mass, self.params.load.mass);
+    }
+}
+
+/// The coupled model with the cable always taut (the rigid cable's equations, whatever the
+/// tension): the flow whose tension root is the hybrid cable's slack onset.
+struct TautOnly<'a>(&'a SlungLoadModel);
+
+impl Dynamics for TautOnly<'_> {
+    fn derivative(&self, state: &State, input: &Actuation) -> StateDerivative {
+        let (on_vehicle, on_load) = self.0.forces_from_outside(state, input);
+        self.0.taut(state, input, on_vehicle, on_load)
+    }
+}
+
+/// Events located inside one step and the steps after them: deeper than this (a cable
+/// chattering between slack and taut within a step), the rest of the step is taken whole.
+const MAX_EVENTS_PER_STEP: u8 = 4;
+
+/// The shortest step length, relative to the step, to which an event is located.
+const EVENT_RESOLUTION: f64 = 1e-9;
+
+/// Bisection on the step length over (0, `dt`]: the shortest `h` (to [`EVENT_RESOLUTION`] of
+/// `dt`) at which `crossed(step(h))` holds, with the stepped value there. `crossed` must hold
+/// at `dt`, where `at_dt` was stepped.
+fn locate<T>(
+    dt: f64,
+    at_dt: T,
+    mut step: impl FnMut(f64) -> Result<T, DynamicsError>,
+    crossed: impl Fn(&T) -> bool,
+) -> Result<(f64, T), DynamicsError> {
+    let (mut short, mut long, mut at_long) = (0.0, dt, at_dt);
+    while long - short > EVENT_RESOLUTION * dt {
+        let mid = 0.5 * (short + long);
+        let trial = step(mid)?;
+        if crossed(&trial) {
+            (long, at_long) = (mid, trial);
+        } else {
+            short = mid;
+        }
+    }
+    Ok((long, at_long))
+}
+
+impl SlungLoadModel {
+    /// One step of the hybrid cable, with its events located inside it so that no integrator
+    /// stage mixes the taut and the slack equations: the slack onset at the root of the taut
+    /// flow's tension, the jerk where the slack distance reaches the cable length. After an
+    /// event the rest of the step is stepped the same way (`depth` events so far).
+    fn hybrid_step(
+        &self,
+        integrator: &Integrator,
+        state: &State,
+        input: &Actuation,
+        start: &StateDerivative,
+        dt: f64,
+        depth: u8,
+    ) -> Result<Stepped, DynamicsError> {
+        let on_manifold = state.cable_on_taut_manifold();
+        let after = integrator.step_from(self, state, input, start, dt)?;
+        if depth >= MAX_EVENTS_PER_STEP {
+            let jerked = (after.cable_extension > 0.0).then(|| self.jerk(&after, dt));
+            return Ok(match jerked {
+                Some((state, jerk)) => Stepped { state, jerk: Some(jerk), slack_onset: None },
+                None => Stepped { state: after, jerk: None, slack_onset: None },
+            });
+        }
+        if on_manifold && start.cable_tension >= 0.0 {
+            if after.cable_on_taut_manifold() {
+                return Ok(Stepped { state: after, jerk: None, slack_onset: None });
+            }
+            // Left the manifold: the rigid tension reached zero inside the step.
+            let taut = TautOnly(self);
+            let taut_after = |h: f64| -> Result<(State, f64), DynamicsError> {
+                let s = integrator.step_from(&taut, state, input, start, h)?;
+                let tension = taut.derivative(&s, input).cable_tension;
+                Ok((s, tension))
+            };
+            let at_end = taut_after(dt)?;
+            if at_end.1 >= 0.0 {
+                // Only an intermediate stage saw a negative tension: taut at both ends.
+                return Ok(Stepped { state: at_end.0, jerk: None, slack_onset: None });
+            }
+            let (onset, (at_onset, _)) = locate(dt, at_end, taut_after, |(_, tension)| *tension < 0.0)?;
+            // From `onset` on, the taut tension is negative: the load flies free.
+            let rest = self.rest_of_step(integrator, &at_onset, input, dt - onset, depth)?;
+            return Ok(Stepped { slack_onset: Some(onset), ..rest.after(onset) });
+        }
+        if after.cable_extension <= 0.0 {
+            // On the manifold with a negative tension already (just after a jerk, or an input
+            // that changed at the step's start): slack from the step's start.
+            let slack_onset = (on_manifold && after.cable_slack()).then_some(0.0);
+            return Ok(Stepped { state: after, jerk: None, slack_onset });
+        }
         if !state.cable_slack() {
             // Left the taut manifold and came back within the step: jerk at its end.
-            let (jerked, jerk) = jerk_taut(&after, m, m_c);
-            return Ok(Stepped { state: jerked, jerk: Some(CableJerk { time_in_step: dt, ..jerk }) });
+            let (jerked, jerk) = self.jerk(&after, dt);
+            return Ok(Stepped { state: jerked, jerk: Some(jerk), slack_onset: None });
         }
-        // The cable straightened inside the step: find when by bisection on the step length,
-        // so the impulse acts on the state at that instant (to ~1e-9 of the step).
-        let (mut short, mut long, mut at_long) = (0.0, dt, after);
-        while long - short > 1e-9 * dt {
-            let mid = 0.5 * (short + long);
-            let trial = integrator.step_from(self, state, input, start, mid)?;
-            if trial.cable_extension > 0.0 {
-                (long, at_long) = (mid, trial);
-            } else {
-                short = mid;
-            }
+        // The cable straightened inside the step: the impulse acts on the state at that instant.
+        let (straight, at_straight) = locate(
+            dt,
+            after,
+            |h| integrator.step_from(self, state, input, start, h),
+            |s: &State| s.cable_extension > 0.0,
+        )?;
+        let (jerked, jerk) = self.jerk(&at_straight, straight);
+        if straight >= dt {
+            return Ok(Stepped { state: jerked, jerk: Some(jerk), slack_onset: None });
         }
-        let (jerked, jerk) = jerk_taut(&at_long, m, m_c);
-        let jerk = CableJerk { time_in_step: long, ..jerk };
-        if long >= dt {
-            return Ok(Stepped { state: jerked, jerk: Some(jerk) });
+        let rest = self.rest_of_step(integrator, &jerked, input, dt - straight, depth)?.after(straight);
+        let jerk = match rest.jerk {
+            // Taut, slack and taut again within the step: one jerk, the sum of both.
+            Some(second) => CableJerk {
+                impulse: jerk.impulse + second.impulse,
+                energy_lost: jerk.energy_lost + second.energy_lost,
+                ..jerk
+            },
+            None => jerk,
+        };
+        Ok(Stepped { jerk: Some(jerk), ..rest })
+    }
+
+    /// The inelastic jerk on a state whose cable has just straightened, `time_in_step` s in.
+    fn jerk(&self, state: &State, time_in_step: f64) -> (State, CableJerk) {
+        let (jerked, jerk) = jerk_taut(state, self.params.vehicle.mass, self.params.load.mass);
+        (jerked, CableJerk { time_in_step, ..jerk })
+    }
+
+    /// The remaining `dt` s of a step from `state`, just after an event.
+    fn rest_of_step(
+        &self,
+        integrator: &Integrator,
+        state: &State,
+        input: &Actuation,
+        dt: f64,
+        depth: u8,
+    ) -> Result<Stepped, DynamicsError> {
+        self.hybrid_step(integrator, state, input, &self.derivative(state, input), dt, depth + 1)
+    }
+}
+
+impl Stepped {
+    /// The same result for a sub-step that began `offset` s into the step.
+    fn after(self, offset: f64) -> Self {
+        Self {
+            state: self.state,
+            jerk: self.jerk.map(|j| CableJerk { time_in_step: offset + j.time_in_step, ..j }),
+            slack_onset: self.slack_onset.map(|s| offset + s),
         }
-        let mut rest = integrator.step(self, &jerked, input, dt - long)?;
-        let mut jerk = jerk;
-        if rest.cable_extension > 0.0 {
-            // A second straightening in the same step (only if it went slack again at once):
-            // take it at the step's end rather than chase it, and report the sum.
-            let (again, second) = jerk_taut(&rest, m, m_c);
-            rest = again;
-            jerk.impulse += second.impulse;
-            jerk.energy_lost += second.energy_lost;
-        }
-        Ok(Stepped { state: rest, jerk: Some(jerk) })
     }
 }
 

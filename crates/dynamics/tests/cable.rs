@@ -293,3 +293,62 @@ proptest::proptest! {
         proptest::prop_assert!(after.cable_on_taut_manifold() || after.cable_slack());
     }
 }
+
+/// A load shaken over the vehicle's horizon: a sideways force of `force` N at `hz` Hz shakes
+/// the hovering vehicle (held on a 1 ms grid, so that every step size sees the same input),
+/// the rigid tension reaches zero, the load flies slack and the cable jerks taut again, cycle
+/// after cycle. Returns the load's position after 5 s at step `dt` and the events, in time
+/// order: (slack onset or jerk, time).
+fn shaken(force: f64, hz: f64, dt: f64) -> (Vector3<f64>, Vec<(&'static str, f64)>) {
+    let params = params_with(CableModel::Hybrid);
+    let model = SlungLoadModel::new(params.clone());
+    let hover = Actuation { thrust: (params.vehicle.mass + params.load.mass) * params.gravity, ..Actuation::default() };
+    let mut state = State::hover(Vector3::new(0.0, 0.0, 10.0));
+    let mut events = Vec::new();
+    for k in 0..(5.0 / dt).round() as u64 {
+        let t0 = k as f64 * dt;
+        let held = (t0 / 1e-3 + 1e-9).floor() * 1e-3;
+        let mut input = hover;
+        input.external.on_vehicle = Vector3::new(force * (std::f64::consts::TAU * hz * held).sin(), 0.0, 0.0);
+        let stepped = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
+        let mut step_events: Vec<_> = stepped.slack_onset.map(|s| ("slack", t0 + s)).into_iter().collect();
+        step_events.extend(stepped.jerk.map(|j| ("jerk", t0 + j.time_in_step)));
+        step_events.sort_by(|a, b| a.1.total_cmp(&b.1));
+        events.extend(step_events);
+        state = stepped.state;
+    }
+    (state.load_position(params.load.cable_length), events)
+}
+
+/// Through five slack phases and five jerks in 5 s, the located events keep RK4's accuracy:
+/// at 1 ms the load ends 1.7e-10 m from the reference (1/64 ms) and every event lies within
+/// 1.5e-11 s of the reference's. Measured with the slack onset taken at the end of its step
+/// (before it was located), the same run was 4.2e-7 m off.
+#[test]
+fn located_slack_onsets_keep_the_accuracy_of_a_taut_run() {
+    let (reference, reference_events) = shaken(6.0, 1.7, 1e-3 / 64.0);
+    let (load, events) = shaken(6.0, 1.7, 1e-3);
+    let kinds = |e: &[(&'static str, f64)]| e.iter().map(|e| e.0).collect::<Vec<_>>();
+    assert_eq!(kinds(&events), ["slack", "jerk"].repeat(5));
+    assert_eq!(kinds(&events), kinds(&reference_events));
+    let worst = events.iter().zip(&reference_events).map(|(a, b)| (a.1 - b.1).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-10, "event times {worst:e} s from the reference (measured 1.5e-11)");
+    let error = (load - reference).norm();
+    assert!(error < 3e-10, "load {error:e} m from the reference (measured 1.7e-10)");
+}
+
+/// Six slack phases and six jerks in 5 s, shaken harder: the error falls 16-fold per halving of
+/// the step (measured 16.6, 16.4, 16.5), RK4's fourth order, as on a taut run. With the slack
+/// onset at the end of its step the ratios were 64, 0.25 and 27: no order at all.
+#[test]
+fn the_hybrid_cable_converges_at_fourth_order_through_slack_and_jerks() {
+    let (reference, reference_events) = shaken(8.0, 1.2, 1e-3 / 64.0);
+    assert_eq!(reference_events.iter().filter(|e| e.0 == "slack").count(), 6);
+    assert_eq!(reference_events.iter().filter(|e| e.0 == "jerk").count(), 6);
+    let errors: Vec<f64> =
+        [1.0, 2.0, 4.0, 8.0].iter().map(|k| (shaken(8.0, 1.2, 1e-3 / k).0 - reference).norm()).collect();
+    for pair in errors.windows(2) {
+        let ratio = pair[0] / pair[1];
+        assert!((14.0..19.0).contains(&ratio), "errors {errors:?}: ratio {ratio}");
+    }
+}

@@ -48,7 +48,8 @@ impl EventKind {
 /// One cable or ground event: time, kind and, for a jerk, its size.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EventMessage {
-    /// Simulation time, s (for a jerk: its located time inside the step).
+    /// Simulation time, s: a jerk and a slack onset at their located instants inside the
+    /// step, a ground contact interpolated within it, others at the step's end.
     pub t: f64,
     /// What happened.
     pub event: EventKind,
@@ -92,12 +93,15 @@ pub struct CableSummary {
     pub set_down_distance_to_target: Option<f64>,
 }
 
-/// Whether the cable was slack and the load and the vehicle rested on the ground at a step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Whether the cable was slack and the load and the vehicle rested on the ground at a step,
+/// and their heights (m) then.
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Contacts {
     slack: bool,
     load_on_ground: bool,
     vehicle_on_ground: bool,
+    load_z: f64,
+    vehicle_z: f64,
 }
 
 /// Finds the events of each step by comparing it with the one before.
@@ -120,11 +124,25 @@ impl EventDetector {
             slack: r.state.cable_slack(),
             load_on_ground: self.ground.as_ref().is_some_and(|g| load.z <= g.load_clearance),
             vehicle_on_ground: self.ground.as_ref().is_some_and(|g| r.state.position.z <= g.vehicle_clearance),
+            load_z: load.z,
+            vehicle_z: r.state.position.z,
+        };
+        let step_start = r.time - self.physics_dt;
+        let jerk_time = r.jerk.map(|j| step_start + j.time_in_step);
+        let slack_time = r.slack_onset.map(|s| step_start + s);
+        // Where in the step a height crossed `level`, by linear interpolation (to O(dt²)); not
+        // before a jerk in the step (which lifts the load) nor after a slack onset (which a
+        // touch-down causes), so that times keep cause before effect.
+        let crossed = |before: f64, after: f64, level: f64| {
+            let fraction = if before == after { 1.0 } else { ((before - level) / (before - after)).clamp(0.0, 1.0) };
+            let t = step_start + self.physics_dt * fraction;
+            let t = jerk_time.map_or(t, |j| t.max(j));
+            slack_time.map_or(t, |s| t.min(s))
         };
         let mut events = Vec::new();
         if let Some(j) = r.jerk {
             events.push(EventMessage {
-                t: r.time - self.physics_dt + j.time_in_step,
+                t: step_start + j.time_in_step,
                 event: EventKind::Jerk,
                 impulse: j.impulse,
                 closing_speed: j.closing_speed,
@@ -132,22 +150,31 @@ impl EventDetector {
         }
         if let Some(was) = self.previous {
             // The ground first: a load that touches down makes the cable go slack.
-            if was.vehicle_on_ground != now.vehicle_on_ground {
-                let kind = if now.vehicle_on_ground { EventKind::VehicleTouchDown } else { EventKind::VehicleLiftOff };
-                events.push(EventMessage::at(r.time, kind));
+            if let Some(g) = &self.ground {
+                if was.vehicle_on_ground != now.vehicle_on_ground {
+                    let kind =
+                        if now.vehicle_on_ground { EventKind::VehicleTouchDown } else { EventKind::VehicleLiftOff };
+                    events.push(EventMessage::at(crossed(was.vehicle_z, now.vehicle_z, g.vehicle_clearance), kind));
+                }
+                if was.load_on_ground != now.load_on_ground {
+                    let kind = if now.load_on_ground { EventKind::LoadTouchDown } else { EventKind::LoadLiftOff };
+                    events.push(EventMessage::at(crossed(was.load_z, now.load_z, g.load_clearance), kind));
+                }
             }
-            if was.load_on_ground && !now.load_on_ground {
-                events.push(EventMessage::at(r.time, EventKind::LoadLiftOff));
-            } else if now.load_on_ground && !was.load_on_ground {
-                events.push(EventMessage::at(r.time, EventKind::LoadTouchDown));
-            }
-            if now.slack && !was.slack {
+            // At its located instant when the model found it (also after a jerk in the same
+            // step, when the cable ends the step slack as it began it).
+            if let Some(t) = slack_time {
+                events.push(EventMessage::at(t, EventKind::Slack));
+            } else if now.slack && !was.slack {
                 events.push(EventMessage::at(r.time, EventKind::Slack));
             } else if !now.slack && was.slack && r.jerk.is_none() {
                 events.push(EventMessage::at(r.time, EventKind::Taut));
             }
         }
         self.previous = Some(now);
+        // Located inside the step, the events may come in any order (a slack onset before a
+        // jerk; a jerk before the lift-off it causes). Equal times keep the order above.
+        events.sort_by(|a, b| a.t.total_cmp(&b.t));
         events
     }
 
