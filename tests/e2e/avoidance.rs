@@ -1,8 +1,10 @@
 //! The repulsive fields flown in closed loop.
 
+use nalgebra::Vector3;
+use slung::sim::{CLEARANCE_TOPIC, ClearanceMessage};
 use slung::{Outcome, Summary};
 
-use crate::common::{fly, load, load_edited, replace, trajectory, y_at_x};
+use crate::common::{fly, load, load_edited, replace, run_logged, states_of, trajectory, y_at_x};
 
 /// `name` flown with `[avoidance]` keys set to `settings` (the rest as in the file).
 fn with_field(name: &str, settings: &[(&str, &str)]) -> Summary {
@@ -135,4 +137,35 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     assert!((with_lidar - exact).norm() < 0.05 * exact.norm(), "LIDAR {with_lidar}, exact {exact}");
     let with_map = global.force(&(truth + error), &velocity, &heading, &truth);
     assert!((with_map - exact).norm() > exact.norm(), "global map {with_map}, exact {exact}");
+}
+
+/// The logged clearances are the exact distances at each sample, for every body: the same as
+/// measuring every obstacle from the logged positions. Their minimum over the 100 Hz samples
+/// lies just above the summary's, which is over every 1 ms step.
+#[test]
+fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
+    let scenario = load("paper-exp3");
+    let (summary, bytes) = run_logged(&scenario);
+    let states = states_of(&bytes);
+    let clearances: Vec<ClearanceMessage> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == CLEARANCE_TOPIC)
+        .map(|m| ClearanceMessage::decode_protobuf(&m.data).unwrap())
+        .collect();
+    assert_eq!(clearances.len(), states.len());
+    let (forest, bodies) = (scenario.forest(), scenario.bodies());
+    let nearest = |f: &dyn Fn(usize) -> f64| (0..forest.obstacles().len()).map(f).fold(f64::INFINITY, f64::min);
+    for (s, c) in states.iter().zip(&clearances) {
+        assert_eq!(s.t, c.t);
+        let (vehicle, load) = (Vector3::new(s.x, s.y, s.z), Vector3::new(s.load_x, s.load_y, s.load_z));
+        assert_eq!(c.vehicle, nearest(&|i| forest.distance_to_sphere(i, &vehicle, bodies.vehicle_radius)));
+        assert_eq!(c.load, nearest(&|i| forest.distance_to_sphere(i, &load, bodies.load_radius)));
+        assert_eq!(c.cable, nearest(&|i| forest.distance_to_segment(i, &vehicle, &load)));
+        assert_eq!(c.load_ground, s.load_z - bodies.load_radius);
+    }
+    let logged = clearances.iter().map(|c| c.vehicle).fold(f64::INFINITY, f64::min);
+    let every_step = summary.min_clearance_vehicle.unwrap();
+    // 10 ms between samples at under 0.35 m/s: at most 3.5 mm above.
+    assert!(logged >= every_step && logged - every_step < 3.5e-3, "logged {logged} m, every step {every_step} m");
 }

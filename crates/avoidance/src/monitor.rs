@@ -138,7 +138,9 @@ impl ClearanceMonitor {
 
     /// Clearances now and the first body found touching an obstacle (with the obstacle's index
     /// in the scenario). Without recording them; but values that cannot beat the minimum
-    /// recorded so far may be lower bounds rather than exact distances.
+    /// recorded so far may be lower bounds rather than exact distances. A monitor that never
+    /// records (no [`ClearanceMonitor::update`]) gives the exact distances: a bound only skips
+    /// an obstacle that cannot be nearer than one already measured.
     pub fn clearances(
         &mut self,
         forest: &Forest,

@@ -25,6 +25,7 @@
 //! ```
 
 mod batch;
+mod clearance;
 mod contact;
 pub mod env;
 mod error;
@@ -48,6 +49,7 @@ mod validate;
 mod wire;
 
 pub use batch::{Batch, BatchSpec, Draw, Row};
+pub use clearance::{CLEARANCE_FIELDS, CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
 pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
 pub use error::{Location, ScenarioError, SimError};
 pub use events::{CableEvents, CableSummary, EventDetector, EventKind, EventMessage};

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
+use crate::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
 use crate::events::EventMessage;
 use crate::recorder::{EVENT_TOPIC, STATE_TOPIC};
 use crate::state::StateMessage;
@@ -185,6 +186,11 @@ impl LogFile {
     /// The state samples (`/slung/state`), protobuf or JSON.
     pub fn states(&self) -> Result<Vec<StateMessage>, LogError> {
         self.decoded(STATE_TOPIC, StateMessage::decode)
+    }
+
+    /// The logged clearances (`/slung/clearance`; none in logs written before it existed).
+    pub fn clearances(&self) -> Result<Vec<ClearanceMessage>, LogError> {
+        self.decoded(CLEARANCE_TOPIC, |_, data| ClearanceMessage::decode_protobuf(data))
     }
 
     /// The cable and ground events (`/slung/events`; none in logs without them).

@@ -7,6 +7,7 @@
 //! - `/slung/scene` (`foxglove.SceneUpdate`, protobuf): trunks, vehicle, load, cable,
 //!   reference and repulsive force for Foxglove's 3D panel, at `log.scene_rate_hz`.
 //! - `/tf` (`foxglove.FrameTransforms`): `world` → `body`, with the scene.
+//! - `/slung/clearance` ([`ClearanceMessage`], protobuf): exact clearances, with the state.
 //! - `/slung/events` (JSON, [`EventMessage`]): cable and ground events, in logs that have any.
 //! - metadata `scenario` (name, seed, the TOML text) and `summary` (the run's outcome), and the
 //!   scenario file as an attachment.
@@ -16,6 +17,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use foxglove::Encode;
 use foxglove::schemas::{
@@ -23,9 +25,11 @@ use foxglove::schemas::{
     Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3 as FoxVector3,
 };
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
-use slung_avoidance::{BodyGeometry, Forest, Obstacle};
+use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest, Obstacle};
 use slung_control::{Observer, StepRecord};
 
+use crate::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
+use crate::contact::MONITOR_RANGE;
 use crate::events::{EventDetector, EventMessage};
 use crate::schema::{LogCompression, LogEncoding, LogSettings};
 use crate::state::{StateMessage, steps_between};
@@ -99,8 +103,8 @@ pub struct RecorderSetup<'a> {
     pub cable_length: f64,
     /// Sizes of vehicle and load, as drawn.
     pub bodies: BodyGeometry,
-    /// The obstacles, drawn once.
-    pub forest: &'a Forest,
+    /// The obstacles, drawn once and measured for the clearance topic (shared, not copied).
+    pub forest: Arc<Forest>,
     /// The mission's line (start, target, cruise height), drawn once.
     pub line: Option<(Vector2<f64>, Vector2<f64>, f64)>,
     /// Where the vehicle starts (the centre of the drawn obstacles when there is no line), m.
@@ -122,7 +126,7 @@ impl Scenario {
             physics_dt: self.timing.physics_dt,
             cable_length: params.load.cable_length,
             bodies: self.bodies,
-            forest: &self.forest,
+            forest: Arc::clone(&self.forest),
             line: self.mission().map(|m| (m.params().start, m.params().target, m.params().cruise_height)),
             start: self.initial.position,
             events,
@@ -141,6 +145,11 @@ pub struct McapRecorder {
     state_encoding: LogEncoding,
     scene_channel: u16,
     tf_channel: u16,
+    clearance_channel: u16,
+    /// Measures the logged clearances. It never records a minimum, so its clearances are
+    /// exact (its bounds only skip obstacles that cannot be the nearest).
+    clearances: ClearanceMonitor,
+    forest: Arc<Forest>,
     /// Added at the first event, so logs without events have no event channel.
     event_channel: Option<u16>,
     sequence: u32,
@@ -190,6 +199,9 @@ impl McapRecorder {
             state_encoding: setup.settings.encoding,
             scene_channel: channels[1],
             tf_channel: channels[2],
+            clearance_channel: channels[3],
+            clearances: ClearanceMonitor::new(setup.bodies, MONITOR_RANGE),
+            forest: Arc::clone(&setup.forest),
             event_channel: None,
             sequence: 0,
             buffer: Vec::with_capacity(4096),
@@ -203,8 +215,9 @@ impl McapRecorder {
         })
     }
 
-    /// The writer with its schemas, channels (state, scene, tf), metadata and attachment.
-    fn open(file: File, setup: &RecorderSetup<'_>) -> Result<(mcap::Writer<BufWriter<File>>, [u16; 3]), String> {
+    /// The writer with its schemas, channels (state, scene, tf, clearance), metadata and
+    /// attachment.
+    fn open(file: File, setup: &RecorderSetup<'_>) -> Result<(mcap::Writer<BufWriter<File>>, [u16; 4]), String> {
         let options = mcap::WriteOptions::new()
             .profile("")
             .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
@@ -229,6 +242,10 @@ impl McapRecorder {
         };
         let scene_channel = add_encoded_channel::<SceneUpdate>(&mut writer, SCENE_TOPIC)?;
         let tf_channel = add_encoded_channel::<FrameTransforms>(&mut writer, TF_TOPIC)?;
+        let clearance_schema =
+            writer.add_schema(CLEARANCE_SCHEMA_NAME, "protobuf", &ClearanceMessage::protobuf_schema()).map_err(e)?;
+        let clearance_channel =
+            writer.add_channel(clearance_schema, CLEARANCE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?;
         let mut metadata = BTreeMap::new();
         metadata.insert("name".to_string(), setup.name.to_string());
         metadata.insert("seed".to_string(), setup.seed.to_string());
@@ -243,7 +260,7 @@ impl McapRecorder {
                 data: std::borrow::Cow::Borrowed(setup.source.as_bytes()),
             })
             .map_err(e)?;
-        Ok((writer, [state_channel, scene_channel, tf_channel]))
+        Ok((writer, [state_channel, scene_channel, tf_channel, clearance_channel]))
     }
 
     fn write(&mut self, channel_id: u16, t: f64) -> Result<(), String> {
@@ -411,6 +428,18 @@ impl McapRecorder {
         }
         if r.step.is_multiple_of(self.state_every) {
             self.state(&StateMessage::from_step(r, &load))?;
+            let (c, _) = self.clearances.clearances(&self.forest, &s.position, &load);
+            let message = ClearanceMessage {
+                t: r.time,
+                vehicle: c.vehicle,
+                load: c.load,
+                cable: c.cable,
+                vehicle_ground: c.vehicle_ground,
+                load_ground: c.load_ground,
+            };
+            self.buffer.clear();
+            message.encode_protobuf(&mut self.buffer);
+            self.write(self.clearance_channel, r.time)?;
         }
         if r.step.is_multiple_of(self.scene_every) {
             self.scene(&SceneSample {

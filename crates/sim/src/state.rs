@@ -45,12 +45,10 @@ macro_rules! state_columns {
                 Self { $( $name: $value, )* }
             }
 
-            /// The field of protobuf field number `tag`, if the message has one.
-            pub(crate) fn field_mut(&mut self, tag: u32) -> Option<&mut f64> {
-                match tag {
-                    $( $tag => Some(&mut self.$name), )*
-                    _ => None,
-                }
+            /// The message of these values, in column order.
+            pub fn from_values(values: [f64; STATE_COLUMN_COUNT]) -> Self {
+                let [ $( $name, )* ] = values;
+                Self { $( $name, )* }
             }
         }
     };

@@ -1,4 +1,5 @@
-//! The protobuf encoding of [`StateMessage`], the default of `/slung/state`: message
+//! The protobuf encoding of flat messages of doubles, and of [`StateMessage`], the default of
+//! `/slung/state`, in particular: message
 //! `slung.State` of `slung/state.proto` (proto3), one `double` per column, field numbers from
 //! [`STATE_FIELD_NUMBERS`]. The schema travels in the log as a `FileDescriptorSet`, so
 //! Foxglove and the `mcap` protobuf readers decode it with nothing else. Every field is
@@ -9,7 +10,7 @@ use prost::Message;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
-use crate::state::{STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage};
+use crate::state::{STATE_COLUMN_COUNT, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage};
 
 /// Fully qualified name of the protobuf message, the MCAP schema name.
 pub const STATE_SCHEMA_NAME: &str = "slung.State";
@@ -45,41 +46,79 @@ fn take<'a>(bytes: &mut &'a [u8], n: u64) -> Result<&'a [u8], String> {
     Ok(head)
 }
 
+/// Appends a flat message of doubles: every field, `values[i]` under field `numbers[i]`.
+pub(crate) fn encode_doubles(numbers: &[u32], values: &[f64], out: &mut Vec<u8>) {
+    for (&number, value) in numbers.iter().zip(values) {
+        put_varint(out, u64::from(number) << 3 | FIXED64);
+        out.extend_from_slice(&value.to_le_bytes());
+    }
+}
+
+/// Decodes a flat message of doubles as any proto3 reader would: field `numbers[i]` goes to
+/// `values[i]` (absent fields keep theirs), unknown fields are skipped, and a known field of
+/// the wrong wire type or a message cut short is an error.
+pub(crate) fn decode_doubles(mut bytes: &[u8], numbers: &[u32], values: &mut [f64]) -> Result<(), String> {
+    while !bytes.is_empty() {
+        let key = varint(&mut bytes)?;
+        let (tag, wire_type) = (key >> 3, key & 7);
+        let index = numbers.iter().position(|&n| u64::from(n) == tag);
+        match (wire_type, index) {
+            (FIXED64, Some(i)) => {
+                let data = take(&mut bytes, 8)?;
+                values[i] = f64::from_le_bytes(data.try_into().map_err(|_| "short double")?);
+            }
+            (_, Some(_)) => return Err(format!("field {tag} has wire type {wire_type}, not double")),
+            (0, None) => drop(varint(&mut bytes)?),
+            (FIXED64, None) => drop(take(&mut bytes, 8)?),
+            (2, None) => {
+                let length = varint(&mut bytes)?;
+                take(&mut bytes, length)?;
+            }
+            (5, None) => drop(take(&mut bytes, 4)?),
+            _ => return Err(format!("field {tag} has wire type {wire_type}, which protobuf does not have")),
+        }
+    }
+    Ok(())
+}
+
+/// The schema of a flat message of doubles: a serialised `FileDescriptorSet` holding one
+/// proto3 file `slung/{file}` with message `slung.{message}`.
+pub(crate) fn flat_schema(file: &str, message: &str, names: &[&str], numbers: &[u32]) -> Vec<u8> {
+    let field = names
+        .iter()
+        .zip(numbers)
+        .map(|(name, &number)| FieldDescriptorProto {
+            name: Some((*name).to_string()),
+            json_name: Some((*name).to_string()),
+            number: Some(number as i32),
+            label: Some(Label::Optional as i32),
+            r#type: Some(Type::Double as i32),
+            ..FieldDescriptorProto::default()
+        })
+        .collect();
+    let file = FileDescriptorProto {
+        name: Some(format!("slung/{file}")),
+        package: Some("slung".into()),
+        message_type: vec![DescriptorProto { name: Some(message.into()), field, ..DescriptorProto::default() }],
+        syntax: Some("proto3".into()),
+        ..FileDescriptorProto::default()
+    };
+    FileDescriptorSet { file: vec![file] }.encode_to_vec()
+}
+
 impl StateMessage {
     /// Appends the protobuf encoding of the message to `out`.
     pub fn encode_protobuf(&self, out: &mut Vec<u8>) {
-        for (tag, value) in STATE_FIELD_NUMBERS.into_iter().zip(self.values()) {
-            put_varint(out, u64::from(tag) << 3 | FIXED64);
-            out.extend_from_slice(&value.to_le_bytes());
-        }
+        encode_doubles(&STATE_FIELD_NUMBERS, &self.values(), out);
     }
 
     /// Decodes a protobuf `slung.State`, as any proto3 reader would: absent fields are 0,
     /// unknown fields are skipped, and a known field of the wrong wire type or a message cut
     /// short is an error.
-    pub fn decode_protobuf(mut bytes: &[u8]) -> Result<Self, String> {
-        let mut message = Self::default();
-        while !bytes.is_empty() {
-            let key = varint(&mut bytes)?;
-            let (tag, wire_type) = (key >> 3, key & 7);
-            let field = u32::try_from(tag).ok().and_then(|t| message.field_mut(t));
-            match (wire_type, field) {
-                (FIXED64, Some(field)) => {
-                    let value = take(&mut bytes, 8)?;
-                    *field = f64::from_le_bytes(value.try_into().map_err(|_| "short double")?);
-                }
-                (_, Some(_)) => return Err(format!("field {tag} has wire type {wire_type}, not double")),
-                (0, None) => drop(varint(&mut bytes)?),
-                (FIXED64, None) => drop(take(&mut bytes, 8)?),
-                (2, None) => {
-                    let length = varint(&mut bytes)?;
-                    take(&mut bytes, length)?;
-                }
-                (5, None) => drop(take(&mut bytes, 4)?),
-                _ => return Err(format!("field {tag} has wire type {wire_type}, which protobuf does not have")),
-            }
-        }
-        Ok(message)
+    pub fn decode_protobuf(bytes: &[u8]) -> Result<Self, String> {
+        let mut values = [0.0; STATE_COLUMN_COUNT];
+        decode_doubles(bytes, &STATE_FIELD_NUMBERS, &mut values)?;
+        Ok(Self::from_values(values))
     }
 
     /// Decodes one logged message in the channel's `message_encoding` (`protobuf` or `json`).
@@ -93,47 +132,22 @@ impl StateMessage {
 
     /// The protobuf schema: a serialised `FileDescriptorSet` holding `slung/state.proto`.
     pub fn protobuf_schema() -> Vec<u8> {
-        let field = STATE_COLUMNS
-            .iter()
-            .zip(STATE_FIELD_NUMBERS)
-            .map(|(name, number)| FieldDescriptorProto {
-                name: Some((*name).to_string()),
-                json_name: Some((*name).to_string()),
-                number: Some(number as i32),
-                label: Some(Label::Optional as i32),
-                r#type: Some(Type::Double as i32),
-                ..FieldDescriptorProto::default()
-            })
-            .collect();
-        let file = FileDescriptorProto {
-            name: Some("slung/state.proto".into()),
-            package: Some("slung".into()),
-            message_type: vec![DescriptorProto { name: Some("State".into()), field, ..DescriptorProto::default() }],
-            syntax: Some("proto3".into()),
-            ..FileDescriptorProto::default()
-        };
-        FileDescriptorSet { file: vec![file] }.encode_to_vec()
+        flat_schema("state.proto", "State", &STATE_COLUMNS, &STATE_FIELD_NUMBERS)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::state::STATE_COLUMN_COUNT;
 
     fn sample() -> StateMessage {
-        let mut message = StateMessage::default();
-        for (i, tag) in STATE_FIELD_NUMBERS.into_iter().enumerate() {
-            // Awkward values: negative zero, subnormal, huge, and non-round fractions.
-            let value = match i % 4 {
-                0 => -0.0,
-                1 => f64::MIN_POSITIVE / 3.0,
-                2 => -1.234_567_890_123_456_7e300,
-                _ => 0.1 * i as f64,
-            };
-            *message.field_mut(tag).unwrap() = value;
-        }
-        message
+        // Awkward values: negative zero, subnormal, huge, and non-round fractions.
+        StateMessage::from_values(std::array::from_fn(|i| match i % 4 {
+            0 => -0.0,
+            1 => f64::MIN_POSITIVE / 3.0,
+            2 => -1.234_567_890_123_456_7e300,
+            _ => 0.1 * i as f64,
+        }))
     }
 
     #[test]
