@@ -103,6 +103,15 @@ fn logs_open_with_the_mcap_reader_and_hold_the_documented_topics() {
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
         topics.insert(message.channel.topic.clone());
+        if message.channel.topic == "/slung/scene" {
+            // Entities carry the simulation time of their message (the static scene: 0).
+            let scene = <foxglove::schemas::SceneUpdate as prost::Message>::decode(message.data.as_ref()).unwrap();
+            for entity in &scene.entities {
+                let ns = entity.timestamp.unwrap().total_nanos();
+                let expected = if entity.id == "vehicle" { message.log_time } else { 0 };
+                assert_eq!(ns, expected, "{} in a message at {} ns", entity.id, message.log_time);
+            }
+        }
         if message.channel.topic == "/slung/state" {
             states += 1;
             assert_eq!(message.channel.message_encoding, "protobuf");
@@ -111,7 +120,8 @@ fn logs_open_with_the_mcap_reader_and_hold_the_documented_topics() {
             last_time = message.log_time;
         }
     }
-    assert_eq!(topics, BTreeSet::from(["/slung/state".to_string(), "/slung/scene".to_string(), "/tf".to_string()]));
+    let expected = ["/slung/state", "/slung/scene", "/tf", "/slung/clearance"];
+    assert_eq!(topics, expected.iter().map(|t| t.to_string()).collect::<BTreeSet<_>>());
     let scenario = load("paper-exp3");
     // 100 Hz: every 10th physics step of 1 ms, the first included.
     assert_eq!(states, scenario.timing().steps() as usize / 10 + 1);
@@ -201,4 +211,53 @@ fn a_mission_that_lands_is_delivered_where_it_lands() {
     assert_eq!(s.outcome, Outcome::Delivered, "{:?}", s.reason);
     // It ends at the start height below the target, not at the cruise height.
     assert!(s.final_distance_to_target.unwrap() < 0.02, "{:?}", s.final_distance_to_target);
+}
+
+/// The Foxglove layout in docs/ names only topics and fields that a log has: every plotted
+/// `/topic.field` is a channel of a real log whose schema has that field, the 3D panel's
+/// topics are channels, and the frame it follows is the one `/tf` publishes.
+#[test]
+fn the_foxglove_layout_names_only_what_a_log_holds() {
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(crate::common::root().join("docs/foxglove-layout.json")).unwrap(),
+    )
+    .unwrap();
+    let (_, bytes) = crate::common::run_logged(&load("paper-exp3"));
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let fields_of = |topic: &str| -> Option<Vec<String>> {
+        let channel = summary.channels.values().find(|c| c.topic == topic)?;
+        let schema = channel.schema.as_ref()?;
+        let set = <prost_types::FileDescriptorSet as prost::Message>::decode(schema.data.as_ref()).ok()?;
+        Some(set.file[0].message_type[0].field.iter().map(|f| f.name().to_string()).collect())
+    };
+    let panels = layout["configById"].as_object().unwrap();
+    let mut plotted = 0;
+    for (id, config) in panels {
+        for path in config["paths"].as_array().into_iter().flatten() {
+            let value = path["value"].as_str().unwrap();
+            let (topic, field) = value.split_once('.').unwrap();
+            let fields = fields_of(topic).unwrap_or_else(|| panic!("{id}: no protobuf channel {topic}"));
+            assert!(fields.iter().any(|f| f == field), "{id}: {topic} has no field {field}");
+            plotted += 1;
+        }
+    }
+    assert!(plotted >= 11, "swing, clearances, tension and rotor forces: {plotted} series");
+    let three_d = &panels["3D!slung"];
+    for topic in three_d["topics"].as_object().unwrap().keys() {
+        assert!(summary.channels.values().any(|c| &c.topic == topic), "3D panel: no channel {topic}");
+    }
+    assert_eq!(three_d["followTf"], "body");
+    // Every panel in the tree is configured, and every configured panel is in the tree.
+    fn leaves(node: &serde_json::Value, out: &mut Vec<String>) {
+        match node {
+            serde_json::Value::String(id) => out.push(id.clone()),
+            _ => ["first", "second"].iter().for_each(|k| leaves(&node[*k], out)),
+        }
+    }
+    let mut ids = Vec::new();
+    leaves(&layout["layout"], &mut ids);
+    ids.sort();
+    let mut configured: Vec<String> = panels.keys().cloned().collect();
+    configured.sort();
+    assert_eq!(ids, configured);
 }
