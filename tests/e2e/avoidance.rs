@@ -140,7 +140,7 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
 }
 
 /// The logged clearances are the exact distances at each sample, for every body: the same as
-/// measuring every obstacle from the logged positions. Their minimum over the 100 Hz samples
+/// measuring every obstacle from the logged positions. Their minimum over the 20 Hz samples
 /// lies just above the summary's, which is over every 1 ms step.
 #[test]
 fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
@@ -153,10 +153,11 @@ fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
         .filter(|m| m.channel.topic == CLEARANCE_TOPIC)
         .map(|m| ClearanceMessage::decode_protobuf(&m.data).unwrap())
         .collect();
-    assert_eq!(clearances.len(), states.len());
+    // With the scene, every fifth state sample.
+    assert_eq!(clearances.len(), states.len().div_ceil(5));
     let (forest, bodies) = (scenario.forest(), scenario.bodies());
     let nearest = |f: &dyn Fn(usize) -> f64| (0..forest.obstacles().len()).map(f).fold(f64::INFINITY, f64::min);
-    for (s, c) in states.iter().zip(&clearances) {
+    for (s, c) in states.iter().step_by(5).zip(&clearances) {
         assert_eq!(s.t, c.t);
         let (vehicle, load) = (Vector3::new(s.x, s.y, s.z), Vector3::new(s.load_x, s.load_y, s.load_z));
         assert_eq!(c.vehicle, nearest(&|i| forest.distance_to_sphere(i, &vehicle, bodies.vehicle_radius)));
@@ -166,6 +167,6 @@ fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
     }
     let logged = clearances.iter().map(|c| c.vehicle).fold(f64::INFINITY, f64::min);
     let every_step = summary.min_clearance_vehicle.unwrap();
-    // 10 ms between samples at under 0.35 m/s: at most 3.5 mm above.
-    assert!(logged >= every_step && logged - every_step < 3.5e-3, "logged {logged} m, every step {every_step} m");
+    // 50 ms between samples at under 0.35 m/s: at most 17.5 mm above.
+    assert!(logged >= every_step && logged - every_step < 17.5e-3, "logged {logged} m, every step {every_step} m");
 }

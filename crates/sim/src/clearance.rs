@@ -1,4 +1,5 @@
-//! The logged clearances (`/slung/clearance`, protobuf `slung.Clearance`, at `log.rate_hz`):
+//! The logged clearances (`/slung/clearance`, protobuf `slung.Clearance`, with the scene at
+//! `log.scene_rate_hz`):
 //! the exact distance from vehicle, load and cable to the nearest obstacle and from vehicle
 //! and load to the ground, m, for plots. Obstacles farther than [`crate::MONITOR_RANGE`] are
 //! not measured: a clearance with none in range is +∞ (protobuf carries it; a plot leaves it

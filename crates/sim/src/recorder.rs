@@ -7,7 +7,7 @@
 //! - `/slung/scene` (`foxglove.SceneUpdate`, protobuf): trunks, vehicle, load, cable,
 //!   reference and repulsive force for Foxglove's 3D panel, at `log.scene_rate_hz`.
 //! - `/tf` (`foxglove.FrameTransforms`): `world` → `body`, with the scene.
-//! - `/slung/clearance` ([`ClearanceMessage`], protobuf): exact clearances, with the state.
+//! - `/slung/clearance` ([`ClearanceMessage`], protobuf): exact clearances, with the scene.
 //! - `/slung/events` (JSON, [`EventMessage`]): cable and ground events, in logs that have any.
 //! - metadata `scenario` (name, seed, the TOML text) and `summary` (the run's outcome), and the
 //!   scenario file as an attachment.
@@ -428,6 +428,8 @@ impl McapRecorder {
         }
         if r.step.is_multiple_of(self.state_every) {
             self.state(&StateMessage::from_step(r, &load))?;
+        }
+        if r.step.is_multiple_of(self.scene_every) {
             let (c, _) = self.clearances.clearances(&self.forest, &s.position, &load);
             let message = ClearanceMessage {
                 t: r.time,
@@ -440,8 +442,6 @@ impl McapRecorder {
             self.buffer.clear();
             message.encode_protobuf(&mut self.buffer);
             self.write(self.clearance_channel, r.time)?;
-        }
-        if r.step.is_multiple_of(self.scene_every) {
             self.scene(&SceneSample {
                 time: r.time,
                 vehicle: s.position,
