@@ -163,12 +163,25 @@ impl ClearanceMonitor {
         }
         let mut touching = None;
         let floor = self.minimum;
+        let spread = (load.xy() - vehicle.xy()).norm();
         for &i in &self.near {
             let o = &forest.obstacles()[i];
             let footprint = o.footprint_radius();
             let vehicle_gap = (vehicle.xy() - o.centre()).norm() - footprint;
             if vehicle_gap >= reach {
                 // In the cached superset but out of range now: as if not queried.
+                continue;
+            }
+            // The whole system lies within `spread` of the vehicle horizontally: when no body
+            // can come nearer than its run minimum (nor touch), the obstacle changes nothing.
+            let vehicle_bound = vehicle_gap - g.vehicle_radius;
+            let cable_bound = vehicle_gap - spread;
+            let load_bound = cable_bound - g.load_radius;
+            if vehicle_bound >= floor.vehicle
+                && load_bound >= floor.load
+                && cable_bound >= floor.cable
+                && vehicle_bound.min(load_bound) > 0.0
+            {
                 continue;
             }
             // The horizontal gap to the obstacle's enclosing circle bounds every 3-D distance from
@@ -179,11 +192,11 @@ impl ClearanceMonitor {
                 let (a, b) = (vehicle.xy(), load.xy());
                 let ab = b - a;
                 let s = ((o.centre() - a).dot(&ab) / ab.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-                (a + ab * s - o.centre()).norm() - o.footprint_radius()
+                (a + ab * s - o.centre()).norm() - footprint
             };
             let exact_or_bound =
                 |bound: f64, best: f64, exact: &dyn Fn() -> f64| if bound < best { exact() } else { bound };
-            let v = exact_or_bound(vehicle_gap - g.vehicle_radius, floor.vehicle.min(now.vehicle), &|| {
+            let v = exact_or_bound(vehicle_bound, floor.vehicle.min(now.vehicle), &|| {
                 forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
             });
             let l = exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
