@@ -164,6 +164,19 @@ impl State {
 
     /// Name of the first non-finite part of the state, if any.
     pub fn first_non_finite(&self) -> Option<&'static str> {
+        // Fast path, once per step: a sum of finite values is finite unless it overflows, and
+        // any NaN or infinity makes it non-finite; only then is each part looked at.
+        let sum = self.position.sum()
+            + self.velocity.sum()
+            + self.world_from_body.coords.sum()
+            + self.angular_velocity_body.sum()
+            + self.cable_direction.sum()
+            + self.cable_direction_rate.sum()
+            + self.cable_extension
+            + self.cable_extension_rate;
+        if sum.is_finite() {
+            return None;
+        }
         let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
         if !finite(&self.position) {
             Some("position")
