@@ -48,3 +48,42 @@ fn corrupt_truncated_and_flipped_logs_are_refused_by_every_reader() {
     // The intact log still reads.
     assert!(slung(d, &["export", "good.mcap", "--csv", "out.csv"]).status.success());
 }
+
+/// A log whose chunks and CRCs are intact but whose state message is not a valid
+/// `slung.State` (a double cut short, as a faulty writer would leave it): refused by the
+/// readers that decode states, with exit 2, naming the message and the problem.
+#[test]
+fn a_malformed_state_message_is_refused_with_the_message_named() {
+    let dir = temp_dir();
+    let d = dir.path();
+    let mut writer =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(d.join("bad.mcap")).unwrap())).unwrap();
+    let schema = writer
+        .add_schema(slung::sim::STATE_SCHEMA_NAME, "protobuf", &slung::sim::StateMessage::protobuf_schema())
+        .unwrap();
+    let channel = writer.add_channel(schema, slung::sim::STATE_TOPIC, "protobuf", &Default::default()).unwrap();
+    let header = mcap::records::MessageHeader { channel_id: channel, sequence: 1, log_time: 0, publish_time: 0 };
+    // Field 1 (t) as a double, with only three of its eight bytes.
+    writer.write_to_known_channel(&header, &[1 << 3 | 1, 0, 0, 0]).unwrap();
+    let toml = std::fs::read_to_string(scenario_path("paper-exp2")).unwrap();
+    let metadata = [("name", "paper-exp2"), ("seed", "0"), ("toml", toml.as_str())];
+    let metadata = metadata.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).unwrap();
+    writer.finish().unwrap();
+    drop(writer);
+    for args in [vec!["export", "bad.mcap", "--csv", "out.csv"], vec!["plot", "bad.mcap", "-o", "figures"]] {
+        let out = slung(d, &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("bad.mcap") && stderr.contains("message 1 on /slung/state"), "{args:?}: {stderr}");
+        assert!(stderr.contains("past the message"), "{args:?}: {stderr}");
+    }
+    assert_eq!(files_in(d), vec!["bad.mcap"]);
+    // Without its embedded scenario, `plot` says so, as bad input.
+    let file = std::io::BufWriter::new(std::fs::File::create(d.join("bare.mcap")).unwrap());
+    mcap::Writer::new(file).unwrap().finish().unwrap();
+    let out = slung(d, &["plot", "bare.mcap", "-o", "figures"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("bare.mcap: the log does not embed its scenario"), "{stderr}");
+}

@@ -55,9 +55,11 @@ impl LoggedRun {
     /// Reads a log: its states and the embedded scenario.
     pub fn read(path: &Path) -> Result<Self> {
         let log = crate::error::read_log(path)?;
-        let toml = log.scenario_toml().map_err(BadInput::from)?.context("the log does not embed its scenario")?;
+        let toml = log.scenario_toml().map_err(BadInput::from)?.ok_or_else(|| {
+            BadInput(format!("{}: the log does not embed its scenario (metadata `scenario`)", path.display()))
+        })?;
         let scenario = Scenario::from_toml_named(&toml, &format!("{} (embedded scenario)", path.display()))
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(BadInput::from)?;
         let states = log.states().map_err(BadInput::from)?;
         let label = path.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
         Ok(Self { label, scenario, states })
