@@ -82,12 +82,29 @@ fn load_stabilisation_brings_the_load_back_under_the_vehicle() {
     assert!((start - 30.0).abs() < 1e-9, "released from {start}°");
     // Measured 2.03 s and 2.21 s; asserted with 20% margin.
     assert!(to_5 < 2.45 && to_2 < 2.65, "settled below 5° at {to_5} s, below 2° at {to_2} s");
-    // Full load compensation (whose swing feedback is part of the same switch today) against
-    // cancelling the load's weight only: measured 8.85 s and 13.93 s.
-    let (_, without_5, without_2) = settling(&load_edited("paper-load-stabilisation", |t| {
-        format!("{t}\n[controller.pfl]\nload_compensation = \"static_weight\"\n")
-    }));
-    assert!(without_5 > 7.0 && without_2 > 11.0, "without: below 5° at {without_5} s, below 2° at {without_2} s");
+    // One change at a time from the default, each measured (below 5°, below 2°) and asserted
+    // within 10%: the swing feedback settles the load; cancelling the cable's pull (full
+    // compensation) buys the last degrees. The paper's law as published has no swing feedback.
+    let edited = |table: &str| {
+        let (_, to_5, to_2) =
+            settling(&load_edited("paper-load-stabilisation", |t| format!("{t}\n[controller.pfl]\n{table}\n")));
+        (to_5, to_2)
+    };
+    let near =
+        |(to_5, to_2): (f64, f64), (m5, m2): (f64, f64)| (to_5 - m5).abs() <= 0.1 * m5 && (to_2 - m2).abs() <= 0.1 * m2;
+    let cases = [
+        ("load_compensation = \"static_weight\"", (2.04, 4.50)),
+        ("swing_feedback = false", (8.71, 12.61)),
+        ("swing_feedback = false\nload_compensation = \"static_weight\"", (8.85, 13.93)),
+        ("variant = \"paper\"", (8.71, 12.61)),
+    ];
+    for (table, measured) in cases {
+        let got = edited(table);
+        assert!(near(got, measured), "{table}: below 5° at {} s, below 2° at {} s", got.0, got.1);
+    }
+    // The paper variant is exactly slung's law without swing feedback and saturation (no
+    // obstacle here, so the saturation never acts).
+    assert_eq!(edited("variant = \"paper\""), edited("swing_feedback = false"));
 }
 
 #[test]

@@ -42,6 +42,12 @@ pub enum FieldKind {
     /// Eq. 21, directed by [`FieldParams::paper_direction`].
     #[default]
     Paper,
+    /// Eq. 21 exactly as printed: the force along the obstacle → vehicle direction, every
+    /// obstacle within Δ_D pushing (those behind too), no merged pairs, no tie-break. (The
+    /// scenario also lifts the controller's `external_acceleration_max`: only the tilt limit
+    /// caps the push.) The same as `paper` with `paper_direction = "away"`,
+    /// `paper_rear = "symmetric"`, `tie_break_width = 0` and no pair merging.
+    PaperLiteral,
     /// The improved field: pushes across the direction of travel by the predicted shortfall
     /// of the clearance at passing.
     Anticipating,
@@ -160,6 +166,21 @@ impl FieldParams {
         Self { kind: FieldKind::Anticipating, ..Self::default() }
     }
 
+    /// The parameters the field acts with: [`FieldKind::PaperLiteral`] is the paper field with
+    /// every reading of eq. 21 taken literally.
+    fn effective(&self) -> Self {
+        match self.kind {
+            FieldKind::PaperLiteral => Self {
+                kind: FieldKind::Paper,
+                paper_direction: PaperDirection::Away,
+                paper_rear: PaperRear::Symmetric,
+                tie_break_width: 0.0,
+                ..*self
+            },
+            _ => *self,
+        }
+    }
+
     /// Checks ranges: positive distances, Δ_min < Δ_D ≤ sensing range.
     pub fn validate(&self) -> Result<(), AvoidanceError> {
         let check = |name, value: f64, ok: bool, reason| {
@@ -251,7 +272,9 @@ impl RepulsiveField {
         velocity: &Vector2<f64>,
         heading: &Vector2<f64>,
     ) -> FieldSample {
-        let p = &self.params;
+        let p = &self.params.effective();
+        // Close pairs act as one except in the literal reading.
+        let merge = self.params.kind != FieldKind::PaperLiteral;
         let mut out = FieldSample { nearest_distance: f64::INFINITY, ..FieldSample::default() };
         if p.kind == FieldKind::None || forest.is_empty() {
             return out;
@@ -261,7 +284,7 @@ impl RepulsiveField {
         if sensed.is_empty() {
             return out;
         }
-        for group in self.groups(forest, &sensed, position) {
+        for group in self.groups(forest, &sensed, position, merge) {
             let delta = position - group.point;
             let centre_distance = delta.norm();
             let d = match p.distance_to {
@@ -333,7 +356,7 @@ impl RepulsiveField {
                     }
                     left * (side * magnitude)
                 }
-                FieldKind::None => continue,
+                FieldKind::None | FieldKind::PaperLiteral => continue,
             };
             out.force += force;
             out.active += 1;
@@ -343,7 +366,7 @@ impl RepulsiveField {
 
     /// Sensed obstacles joined into groups (close pairs act as one), each reduced to its
     /// point nearest `position`. Deterministic: depends only on the canonical order.
-    fn groups(&self, forest: &Forest, sensed: &[usize], position: &Vector2<f64>) -> Vec<Nearest> {
+    fn groups(&self, forest: &Forest, sensed: &[usize], position: &Vector2<f64>, merge: bool) -> Vec<Nearest> {
         let obstacles = forest.obstacles();
         let k = sensed.len();
         let mut parent: Vec<usize> = (0..k).collect();
@@ -355,7 +378,7 @@ impl RepulsiveField {
             i
         }
         let mut edges = Vec::new();
-        for a in 0..k {
+        for a in (0..k).filter(|_| merge) {
             for b in a + 1..k {
                 let (oa, ob) = (&obstacles[sensed[a]], &obstacles[sensed[b]]);
                 let gap = (oa.centre() - ob.centre()).norm() - oa.footprint_radius() - ob.footprint_radius();

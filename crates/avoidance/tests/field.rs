@@ -274,3 +274,38 @@ fn invalid_obstacles_are_rejected_with_their_index() {
     let overlapping = forest(vec![trunk(0.0, 0.0, 0.3), trunk(9.0, 9.0, 0.1), trunk(0.4, 0.0, 0.2)]);
     assert_eq!(overlapping.first_overlap(), Some((0, 2)));
 }
+
+/// Eq. 21 literally: at every sampled point around a close pair of trunks (one dead ahead, one
+/// behind), each trunk within Δ_D pushes f_max cos β tanh((Δ_D − d)/(Δ_D − Δ_min)) along the
+/// trunk → vehicle direction, and the field is the plain sum: no merging, no tie-break, no
+/// obstacle ignored for being behind.
+#[test]
+fn the_literal_field_is_eq_21_summed_over_every_obstacle() {
+    let trunks = [(0.0, 0.0), (0.9, 0.3)];
+    let f = forest(trunks.iter().map(|&(x, y)| trunk(x, y, 0.15)).collect());
+    let params = FieldParams { kind: slung_avoidance::FieldKind::PaperLiteral, ..FieldParams::default() };
+    let field = RepulsiveField::new(params);
+    let heading = Vector2::new(1.0, 0.2).normalize();
+    let mut pushed = 0;
+    for i in 0..400 {
+        let position = Vector2::new(-1.2 + 0.006 * f64::from(i), 0.01 * f64::from(i % 7) - 0.03);
+        let mut expected = Vector2::zeros();
+        for &(x, y) in &trunks {
+            let delta = position - Vector2::new(x, y);
+            let d = delta.norm();
+            if d < params.influence_distance {
+                let cos_beta = delta.dot(&heading).abs() / d;
+                let profile =
+                    ((params.influence_distance - d) / (params.influence_distance - params.min_distance)).tanh();
+                expected += delta / d * (params.max_force * cos_beta * profile);
+            }
+        }
+        let sample = field.sample(&f, &position, &cruise(&heading), &heading);
+        assert_relative_eq!(sample.force, expected, epsilon = 1e-12);
+        pushed += usize::from(sample.active == 2);
+    }
+    assert!(pushed > 20, "both trunks push at {pushed} points");
+    // Dead ahead on the line: straight back, with no sideways component to pick a side.
+    let ahead = field.sample(&f, &Vector2::new(-0.5, 0.0), &cruise(&Vector2::x()), &Vector2::x());
+    assert!(ahead.force.x < 0.0 && ahead.force.y == 0.0, "{:?}", ahead.force);
+}

@@ -38,6 +38,14 @@ pub enum ControlError {
         /// What is inconsistent, with the numbers.
         reason: String,
     },
+    /// Settings that contradict each other.
+    #[error("`{name}`: {reason}")]
+    Inconsistent {
+        /// Dotted key of the setting at fault.
+        name: &'static str,
+        /// What contradicts what.
+        reason: &'static str,
+    },
     /// The plant diverged.
     #[error(transparent)]
     Dynamics(#[from] slung_dynamics::DynamicsError),
@@ -48,9 +56,10 @@ impl ControlError {
     /// as data, so that callers can point at it without reading the message.
     pub fn key(&self) -> Option<&'static str> {
         match self {
-            Self::InvalidParameter { name, .. } | Self::InvalidSetting { name, .. } | Self::Timing { name, .. } => {
-                Some(name)
-            }
+            Self::InvalidParameter { name, .. }
+            | Self::InvalidSetting { name, .. }
+            | Self::Timing { name, .. }
+            | Self::Inconsistent { name, .. } => Some(name),
             Self::BadSchedule { .. } => Some("controller.schedule"),
             Self::Dynamics(e) => e.key(),
         }

@@ -48,7 +48,7 @@ pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;
 pub use geometric::{GeometricController, GeometricGains};
 pub use open_loop::{OpenLoopCommand, OpenLoopController, ScheduleEntry};
-pub use pfl::{LoadCompensation, PflController, PflGains, TanhGains, euler_matrix, saturated_acceleration};
+pub use pfl::{LoadCompensation, PflController, PflGains, PflVariant, TanhGains, euler_matrix, saturated_acceleration};
 pub use reference::{
     Hover, Mission, MissionParams, MissionPhase, MissionStart, Reference, ReferenceSample, wrap_angle,
 };

@@ -68,6 +68,20 @@ pub enum LoadCompensation {
     None,
 }
 
+/// Which control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PflVariant {
+    /// slung's law: the paper's plus swing feedback (`swing_feedback`) and the external force
+    /// realised as a saturated acceleration (`external_acceleration_max`).
+    #[default]
+    Slung,
+    /// Eqs. 13–20 as published (typos corrected, nothing added): the cable force cancelled,
+    /// no swing feedback, and the external force applied as F_ext/m, limited only by the tilt
+    /// limit. `swing_feedback` and `external_acceleration_max` are then not used.
+    Paper,
+}
+
 /// Gains and limits of the PFL controller. Defaults fly the paper's experiments; see
 /// `docs/control.md` for how they were tuned.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -85,14 +99,20 @@ pub struct PflGains {
     pub pitch: TanhGains,
     /// Active yaw law (eq. 19), rad/s².
     pub yaw: TanhGains,
-    /// Swing feedback (only with [`LoadCompensation::Full`]), m/s²: a_s = k1 tanh(k2 l ṅ_xy)
-    /// + k3 tanh(k4 l n_xy): l n_xy is the load's horizontal offset from the vehicle, m.
+    /// The control law: slung's (default) or the paper's as published.
+    pub variant: PflVariant,
+    /// Whether the swing feedback acts (slung's variant only; any load compensation). It is
+    /// slung's addition to the paper's law: without it the load swings on.
+    pub swing_feedback: bool,
+    /// Swing feedback gains, m/s²: a_s = k1 tanh(k2 l ṅ_xy) + k3 tanh(k4 l n_xy): l n_xy is the
+    /// load's horizontal offset from the vehicle, m.
     pub swing: TanhGains,
     /// Largest roll or pitch the controller asks for (θ_max = φ_max, Table 1), degrees.
     pub max_tilt_deg: f64,
     /// Saturation of the acceleration that realises the external force, m/s² (1 m/s²: the
     /// paper's 5 N would otherwise command 13 m/s², far past the 25° tilt limit, and swing
-    /// the load by tens of degrees).
+    /// the load by tens of degrees). `inf` applies F_ext/m unsaturated (the tilt limit still
+    /// caps what the rotors are asked for).
     pub external_acceleration_max: f64,
     /// Which load model the controller uses.
     pub load_compensation: LoadCompensation,
@@ -115,6 +135,8 @@ impl Default for PflGains {
             roll: tilt,
             pitch: tilt,
             yaw: TanhGains { k1: 8.0, k2: 0.6, k3: 6.0, k4: 1.0 },
+            variant: PflVariant::Slung,
+            swing_feedback: true,
             swing: TanhGains { k1: 3.0, k2: 0.954, k3: 2.0, k4: 1.145 },
             max_tilt_deg: 25.0,
             external_acceleration_max: 1.0,
@@ -140,10 +162,17 @@ impl PflGains {
                 return Err(crate::ControlError::InvalidParameter { name, value: f64::NAN });
             }
         }
-        if !(self.external_acceleration_max.is_finite() && self.external_acceleration_max > 0.0) {
+        if self.external_acceleration_max.is_nan() || self.external_acceleration_max <= 0.0 {
             return Err(crate::ControlError::InvalidParameter {
                 name: "controller.pfl.external_acceleration_max",
                 value: self.external_acceleration_max,
+            });
+        }
+        if self.variant == PflVariant::Paper && self.load_compensation != LoadCompensation::Full {
+            // The paper's law is defined by its cancellation of the cable force.
+            return Err(crate::ControlError::Inconsistent {
+                name: "controller.pfl.load_compensation",
+                reason: "variant = \"paper\" cancels the cable force: it needs load_compensation = \"full\"",
             });
         }
         if !(self.max_tilt_deg > 0.0 && self.max_tilt_deg < 90.0) {
@@ -197,10 +226,16 @@ impl PflController {
 }
 
 /// The acceleration `max tanh(|F|/(m max))` along `force`: linear for small forces, never
-/// more than `max`.
+/// more than `max`; F/m when `max` is infinite.
 pub fn saturated_acceleration(force: &Vector2<f64>, mass: f64, max: f64) -> Vector2<f64> {
     let norm = force.norm();
-    if norm == 0.0 { Vector2::zeros() } else { force * (max * (norm / (mass * max)).tanh() / norm) }
+    if norm == 0.0 {
+        Vector2::zeros()
+    } else if max.is_infinite() {
+        force / mass
+    } else {
+        force * (max * (norm / (mass * max)).tanh() / norm)
+    }
 }
 
 /// Roll and pitch (ZYX) that point the body z axis along `axis` at yaw `yaw`.
@@ -264,14 +299,16 @@ impl Controller for PflController {
             reference.acceleration.y + gains.y.law(position_error.y, velocity_error.y),
             reference.acceleration.z + gains.z.law(position_error.z, velocity_error.z),
         );
-        if gains.load_compensation == LoadCompensation::Full && !measured.cable_slack() {
+        let slung = gains.variant == PflVariant::Slung;
+        if slung && gains.swing_feedback && !measured.cable_slack() {
             // The load's horizontal offset from the vehicle and its rate: l n_xy, l ṅ_xy.
             let l = p.load.cable_length;
             let (offset, offset_rate) = (l * measured.cable_direction.xy(), l * measured.cable_direction_rate.xy());
             acceleration.x += gains.swing.law(offset.x, offset_rate.x);
             acceleration.y += gains.swing.law(offset.y, offset_rate.y);
         }
-        let external = saturated_acceleration(external_force_xy, p.vehicle.mass, gains.external_acceleration_max);
+        let external_max = if slung { gains.external_acceleration_max } else { f64::INFINITY };
+        let external = saturated_acceleration(external_force_xy, p.vehicle.mass, external_max);
         acceleration.x += external.x;
         acceleration.y += external.y;
 
@@ -345,6 +382,32 @@ mod tests {
         assert_relative_eq!(total, params.total_mass() * params.gravity, epsilon = 1e-12);
         assert_relative_eq!(out.estimated_cable_force, Vector3::new(0.0, 0.0, -0.05 * 9.81), epsilon = 1e-12);
         assert!(!out.saturated);
+    }
+
+    /// The external force: slung's variant realises it as a saturated acceleration
+    /// (m a_max tanh(|F|/(m a_max)) of force), the paper's as F itself, until the tilt limit.
+    #[test]
+    fn the_paper_variant_applies_the_external_force_unsaturated() {
+        let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+        let m = params.vehicle.mass;
+        let state = State::hover(Vector3::new(0.0, 0.0, 1.0));
+        let reference = ReferenceSample { position: state.position, ..Default::default() };
+        let horizontal = |variant: PflVariant, push: f64| {
+            let gains = PflGains { variant, ..PflGains::default() };
+            let mut controller = PflController::try_new(params.clone(), gains).unwrap();
+            controller.command(0.0, &state, &reference, &Vector2::new(0.0, push)).desired_force_world.y
+        };
+        assert_relative_eq!(horizontal(PflVariant::Slung, 0.5), m * (0.5 / m).tanh(), epsilon = 1e-12);
+        assert_relative_eq!(horizontal(PflVariant::Paper, 0.5), 0.5, epsilon = 1e-12);
+        // 5 N (f_max) asks for more than the 25° tilt allows: the limit caps it.
+        let capped = horizontal(PflVariant::Paper, 5.0);
+        let vertical = params.total_mass() * params.gravity;
+        assert_relative_eq!(capped, vertical * 25f64.to_radians().tan(), epsilon = 1e-9);
+        // Inconsistent: the paper's law with the load not cancelled.
+        let gains =
+            PflGains { variant: PflVariant::Paper, load_compensation: LoadCompensation::None, ..PflGains::default() };
+        let error = PflController::try_new(params.clone(), gains).unwrap_err();
+        assert_eq!(error.key(), Some("controller.pfl.load_compensation"));
     }
 
     #[test]

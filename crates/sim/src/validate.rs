@@ -171,10 +171,16 @@ impl RawScenario {
             })?
             .with_integrator(self.physics.integrator);
         let controller = match self.controller.kind {
-            ControllerKind::Pfl => ControllerSpec::Pfl(
-                PflController::try_new(params.clone(), self.controller.pfl.clone())
-                    .map_err(|e| library("controller.pfl", e.key(), e))?,
-            ),
+            ControllerKind::Pfl => {
+                let mut gains = self.controller.pfl.clone();
+                if self.avoidance.kind == FieldKind::PaperLiteral {
+                    // Eq. 21 literally: the push is capped only by the tilt limit.
+                    gains.external_acceleration_max = f64::INFINITY;
+                }
+                ControllerSpec::Pfl(
+                    PflController::try_new(params.clone(), gains).map_err(|e| library("controller.pfl", e.key(), e))?,
+                )
+            }
             ControllerKind::Geometric => {
                 let g = &self.controller.geometric;
                 finite("controller.geometric", &[g.position, g.velocity, g.attitude, g.angular_rate, g.max_tilt_deg])?;
