@@ -5,6 +5,10 @@ cd "$(dirname "$0")/.."
 mkdir -p out
 cargo build --release --quiet
 slung=target/release/slung
+# The ablation ladder: its results are committed (tests/e2e/ladder.rs re-flies part of them).
+$slung batch studies/ablation-ladder.toml -o studies/results/ablation-ladder -q || true
+rm -f studies/results/ablation-ladder/runs.jsonl studies/results/ablation-ladder/aggregate.txt  # not committed
+echo "## ablation-ladder"; cat studies/results/ablation-ladder/aggregate.md; echo
 for study in forest-fields forest-compensation forest-geometric forest-gusts forest-motor-lag motor-lag forest-lidar \
   forest-navigation forest-navigation-lidar; do
   $slung batch studies/$study.toml -o out/$study -q || true   # collisions are results, not errors

@@ -34,6 +34,8 @@ mod determinism;
 mod embedding;
 #[path = "e2e/export.rs"]
 mod export;
+#[path = "e2e/ladder.rs"]
+mod ladder;
 #[path = "e2e/plots.rs"]
 mod plots;
 #[path = "e2e/scenarios.rs"]

@@ -51,6 +51,11 @@ pub struct BatchSpec {
     /// Dotted scenario keys drawn at random for each run.
     #[serde(default)]
     pub random: BTreeMap<String, Draw>,
+    /// Named points, each a set of dotted keys and values (`[[point]]`): for comparisons that
+    /// are not a product of values, such as a ladder adding one change at a time. Every point
+    /// is flown with every grid combination; rows name it as `point`.
+    #[serde(default, rename = "point")]
+    pub points: Vec<Point>,
     /// Write one MCAP log per run into `logs/` of the results directory.
     #[serde(default)]
     pub logs: bool,
@@ -59,6 +64,20 @@ pub struct BatchSpec {
 fn one() -> usize {
     1
 }
+
+/// A named point of a batch: the scenario keys it sets.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Point {
+    /// Name, unique in the spec (the rows' `point` parameter).
+    pub name: String,
+    /// Dotted scenario keys and their values.
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+/// The parameter that names a row's `[[point]]`.
+pub const POINT: &str = "point";
 
 /// One row of results.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -127,6 +146,17 @@ impl Batch {
         }
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let base = Scenario::from_path(&base_path)?;
+        for (i, point) in spec.points.iter().enumerate() {
+            if point.name.is_empty() || spec.points[..i].iter().any(|p| p.name == point.name) {
+                return Err(fail("point", format!("point[{i}].name"), "needs a name of its own"));
+            }
+            // Each point's keys must make a valid scenario of the base.
+            if let Err(e) = base.with_overrides(point.set.iter().map(|(k, v)| (k.as_str(), v.clone()))) {
+                let key =
+                    e.key.clone().map_or(format!("point.{}", point.name), |k| format!("point.{}.{k}", point.name));
+                return Err(fail("point", key, &e.message));
+            }
+        }
         let grid_keys: Vec<String> = spec.grid.keys().cloned().collect();
         let grid_sizes = spec.grid.values().map(Vec::len).collect();
         Ok(Self { spec, base_text: base.source.clone(), base_name: base.name.clone(), grid_keys, grid_sizes })
@@ -134,7 +164,7 @@ impl Batch {
 
     /// Number of runs in the whole batch.
     pub fn len(&self) -> usize {
-        self.grid_sizes.iter().product::<usize>() * self.spec.runs_per_point
+        self.spec.points.len().max(1) * self.grid_sizes.iter().product::<usize>() * self.spec.runs_per_point
     }
 
     /// True when the batch has no runs.
@@ -143,7 +173,9 @@ impl Batch {
     }
 
     fn group_of(&self, parameters: &BTreeMap<String, toml::Value>) -> String {
-        self.grid_keys.iter().map(|k| format!("{k}={}", parameters[k])).collect::<Vec<_>>().join(";")
+        let point = parameters.get(POINT).map(|p| format!("{POINT}={p}"));
+        let grid = self.grid_keys.iter().map(|k| format!("{k}={}", parameters[k]));
+        point.into_iter().chain(grid).collect::<Vec<_>>().join(";")
     }
 
     /// The scenario of run `index`: grid point, random draws, seeds.
@@ -164,6 +196,10 @@ impl Batch {
         for (key, size) in self.grid_keys.iter().zip(&self.grid_sizes).rev() {
             parameters.insert(key.clone(), self.spec.grid[key][point % size].clone());
             point /= size;
+        }
+        // What is left is the named point (points outermost).
+        if let Some(named) = self.spec.points.get(point) {
+            parameters.insert(POINT.to_string(), toml::Value::String(named.name.clone()));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(seed, Stream::Draws));
         for (key, draw) in &self.spec.random {
@@ -190,7 +226,13 @@ impl Batch {
             let forest_seed = i64::try_from(forest_seed).map_err(|e| e.to_string())?;
             crate::overrides::set(&mut table, "forest.seed", toml::Value::Integer(forest_seed))?;
         }
-        for (key, value) in parameters {
+        let named = parameters
+            .get(POINT)
+            .and_then(|name| self.spec.points.iter().find(|p| Some(p.name.as_str()) == name.as_str()));
+        for (key, value) in named.iter().flat_map(|p| &p.set) {
+            crate::overrides::set(&mut table, key, value.clone())?;
+        }
+        for (key, value) in parameters.iter().filter(|(k, _)| k.as_str() != POINT) {
             crate::overrides::set(&mut table, key, value.clone())?;
         }
         let text = toml::to_string(&table).map_err(|e| e.to_string())?;
@@ -284,6 +326,34 @@ mod tests {
         let (seed, _, scenario) = batch.scenario(4);
         let scenario = scenario.unwrap();
         assert_eq!((scenario.seed(), scenario.params().load.mass), (seed, 0.06));
+    }
+
+    #[test]
+    fn named_points_are_outermost_and_set_their_keys_under_the_grid() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = "base = \"base.toml\"\nruns_per_point = 2\n[grid]\n\"load.mass\" = [0.04, 0.06]\n\
+                    [[point]]\nname = \"light\"\nset = { \"load.cable_length\" = 0.5 }\n\
+                    [[point]]\nname = \"long\"\nset = { \"load.cable_length\" = 1.2, \"load.mass\" = 0.08 }\n";
+        let ladder = batch(dir.path(), spec).unwrap();
+        assert_eq!(ladder.len(), 2 * 2 * 2);
+        let built: Vec<(String, f64, f64)> = (0..ladder.len())
+            .map(|i| {
+                let (_, parameters, scenario) = ladder.scenario(i);
+                let load = scenario.unwrap().params().load.clone();
+                (parameters[POINT].as_str().unwrap().to_string(), load.cable_length, load.mass)
+            })
+            .collect();
+        // Points outermost, then the grid, then replicates; the grid's value wins over the
+        // point's for a key both set.
+        assert_eq!(built[0], ("light".to_string(), 0.5, 0.04));
+        assert_eq!(built[3], ("light".to_string(), 0.5, 0.06));
+        assert_eq!(built[4], ("long".to_string(), 1.2, 0.04));
+        assert_eq!(ladder.run_one(5, None).group, "point=\"long\";load.mass=0.04");
+        // A point with a bad key or a repeated name is refused when the spec is loaded.
+        let bad = batch(dir.path(), "base = \"base.toml\"\n[[point]]\nname = \"a\"\nset = { \"load.mass\" = -1.0 }\n");
+        assert_eq!(bad.err().unwrap().key.as_deref(), Some("point.a.load.mass"));
+        let twice = "base = \"base.toml\"\n[[point]]\nname = \"a\"\n[[point]]\nname = \"a\"\n";
+        assert_eq!(batch(dir.path(), twice).err().unwrap().key.as_deref(), Some("point[1].name"));
     }
 
     #[test]

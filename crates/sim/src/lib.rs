@@ -48,7 +48,7 @@ mod trace;
 mod validate;
 mod wire;
 
-pub use batch::{Batch, BatchSpec, Draw, Row};
+pub use batch::{Batch, BatchSpec, Draw, POINT, Point, Row};
 pub use clearance::{CLEARANCE_FIELDS, CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
 pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
 pub use error::{Location, ScenarioError, SimError};

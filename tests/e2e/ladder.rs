@@ -1,0 +1,113 @@
+//! The paper as published and the ablation ladder (issue #14, docs/reproduction.md): the
+//! literal scenarios run to their outcomes, the ladder's first point is the literal system,
+//! its single runs give the docs' table, and its forest batch reproduces the committed
+//! results on its first forests.
+
+use std::collections::BTreeMap;
+
+use slung::sim::{Batch, Point};
+use slung::{Outcome, Summary};
+
+use crate::common::{fly, load, root};
+
+const SPEC: &str = "studies/ablation-ladder.toml";
+const RESULTS: &str = "studies/results/ablation-ladder";
+
+fn ladder() -> Batch {
+    Batch::load(&root().join(SPEC)).unwrap()
+}
+
+fn with_point(name: &str, point: &Point) -> slung::Scenario {
+    load(name).with_overrides(point.set.iter().map(|(k, v)| (k.as_str(), v.clone()))).unwrap()
+}
+
+fn literal(name: &str) -> Summary {
+    let path = root().join("scenarios/literal").join(format!("{name}.toml"));
+    fly(&slung::Scenario::from_path(path).unwrap())
+}
+
+/// The paper as published: outcomes as measured (whatever they are), and what makes them.
+#[test]
+fn the_literal_scenarios_run_to_their_outcomes() {
+    let exp1 = literal("exp1");
+    assert_eq!(exp1.outcome, Outcome::Delivered, "no obstacle: the published law delivers");
+    let stabilisation = literal("load-stabilisation");
+    assert_eq!(stabilisation.outcome, Outcome::Completed);
+    for name in ["exp2", "exp3"] {
+        // Pushed back along obstacle → vehicle, the vehicle stalls in front of the trunks
+        // and never reaches the target; the load swings hard.
+        let s = literal(name);
+        assert_eq!(s.outcome, Outcome::TimedOut, "{name}: {:?}", s.reason);
+        assert!(s.peak_swing_deg > 40.0, "{name}: peak swing {}°", s.peak_swing_deg);
+    }
+}
+
+/// Point 0 is the literal system; point 1 spells it in slung's keys and adds the swing
+/// feedback: without the swing feedback, the two are the same run.
+#[test]
+fn the_ladder_starts_from_the_literal_system() {
+    let batch = ladder();
+    let points = &batch.spec.points;
+    assert_eq!(points.len(), 8);
+    let same_name = |mut s: Summary| {
+        s.scenario = String::new();
+        s
+    };
+    for name in ["exp2", "exp3"] {
+        let published = same_name(literal(name));
+        let zero = same_name(fly(&with_point(&format!("paper-{name}"), &points[0])));
+        assert_eq!(zero, published, "{name}: point 0");
+        let mut spelled = points[1].clone();
+        spelled.set.insert("controller.pfl.swing_feedback".into(), toml::Value::Boolean(false));
+        let one_without_swing = same_name(fly(&with_point(&format!("paper-{name}"), &spelled)));
+        assert_eq!(one_without_swing, published, "{name}: point 1 without swing feedback");
+    }
+}
+
+fn cell(s: &Summary) -> String {
+    let time = s.time_to_target_s.map_or("–".to_string(), |t| format!("{t:.1} s"));
+    let clearance = s.min_clearance_vehicle.map_or("–".to_string(), |c| format!("{c:.2} m"));
+    format!("{} · {time} · {clearance} · {:.0}°", s.outcome.as_str(), s.peak_swing_deg)
+}
+
+/// Every point flown on the paper's experiments 2 and 3 and Figure 2: the table in
+/// docs/reproduction.md is this test's output, cell for cell.
+#[test]
+fn the_single_run_ladder_is_the_docs_table() {
+    let batch = ladder();
+    let mut table = String::from("| point | exp2 | exp3 | fig2 |\n|---|---|---|---|\n");
+    for point in &batch.spec.points {
+        let cells: Vec<String> = ["paper-exp2", "paper-exp3", "paper-fig2"]
+            .iter()
+            .map(|name| cell(&fly(&with_point(name, point))))
+            .collect();
+        table.push_str(&format!("| {} | {} |\n", point.name, cells.join(" | ")));
+    }
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    assert!(docs.contains(&table), "docs/reproduction.md should hold this table:\n{table}");
+}
+
+/// The forest batch: its first three forests per point reproduce the committed rows exactly
+/// (the full 100 per point take half a minute in release: studies/run-all.sh), and the docs'
+/// table is the committed aggregate.
+#[test]
+fn the_forest_ladder_reproduces_the_committed_results() {
+    let batch = ladder();
+    let committed = std::fs::read_to_string(root().join(RESULTS).join("runs.csv")).unwrap();
+    let rows: BTreeMap<usize, &str> =
+        committed.lines().skip(1).map(|line| (line.split(',').next().unwrap().parse().unwrap(), line)).collect();
+    let per_point = batch.spec.runs_per_point;
+    assert_eq!(rows.len(), batch.len());
+    for point in 0..batch.spec.points.len() {
+        for replicate in 0..3 {
+            let index = point * per_point + replicate;
+            let row = batch.run_one(index, None);
+            assert_eq!(slung_cli::batch::csv_line(&row), rows[&index], "run {index}");
+        }
+    }
+    let aggregate = std::fs::read_to_string(root().join(RESULTS).join("aggregate.md")).unwrap();
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    for line in aggregate.lines() {
+        assert!(docs.contains(line), "docs/reproduction.md lacks the committed aggregate line:\n{line}");
+    }
+}
