@@ -17,7 +17,7 @@ done
 for scenario in paper-exp2 paper-exp3 paper-fig2; do
   printf 'base = "../scenarios/%s.toml"\n[grid]\n"avoidance.kind" = ["paper", "anticipating", "none"]\n' "$scenario" > out/$scenario-fields.toml
   $slung batch out/$scenario-fields.toml -o out/$scenario-fields -q || true
-  printf 'base = "../scenarios/%s.toml"\n[grid]\n"controller.pfl.load_compensation" = ["full", "static_weight"]\n' "$scenario" > out/$scenario-compensation.toml
+  printf 'base = "../scenarios/%s.toml"\n[grid]\n"controller.pfl.load_compensation" = ["full", "static_weight"]\n"controller.pfl.swing_feedback" = [true, false]\n' "$scenario" > out/$scenario-compensation.toml
   $slung batch out/$scenario-compensation.toml -o out/$scenario-compensation -q || true
   printf 'base = "../scenarios/%s.toml"\n[grid]\n"controller.kind" = ["geometric"]\n' "$scenario" > out/$scenario-geometric.toml
   $slung batch out/$scenario-geometric.toml -o out/$scenario-geometric -q || true
