@@ -278,3 +278,39 @@ fn the_foxglove_layout_names_only_what_a_log_holds() {
     configured.sort();
     assert_eq!(ids, configured);
 }
+
+/// `[controller.model]`: a controller that believes the vehicle 10% heavier, or the load 30%
+/// heavier, than it is hovers above its reference by what the z law's saturated PD must
+/// cancel. It asks the rotors for (m̂ + m̂_c)(a_z + g) (the cable's pull estimated with m̂_c),
+/// which carries (m + m_c) g when K3 tanh(K4 z̃) = a_z = g ((m + m_c)/(m̂ + m̂_c) − 1): no
+/// integral action. The exact model hovers on the reference.
+#[test]
+fn a_controller_that_misjudges_the_masses_hovers_off_by_the_analytic_offset() {
+    let base = "name = \"mismatch\"\nduration_s = 30.0\n[load]\nmass = 0.05\ncable_length = 0.873\n\
+                [hover]\nposition = [0.0, 0.0, 1.5]\n[initial]\nposition = [0.0, 0.0, 1.5]\n";
+    let final_height = |model: &str| {
+        let scenario =
+            slung::Scenario::from_toml_named(&format!("{base}[controller.model]\n{model}\n"), "mismatch").unwrap();
+        let mut trace = scenario.trace();
+        scenario.simulation().observer(&mut trace).run().unwrap();
+        trace.states.last().unwrap().z
+    };
+    let params = load("paper-load-stabilisation").params().clone();
+    let (m, m_c, g) = (params.vehicle.mass, params.load.mass, params.gravity);
+    let z_gains = slung_control::PflGains::default().z;
+    let offset = |believed_m: f64, believed_m_c: f64| {
+        let needed = g * ((m + m_c) / (believed_m + believed_m_c) - 1.0);
+        -(needed / z_gains.k3).atanh() / z_gains.k4
+    };
+    assert!((final_height("") - 1.5).abs() < 1e-9);
+    let heavy_vehicle = final_height(&format!("vehicle_mass = {}", 1.1 * m)) - 1.5;
+    assert!((heavy_vehicle - offset(1.1 * m, m_c)).abs() < 1e-6, "{heavy_vehicle} m against {}", offset(1.1 * m, m_c));
+    assert!(heavy_vehicle > 0.1, "10% too heavy: {heavy_vehicle} m high");
+    let heavy_load = final_height(&format!("load_mass = {}", 1.3 * m_c)) - 1.5;
+    assert!((heavy_load - offset(m, 1.3 * m_c)).abs() < 1e-6, "{heavy_load} m against {}", offset(m, 1.3 * m_c));
+    // A belief that is not a mass is refused with its key.
+    let error = slung::Scenario::from_toml_named(&format!("{base}[controller.model]\nload_mass = -1.0\n"), "bad")
+        .err()
+        .unwrap();
+    assert_eq!(error.key.as_deref(), Some("controller.model.load_mass"));
+}

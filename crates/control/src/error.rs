@@ -38,8 +38,8 @@ pub enum ControlError {
         /// What is inconsistent, with the numbers.
         reason: String,
     },
-    /// Settings that contradict each other.
-    #[error("`{name}`: {reason}")]
+    /// Settings that contradict each other (the key is data: the message is the reason).
+    #[error("{reason}")]
     Inconsistent {
         /// Dotted key of the setting at fault.
         name: &'static str,

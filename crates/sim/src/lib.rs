@@ -62,7 +62,7 @@ pub use recorder::{
     temporary_path,
 };
 pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
-pub use schema::{ControllerKind, LogCompression, LogEncoding, LogSettings, SuccessCriteria};
+pub use schema::{ControllerKind, ControllerModel, LogCompression, LogEncoding, LogSettings, SuccessCriteria};
 pub use simulation::Simulation;
 pub use state::{
     STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage, steps_between,

@@ -138,6 +138,22 @@ pub(crate) struct RawController {
     pub(crate) pfl: PflGains,
     pub(crate) geometric: GeometricGains,
     pub(crate) schedule: Vec<ScheduleEntry>,
+    pub(crate) model: ControllerModel,
+}
+
+/// What the controller believes about the plant, where it differs from the simulated one
+/// (`[controller.model]`): each key defaults to the plant's value.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerModel {
+    /// Vehicle mass m the controller uses, kg.
+    pub vehicle_mass: Option<f64>,
+    /// Load mass m_c the controller uses, kg.
+    pub load_mass: Option<f64>,
+    /// Cable length l the controller uses, m.
+    pub cable_length: Option<f64>,
+    /// Diagonal of the inertia J the controller uses (body x, y, z), kg·m².
+    pub inertia_diagonal: Option<[f64; 3]>,
 }
 
 impl Default for RawController {
@@ -148,6 +164,7 @@ impl Default for RawController {
             pfl: PflGains::default(),
             geometric: GeometricGains::default(),
             schedule: Vec::new(),
+            model: ControllerModel::default(),
         }
     }
 }

@@ -18,7 +18,7 @@ use slung_dynamics::{
 use crate::ScenarioError;
 use crate::location::{path_at, span_of};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
-use crate::schema::{ControllerKind, RawCableModel, RawScenario};
+use crate::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario};
 
 impl Scenario {
     /// Reads and validates a scenario file.
@@ -102,6 +102,32 @@ fn scenario_key(library_key: &str) -> &str {
 
 /// A library error as a problem: at the parameter it names (its key, carried as data), else
 /// at `table`, the part of the scenario that was being built.
+impl ControllerModel {
+    /// The plant's parameters with what the controller believes instead, checked.
+    fn believed(&self, plant: &SystemParams) -> Result<SystemParams, Problem> {
+        let mut believed = plant.clone();
+        let positive = |key: &str, value: f64| {
+            if value.is_finite() && value > 0.0 { Ok(value) } else { Err(problem(key, "must be finite and > 0")) }
+        };
+        if let Some(m) = self.vehicle_mass {
+            believed.vehicle.mass = positive("controller.model.vehicle_mass", m)?;
+        }
+        if let Some(m) = self.load_mass {
+            believed.load.mass = positive("controller.model.load_mass", m)?;
+        }
+        if let Some(l) = self.cable_length {
+            believed.load.cable_length = positive("controller.model.cable_length", l)?;
+        }
+        if let Some(j) = self.inertia_diagonal {
+            for v in j {
+                positive("controller.model.inertia_diagonal", v)?;
+            }
+            believed.vehicle.inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(j));
+        }
+        Ok(believed)
+    }
+}
+
 fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display) -> Problem {
     problem(key.map_or(table, scenario_key), error.to_string())
 }
@@ -170,6 +196,7 @@ impl RawScenario {
                 other => problem("duration_s", other.to_string()),
             })?
             .with_integrator(self.physics.integrator);
+        let believed = self.controller.model.believed(&params)?;
         let controller = match self.controller.kind {
             ControllerKind::Pfl => {
                 let mut gains = self.controller.pfl.clone();
@@ -178,14 +205,15 @@ impl RawScenario {
                     gains.external_acceleration_max = f64::INFINITY;
                 }
                 ControllerSpec::Pfl(
-                    PflController::try_new(params.clone(), gains).map_err(|e| library("controller.pfl", e.key(), e))?,
+                    PflController::try_new(believed.clone(), gains)
+                        .map_err(|e| library("controller.pfl", e.key(), e))?,
                 )
             }
             ControllerKind::Geometric => {
                 let g = &self.controller.geometric;
                 finite("controller.geometric", &[g.position, g.velocity, g.attitude, g.angular_rate, g.max_tilt_deg])?;
                 ControllerSpec::Geometric(
-                    GeometricController::try_new(params.clone(), *g)
+                    GeometricController::try_new(believed.clone(), *g)
                         .map_err(|e| library("controller.geometric", e.key(), e))?,
                 )
             }
