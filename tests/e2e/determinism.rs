@@ -75,12 +75,12 @@ fn golden_hash(name: &str) -> u64 {
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
 /// that debug and release builds compute the same bits.
 const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0xdbfced57a4f55958),
-    ("paper-exp1", 0x99b343300fdfd6d5),
-    ("paper-exp2", 0x93748477675c0b3c),
-    ("paper-exp3", 0x21d0b133932b97ca),
-    ("paper-fig2", 0xa0b2d66d7de5d095),
-    ("paper-load-stabilisation", 0xb82bfe7fdca3fef2),
+    ("forest", 0xeb91d62c49e16367),
+    ("paper-exp1", 0x0a3c6d311ed03681),
+    ("paper-exp2", 0xb70a7575f9d28951),
+    ("paper-exp3", 0x6a4eaa649778b3c4),
+    ("paper-fig2", 0x4807032e29b10025),
+    ("paper-load-stabilisation", 0x967978321fd2cf6f),
 ];
 
 #[test]

@@ -76,6 +76,14 @@ fn load_stabilisation_brings_the_load_back_under_the_vehicle() {
             let last_above = trace.states.iter().rposition(|s| s.swing.to_degrees() > degrees);
             last_above.map_or(0.0, |i| trace.states.get(i + 1).map_or(f64::INFINITY, |s| s.t))
         };
+        // The summary's settling times, at every 1 ms step, fall within the 10 ms between
+        // logged samples before the ones read off the samples.
+        for (summary_time, sampled) in
+            [(summary.swing_settled_5deg_s, below(5.0)), (summary.swing_settled_2deg_s, below(2.0))]
+        {
+            let summary_time = summary_time.unwrap_or(f64::INFINITY);
+            assert!(summary_time <= sampled && sampled - summary_time < 0.0101, "{summary_time} s against {sampled} s");
+        }
         (trace.states[0].swing.to_degrees(), below(5.0), below(2.0))
     };
     let (start, to_5, to_2) = settling(&load("paper-load-stabilisation"));

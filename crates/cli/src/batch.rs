@@ -21,8 +21,8 @@ pub fn shard_range(len: usize, shard: (usize, usize)) -> std::ops::Range<usize> 
 
 /// CSV header of the rows.
 pub const CSV_HEADER: &str = "run,seed,group,outcome,error,time_to_target_s,forward_speed_loss,min_clearance_vehicle,\
-min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,peak_tilt_deg,rotor_saturation_s,\
-final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
+min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,swing_settled_5deg_s,swing_settled_2deg_s,\
+peak_tilt_deg,rotor_saturation_s,final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
 set_down_distance_to_target,parameters";
 
 fn csv_field(text: &str) -> String {
@@ -48,6 +48,8 @@ pub fn csv_line(row: &Row) -> String {
         o(s.and_then(|s| s.min_clearance_cable)),
         o(s.map(|s| s.peak_swing_deg)),
         o(s.map(|s| s.rms_swing_deg)),
+        o(s.and_then(|s| s.swing_settled_5deg_s)),
+        o(s.and_then(|s| s.swing_settled_2deg_s)),
         o(s.map(|s| s.peak_tilt_deg)),
         o(s.map(|s| s.rotor_saturation_s)),
         o(s.and_then(|s| s.final_distance_to_target)),

@@ -98,6 +98,9 @@ pub struct MissionMetrics {
     max_left: f64,
     max_right: f64,
     peak_swing: f64,
+    /// For each of [`SETTLING_THRESHOLDS_DEG`]: the time from which the swing has stayed
+    /// below it (none while above it).
+    settled_since: [Option<f64>; 2],
     sum_swing_squared: f64,
     swing_samples: u64,
     /// Smallest cosine of the tilt (its largest angle), taken as an angle at the end.
@@ -106,6 +109,9 @@ pub struct MissionMetrics {
     last_time: f64,
     last_position: Vector3<f64>,
 }
+
+/// Swing thresholds of the settling times, degrees.
+pub const SETTLING_THRESHOLDS_DEG: [f64; 2] = [5.0, 2.0];
 
 impl MissionMetrics {
     /// Metrics of a run along `line` (none for a hover), arriving within `arrival_tolerance`
@@ -121,6 +127,7 @@ impl MissionMetrics {
             max_left: 0.0,
             max_right: 0.0,
             peak_swing: 0.0,
+            settled_since: [Some(0.0); 2],
             sum_swing_squared: 0.0,
             swing_samples: 0,
             lowest_tilt_cosine: 1.0,
@@ -174,6 +181,13 @@ impl MissionMetrics {
         self.peak_swing
     }
 
+    /// For each of [`SETTLING_THRESHOLDS_DEG`], the time from which the swing (taut) stayed
+    /// below it to the end, s: 0 if it never reached it, none if it was above it at the end.
+    /// The paper's load-stabilisation measure.
+    pub fn swing_settled(&self) -> [Option<f64>; 2] {
+        self.settled_since
+    }
+
     /// RMS swing while taut, rad.
     pub fn rms_swing(&self) -> f64 {
         (self.sum_swing_squared / self.swing_samples.max(1) as f64).sqrt()
@@ -199,6 +213,13 @@ impl Observer for MissionMetrics {
         if !s.cable_slack() {
             let swing = s.swing_angle();
             self.peak_swing = self.peak_swing.max(swing);
+            for (since, threshold) in self.settled_since.iter_mut().zip(SETTLING_THRESHOLDS_DEG) {
+                if swing >= threshold.to_radians() {
+                    *since = None;
+                } else if since.is_none() {
+                    *since = Some(r.time);
+                }
+            }
             self.sum_swing_squared += swing * swing;
             self.swing_samples += 1;
         }

@@ -62,6 +62,11 @@ pub struct Summary {
     pub peak_swing_deg: f64,
     /// RMS swing over the run while taut, degrees.
     pub rms_swing_deg: f64,
+    /// Time from which the swing stayed below 5° to the end, s (0: never above; none: above
+    /// at the end).
+    pub swing_settled_5deg_s: Option<f64>,
+    /// The same for 2°, s.
+    pub swing_settled_2deg_s: Option<f64>,
     /// Largest tilt of the vehicle, degrees.
     pub peak_tilt_deg: f64,
     /// Time with at least one rotor command clipped, s.
@@ -94,7 +99,10 @@ impl Summary {
         let min = contact.minimum();
         let finite = |v: f64| v.is_finite().then_some(v);
         let line = metrics.line();
-        let mean_forward_speed = metrics.mean_forward_speed();
+        // A collided run has no speed figure: its cruise ended at the trunk.
+        let collided = ending.outcome == Outcome::Collided;
+        let mean_forward_speed = metrics.mean_forward_speed().filter(|_| !collided);
+        let settled = metrics.swing_settled();
         let deviation = metrics.max_deviation();
         Self {
             scenario: scenario.name.clone(),
@@ -105,7 +113,7 @@ impl Summary {
             time_to_target_s: metrics.time_to_target(),
             commanded_speed: line.map(|l| l.speed),
             mean_forward_speed,
-            forward_speed_loss: line.and_then(|l| mean_forward_speed.map(|v| 1.0 - v / l.speed)),
+            forward_speed_loss: mean_forward_speed.and_then(|v| line.map(|l| 1.0 - v / l.speed)),
             cruise_linearity_r2: metrics.cruise_linearity_r2(),
             max_deviation_left: deviation.map(|d| d.0),
             max_deviation_right: deviation.map(|d| d.1),
@@ -115,6 +123,8 @@ impl Summary {
             min_clearance_load_ground: min.load_ground,
             peak_swing_deg: metrics.peak_swing().to_degrees(),
             rms_swing_deg: metrics.rms_swing().to_degrees(),
+            swing_settled_5deg_s: settled[0],
+            swing_settled_2deg_s: settled[1],
             peak_tilt_deg: metrics.peak_tilt().to_degrees(),
             rotor_saturation_s: metrics.rotor_saturation_s(),
             final_distance_to_target: line.map(|l| (ending.final_position - l.end).norm()),
@@ -149,6 +159,14 @@ impl Summary {
             ("min clearance cable", opt(self.min_clearance_cable, "m", 1.0, 3)),
             ("min load–ground clearance", format!("{:.3} m", self.min_clearance_load_ground)),
             ("peak / RMS load swing", format!("{:.2}° / {:.2}°", self.peak_swing_deg, self.rms_swing_deg)),
+            (
+                "swing below 5° / 2° from",
+                format!(
+                    "{} / {}",
+                    opt(self.swing_settled_5deg_s, "s", 1.0, 3),
+                    opt(self.swing_settled_2deg_s, "s", 1.0, 3)
+                ),
+            ),
             ("peak tilt", format!("{:.2}°", self.peak_tilt_deg)),
             ("rotor saturation time", format!("{:.3} s", self.rotor_saturation_s)),
             ("final distance to target", opt(self.final_distance_to_target, "m", 1.0, 4)),
