@@ -111,3 +111,23 @@ fn the_forest_ladder_reproduces_the_committed_results() {
         assert!(docs.contains(line), "docs/reproduction.md lacks the committed aggregate line:\n{line}");
     }
 }
+
+/// A load with drag as the damping the paper's experiments show? The 50 g polystyrene sphere of
+/// about 10 cm: C_d A = 0.47 × π (0.05 m)² = 3.69e-3 m² (a smooth sphere's C_d at subcritical
+/// Reynolds numbers; Re ≈ 7,000 at 1 m/s). With it the literal controller settles below 2° at
+/// 12.47 s instead of 12.60 s (measured; within 5%): air drag on the load is no substitute for
+/// the swing feedback, which takes 2.20 s.
+#[test]
+fn the_papers_sphere_drag_does_not_settle_the_literal_controller() {
+    let path = root().join("scenarios/literal/load-stabilisation.toml");
+    let with_drag = |area: f64| {
+        let scenario = slung::Scenario::from_path(&path).unwrap();
+        let scenario = scenario.with_overrides([("load.drag_area", toml::Value::Float(area))]).unwrap();
+        fly(&scenario).swing_settled_2deg_s.unwrap()
+    };
+    let sphere = 0.47 * std::f64::consts::PI * 0.05f64.powi(2);
+    let (still_air, dragged) = (with_drag(0.0), with_drag(sphere));
+    assert!((still_air - 12.60).abs() < 0.05 * 12.60, "{still_air} s");
+    assert!((dragged - 12.47).abs() < 0.05 * 12.47, "{dragged} s");
+    assert!(still_air - dragged < 0.02 * still_air, "drag bought {} s", still_air - dragged);
+}
