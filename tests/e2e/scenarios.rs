@@ -322,3 +322,34 @@ fn a_controller_that_misjudges_the_masses_hovers_off_by_the_analytic_offset() {
         .unwrap();
     assert_eq!(error.key.as_deref(), Some("controller.model.load_mass"));
 }
+
+/// The drone as flown (`[controller.attitude_loop]`): the PFL at 30 Hz commands thrust and
+/// attitude, the onboard loop at 200 Hz the torques. Experiment 3 is delivered either way, and
+/// where an 80 ms motor lag makes the 30 Hz torque-level law diverge (the load swinging past
+/// 100°), the onboard loop still delivers with the swing under 6° (measured 5.6°); 120 ms is
+/// too much for both.
+#[test]
+fn the_onboard_attitude_loop_flies_experiment_3_through_an_80_ms_motor_lag() {
+    let fly_with = |lag: f64, onboard: bool| {
+        let mut overrides = vec![("vehicle.motor_time_constant_s", toml::Value::Float(lag))];
+        if onboard {
+            overrides.push(("controller.attitude_loop.rate_hz", toml::Value::Float(200.0)));
+        }
+        fly(&load("paper-exp3").with_overrides(overrides).unwrap())
+    };
+    let onboard = fly_with(0.0, true);
+    assert_eq!(onboard.outcome, Outcome::Delivered);
+    assert!(onboard.min_clearance_vehicle.unwrap() > 0.35, "{:?}", onboard.min_clearance_vehicle);
+    let lagged = fly_with(0.08, true);
+    assert_eq!(lagged.outcome, Outcome::Delivered, "{:?}", lagged.reason);
+    assert!(lagged.peak_swing_deg < 6.0, "{}°", lagged.peak_swing_deg);
+    let torque_level = fly_with(0.08, false);
+    assert_ne!(torque_level.outcome, Outcome::Delivered);
+    assert!(torque_level.peak_swing_deg > 100.0, "{}°", torque_level.peak_swing_deg);
+    assert_ne!(fly_with(0.12, true).outcome, Outcome::Delivered);
+    // An open-loop schedule has no attitude setpoint for the onboard loop.
+    let open = "name = \"o\"\nduration_s = 1.0\n[hover]\nposition = [0.0, 0.0, 1.5]\n[controller]\nkind = \"open_loop\"\n\
+                [[controller.schedule]]\nstart_s = 0.0\nthrust = 4.0\ntorque = [0.0, 0.0, 0.0]\n[controller.attitude_loop]\nrate_hz = 200.0\n";
+    let error = slung::Scenario::from_toml_named(open, "o").err().unwrap();
+    assert_eq!(error.key.as_deref(), Some("controller.attitude_loop"));
+}

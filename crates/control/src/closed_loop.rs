@@ -7,14 +7,16 @@ use std::borrow::Borrow;
 use std::marker::PhantomData;
 use std::ops::ControlFlow;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{
     Actuation, AirVelocity, CableJerk, Dynamics, Integrator, MotorLag, RotorAllocation, RotorForces, SlungLoadModel,
     State, StateDerivative, VehicleParams, Wind, WindParams,
 };
 
-use crate::{ControlError, ControlOutput, Controller, Reference, ReferenceSample, Sensor};
+use crate::{
+    AttitudeLoop, AttitudeSetpoint, ControlError, ControlOutput, Controller, Reference, ReferenceSample, Sensor,
+};
 
 /// A horizontal force field the controller realises on top of its tracking (paper section V).
 pub trait ForceField {
@@ -254,6 +256,17 @@ pub struct ClosedLoop<M: Dynamics = SlungLoadModel> {
     cable_length: f64,
     wind: WindParams,
     wind_seed: u64,
+    /// The onboard attitude loop, if the outer controller emits thrust and attitude only.
+    attitude_loop: Option<OnboardLoop>,
+}
+
+/// An attitude loop as flown: its law, how many physics steps apart it runs, and the inertia
+/// the onboard controller believes.
+#[derive(Debug, Clone)]
+struct OnboardLoop {
+    law: AttitudeLoop,
+    every: u64,
+    inertia: Matrix3<f64>,
 }
 
 impl ClosedLoop<SlungLoadModel> {
@@ -283,6 +296,7 @@ impl<M: Dynamics> ClosedLoop<M> {
             cable_length,
             wind: WindParams::default(),
             wind_seed: 0,
+            attitude_loop: None,
             model,
             integrator: Integrator::Rk4,
             timing,
@@ -300,6 +314,21 @@ impl<M: Dynamics> ClosedLoop<M> {
         self.wind = wind;
         self.wind_seed = seed;
         self
+    }
+
+    /// The same loop flown as real drones are: the outer controller's thrust and attitude
+    /// setpoints, turned into rotor forces by the onboard `attitude_loop` at its own rate, for
+    /// a vehicle the onboard controller believes has `inertia` (body frame, kg·m²). Its rate is
+    /// rounded to whole physics steps. Fails on a loop slower than the controller.
+    pub fn with_attitude_loop(
+        mut self,
+        attitude_loop: AttitudeLoop,
+        inertia: Matrix3<f64>,
+    ) -> Result<Self, ControlError> {
+        attitude_loop.validate(1.0 / self.timing.control_period)?;
+        let every = ((1.0 / (attitude_loop.rate_hz * self.timing.physics_dt)).round() as u64).max(1);
+        self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every, inertia });
+        Ok(self)
     }
 
     /// The plant model the loop integrates.
@@ -343,6 +372,7 @@ impl<M: Dynamics> ClosedLoop<M> {
         let steps = timing.steps();
         let mut plant = self.plant(initial);
         let mut control = ControlOutput::default();
+        let mut setpoint = AttitudeSetpoint::default();
         let mut reference_now = ReferenceSample::default();
         let mut field_force = Vector2::zeros();
         let mut next_tick = 0u64;
@@ -360,9 +390,28 @@ impl<M: Dynamics> ClosedLoop<M> {
                     f.force(&measured.position, &measured.velocity, &heading(&reference_now), &state.position)
                 });
                 control = controller.command(time, &measured, &reference_now, &field_force);
+                setpoint = AttitudeSetpoint {
+                    thrust: control.desired_force_world.norm(),
+                    attitude: control.desired_attitude,
+                    yaw_rate: reference_now.yaw_rate,
+                };
                 tick_count += 1;
                 // Tick times computed from the count, so non-integer ratios do not drift.
                 next_tick = (tick_count as f64 * ticks_per_control).round() as u64;
+            }
+            if let Some(onboard) = &self.attitude_loop
+                && (control_tick || step.is_multiple_of(onboard.every))
+            {
+                // The onboard loop replaces the outer controller's torques with its own.
+                let (forces, saturated) = onboard.law.rotor_forces(
+                    &plant.state,
+                    &setpoint,
+                    &onboard.inertia,
+                    &self.allocation,
+                    self.rotor_force_max,
+                );
+                control.rotor_forces = forces;
+                control.saturated = saturated;
             }
             let now = plant.actuate(&control.rotor_forces)?;
             let record = StepRecord {

@@ -32,6 +32,7 @@
 //! assert!((state.position - Vector3::new(1.6, 0.0, 1.5)).norm() < 0.05);
 //! ```
 
+mod attitude;
 mod closed_loop;
 mod controller;
 mod error;
@@ -41,6 +42,7 @@ mod pfl;
 mod reference;
 mod sensor;
 
+pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
 pub use closed_loop::{
     Acting, ClosedLoop, Divergence, Flight, ForceField, LoopError, Observer, Plant, RunEnd, StepRecord, Timing,
 };

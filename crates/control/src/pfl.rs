@@ -260,7 +260,7 @@ pub(crate) fn limit_tilt(force: Vector3<f64>, max_tilt: f64) -> Vector3<f64> {
 }
 
 /// Ẇ_η for η = (φ, θ, ψ) and its rate, the derivative of the paper's W_η (eq. 3).
-fn euler_matrix_rate(eta: &Vector3<f64>, eta_rate: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn euler_matrix_rate(eta: &Vector3<f64>, eta_rate: &Vector3<f64>) -> Matrix3<f64> {
     let (sp, cp) = eta.x.sin_cos();
     let (st, ct) = eta.y.sin_cos();
     let (dp, dt) = (eta_rate.x, eta_rate.y);

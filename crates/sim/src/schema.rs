@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 use slung_avoidance::{BodyGeometry, FieldParams, ForestSpec, LidarParams, Obstacle};
-use slung_control::{GeometricGains, MissionParams, PflGains, ScheduleEntry, SensorParams};
+use slung_control::{AttitudeLoop, GeometricGains, MissionParams, PflGains, ScheduleEntry, SensorParams};
 use slung_dynamics::{CABLE_LENGTH_L1, GroundParams, Integrator, WindParams};
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -139,6 +139,7 @@ pub(crate) struct RawController {
     pub(crate) geometric: GeometricGains,
     pub(crate) schedule: Vec<ScheduleEntry>,
     pub(crate) model: ControllerModel,
+    pub(crate) attitude_loop: Option<AttitudeLoop>,
 }
 
 /// What the controller believes about the plant, where it differs from the simulated one
@@ -165,6 +166,7 @@ impl Default for RawController {
             geometric: GeometricGains::default(),
             schedule: Vec::new(),
             model: ControllerModel::default(),
+            attitude_loop: None,
         }
     }
 }

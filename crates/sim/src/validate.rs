@@ -197,6 +197,18 @@ impl RawScenario {
             })?
             .with_integrator(self.physics.integrator);
         let believed = self.controller.model.believed(&params)?;
+        let closed_loop = match self.controller.attitude_loop {
+            Some(_) if self.controller.kind == ControllerKind::OpenLoop => {
+                return Err(problem(
+                    "controller.attitude_loop",
+                    "an open-loop schedule commands the rotors itself: it has no attitude setpoint",
+                ));
+            }
+            Some(attitude_loop) => closed_loop
+                .with_attitude_loop(attitude_loop, believed.vehicle.inertia)
+                .map_err(|e| library("controller.attitude_loop", e.key(), e))?,
+            None => closed_loop,
+        };
         let controller = match self.controller.kind {
             ControllerKind::Pfl => {
                 let mut gains = self.controller.pfl.clone();
