@@ -54,7 +54,7 @@ pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
 pub use error::{Location, ScenarioError, SimError};
 pub use events::{CableEvents, CableSummary, EventDetector, EventKind, EventMessage};
 pub use field::FieldAdapter;
-pub use metrics::{Line, MissionMetrics};
+pub use metrics::{Line, MissionMetrics, SETTLING_THRESHOLDS_DEG};
 pub use outcome::{Delivery, LoopEnd, Outcome, judge};
 pub use reading::{LogError, LogFile, Recovered, recover};
 pub use recorder::{
