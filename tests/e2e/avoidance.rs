@@ -170,3 +170,20 @@ fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
     // 50 ms between samples at under 0.35 m/s: at most 17.5 mm above.
     assert!(logged >= every_step && logged - every_step < 17.5e-3, "logged {logged} m, every step {every_step} m");
 }
+
+/// With a timed reference and a sideways push, the forward-speed figures cannot tell the
+/// fields apart on experiment 2 (the same speed loss to every digit, R² within 1e-7); the
+/// path length and the peak lateral acceleration can: measured 1.275 against 1.307 and
+/// 0.73 against 1.18 m/s² (paper field against anticipating), asserted with 1% margins.
+#[test]
+fn path_length_and_lateral_acceleration_tell_the_fields_apart_where_speed_cannot() {
+    let paper = with_field("paper-exp2", &[("avoidance.kind", "paper")]);
+    let anticipating = with_field("paper-exp2", &[("avoidance.kind", "anticipating")]);
+    assert_eq!(paper.forward_speed_loss, anticipating.forward_speed_loss);
+    assert!((paper.cruise_linearity_r2.unwrap() - anticipating.cruise_linearity_r2.unwrap()).abs() < 1e-7);
+    let near = |got: Option<f64>, measured: f64| (got.unwrap() - measured).abs() < 0.01 * measured;
+    assert!(near(paper.path_length_ratio, 1.2746) && near(anticipating.path_length_ratio, 1.3074));
+    assert!(near(paper.peak_lateral_acceleration, 0.727) && near(anticipating.peak_lateral_acceleration, 1.181));
+    // The sideways push does not brake: neither lags the reference by more than 7 cm.
+    assert!(paper.max_lag_behind_reference.unwrap() < 0.07 && anticipating.max_lag_behind_reference.unwrap() < 0.07);
+}

@@ -75,12 +75,12 @@ fn golden_hash(name: &str) -> u64 {
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
 /// that debug and release builds compute the same bits.
 const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0xeb91d62c49e16367),
-    ("paper-exp1", 0x0a3c6d311ed03681),
-    ("paper-exp2", 0xb70a7575f9d28951),
-    ("paper-exp3", 0x6a4eaa649778b3c4),
-    ("paper-fig2", 0x4807032e29b10025),
-    ("paper-load-stabilisation", 0x967978321fd2cf6f),
+    ("forest", 0x7912d97bfc8f345a),
+    ("paper-exp1", 0xa2217723ad5f552a),
+    ("paper-exp2", 0x166414a69670075e),
+    ("paper-exp3", 0xfb1983e4c477dfcc),
+    ("paper-fig2", 0x1ccdca800a71b836),
+    ("paper-load-stabilisation", 0x871c818910ce6694),
 ];
 
 #[test]

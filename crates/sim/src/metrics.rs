@@ -108,6 +108,12 @@ pub struct MissionMetrics {
     saturated_steps: u64,
     last_time: f64,
     last_position: Vector3<f64>,
+    /// Largest distance of the vehicle behind the reference along the line, m.
+    max_lag: f64,
+    /// Horizontal path flown until arrival (or the end), m.
+    path_length: f64,
+    /// Largest acceleration across the line, m/s².
+    peak_lateral_acceleration: f64,
 }
 
 /// Swing thresholds of the settling times, degrees.
@@ -134,6 +140,9 @@ impl MissionMetrics {
             saturated_steps: 0,
             last_time: 0.0,
             last_position: start,
+            max_lag: 0.0,
+            path_length: 0.0,
+            peak_lateral_acceleration: 0.0,
         }
     }
 
@@ -198,6 +207,22 @@ impl MissionMetrics {
         self.lowest_tilt_cosine.clamp(-1.0, 1.0).acos()
     }
 
+    /// Largest distance behind the reference along the line, m (a field that brakes the
+    /// vehicle shows here even when the timed reference keeps the mean speed).
+    pub fn max_lag(&self) -> Option<f64> {
+        self.line.as_ref().map(|_| self.max_lag)
+    }
+
+    /// Horizontal path flown until arrival (or the end of the run) over the line's length.
+    pub fn path_length_ratio(&self) -> Option<f64> {
+        self.line.as_ref().map(|l| self.path_length / (l.target.xy() - l.start).norm())
+    }
+
+    /// Largest horizontal acceleration across the line, m/s².
+    pub fn peak_lateral_acceleration(&self) -> Option<f64> {
+        self.line.as_ref().map(|_| self.peak_lateral_acceleration)
+    }
+
     /// Time with at least one rotor command clipped, s.
     pub fn rotor_saturation_s(&self) -> f64 {
         self.saturated_steps as f64 * self.physics_dt
@@ -207,6 +232,9 @@ impl MissionMetrics {
 impl Observer for MissionMetrics {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
         let s = r.state;
+        if self.line.is_some() && self.time_to_target.is_none() {
+            self.path_length += (s.position.xy() - self.last_position.xy()).norm();
+        }
         self.last_time = r.time;
         self.last_position = s.position;
         // A slack cable does not swing the load: its angle says where the load lies.
@@ -233,6 +261,10 @@ impl Observer for MissionMetrics {
             let across = line.direction.perp(&offset);
             self.max_left = self.max_left.max(across);
             self.max_right = self.max_right.max(-across);
+            let reference_along = (r.reference.position.xy() - line.start).dot(&line.direction);
+            self.max_lag = self.max_lag.max(reference_along - along);
+            let lateral = line.direction.perp(&r.derivative.acceleration.xy());
+            self.peak_lateral_acceleration = self.peak_lateral_acceleration.max(lateral.abs());
             if r.time >= line.cruise_window.0 && r.time <= line.cruise_window.1 {
                 self.fit.add(r.time, along);
             }

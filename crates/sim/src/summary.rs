@@ -50,6 +50,12 @@ pub struct Summary {
     pub max_deviation_left: Option<f64>,
     /// Largest distance right of the line (positive), m.
     pub max_deviation_right: Option<f64>,
+    /// Largest distance of the vehicle behind the reference along the line, m.
+    pub max_lag_behind_reference: Option<f64>,
+    /// Horizontal path flown until arrival (or the end) over the line's length.
+    pub path_length_ratio: Option<f64>,
+    /// Largest horizontal acceleration across the line, m/s².
+    pub peak_lateral_acceleration: Option<f64>,
     /// Smallest vehicle–obstacle clearance, m.
     pub min_clearance_vehicle: Option<f64>,
     /// Smallest load–obstacle clearance, m.
@@ -117,6 +123,9 @@ impl Summary {
             cruise_linearity_r2: metrics.cruise_linearity_r2(),
             max_deviation_left: deviation.map(|d| d.0),
             max_deviation_right: deviation.map(|d| d.1),
+            max_lag_behind_reference: metrics.max_lag(),
+            path_length_ratio: metrics.path_length_ratio(),
+            peak_lateral_acceleration: metrics.peak_lateral_acceleration(),
             min_clearance_vehicle: finite(min.vehicle),
             min_clearance_load: finite(min.load),
             min_clearance_cable: finite(min.cable),
@@ -154,6 +163,9 @@ impl Summary {
                     opt(self.max_deviation_right, "m", 1.0, 3)
                 ),
             ),
+            ("max lag behind the reference", opt(self.max_lag_behind_reference, "m", 1.0, 3)),
+            ("path length / line length", opt(self.path_length_ratio, "", 1.0, 4)),
+            ("peak lateral acceleration", opt(self.peak_lateral_acceleration, "m/s²", 1.0, 2)),
             ("min clearance vehicle", opt(self.min_clearance_vehicle, "m", 1.0, 3)),
             ("min clearance load", opt(self.min_clearance_load, "m", 1.0, 3)),
             ("min clearance cable", opt(self.min_clearance_cable, "m", 1.0, 3)),
