@@ -187,3 +187,52 @@ fn path_length_and_lateral_acceleration_tell_the_fields_apart_where_speed_cannot
     // The sideways push does not brake: neither lags the reference by more than 7 cm.
     assert!(paper.max_lag_behind_reference.unwrap() < 0.07 && anticipating.max_lag_behind_reference.unwrap() < 0.07);
 }
+
+/// Experiment 3, who pushes when: at every logged sample the paper field is recomputed with
+/// each obstacle group alone. The lab's close obstacles merge (surfaces under the 0.8 m
+/// passage width apart): the first obstacle with the left one of the side pair, that one with
+/// the right one, so {first, side pair} act as one group and the second obstacle alone. The
+/// first leftward deviation is that group's, pushed by the first obstacle; the second
+/// deviation, between x = 0 and the second obstacle, is the second obstacle's alone: the side
+/// pair, 1.5 m away across the line, is farther than Δ_D and pushes nothing itself.
+#[test]
+fn experiment_3s_second_deviation_is_the_second_obstacles_not_the_side_pairs() {
+    use slung_avoidance::{Forest, RepulsiveField};
+    let scenario = load("paper-exp3");
+    let (_, bytes) = run_logged(&scenario);
+    let obstacles = scenario.forest().obstacles().to_vec();
+    let field = RepulsiveField::new(*scenario.field());
+    let of = |pick: &dyn Fn(&nalgebra::Vector2<f64>) -> bool| {
+        let subset: Vec<_> = obstacles.iter().filter(|o| pick(&o.centre())).copied().collect();
+        Forest::try_new(subset, 3.0).unwrap()
+    };
+    let second = of(&|c| (c.x - 0.75).abs() < 1e-9);
+    let side_pair = of(&|c| (c.y + 1.0).abs() < 1e-9);
+    let first = of(&|c| (c.x + 0.5).abs() < 1e-9);
+    let all = of(&|_| true);
+    let (mut second_pushes, mut side_pair_pushes, mut first_pushes, mut group_pushes) = (0, 0, 0, 0);
+    for s in states_of(&bytes) {
+        let (p, v) = (nalgebra::Vector2::new(s.x, s.y), nalgebra::Vector2::new(s.vx, s.vy));
+        let reference_velocity = nalgebra::Vector2::new(s.ref_vx, s.ref_vy);
+        if reference_velocity.norm() < 1e-6 {
+            continue;
+        }
+        let heading = reference_velocity.normalize();
+        let push = |forest: &Forest| field.sample(forest, &p, &v, &heading).force.norm();
+        if (0.0..0.75).contains(&s.x) {
+            side_pair_pushes += usize::from(push(&side_pair) > 0.0);
+            second_pushes += usize::from(push(&second) > 0.0);
+            // The whole field there is the second obstacle's: the merged group is out of reach.
+            let whole = field.sample(&all, &p, &v, &heading).force;
+            let alone = field.sample(&second, &p, &v, &heading).force;
+            group_pushes += usize::from((whole - alone).norm() > 1e-12);
+        }
+        if s.x < -0.5 {
+            first_pushes += usize::from(push(&first) > 0.0);
+        }
+    }
+    assert!(first_pushes > 50, "the first obstacle pushes on the approach: {first_pushes} samples");
+    assert!(second_pushes > 50, "the second obstacle pushes between x = 0 and 0.75: {second_pushes} samples");
+    assert_eq!(side_pair_pushes, 0, "the side pair alone pushes at {side_pair_pushes} samples");
+    assert_eq!(group_pushes, 0, "the merged group adds to the push at {group_pushes} samples");
+}
