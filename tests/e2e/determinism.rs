@@ -75,12 +75,12 @@ fn golden_hash(name: &str) -> u64 {
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
 /// that debug and release builds compute the same bits.
 const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0x7912d97bfc8f345a),
-    ("paper-exp1", 0xa2217723ad5f552a),
-    ("paper-exp2", 0x166414a69670075e),
-    ("paper-exp3", 0xfb1983e4c477dfcc),
-    ("paper-fig2", 0x1ccdca800a71b836),
-    ("paper-load-stabilisation", 0x871c818910ce6694),
+    ("forest", 0x3a318d42ba85dd49),
+    ("paper-exp1", 0x649ab88d61d8fc59),
+    ("paper-exp2", 0x4e063c63ece6f415),
+    ("paper-exp3", 0x99f66e1309bfba43),
+    ("paper-fig2", 0xaac609e72ab2ed2d),
+    ("paper-load-stabilisation", 0xa9c030d311dae5eb),
 ];
 
 #[test]

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
+use slung_avoidance::Touched;
 use slung_sim::Row;
 
 /// The K-th of N disjoint slices of `0..len` (K from 1), as a range.
@@ -23,7 +24,7 @@ pub fn shard_range(len: usize, shard: (usize, usize)) -> std::ops::Range<usize> 
 pub const CSV_HEADER: &str = "run,seed,group,outcome,error,time_to_target_s,forward_speed_loss,min_clearance_vehicle,\
 min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,swing_settled_5deg_s,swing_settled_2deg_s,\
 peak_tilt_deg,rotor_saturation_s,final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
-set_down_distance_to_target,parameters";
+set_down_distance_to_target,contact_time_s,contact_body,contact_with,swing_at_contact_deg,parameters";
 
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
@@ -34,6 +35,7 @@ pub fn csv_line(row: &Row) -> String {
     let o = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     let s = row.summary.as_ref();
     let cable = s.and_then(|s| s.cable.as_ref());
+    let contact = s.and_then(|s| s.first_contact);
     let parameters: Vec<String> = row.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
     [
         row.run.to_string(),
@@ -61,6 +63,15 @@ pub fn csv_line(row: &Row) -> String {
         o(cable.and_then(|c| c.lift_off_s)),
         o(cable.and_then(|c| c.set_down_s)),
         o(cable.and_then(|c| c.set_down_distance_to_target)),
+        // The first contact: when, which body, with what (an obstacle by its index in the
+        // scenario, or the ground), and the swing then.
+        o(contact.map(|c| c.time)),
+        contact.map_or(String::new(), |c| format!("{:?}", c.body).to_lowercase()),
+        contact.map_or(String::new(), |c| match c.touched {
+            Touched::Obstacle(i) => format!("obstacle {i}"),
+            Touched::Ground => "ground".into(),
+        }),
+        o(s.and_then(|s| s.swing_at_contact_deg)),
         csv_field(&parameters.join(";")),
     ]
     .join(",")

@@ -21,6 +21,8 @@ pub struct ContactStop<'a> {
     ground: Option<GroundParams>,
     cable_length: f64,
     contact: Option<Contact>,
+    /// The swing of the cable from the vertical at the first contact, rad.
+    swing_at_contact: Option<f64>,
 }
 
 impl<'a> ContactStop<'a> {
@@ -29,12 +31,17 @@ impl<'a> ContactStop<'a> {
     pub fn new(forest: &'a Forest, bodies: BodyGeometry, ground: Option<GroundParams>, cable_length: f64) -> Self {
         let monitor = ClearanceMonitor::new(bodies, MONITOR_RANGE);
         let monitor = if ground.is_some() { monitor.with_ground_contact() } else { monitor };
-        Self { forest, monitor, ground, cable_length, contact: None }
+        Self { forest, monitor, ground, cable_length, contact: None, swing_at_contact: None }
     }
 
     /// The contact that stopped the run, if any.
     pub fn contact(&self) -> Option<Contact> {
         self.contact
+    }
+
+    /// The swing of the cable from the vertical when the run stopped at a contact, rad.
+    pub fn swing_at_contact(&self) -> Option<f64> {
+        self.swing_at_contact
     }
 
     /// The smallest clearances seen so far, m.
@@ -49,6 +56,7 @@ impl Observer for ContactStop<'_> {
         let load = s.load_position(self.cable_length);
         if let Some(contact) = self.monitor.update(self.forest, r.time, &s.position, &load) {
             self.contact = Some(contact);
+            self.swing_at_contact = Some(s.swing_angle());
             let what = match contact.touched {
                 Touched::Obstacle(i) => format!("obstacle {i}"),
                 Touched::Ground => "the ground".into(),
@@ -62,6 +70,7 @@ impl Observer for ContactStop<'_> {
             && -s.velocity.z > HARD_LANDING_SPEED
         {
             self.contact = Some(Contact { time: r.time, body: Body::Vehicle, touched: Touched::Ground });
+            self.swing_at_contact = Some(s.swing_angle());
             return ControlFlow::Break(format!(
                 "vehicle hit the ground at {:.2} m/s (more than {HARD_LANDING_SPEED} m/s) at t = {:.3} s",
                 -s.velocity.z, r.time

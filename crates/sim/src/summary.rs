@@ -82,6 +82,8 @@ pub struct Summary {
     pub final_distance_to_target: Option<f64>,
     /// The first contact, if any.
     pub first_contact: Option<Contact>,
+    /// The swing of the cable from the vertical at the first contact, degrees.
+    pub swing_at_contact_deg: Option<f64>,
     /// Slack-cable and ground events, for runs whose model has them (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cable: Option<CableSummary>,
@@ -138,6 +140,7 @@ impl Summary {
             rotor_saturation_s: metrics.rotor_saturation_s(),
             final_distance_to_target: line.map(|l| (ending.final_position - l.end).norm()),
             first_contact: contact.contact(),
+            swing_at_contact_deg: contact.swing_at_contact().map(f64::to_degrees),
             cable: events.map(|e| e.summary(line.map(|l| l.target.xy()))),
         }
     }
