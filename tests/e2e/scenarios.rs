@@ -21,18 +21,36 @@ fn every_shipped_scenario_meets_its_success_criteria() {
             summary.reason
         );
         assert!(summary.first_contact.is_none(), "{name}: contact {:?}", summary.first_contact);
-        assert!(summary.peak_tilt_deg <= 25.5, "{name}: tilt {}", summary.peak_tilt_deg);
+        // The peak tilt as measured, within 10%: far below the 25° limit the controller
+        // enforces (which a bound at the limit could not fail).
+        let measured = PEAK_TILT_DEG.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
+        let measured = measured.unwrap_or_else(|| panic!("{name}: no measured peak tilt"));
+        assert!((summary.peak_tilt_deg - measured).abs() <= 0.1 * measured, "{name}: tilt {}", summary.peak_tilt_deg);
     }
 }
+
+/// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
+const PEAK_TILT_DEG: [(&str, f64); 8] = [
+    ("forest-wind", 10.591),
+    ("forest", 10.679),
+    ("ground-take-off-set-down", 10.252),
+    ("paper-exp1", 1.724),
+    ("paper-exp2", 3.926),
+    ("paper-exp3", 4.117),
+    ("paper-fig2", 3.841),
+    ("paper-load-stabilisation", 13.469),
+];
 
 #[test]
 fn paper_exp1_flies_the_line_at_constant_speed_with_little_swing() {
     let s = fly(&load("paper-exp1"));
     assert_eq!(s.outcome, Outcome::Delivered);
-    assert!(s.cruise_linearity_r2.unwrap() > 0.999);
-    assert!(s.forward_speed_loss.unwrap().abs() < 0.03);
-    assert!(s.peak_swing_deg < 5.0, "peak swing {}", s.peak_swing_deg);
-    assert!(s.final_distance_to_target.unwrap() < 0.02);
+    // Measured: R² 0.99922, speed loss −2.49% (the ramps' share), peak swing 2.53°, 7 mm from
+    // the target; asserted within 1e-4, 10%, 10% and 30%.
+    assert!((s.cruise_linearity_r2.unwrap() - 0.99922).abs() < 1e-4);
+    assert!((s.forward_speed_loss.unwrap() + 0.0249).abs() < 0.1 * 0.0249, "{:?}", s.forward_speed_loss);
+    assert!((s.peak_swing_deg - 2.53).abs() < 0.1 * 2.53, "peak swing {}", s.peak_swing_deg);
+    assert!(s.final_distance_to_target.unwrap() < 1.3 * 0.0070, "{:?}", s.final_distance_to_target);
 }
 
 #[test]
@@ -49,8 +67,15 @@ fn paper_exp3_deviates_left_of_the_first_obstacle_again_near_the_side_pair_then_
     let (_, x, y) = *path.last().unwrap();
     assert!((x - 1.6).abs() < 0.02 && y.abs() < 0.02, "end at ({x}, {y})");
     let s = fly(&scenario);
-    assert!(s.peak_swing_deg < 10.0 && s.rms_swing_deg < 3.0, "swing {} / {}", s.peak_swing_deg, s.rms_swing_deg);
-    assert!(s.cruise_linearity_r2.unwrap() > 0.99);
+    // Measured 6.22° / 1.81° and R² 0.99971; asserted within 10% and 1e-4.
+    let near = |got: f64, measured: f64| (got - measured).abs() < 0.1 * measured;
+    assert!(
+        near(s.peak_swing_deg, 6.22) && near(s.rms_swing_deg, 1.81),
+        "swing {} / {}",
+        s.peak_swing_deg,
+        s.rms_swing_deg
+    );
+    assert!((s.cruise_linearity_r2.unwrap() - 0.99971).abs() < 1e-4);
 }
 
 #[test]

@@ -157,23 +157,39 @@ fn obstacle_free_mission(
     }
 }
 
+/// An obstacle-free mission along the paper's line and along a diagonal, at 30 and 100 Hz.
+/// Measured (cross-track RMS; speed error; peak swing; arrival error; peak tilt) and asserted
+/// with stated margins: cross-track within 2× its measured value (round-off on the paper's
+/// axis-aligned line, 1.3e-5 m on the diagonal), the rest within 10%. The speed error is the
+/// acceleration and deceleration ramps' share of the cruise, not a tracking error.
 #[test]
 fn obstacle_free_mission_tracks_the_line_at_30_and_100_hz() {
     let paper_line = (Vector2::new(-1.6, 0.0), Vector2::new(1.6, 0.0));
     let diagonal = (Vector2::new(-1.0, -1.2), Vector2::new(1.5, 1.4));
-    for (rate_hz, (start, target)) in [(30.0, paper_line), (100.0, paper_line), (30.0, diagonal), (100.0, diagonal)] {
+    let cases = [
+        (30.0, paper_line, [1e-15, 0.02454, 2.531, 0.00700, 1.724]),
+        (100.0, paper_line, [1e-15, 0.02453, 2.539, 0.00697, 1.703]),
+        (30.0, diagonal, [1.318e-5, 0.02148, 2.531, 0.00673, 1.725]),
+        (100.0, diagonal, [7.193e-6, 0.02146, 2.538, 0.00671, 1.703]),
+    ];
+    for (rate_hz, (start, target), measured) in cases {
         let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
         let mut controller = PflController::try_new(params, PflGains::default()).unwrap();
         let f = obstacle_free_mission(CABLE_LENGTH_L1, 1.0 / rate_hz, &mut controller, start, target);
         println!(
-            "mission l1 @ {rate_hz} Hz to {target:?}: cross-track RMS {:.4} m, speed error {:.4}, peak swing {:.2}°, arrival error {:.4} m, peak tilt {:.2}°",
+            "mission l1 @ {rate_hz} Hz to {target:?}: cross-track RMS {:.3e} m, speed error {:.5}, peak swing {:.3}°, arrival error {:.5} m, peak tilt {:.3}°",
             f.cross_track_rms, f.speed_error, f.peak_swing_deg, f.arrival_error, f.peak_tilt_deg
         );
-        assert!(f.cross_track_rms <= 0.02);
-        assert!(f.speed_error <= 0.03);
-        assert!(f.peak_swing_deg <= 5.0);
-        assert!(f.arrival_error <= 0.05);
-        assert!(f.peak_tilt_deg <= 25.0 + 0.5);
+        let [cross_track, speed, swing, arrival, tilt] = measured;
+        assert!(f.cross_track_rms <= 2.0 * cross_track, "cross-track RMS {:e} m", f.cross_track_rms);
+        for (name, got, expected) in [
+            ("speed error", f.speed_error, speed),
+            ("peak swing", f.peak_swing_deg, swing),
+            ("arrival error", f.arrival_error, arrival),
+            ("peak tilt", f.peak_tilt_deg, tilt),
+        ] {
+            assert!((got - expected).abs() <= 0.1 * expected, "{rate_hz} Hz: {name} {got} against {expected} measured");
+        }
     }
 }
 
@@ -192,7 +208,9 @@ fn geometric_baseline_flies_the_same_mission() {
         "geometric l1: cross-track RMS {:.4} m, speed error {:.4}, peak swing {:.2}°, arrival error {:.4} m",
         f.cross_track_rms, f.speed_error, f.peak_swing_deg, f.arrival_error
     );
-    assert!(f.arrival_error <= 0.10);
+    // Measured 0.0106 m and 5.03°; asserted within 20% and 10%.
+    assert!(f.arrival_error <= 1.2 * 0.0106, "arrival error {} m", f.arrival_error);
+    assert!((f.peak_swing_deg - 5.03).abs() <= 0.1 * 5.03, "peak swing {}°", f.peak_swing_deg);
 }
 
 #[test]
@@ -225,7 +243,8 @@ fn noisy_delayed_sensor_still_delivers() {
     let a = run(3);
     let error = (a.position.last().unwrap() - Vector3::new(1.6, 0.0, 1.5)).norm();
     println!("noisy sensor: arrival error {error:.4} m");
-    assert!(error < 0.05);
+    // Measured 0.0070 m (0.0070 m noise-free too: the noise averages out); within 30%.
+    assert!(error < 1.3 * 0.0070, "arrival error {error} m");
     // Same seed, same run; another seed, another run.
     assert_eq!(a.position, run(3).position);
     assert_ne!(a.position, run(4).position);
