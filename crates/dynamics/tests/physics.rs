@@ -213,7 +213,7 @@ fn constant_yaw_torque_gives_closed_form_yaw() {
     }
     let expected = 0.5 * torque / params.vehicle.inertia[(2, 2)] * 2.0 * 2.0;
     assert_relative_eq!(state.euler_angles().z, expected, epsilon = 1e-12);
-    assert!(state.position.z - 1.0 < 1e-12, "yaw must not change the height");
+    assert!((state.position.z - 1.0).abs() < 1e-12, "yaw must not change the height: z = {}", state.position.z);
 }
 
 #[test]
