@@ -236,3 +236,44 @@ fn experiment_3s_second_deviation_is_the_second_obstacles_not_the_side_pairs() {
     assert_eq!(side_pair_pushes, 0, "the side pair alone pushes at {side_pair_pushes} samples");
     assert_eq!(group_pushes, 0, "the merged group adds to the push at {group_pushes} samples");
 }
+
+/// Why the dense-forest runs fail (docs/avoidance.md): every collided run of
+/// studies/forest-density.toml classified by the local geometry at its first contact
+/// (`Scenario::contact_case`). 180 runs: run it in release,
+/// `cargo test --release -p slung-cli --test e2e -- --ignored contact_classes`; it fails
+/// unless the docs hold the table it computes.
+#[test]
+#[ignore = "180 forest runs: a study, run on demand"]
+fn contact_classes_of_the_density_study_are_the_docs_table() {
+    use slung::sim::{Batch, ContactKind};
+    use std::collections::BTreeMap;
+    let batch = Batch::load(&crate::common::root().join("studies/forest-density.toml")).unwrap();
+    let mut table: BTreeMap<(String, u64), BTreeMap<ContactKind, usize>> = BTreeMap::new();
+    for index in 0..batch.len() {
+        let (seed, parameters, scenario) = batch.scenario(index);
+        let scenario = scenario.unwrap();
+        let field = parameters["avoidance.kind"].as_str().unwrap().to_string();
+        let density = parameters["forest.density_per_ha"].as_float().unwrap() as u64;
+        let counts = table.entry((field, density)).or_default();
+        if let Some(case) = scenario.contact_case(seed).unwrap() {
+            *counts.entry(case.kind).or_default() += 1;
+        }
+    }
+    let kinds = [ContactKind::Behind, ContactKind::NarrowGap, ContactKind::Wall, ContactKind::Late, ContactKind::Other];
+    let mut text = String::from(
+        "| field | density | collided | behind | narrow gap | wall | late | other |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for field in ["paper", "anticipating"] {
+        for density in [400, 700, 1000] {
+            let counts = &table[&(field.to_string(), density)];
+            let cells: Vec<String> = kinds.iter().map(|k| counts.get(k).copied().unwrap_or(0).to_string()).collect();
+            text.push_str(&format!(
+                "| {field} | {density}/ha | {} | {} |\n",
+                counts.values().sum::<usize>(),
+                cells.join(" | ")
+            ));
+        }
+    }
+    let docs = std::fs::read_to_string(crate::common::root().join("docs/avoidance.md")).unwrap();
+    assert!(docs.contains(&text), "docs/avoidance.md should hold:\n{text}");
+}

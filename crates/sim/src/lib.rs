@@ -27,6 +27,7 @@
 mod batch;
 mod clearance;
 mod contact;
+mod contact_cases;
 pub mod env;
 mod error;
 mod events;
@@ -51,6 +52,9 @@ mod wire;
 pub use batch::{Batch, BatchSpec, Draw, POINT, Point, Row};
 pub use clearance::{CLEARANCE_FIELDS, CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
 pub use contact::{ContactStop, HARD_LANDING_SPEED, MONITOR_RANGE};
+pub use contact_cases::{
+    ContactCase, ContactKind, LATE_S, NARROW_GAP, Sample, WALL_AHEAD, WALL_COUNT, WALL_HALF_WIDTH, classify,
+};
 pub use error::{Location, ScenarioError, SimError};
 pub use events::{CableEvents, CableSummary, EventDetector, EventKind, EventMessage};
 pub use field::FieldAdapter;
