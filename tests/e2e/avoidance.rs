@@ -21,7 +21,9 @@ fn one_trunk_is_passed_on_one_side_without_contact_and_the_vehicle_returns_to_th
     assert!(passing > 0.9, "y when passing the trunk: {passing}");
     assert!(path.iter().all(|(_, _, y)| *y > -0.05), "never on the right of the line");
     let (_, x, y) = *path.last().unwrap();
-    assert!((x - 1.6).abs() < 0.02 && y.abs() < 0.02, "back on the line at the target: ({x}, {y})");
+    // Measured at the last sample: 4.3 mm short of the target, 0.08 mm off the line; asserted
+    // within 6 mm and 0.2 mm.
+    assert!((x - 1.6).abs() < 0.006 && y.abs() < 2e-4, "back on the line at the target: ({x}, {y})");
     let s = fly(&scenario);
     assert_eq!(s.outcome, Outcome::Delivered);
     assert!(

@@ -65,7 +65,9 @@ fn paper_exp3_deviates_left_of_the_first_obstacle_again_near_the_side_pair_then_
     assert!(y_at_x(&path, 0.75) > 0.8, "y at the second obstacle: {}", y_at_x(&path, 0.75));
     // … then back on the line at the target.
     let (_, x, y) = *path.last().unwrap();
-    assert!((x - 1.6).abs() < 0.02 && y.abs() < 0.02, "end at ({x}, {y})");
+    // Measured at the last sample: 0.33 mm short, 0.03 mm off the line; asserted within 1 mm
+    // and 0.1 mm.
+    assert!((x - 1.6).abs() < 0.001 && y.abs() < 1e-4, "end at ({x}, {y})");
     let s = fly(&scenario);
     // Measured 6.22° / 1.81° and R² 0.99971; asserted within 10% and 1e-4.
     let near = |got: f64, measured: f64| (got - measured).abs() < 0.1 * measured;
@@ -260,7 +262,8 @@ fn a_mission_that_lands_is_delivered_where_it_lands() {
     let s = fly(&load_edited("paper-exp1", |t| replace(t, "hold_s = 4.0", "hold_s = 4.0\nland = true")));
     assert_eq!(s.outcome, Outcome::Delivered, "{:?}", s.reason);
     // It ends at the start height below the target, not at the cruise height.
-    assert!(s.final_distance_to_target.unwrap() < 0.02, "{:?}", s.final_distance_to_target);
+    // Measured 2.4 mm; asserted within 5 mm (at the cruise height it would be 1.5 m off).
+    assert!(s.final_distance_to_target.unwrap() < 0.005, "{:?}", s.final_distance_to_target);
 }
 
 /// The Foxglove layout in docs/ names only topics and fields that a log has: every plotted
