@@ -96,13 +96,7 @@ mod tests {
         let cuboid =
             BoxObstacle { centre: Vector2::new(0.5, -1.0), half_size: Vector2::new(0.3, 0.1), yaw: 0.7, height: 2.0 };
         let shape = placed(&Obstacle::Box(cuboid));
-        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
-        let mut uniform = |lo: f64, hi: f64| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut uniform = crate::test_support::uniform_stream(0x2545_F491_4F6C_DD1D);
         let mut worst: f64 = 0.0;
         let mut touching = 0;
         for _ in 0..2000 {

@@ -54,13 +54,7 @@ mod tests {
     fn closed_forms_match_gjk() {
         let trunk = Trunk { centre: Vector2::new(1.0, -2.0), radius: 0.3, height: 4.0 };
         let shape = placed(&Obstacle::Trunk(trunk));
-        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-        let mut uniform = |lo: f64, hi: f64| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut uniform = crate::test_support::uniform_stream(0x9E37_79B9_7F4A_7C15);
         let (mut spheres, mut segments) = (0, 0);
         for _ in 0..2000 {
             let p = Vector3::new(uniform(-2.0, 4.0), uniform(-5.0, 1.0), uniform(-1.0, 6.0));

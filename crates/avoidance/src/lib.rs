@@ -35,6 +35,8 @@ mod lidar;
 mod monitor;
 mod obstacle;
 mod parry_boundary;
+#[cfg(test)]
+mod test_support;
 
 pub use error::AvoidanceError;
 pub use field::{

@@ -15,7 +15,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{RotorAllocation, RotorForces, State};
 
-use crate::pfl::{euler_matrix, euler_matrix_rate};
+use crate::pfl::linearized_torque;
 use crate::reference::wrap_angle;
 
 /// A second-order response: natural frequency and damping ratio.
@@ -98,9 +98,7 @@ impl AttitudeLoop {
             law(self.roll_pitch, d.y - eta.y, -eta_rate.y),
             law(self.yaw, wrap_angle(d.z - eta.z), setpoint.yaw_rate - eta_rate.z),
         );
-        let omega = state.angular_velocity_body;
-        let omega_dot = euler_matrix(&eta) * eta_acceleration + euler_matrix_rate(&eta, &eta_rate) * eta_rate;
-        inertia * omega_dot + omega.cross(&(inertia * omega))
+        linearized_torque(inertia, &state.angular_velocity_body, &eta, &eta_rate, &eta_acceleration)
     }
 
     /// Rotor forces for `setpoint` now, clipped to [0, `rotor_force_max`] N, and whether any

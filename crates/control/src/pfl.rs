@@ -260,7 +260,7 @@ pub(crate) fn limit_tilt(force: Vector3<f64>, max_tilt: f64) -> Vector3<f64> {
 }
 
 /// Ẇ_η for η = (φ, θ, ψ) and its rate, the derivative of the paper's W_η (eq. 3).
-pub(crate) fn euler_matrix_rate(eta: &Vector3<f64>, eta_rate: &Vector3<f64>) -> Matrix3<f64> {
+fn euler_matrix_rate(eta: &Vector3<f64>, eta_rate: &Vector3<f64>) -> Matrix3<f64> {
     let (sp, cp) = eta.x.sin_cos();
     let (st, ct) = eta.y.sin_cos();
     let (dp, dt) = (eta_rate.x, eta_rate.y);
@@ -271,6 +271,20 @@ pub(crate) fn euler_matrix_rate(eta: &Vector3<f64>, eta_rate: &Vector3<f64>) -> 
         0.0, -cp * dp, -sp * ct * dp - cp * st * dt,
     );
     w_dot
+}
+
+/// The body torque that gives Euler angles η (rates η̇) the acceleration `eta_acceleration`
+/// exactly, for a vehicle of inertia `inertia` turning at `omega` (body): the paper's
+/// M_r η̈ + C_r η̇ through W_η, τ = J (W_η η̈ + Ẇ_η η̇) + Ω × J Ω.
+pub(crate) fn linearized_torque(
+    inertia: &Matrix3<f64>,
+    omega: &Vector3<f64>,
+    eta: &Vector3<f64>,
+    eta_rate: &Vector3<f64>,
+    eta_acceleration: &Vector3<f64>,
+) -> Vector3<f64> {
+    let omega_dot = euler_matrix(eta) * eta_acceleration + euler_matrix_rate(eta, eta_rate) * eta_rate;
+    inertia * omega_dot + omega.cross(&(inertia * omega))
 }
 
 /// The paper's W_η (eq. 3): Ω = W_η η̇.
@@ -328,10 +342,8 @@ impl Controller for PflController {
             gains.pitch.law(attitude_error.y, rate_error.y),
             reference.yaw_acceleration + gains.yaw.law(attitude_error.z, rate_error.z),
         );
-        let j = &p.vehicle.inertia;
-        let omega = measured.angular_velocity_body;
-        let omega_dot = euler_matrix(&eta) * eta_acceleration + euler_matrix_rate(&eta, &eta_rate) * eta_rate;
-        let torque = j * omega_dot + omega.cross(&(j * omega));
+        let torque =
+            linearized_torque(&p.vehicle.inertia, &measured.angular_velocity_body, &eta, &eta_rate, &eta_acceleration);
 
         // 6. Pseudo-inverse allocation (eq. 13) and rotor limits.
         let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
