@@ -35,6 +35,22 @@ pub trait ForceField {
     ) -> Vector2<f64>;
 }
 
+/// A local planner: replaces, at each control tick, the reference the controller tracks by one
+/// it plans around what the vehicle senses. The nominal reference stays the mission; the
+/// guided one is what the controller, the log and the metrics see.
+pub trait Guidance {
+    /// The reference to track at `time` (s), given the `nominal` reference and the `measured`
+    /// state. `true_position` is where the vehicle really is, as in [`ForceField::force`]:
+    /// only for simulating sensors that measure relative to the vehicle.
+    fn guide(
+        &mut self,
+        time: f64,
+        nominal: &dyn Reference,
+        measured: &State,
+        true_position: &Vector3<f64>,
+    ) -> ReferenceSample;
+}
+
 /// Rates and length of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -360,7 +376,7 @@ impl<M: Dynamics> ClosedLoop<M> {
 
     /// Flies `flight` until the duration is simulated or the observer stops it.
     pub fn run(&self, flight: Flight<'_>) -> Result<RunEnd, LoopError> {
-        let Flight { controller, reference, initial, field, sensor, observer } = flight;
+        let Flight { controller, reference, initial, field, mut guidance, sensor, observer } = flight;
         let mut ideal = Sensor::ideal();
         let sensor = sensor.unwrap_or(&mut ideal);
         let mut silent = ();
@@ -385,7 +401,10 @@ impl<M: Dynamics> ClosedLoop<M> {
             if control_tick {
                 let state = &plant.state;
                 let measured = sensor.measure(time, state);
-                reference_now = reference.sample(time);
+                reference_now = match guidance.as_deref_mut() {
+                    Some(guidance) => guidance.guide(time, reference, &measured, &state.position),
+                    None => reference.sample(time),
+                };
                 field_force = field.map_or(Vector2::zeros(), |f| {
                     f.force(&measured.position, &measured.velocity, &heading(&reference_now), &state.position)
                 });
@@ -569,7 +588,7 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
 }
 
 /// What one run flies: a controller tracking a reference from an initial state, and
-/// optionally an avoidance field, a sensor (ideal by default) and an observer.
+/// optionally an avoidance field, a local planner, a sensor (ideal by default) and an observer.
 ///
 /// ```
 /// # use nalgebra::Vector3;
@@ -587,6 +606,7 @@ pub struct Flight<'a> {
     reference: &'a dyn Reference,
     initial: State,
     field: Option<&'a dyn ForceField>,
+    guidance: Option<&'a mut dyn Guidance>,
     sensor: Option<&'a mut Sensor>,
     observer: Option<&'a mut dyn Observer>,
 }
@@ -595,7 +615,13 @@ impl<'a> Flight<'a> {
     /// `controller` tracks `reference` from `initial`, with an ideal sensor, no field and
     /// nobody watching.
     pub fn new(controller: &'a mut dyn Controller, reference: &'a dyn Reference, initial: State) -> Self {
-        Self { controller, reference, initial, field: None, sensor: None, observer: None }
+        Self { controller, reference, initial, field: None, guidance: None, sensor: None, observer: None }
+    }
+
+    /// The controller tracks the reference this local planner makes of the nominal one.
+    pub fn guidance(mut self, guidance: &'a mut dyn Guidance) -> Self {
+        self.guidance = Some(guidance);
+        self
     }
 
     /// The controller also realises this horizontal force field.
