@@ -33,7 +33,7 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::{AvoidanceError, Forest};
+use crate::{AvoidanceError, Forest, PlannerParams};
 
 /// Which field.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -51,6 +51,9 @@ pub enum FieldKind {
     /// The improved field: pushes across the direction of travel by the predicted shortfall
     /// of the clearance at passing.
     Anticipating,
+    /// No field: the [`crate::LatticePlanner`] bends the reference instead (settings in
+    /// [`FieldParams::planner`]; it sees obstacles within `sensing_range`).
+    LatticePlanner,
     /// No avoidance.
     None,
 }
@@ -136,6 +139,8 @@ pub struct FieldParams {
     /// Anticipating field: longest time over which the lateral velocity is extrapolated to
     /// predict the offset at passing, s.
     pub prediction_horizon_s: f64,
+    /// The lattice planner's settings (`[avoidance.planner]`, used with `kind = "lattice_planner"`).
+    pub planner: PlannerParams,
 }
 
 impl Default for FieldParams {
@@ -156,6 +161,7 @@ impl Default for FieldParams {
             clearance_margin: 0.1,
             shortfall_scale: 0.3,
             prediction_horizon_s: 2.0,
+            planner: PlannerParams::default(),
         }
     }
 }
@@ -221,7 +227,8 @@ impl FieldParams {
             self.prediction_horizon_s,
             self.prediction_horizon_s >= 0.0,
             "must be >= 0",
-        )
+        )?;
+        self.planner.validate()
     }
 }
 
@@ -276,7 +283,7 @@ impl RepulsiveField {
         // Close pairs act as one except in the literal reading.
         let merge = self.params.kind != FieldKind::PaperLiteral;
         let mut out = FieldSample { nearest_distance: f64::INFINITY, ..FieldSample::default() };
-        if p.kind == FieldKind::None || forest.is_empty() {
+        if matches!(p.kind, FieldKind::None | FieldKind::LatticePlanner) || forest.is_empty() {
             return out;
         }
         let mut sensed = Vec::new();
@@ -356,7 +363,7 @@ impl RepulsiveField {
                     }
                     left * (side * magnitude)
                 }
-                FieldKind::None | FieldKind::PaperLiteral => continue,
+                FieldKind::None | FieldKind::PaperLiteral | FieldKind::LatticePlanner => continue,
             };
             out.force += force;
             out.active += 1;

@@ -35,6 +35,8 @@ mod lidar;
 mod monitor;
 mod obstacle;
 mod parry_boundary;
+mod planner;
+mod quintic;
 #[cfg(test)]
 mod test_support;
 
@@ -47,3 +49,4 @@ pub use generate::{ForestSpec, MAX_GENERATED_TRUNKS};
 pub use lidar::{Hit, Lidar, LidarParams};
 pub use monitor::{Body, BodyGeometry, ClearanceMonitor, Clearances, Contact, Touched};
 pub use obstacle::{BoxObstacle, Obstacle, Trunk};
+pub use planner::{Guided, LatticePlanner, PathPoint, PlannerParams, PlannerStats};
