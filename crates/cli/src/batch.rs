@@ -24,7 +24,8 @@ pub fn shard_range(len: usize, shard: (usize, usize)) -> std::ops::Range<usize> 
 pub const CSV_HEADER: &str = "run,seed,group,outcome,error,time_to_target_s,forward_speed_loss,min_clearance_vehicle,\
 min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,swing_settled_5deg_s,swing_settled_2deg_s,\
 peak_tilt_deg,rotor_saturation_s,final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
-set_down_distance_to_target,contact_time_s,contact_body,contact_with,swing_at_contact_deg,parameters";
+set_down_distance_to_target,contact_time_s,contact_body,contact_with,swing_at_contact_deg,mean_forward_speed,planner_blocked_replans,\
+planner_slowest_rate,parameters";
 
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
@@ -72,6 +73,10 @@ pub fn csv_line(row: &Row) -> String {
             Touched::Ground => "ground".into(),
         }),
         o(s.and_then(|s| s.swing_at_contact_deg)),
+        o(s.and_then(|s| s.mean_forward_speed)),
+        // The lattice planner: empty for runs flown without it.
+        o(s.and_then(|s| s.planner).map(|p| p.blocked_replans as f64)),
+        o(s.and_then(|s| s.planner).map(|p| p.slowest_rate)),
         csv_field(&parameters.join(";")),
     ]
     .join(",")

@@ -1,11 +1,15 @@
-//! The avoidance field seen through the control crate's force-field interface: the paper's
-//! repulsive field over the true obstacles, or over the local map of a LIDAR.
+//! Avoidance seen through the control crate's interfaces: the repulsive fields as a
+//! [`ForceField`], the lattice planner as [`Guidance`], each over the true obstacles or over
+//! the local map of a LIDAR.
 
 use std::cell::RefCell;
 
 use nalgebra::{Vector2, Vector3};
-use slung_avoidance::{Forest, Lidar, RepulsiveField};
-use slung_control::ForceField;
+use slung_avoidance::{Forest, LatticePlanner, Lidar, Obstacle, PathPoint, RepulsiveField};
+use slung_control::{ForceField, Guidance, Reference, ReferenceSample};
+use slung_dynamics::State;
+
+use crate::PlannerSummary;
 
 /// A [`RepulsiveField`] over a [`Forest`], optionally seen through a [`Lidar`].
 pub struct FieldAdapter<'a> {
@@ -44,6 +48,92 @@ impl ForceField for FieldAdapter<'_> {
                 let local = Forest::try_new(map, self.field.params.sensing_range).unwrap_or_else(|_| Forest::empty());
                 self.field.sample(&local, &position.xy(), &velocity.xy(), heading).force
             }
+        }
+    }
+}
+
+/// A [`LatticePlanner`] flying the nominal reference around what the vehicle senses: the true
+/// obstacles within `sensing_range` of its measured position, or the local map of a LIDAR.
+pub struct PlannerGuidance<'a> {
+    planner: LatticePlanner,
+    forest: &'a Forest,
+    lidar: Option<Lidar>,
+    sensing_range: f64,
+    /// Direction the LIDAR faces: the yaw of the latest guided reference.
+    heading: Vector2<f64>,
+    slowest_rate: f64,
+    scratch: Vec<usize>,
+}
+
+impl<'a> PlannerGuidance<'a> {
+    /// `planner` over the true obstacles of `forest` within `sensing_range` (m), or over what
+    /// `lidar` detects of them.
+    pub fn new(planner: LatticePlanner, forest: &'a Forest, lidar: Option<Lidar>, sensing_range: f64) -> Self {
+        Self { planner, forest, lidar, sensing_range, heading: Vector2::x(), slowest_rate: 1.0, scratch: Vec::new() }
+    }
+
+    /// What the planner did so far.
+    pub fn summary(&self) -> PlannerSummary {
+        let stats = self.planner.stats();
+        PlannerSummary { replans: stats.replans, blocked_replans: stats.blocked, slowest_rate: self.slowest_rate }
+    }
+
+    fn sense(&mut self, position: &Vector3<f64>, true_position: &Vector3<f64>) -> Vec<Obstacle> {
+        match &mut self.lidar {
+            None => {
+                self.forest.near(&position.xy(), self.sensing_range, &mut self.scratch);
+                self.scratch.iter().map(|&i| self.forest.obstacles()[i]).collect()
+            }
+            Some(lidar) => {
+                let scan = lidar.scan(self.forest, true_position, &self.heading);
+                let estimate_error = position.xy() - true_position.xy();
+                lidar.local_map(&scan, true_position).iter().map(|o| o.translated(&estimate_error)).collect()
+            }
+        }
+    }
+}
+
+/// The nominal reference's horizontal part at path time τ, for the planner.
+fn path_point(nominal: &dyn Reference, path_time: f64) -> PathPoint {
+    let r = nominal.sample(path_time);
+    PathPoint {
+        position: r.position.xy(),
+        velocity: r.velocity.xy(),
+        acceleration: r.acceleration.xy(),
+        heading: Vector2::new(r.yaw.cos(), r.yaw.sin()),
+    }
+}
+
+impl Guidance for PlannerGuidance<'_> {
+    fn guide(
+        &mut self,
+        time: f64,
+        nominal: &dyn Reference,
+        measured: &State,
+        true_position: &Vector3<f64>,
+    ) -> ReferenceSample {
+        let mut path = |tau| path_point(nominal, tau);
+        if self.planner.due(time) {
+            let obstacles = self.sense(&measured.position, true_position);
+            self.planner.replan(time, &mut path, &obstacles);
+        }
+        let guided = self.planner.sample(time, &mut path);
+        // Height and yaw follow the nominal reference at the plan's path time τ, slowed by κ.
+        let r = nominal.sample(guided.path_time);
+        let (kappa, kappa_dot) = (guided.rate, guided.rate_derivative);
+        self.slowest_rate = self.slowest_rate.min(kappa);
+        self.heading = Vector2::new(r.yaw.cos(), r.yaw.sin());
+        ReferenceSample {
+            position: Vector3::new(guided.position.x, guided.position.y, r.position.z),
+            velocity: Vector3::new(guided.velocity.x, guided.velocity.y, kappa * r.velocity.z),
+            acceleration: Vector3::new(
+                guided.acceleration.x,
+                guided.acceleration.y,
+                kappa * kappa * r.acceleration.z + kappa_dot * r.velocity.z,
+            ),
+            yaw: r.yaw,
+            yaw_rate: kappa * r.yaw_rate,
+            yaw_acceleration: kappa * kappa * r.yaw_acceleration + kappa_dot * r.yaw_rate,
         }
     }
 }

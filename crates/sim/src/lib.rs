@@ -71,6 +71,6 @@ pub use simulation::Simulation;
 pub use state::{
     STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage, steps_between,
 };
-pub use summary::Summary;
+pub use summary::{PlannerSummary, Summary};
 pub use trace::Trace;
 pub use wire::STATE_SCHEMA_NAME;

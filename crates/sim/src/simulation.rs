@@ -15,12 +15,12 @@
 
 use std::path::PathBuf;
 
-use slung_avoidance::{Lidar, RepulsiveField};
+use slung_avoidance::{FieldKind, LatticePlanner, Lidar, RepulsiveField};
 use slung_control::{Controller, Flight, LoopError, Observer, Reference, RunEnd, Sensor};
 
 use crate::contact::ContactStop;
 use crate::events::CableEvents;
-use crate::field::FieldAdapter;
+use crate::field::{FieldAdapter, PlannerGuidance};
 use crate::metrics::{Line, MissionMetrics};
 use crate::outcome::{Delivery, LoopEnd, judge};
 use crate::recorder::McapRecorder;
@@ -104,7 +104,14 @@ fn fly(
         ReferenceSpec::Hover(h) => h,
     };
     let lidar = scenario.lidar.map(|p| Lidar::new(p, stream_seed(seed, Stream::Lidar)));
-    let field = FieldAdapter::new(RepulsiveField::new(scenario.field), &scenario.forest, lidar);
+    let planning = scenario.field.kind == FieldKind::LatticePlanner;
+    let (field_lidar, planner_lidar) = if planning { (None, lidar) } else { (lidar, None) };
+    let field = FieldAdapter::new(RepulsiveField::new(scenario.field), &scenario.forest, field_lidar);
+    let mut planner = planning.then(|| {
+        let planner =
+            LatticePlanner::new(scenario.field.planner, scenario.bodies.vehicle_radius, scenario.field.sensing_range);
+        PlannerGuidance::new(planner, &scenario.forest, planner_lidar, scenario.field.sensing_range)
+    });
     let sim = scenario.closed_loop.clone().with_wind(scenario.wind, stream_seed(seed, Stream::Gusts));
     let params = &scenario.params;
     let cable_length = params.load.cable_length;
@@ -118,7 +125,10 @@ fn fly(
     // The order of the observers is the order of their work at each step: metrics and events
     // count the step, the log records it, then a contact may stop the run.
     let mut watch = ((&mut metrics, &mut events), (recorder, (&mut contact, observers)));
-    let flight = Flight::new(controller.as_mut(), reference, scenario.initial).field(&field).sensor(&mut sensor);
+    let mut flight = Flight::new(controller.as_mut(), reference, scenario.initial).field(&field).sensor(&mut sensor);
+    if let Some(planner) = planner.as_mut() {
+        flight = flight.guidance(planner);
+    }
     let result = sim.run(flight.observer(&mut watch));
     let ((_, _), (recorder, _)) = watch;
     if let Some(recorder) = recorder {
@@ -147,7 +157,9 @@ fn fly(
     let success = &scenario.success;
     let outcome = judge(end, delivery, success.arrival_tolerance, success.arrival_speed);
     let ending = Ending { outcome, reason, final_position };
-    Ok(Summary::new(scenario, seed, ending, &metrics, events.as_ref(), &contact))
+    let mut summary = Summary::new(scenario, seed, ending, &metrics, events.as_ref(), &contact);
+    summary.planner = planner.as_ref().map(PlannerGuidance::summary);
+    Ok(summary)
 }
 
 #[cfg(test)]

@@ -87,6 +87,21 @@ pub struct Summary {
     /// Slack-cable and ground events, for runs whose model has them (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cable: Option<CableSummary>,
+    /// What the lattice planner did, for runs flown with it (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<PlannerSummary>,
+}
+
+/// What the lattice planner did over a run (`avoidance.kind = "lattice_planner"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlannerSummary {
+    /// Replans.
+    pub replans: u64,
+    /// Replans where no candidate kept `min_clearance` and the planner flew the one that kept
+    /// farthest away.
+    pub blocked_replans: u64,
+    /// Smallest rate κ along the nominal schedule at a control tick (1: on schedule, 0: stopped).
+    pub slowest_rate: f64,
 }
 
 fn opt(value: Option<f64>, unit: &str, scale: f64, digits: usize) -> String {
@@ -142,6 +157,7 @@ impl Summary {
             first_contact: contact.contact(),
             swing_at_contact_deg: contact.swing_at_contact().map(f64::to_degrees),
             cable: events.map(|e| e.summary(line.map(|l| l.target.xy()))),
+            planner: None,
         }
     }
 
@@ -195,6 +211,10 @@ impl Summary {
             rows.push(("load lift-off", opt(c.lift_off_s, "s", 1.0, 3)));
             rows.push(("load set-down", opt(c.set_down_s, "s", 1.0, 3)));
             rows.push(("set-down distance to target", opt(c.set_down_distance_to_target, "m", 1.0, 3)));
+        }
+        if let Some(p) = &self.planner {
+            rows.push(("planner replans / blocked", format!("{} / {}", p.replans, p.blocked_replans)));
+            rows.push(("planner slowest rate", format!("{:.3}", p.slowest_rate)));
         }
         let width = rows.iter().map(|(k, _)| k.chars().count()).max().unwrap_or(0);
         let mut out = String::new();

@@ -183,6 +183,11 @@ impl RawScenario {
         };
         let duration = match (self.duration_s, &reference) {
             (Some(d), _) => d,
+            // A planner may slow down: it gets the time of the mission flown at 80% of its
+            // schedule (issue #17's floor on the mean speed).
+            (None, ReferenceSpec::Mission(m)) if self.avoidance.kind == FieldKind::LatticePlanner => {
+                m.end_time() / 0.8 + 2.0
+            }
             (None, ReferenceSpec::Mission(m)) => m.end_time() + 2.0,
             (None, ReferenceSpec::Hover(_)) => return Err(problem("duration_s", "required without a [mission]")),
         };
