@@ -8,6 +8,8 @@
 //! - `cable`: the slack cable and the ground: lift-off, set-down, events, taut runs unchanged;
 //! - `bad_input`: the corpus of broken scenarios in `tests/bad/` and bad output paths;
 //! - `export`: CSV equals what was logged;
+//! - `planner`: the lattice planner's dense-forest study and its targets, on a LIDAR map, on
+//!   the paper's experiments;
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
 //! - `corrupt_logs`: corrupt, truncated and bit-flipped logs refused by every reader;
@@ -36,6 +38,8 @@ mod embedding;
 mod export;
 #[path = "e2e/ladder.rs"]
 mod ladder;
+#[path = "e2e/planner.rs"]
+mod planner;
 #[path = "e2e/plots.rs"]
 mod plots;
 #[path = "e2e/scenarios.rs"]

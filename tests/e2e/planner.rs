@@ -1,0 +1,200 @@
+//! The lattice planner (issue #17): the committed dense-forest study, re-flown in part, its
+//! table in the docs and the issue's targets on it; the planner through a LIDAR; the paper's
+//! experiments flown with it.
+
+use std::collections::BTreeMap;
+
+use slung::Outcome;
+use slung::sim::Batch;
+
+use crate::common::{fly, load_edited, replace, root};
+
+const SPEC: &str = "studies/forest-planner.toml";
+const RESULTS: &str = "studies/results/forest-planner";
+
+/// Splits a CSV line on the commas outside double quotes (the batch's own quoting).
+fn fields(line: &str) -> Vec<String> {
+    let (mut out, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    out.push(field);
+    out
+}
+
+/// The committed rows, each as column → value.
+fn committed_rows() -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(root().join(RESULTS).join("runs.csv")).unwrap();
+    let mut lines = text.lines();
+    let header = fields(lines.next().unwrap());
+    lines.map(|line| header.iter().cloned().zip(fields(line)).collect()).collect()
+}
+
+/// Interpolated between closest ranks, as the batch aggregate computes it.
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let rank = p / 100.0 * (values.len() - 1) as f64;
+    let (lo, hi) = (rank.floor() as usize, rank.ceil() as usize);
+    values[lo] + (values[hi] - values[lo]) * (rank - lo as f64)
+}
+
+/// One point of the study: what the issue's targets are about.
+struct Point {
+    runs: usize,
+    delivered: usize,
+    collided: usize,
+    /// Delivered runs whose load or cable touched (came within 0 m of) a trunk.
+    load_or_cable_contacts: usize,
+    swing_p50: f64,
+    swing_p95: f64,
+    /// Smallest mean forward speed of a delivered run over the commanded speed.
+    slowest_speed_ratio: f64,
+    time_to_target_p50: f64,
+    clearance_p5: f64,
+}
+
+fn points() -> BTreeMap<(String, u64), Point> {
+    let mut grouped: BTreeMap<(String, u64), Vec<BTreeMap<String, String>>> = BTreeMap::new();
+    for row in committed_rows() {
+        let parameters = &row["parameters"];
+        let kind = parameters.split("avoidance.kind=\"").nth(1).unwrap().split('"').next().unwrap().to_string();
+        let density: f64 = parameters.split("forest.density_per_ha=").nth(1).unwrap().parse().unwrap();
+        grouped.entry((kind, density as u64)).or_default().push(row);
+    }
+    let number = |row: &BTreeMap<String, String>, key: &str| row[key].parse::<f64>().ok();
+    grouped
+        .into_iter()
+        .map(|(key, rows)| {
+            let delivered: Vec<_> = rows.iter().filter(|r| r["outcome"] == "delivered").collect();
+            let mut swings: Vec<f64> = rows.iter().filter_map(|r| number(r, "peak_swing_deg")).collect();
+            let mut times: Vec<f64> = delivered.iter().filter_map(|r| number(r, "time_to_target_s")).collect();
+            let mut clearances: Vec<f64> = rows.iter().filter_map(|r| number(r, "min_clearance_vehicle")).collect();
+            let point = Point {
+                runs: rows.len(),
+                delivered: delivered.len(),
+                collided: rows.iter().filter(|r| r["outcome"] == "collided").count(),
+                load_or_cable_contacts: delivered
+                    .iter()
+                    .filter(|r| {
+                        number(r, "min_clearance_load").unwrap() <= 0.0
+                            || number(r, "min_clearance_cable").unwrap() <= 0.0
+                    })
+                    .count(),
+                swing_p50: percentile(&mut swings, 50.0),
+                swing_p95: percentile(&mut swings, 95.0),
+                // The forest is flown at 1 m/s commanded.
+                slowest_speed_ratio: delivered
+                    .iter()
+                    .map(|r| number(r, "mean_forward_speed").unwrap())
+                    .fold(f64::INFINITY, f64::min),
+                time_to_target_p50: percentile(&mut times, 50.0),
+                clearance_p5: percentile(&mut clearances, 5.0),
+            };
+            (key, point)
+        })
+        .collect()
+}
+
+/// Issue #17's targets, on the committed 100 forests per density (batch seed 2020, not tuned
+/// on): delivered ≥ 99% at 400/ha and ≥ 95% at 1,000/ha, no load or cable contact in a
+/// delivered run, peak swing ≤ 15° at the 95th percentile, mean speed ≥ 80% of the commanded.
+/// And the docs' table is this study's.
+#[test]
+fn the_planner_meets_issue_17s_targets_on_the_committed_study_and_the_docs_hold_it() {
+    let points = points();
+    let mut table = String::from(
+        "| avoidance | density | delivered | collided | load or cable contact | peak swing p50 / p95 | slowest mean speed | time to target p50 | vehicle clearance p5 |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+    );
+    for kind in ["anticipating", "lattice_planner"] {
+        for density in [400, 700, 1000] {
+            let p = &points[&(kind.to_string(), density)];
+            assert_eq!(p.runs, 100, "{kind} at {density}/ha");
+            table.push_str(&format!(
+                "| {kind} | {density}/ha | {}% | {}% | {} | {:.1}° / {:.1}° | {:.0}% | {:.1} s | {:.2} m |\n",
+                p.delivered,
+                p.collided,
+                p.load_or_cable_contacts,
+                p.swing_p50,
+                p.swing_p95,
+                100.0 * p.slowest_speed_ratio,
+                p.time_to_target_p50,
+                p.clearance_p5
+            ));
+        }
+    }
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    assert!(docs.contains(&table), "docs/reproduction.md should hold:\n{table}");
+    let planner = |density: u64| &points[&("lattice_planner".to_string(), density)];
+    assert!(planner(400).delivered >= 99, "{}% at 400/ha", planner(400).delivered);
+    assert!(planner(1000).delivered >= 95, "{}% at 1,000/ha", planner(1000).delivered);
+    for density in [400, 700, 1000] {
+        let p = planner(density);
+        assert_eq!(p.load_or_cable_contacts, 0, "{density}/ha");
+        assert!(p.swing_p95 <= 15.0, "{density}/ha: swing p95 {}°", p.swing_p95);
+        assert!(p.slowest_speed_ratio >= 0.8, "{density}/ha: slowest mean speed {}", p.slowest_speed_ratio);
+    }
+}
+
+/// CI's share of the study: the first forests of every point, flown again, give the committed
+/// rows exactly (the whole study takes 23 s in release on 2 cores: studies/run-all.sh).
+#[test]
+fn the_planner_study_reproduces_its_committed_rows() {
+    let batch = Batch::load(&root().join(SPEC)).unwrap();
+    let text = std::fs::read_to_string(root().join(RESULTS).join("runs.csv")).unwrap();
+    let rows: BTreeMap<usize, &str> =
+        text.lines().skip(1).map(|line| (line.split(',').next().unwrap().parse().unwrap(), line)).collect();
+    assert_eq!(rows.len(), batch.len());
+    let per_point = batch.spec.runs_per_point;
+    let points = batch.len() / per_point;
+    for point in 0..points {
+        for replicate in 0..2 {
+            let index = point * per_point + replicate;
+            let row = batch.run_one(index, None);
+            assert_eq!(slung_cli::batch::csv_line(&row), rows[&index], "run {index}");
+        }
+    }
+}
+
+/// The paper's experiments 2 and 3 flown with the planner: delivered, on the paper's side of
+/// the trunks, with the clearance it prefers.
+#[test]
+fn the_planner_delivers_the_papers_obstacle_experiments() {
+    for name in ["paper-exp2", "paper-exp3"] {
+        let scenario = load_edited(name, |t| replace(t, "kind = \"paper\"", "kind = \"lattice_planner\""));
+        let s = fly(&scenario);
+        assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
+        let clearance = s.min_clearance_vehicle.unwrap();
+        assert!(clearance > 0.3, "{name}: clearance {clearance} m");
+        let planner = s.planner.unwrap();
+        assert_eq!(planner.blocked_replans, 0, "{name}");
+    }
+}
+
+/// Through a LIDAR's local map instead of the true trunks: the planner still delivers the
+/// dense forest, and what it sees is what changes the run.
+#[test]
+fn the_planner_flies_on_a_lidar_map() {
+    let edit = |t: &str| {
+        let t = replace(t, "kind = \"anticipating\"", "kind = \"lattice_planner\"");
+        let t = replace(&t, "density_per_ha = 400.0", "density_per_ha = 1000.0");
+        format!("{t}\n[lidar]\nbeams = 720\nrange = 4.0\nrange_std = 0.01\n")
+    };
+    let with_lidar = fly(&load_edited("forest", edit));
+    assert_eq!(with_lidar.outcome, Outcome::Delivered, "{:?}", with_lidar.reason);
+    let truth = fly(&load_edited("forest", |t| {
+        let t = replace(t, "kind = \"anticipating\"", "kind = \"lattice_planner\"");
+        replace(&t, "density_per_ha = 400.0", "density_per_ha = 1000.0")
+    }));
+    assert_eq!(truth.outcome, Outcome::Delivered);
+    assert_ne!(with_lidar.peak_swing_deg, truth.peak_swing_deg, "the LIDAR map should change the run");
+}
