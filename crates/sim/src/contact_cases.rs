@@ -136,7 +136,11 @@ impl Scenario {
             .iter()
             .map(|s| Sample { t: s.t, position: Vector2::new(s.x, s.y), velocity: Vector2::new(s.vx, s.vy) })
             .collect();
-        let kind = classify(self.obstacles(), index, self.field().sensing_range, &samples, contact.time);
+        // The contact names the obstacle by its place in the scenario; `obstacles()` is in the
+        // forest's canonical order (issue #17: the first classification read the wrong trunk).
+        let forest = self.forest();
+        let canonical = (0..forest.len()).find(|&i| forest.original_index(i) == index).unwrap_or(index);
+        let kind = classify(self.obstacles(), canonical, self.field().sensing_range, &samples, contact.time);
         let swing_deg = summary.swing_at_contact_deg.unwrap_or(f64::NAN);
         Ok(Some(ContactCase { time: contact.time, body: contact.body, obstacle: index, swing_deg, kind }))
     }
@@ -147,6 +151,23 @@ mod tests {
     use slung_avoidance::Trunk;
 
     use super::*;
+
+    /// Regression (issue #17): the contact names the trunk by its place in the scenario, and
+    /// the classification must look at that trunk, not at the one in that place of the forest's
+    /// canonical order. Listed first, the trunk on the line sorts second (by x).
+    #[test]
+    fn the_classified_trunk_is_the_touched_one_whatever_the_canonical_order() {
+        let text = "name = \"order\"\n[mission]\nstart = [0.0, 0.0]\ntarget = [8.0, 0.0]\nforward_speed = 0.5\n\
+            [avoidance]\nkind = \"none\"\n\
+            [[obstacles]]\nshape = \"trunk\"\ncentre = [5.0, 0.0]\nradius = 0.15\nheight = 10.0\n\
+            [[obstacles]]\nshape = \"trunk\"\ncentre = [2.0, 3.0]\nradius = 0.15\nheight = 10.0\n";
+        let scenario = Scenario::from_toml_named(text, "order").unwrap();
+        assert_eq!(scenario.forest().original_index(0), 1, "the listed order is not the canonical one");
+        let case = scenario.contact_case(0).unwrap().unwrap();
+        assert_eq!(case.obstacle, 0);
+        // The trunk on the line, ahead, alone and sensed in time (the other one is behind).
+        assert_eq!(case.kind, ContactKind::Other);
+    }
 
     fn trunk(x: f64, y: f64) -> Obstacle {
         Obstacle::Trunk(Trunk { centre: Vector2::new(x, y), radius: 0.15, height: 10.0 })
