@@ -26,3 +26,15 @@ copy paper-fig2 top_view
 copy forest top_view
 copy compare-exp3 compare_top_view
 copy ground-take-off-set-down cable
+# Two of the anticipating field's contacts in a 1,000/ha forest, with the lattice planner
+# through the same forest (replicates 10 and 13 of batch seed 2020; docs/avoidance.md).
+printf 'base = "../../scenarios/forest.toml"\nseed = 2020\nruns_per_point = 30\nlogs = true\n[grid]\n"forest.density_per_ha" = [1000.0]\n"avoidance.kind" = ["anticipating", "lattice_planner"]\n' > out/figures/cases.toml
+$slung batch out/figures/cases.toml -o out/figures/cases -q || true   # collisions are results
+for pair in "return-into-trunk 10 40 3,13" "pushed-into-trunk 13 43 48,60"; do
+  set -- $pair
+  mkdir -p out/figures/case-$1
+  cp "$(printf 'out/figures/cases/logs/run-%06d.mcap' "$2")" out/figures/case-$1/anticipating.mcap
+  cp "$(printf 'out/figures/cases/logs/run-%06d.mcap' "$3")" out/figures/case-$1/lattice_planner.mcap
+  $slung compare out/figures/case-$1/anticipating.mcap out/figures/case-$1/lattice_planner.mcap -o out/figures/case-$1 --window "$4"
+  cp out/figures/case-$1/compare_top_view.png docs/figures/forest-case-$1.png
+done

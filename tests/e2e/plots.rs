@@ -26,6 +26,14 @@ fn plot_and_compare_write_svg_and_png_figures() {
     assert_eq!(files_in(&d.join("cmp")).len(), 6);
     let svg = std::fs::read_to_string(d.join("cmp/compare_x.svg")).unwrap();
     assert!(svg.contains("paper-exp2") && svg.contains("paper-exp3"), "legends name the runs");
+    // A window shows one stretch of the top view; a window that is not FROM < TO is refused.
+    let out = slung(d, &["compare", "paper-exp2.mcap", "paper-exp3.mcap", "-o", "near", "--window", "0.5,1.5"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let svg = std::fs::read_to_string(d.join("near/compare_top_view.svg")).unwrap();
+    assert!(svg.contains("x from 0.5 to 1.5 m"), "the title names the window");
+    let out = slung(d, &["compare", "paper-exp2.mcap", "-o", "bad", "--window", "2,1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("FROM < TO"));
 }
 
 #[test]

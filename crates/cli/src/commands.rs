@@ -508,13 +508,26 @@ pub struct CompareArgs {
     /// Directory for the figures.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
+    /// Show only the stretch of the top view with x from FROM to TO (m), e.g. `--window 40,50`.
+    #[arg(long, value_name = "FROM,TO", value_parser = parse_window)]
+    pub window: Option<(f64, f64)>,
+}
+
+/// `FROM,TO` with FROM < TO, both finite (m).
+fn parse_window(text: &str) -> std::result::Result<(f64, f64), String> {
+    let (from, to) = text.split_once(',').ok_or("expected FROM,TO (two numbers, m)")?;
+    let number = |t: &str| t.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+    match (number(from), number(to)) {
+        (Some(from), Some(to)) if from < to => Ok((from, to)),
+        _ => Err(format!("expected FROM,TO with FROM < TO in m, got `{text}`")),
+    }
 }
 
 impl CompareArgs {
     /// Writes the overlays.
     pub fn run(&self) -> Result<()> {
         let runs = self.logs.iter().map(|p| crate::plot::LoggedRun::read(p)).collect::<Result<Vec<_>>>()?;
-        let files = crate::plot::plot_comparison(&runs, &self.output)?;
+        let files = crate::plot::plot_comparison(&runs, &self.output, self.window)?;
         eprintln!("wrote {} figures to {}", files.len(), self.output.display());
         Ok(())
     }

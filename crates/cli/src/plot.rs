@@ -381,24 +381,35 @@ fn cable_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &LoggedR
     )
 }
 
-/// Writes overlays of several runs into `dir`: top view, along-line position, swing.
-pub fn plot_comparison(runs: &[LoggedRun], dir: &Path) -> Result<Vec<PathBuf>> {
+/// Writes overlays of several runs into `dir`: top view, along-line position, swing. With a
+/// `window` (x from, x to, m), the top view shows only that stretch, to see a close pass.
+pub fn plot_comparison(runs: &[LoggedRun], dir: &Path, window: Option<(f64, f64)>) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let first = runs.first().context("nothing to compare")?;
     let forest = first.scenario.forest();
     let color = |i: usize| PALETTE[i % PALETTE.len()];
+    let inside = |x: f64| window.is_none_or(|(from, to)| x >= from && x <= to);
     let paths: Vec<PathSeries> = runs
         .iter()
         .enumerate()
-        .map(|(i, r)| (r.label.clone(), color(i), r.states.iter().map(|s| (s.x, s.y)).collect()))
+        .map(|(i, r)| {
+            (r.label.clone(), color(i), r.states.iter().filter(|s| inside(s.x)).map(|s| (s.x, s.y)).collect())
+        })
         .collect();
-    let mut files = both!(dir, "compare_top_view", SIZE, |root| top_view(
-        &root,
-        "vehicle paths",
-        forest.obstacles(),
-        first.line(),
-        &paths
-    ));
+    // The line, cut to the window where it crosses it.
+    let line = first.line().map(|(a, b)| match window {
+        Some((from, to)) if (b.x - a.x).abs() > 1e-9 => {
+            let at = |x: f64| a + (b - a) * ((x - a.x) / (b.x - a.x)).clamp(0.0, 1.0);
+            (at(from.max(a.x.min(b.x))), at(to.min(a.x.max(b.x))))
+        }
+        _ => (a, b),
+    });
+    let title = match window {
+        Some((from, to)) => format!("vehicle paths, x from {from} to {to} m"),
+        None => "vehicle paths".to_string(),
+    };
+    let mut files =
+        both!(dir, "compare_top_view", SIZE, |root| top_view(&root, &title, forest.obstacles(), line, &paths));
     files.extend(both!(dir, "compare_x", SIZE, |root| {
         let s: Vec<Series> =
             runs.iter().enumerate().map(|(i, r)| series(r, &r.label, color(i), false, |s| s.x)).collect();
