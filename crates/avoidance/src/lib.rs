@@ -10,6 +10,8 @@
 //!   index (parry cylinders and cuboids inside, wrapped once in a private boundary module);
 //! - [`RepulsiveField`] with [`FieldParams`]: the paper's field and the improved,
 //!   anticipating one;
+//! - [`LatticePlanner`] with [`PlannerParams`]: a local planner that offsets and slows the
+//!   nominal path around the sensed obstacles, instead of a field;
 //! - [`ClearanceMonitor`]: clearances and the first contact of vehicle, load and cable;
 //! - [`Lidar`]: ray-cast sensing with occlusion and noise, building a local map.
 //!
