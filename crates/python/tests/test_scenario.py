@@ -140,3 +140,20 @@ def test_the_plotting_example_runs(tmp_path):
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "run.png").stat().st_size > 10_000
     assert "paper-exp3: delivered" in done.stdout
+
+
+def test_the_lattice_planner_flies_from_python_and_reports_what_it_did():
+    # The paper's experiment 3 with the planner instead of the field (issue #17).
+    base = slung.Scenario.from_path(SCENARIOS / "paper-exp3.toml")
+    planned = base.with_overrides({"avoidance.kind": "lattice_planner"})
+    run = planned.run()
+    summary = run.summary
+    assert summary["outcome"] == "delivered"
+    assert summary["planner"]["blocked_replans"] == 0
+    assert summary["planner"]["replans"] > 100
+    assert summary["min_clearance_vehicle"] > 0.3
+    # The field's runs carry no planner record.
+    assert "planner" not in base.run().summary
+    with pytest.raises(slung.ScenarioError) as error:
+        base.with_overrides({"avoidance.planner.speed_factors": [0.5, 0.4, 0.3, 0.0]})
+    assert error.value.key == "avoidance.planner.speed_factors"
