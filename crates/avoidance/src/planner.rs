@@ -245,11 +245,18 @@ struct Near {
     reach: f64,
 }
 
-/// A speed profile's samples and the obstacles near them.
-#[derive(Debug, Clone, Default)]
+/// One speed factor's κ blend, its cost and the obstacles near its samples.
+#[derive(Debug, Clone)]
 struct SpeedProfile {
+    blend: Quintic,
     near: Vec<Near>,
     cost: f64,
+}
+
+impl Default for SpeedProfile {
+    fn default() -> Self {
+        Self { blend: Quintic::constant(1.0), near: Vec::new(), cost: 0.0 }
+    }
 }
 
 /// The lattice planner (module doc): parameters, the plan being flown and scratch space.
@@ -309,65 +316,14 @@ impl LatticePlanner {
         let previous_target = current.offset.end();
         let samples = (p.horizon_s / p.sample_period_s).ceil() as usize;
         let dt = p.sample_period_s;
-        let weight = dt / (samples as f64 * dt);
+        let weight = 1.0 / samples as f64;
+        self.speed_profiles(path_time, rate, samples, nominal, obstacles);
 
-        // The speed a blend of κ must reach, scaled by how fast the nominal path goes.
-        let nominal_speed = nominal(path_time).velocity.norm().max(nominal(path_time + p.horizon_s).velocity.norm());
-        // Never faster than it can stop within what it senses: a blend to rest at κ = 0 peaks
-        // at `along_acceleration_max` and covers v T / 2 = 1.875 v² / (2 a) before it stops.
-        let room = (self.sensing_range - self.body_radius - p.min_clearance).max(0.0);
-        let stopping_speed = (2.0 * p.along_acceleration_max * room / 1.875).sqrt();
-        let rate_cap = if nominal_speed > stopping_speed { stopping_speed / nominal_speed } else { 1.0 };
-        let rate_blend = |target: f64| {
-            let target = target.min(rate_cap);
-            let duration = (1.875 * (target - rate[0]).abs() * nominal_speed / p.along_acceleration_max).max(0.5);
-            Quintic::to_rest(rate, target, duration)
-        };
-
-        // Per speed factor: the nominal path's samples and the obstacles near each.
-        self.profiles.resize_with(p.speed_factors.len(), SpeedProfile::default);
-        let reach_limit = p.preferred_clearance.max(p.min_clearance);
-        for (profile, &target) in self.profiles.iter_mut().zip(&p.speed_factors) {
-            let blend = rate_blend(target);
-            profile.near.clear();
-            profile.cost = 0.0;
-            for k in 1..=samples {
-                let s = k as f64 * dt;
-                let kappa = blend.eval(s)[0];
-                profile.cost += (1.0 - kappa).powi(2) * weight;
-                let point = nominal(path_time + blend.integral(s));
-                let (h, _) = point.direction();
-                let n = Vector2::new(-h.y, h.x);
-                for obstacle in obstacles {
-                    let relative = obstacle.centre() - point.position;
-                    let along = relative.dot(&h);
-                    let reach = obstacle.footprint_radius() + self.body_radius;
-                    if along.abs() < reach + reach_limit {
-                        profile.near.push(Near {
-                            sample: k - 1,
-                            lateral: relative.dot(&n),
-                            along_squared: along * along,
-                            reach,
-                        });
-                    }
-                }
-            }
-        }
-
-        // Target offsets: the current one ± the span, and the path itself.
-        let steps = (p.lateral_span / p.lateral_step).floor() as i64;
-        let mut targets: Vec<f64> = (-steps..=steps)
-            .map(|j| offset[0] + j as f64 * p.lateral_step)
-            .filter(|d| d.abs() <= p.max_offset)
-            .collect();
-        if offset[0] != 0.0 {
-            targets.push(0.0);
-        }
-
-        // Best admissible (cost), and the fallback: the farthest closest approach.
+        // Best admissible (cost), and the fallback: the farthest closest approach. Strict
+        // comparisons keep the first of equals, so the choice is deterministic.
         let mut best: Option<(f64, f64, Quintic, Quintic)> = None;
         let mut fallback: Option<(f64, f64, Quintic, Quintic)> = None;
-        for &target in &targets {
+        for target in self.targets(offset[0]) {
             for &duration in &p.manoeuvre_durations_s {
                 let blend = Quintic::to_rest(offset, target, duration);
                 self.offsets.clear();
@@ -383,7 +339,7 @@ impl LatticePlanner {
                     peak_acceleration = peak_acceleration.max(a.abs());
                 }
                 let smooth = peak_acceleration <= p.lateral_acceleration_max;
-                for (profile, &factor) in self.profiles.iter().zip(&p.speed_factors) {
+                for profile in &self.profiles {
                     let mut closest = f64::INFINITY;
                     let mut shortfall = 0.0;
                     for near in &profile.near {
@@ -393,13 +349,12 @@ impl LatticePlanner {
                         shortfall += (p.preferred_clearance - clearance).max(0.0).powi(2) * dt;
                     }
                     let cost = lateral_cost + p.speed_weight * profile.cost + p.clearance_weight * shortfall;
-                    let rate = rate_blend(factor);
                     if smooth && closest >= p.min_clearance {
                         if best.as_ref().is_none_or(|b| cost < b.0) {
-                            best = Some((cost, closest, blend, rate));
+                            best = Some((cost, closest, blend, profile.blend));
                         }
                     } else if fallback.as_ref().is_none_or(|f| closest > f.1 || (closest == f.1 && cost < f.0)) {
-                        fallback = Some((cost, closest, blend, rate));
+                        fallback = Some((cost, closest, blend, profile.blend));
                     }
                 }
             }
@@ -414,6 +369,74 @@ impl LatticePlanner {
             }
         };
         self.plan = Some(Plan { start: time, path_time, offset: chosen.2, rate: chosen.3 });
+    }
+
+    /// One [`SpeedProfile`] per speed factor: the κ blend from the current `rate` (capped at
+    /// the stopping speed), its cost, and the obstacles near each of its `samples`.
+    fn speed_profiles(
+        &mut self,
+        path_time: f64,
+        rate: [f64; 3],
+        samples: usize,
+        nominal: &mut dyn FnMut(f64) -> PathPoint,
+        obstacles: &[Obstacle],
+    ) {
+        let p = self.params;
+        let dt = p.sample_period_s;
+        let weight = 1.0 / samples as f64;
+        // The speed a blend of κ must reach, scaled by how fast the nominal path goes.
+        let nominal_speed = nominal(path_time).velocity.norm().max(nominal(path_time + p.horizon_s).velocity.norm());
+        // Never faster than it can stop within what it senses: a blend to rest at κ = 0 peaks
+        // at `along_acceleration_max` and covers v T / 2 = 1.875 v² / (2 a) before it stops.
+        let room = (self.sensing_range - self.body_radius - p.min_clearance).max(0.0);
+        let stopping_speed = (2.0 * p.along_acceleration_max * room / 1.875).sqrt();
+        let rate_cap = if nominal_speed > stopping_speed { stopping_speed / nominal_speed } else { 1.0 };
+        let reach_limit = p.preferred_clearance.max(p.min_clearance);
+        self.profiles.resize_with(p.speed_factors.len(), SpeedProfile::default);
+        for (profile, &factor) in self.profiles.iter_mut().zip(&p.speed_factors) {
+            let target = factor.min(rate_cap);
+            let duration = (1.875 * (target - rate[0]).abs() * nominal_speed / p.along_acceleration_max).max(0.5);
+            let blend = Quintic::to_rest(rate, target, duration);
+            profile.blend = blend;
+            profile.near.clear();
+            profile.cost = 0.0;
+            for k in 1..=samples {
+                let s = k as f64 * dt;
+                let kappa = blend.eval(s)[0];
+                profile.cost += (1.0 - kappa).powi(2) * weight;
+                let point = nominal(path_time + blend.integral(s));
+                let (h, _) = point.direction();
+                let n = Vector2::new(-h.y, h.x);
+                for obstacle in obstacles {
+                    let relative = obstacle.centre() - point.position;
+                    let along = relative.dot(&h);
+                    let reach = obstacle.footprint_radius() + self.body_radius;
+                    // Farther along the path than this, the obstacle cannot be nearer than
+                    // the preferred clearance, whatever the offset.
+                    if along.abs() < reach + reach_limit {
+                        profile.near.push(Near {
+                            sample: k - 1,
+                            lateral: relative.dot(&n),
+                            along_squared: along * along,
+                            reach,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// Target offsets (m): the current one ± the span in steps, within `max_offset`, and the
+    /// path itself.
+    fn targets(&self, current: f64) -> Vec<f64> {
+        let p = &self.params;
+        let steps = (p.lateral_span / p.lateral_step).floor() as i64;
+        let mut targets: Vec<f64> =
+            (-steps..=steps).map(|j| current + j as f64 * p.lateral_step).filter(|d| d.abs() <= p.max_offset).collect();
+        if current != 0.0 {
+            targets.push(0.0);
+        }
+        targets
     }
 
     /// The planned reference at `time` (s), on the nominal path until the first replan.
