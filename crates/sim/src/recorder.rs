@@ -1,6 +1,7 @@
 //! The MCAP log: topics, messages and the safe write (temporary file, renamed when complete),
 //! as an [`Observer`] a library user can attach to any run. Chunks are LZ4-compressed by
-//! default (`log.compression`). `docs/log-format.md` lists what is written.
+//! default (`log.compression`) on a writing thread of the recorder's own, so the run does not
+//! wait on encoding and compression. `docs/log-format.md` lists what is written.
 //!
 //! - `/slung/state` ([`StateMessage`], protobuf `slung.State`, or JSON with `log.encoding =
 //!   "json"`): the flat state for plots, at `log.rate_hz`.
@@ -18,6 +19,9 @@ use std::io::BufWriter;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender};
+use std::thread::JoinHandle;
 
 use foxglove::Encode;
 use foxglove::schemas::{
@@ -137,10 +141,48 @@ impl Scenario {
 /// An MCAP log being written to a temporary file next to its path; [`McapRecorder::finish`]
 /// completes it and moves it into place. Dropped unfinished (a failed run), it removes the
 /// temporary file: no half-written log is ever left under the final name.
+///
+/// The run's thread only samples what is logged; a writing thread encodes, measures the
+/// logged clearances, compresses and writes it, in the order it was sampled, so the file's
+/// bytes are the same as if one thread did both (and the run does not wait on compression).
 pub struct McapRecorder {
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    to_writer: Option<SyncSender<Vec<Record>>>,
+    /// Records not yet handed over: they go in batches, so that the writing thread is woken
+    /// once per batch rather than once per message.
+    pending: Vec<Record>,
+    writer: Option<JoinHandle<Result<(), String>>>,
+    /// Set by the writing thread at its first error; the run is stopped at it.
+    failed: Arc<AtomicBool>,
     temp_path: PathBuf,
     final_path: PathBuf,
+    state_every: u64,
+    scene_every: u64,
+    cable_length: f64,
+    events: Option<EventDetector>,
+    /// The first write error; the run is stopped at it and `finish` reports it.
+    error: Option<String>,
+    /// Moved into place by `finish`: nothing to clean up.
+    completed: bool,
+}
+
+/// What the writing thread is handed, in the order it writes it.
+enum Record {
+    State(Box<StateMessage>),
+    Event(EventMessage),
+    /// A clearance message, then (first time only) the static scene, the scene and `/tf`.
+    Scene(SceneSample),
+    /// The summary metadata: complete the file and flush it to disk.
+    Finish(BTreeMap<String, String>),
+}
+
+/// Records handed to the writing thread at a time.
+const BATCH: usize = 128;
+/// How many batches may wait for the writing thread before the run waits for it.
+const QUEUE: usize = 16;
+
+/// The writing thread's side: the MCAP writer and everything encoding needs.
+struct LogWriter {
+    writer: mcap::Writer<BufWriter<File>>,
     state_channel: u16,
     state_encoding: LogEncoding,
     scene_channel: u16,
@@ -155,13 +197,9 @@ pub struct McapRecorder {
     sequence: u32,
     buffer: Vec<u8>,
     static_scene: Option<SceneUpdate>,
-    state_every: u64,
-    scene_every: u64,
-    cable_length: f64,
     bodies: BodyGeometry,
-    events: Option<EventDetector>,
-    /// The first write error; the run is stopped at it and `finish` reports it.
-    error: Option<String>,
+    /// Fail after this many messages, as a full disk would (tests only).
+    fail_after: Option<u32>,
 }
 
 /// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
@@ -181,7 +219,12 @@ impl McapRecorder {
     /// Opens the temporary file next to `path` (so an unwritable location fails before the
     /// run) and writes the scenario and the static scene.
     pub fn create(path: impl AsRef<Path>, setup: &RecorderSetup<'_>) -> Result<Self, SimError> {
-        let path = path.as_ref();
+        Self::start(path.as_ref(), setup, None)
+    }
+
+    /// [`McapRecorder::create`]; with `fail_after`, the writing thread fails as a full disk
+    /// would once that many messages are written (to test the error path).
+    fn start(path: &Path, setup: &RecorderSetup<'_>, fail_after: Option<u32>) -> Result<Self, SimError> {
         let temp_path = temporary_path(path);
         let file =
             File::create(&temp_path).map_err(|source| SimError::CreateLog { path: path.to_path_buf(), source })?;
@@ -190,11 +233,8 @@ impl McapRecorder {
             SimError::WriteLog { path: path.to_path_buf(), message }
         };
         let (writer, channels) = Self::open(file, setup).map_err(fail)?;
-        let every = |rate: f64| steps_between(rate, setup.physics_dt);
-        Ok(Self {
-            writer: Some(writer),
-            temp_path,
-            final_path: path.to_path_buf(),
+        let log = LogWriter {
+            writer,
             state_channel: channels[0],
             state_encoding: setup.settings.encoding,
             scene_channel: channels[1],
@@ -206,13 +246,57 @@ impl McapRecorder {
             sequence: 0,
             buffer: Vec::with_capacity(4096),
             static_scene: Some(static_scene(setup)),
+            bodies: setup.bodies,
+            fail_after,
+        };
+        let failed = Arc::new(AtomicBool::new(false));
+        let (to_writer, records) = std::sync::mpsc::sync_channel(QUEUE);
+        let flag = Arc::clone(&failed);
+        let thread = std::thread::Builder::new()
+            .name("slung-log".into())
+            .spawn(move || log.run(&records, &flag))
+            .map_err(|e| fail(format!("cannot start the log's writing thread: {e}")))?;
+        let every = |rate: f64| steps_between(rate, setup.physics_dt);
+        Ok(Self {
+            to_writer: Some(to_writer),
+            pending: Vec::with_capacity(BATCH),
+            writer: Some(thread),
+            failed,
+            temp_path,
+            final_path: path.to_path_buf(),
             state_every: every(setup.settings.rate_hz),
             scene_every: every(setup.settings.scene_rate_hz),
             cable_length: setup.cable_length,
-            bodies: setup.bodies,
             events: setup.events.clone(),
             error: None,
+            completed: false,
         })
+    }
+
+    /// Queues `record` for the writing thread (in order), handing over a full batch; an error
+    /// if the thread has stopped.
+    fn send(&mut self, record: Record) -> Result<(), String> {
+        if self.failed.load(Ordering::Relaxed) {
+            // The writing thread's own message (it ends once it has failed).
+            return Err(self.join_writer().err().unwrap_or_else(|| "the log could not be written".into()));
+        }
+        let last = matches!(record, Record::Finish(_));
+        self.pending.push(record);
+        if self.pending.len() >= BATCH || last {
+            let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+            let sender = self.to_writer.as_ref().ok_or("log already finished")?;
+            sender.send(batch).map_err(|_| "the log's writing thread stopped".to_string())?;
+        }
+        Ok(())
+    }
+
+    /// Stops the writing thread and returns what it reported (its first error, if any).
+    fn join_writer(&mut self) -> Result<(), String> {
+        self.to_writer = None;
+        match self.writer.take() {
+            Some(thread) => thread.join().unwrap_or_else(|_| Err("the log's writing thread panicked".into())),
+            None => Err("log already finished".into()),
+        }
     }
 
     /// The writer with its schemas, channels (state, scene, tf, clearance), metadata and
@@ -263,20 +347,118 @@ impl McapRecorder {
         Ok((writer, [state_channel, scene_channel, tf_channel, clearance_channel]))
     }
 
+    /// Writes one state sample (encoded by the writing thread).
+    pub fn state(&mut self, message: &StateMessage) -> Result<(), String> {
+        self.send(Record::State(Box::new(*message)))
+    }
+
+    /// Writes one cable or ground event.
+    pub fn event(&mut self, message: &EventMessage) -> Result<(), String> {
+        self.send(Record::Event(*message))
+    }
+
+    /// The write error that stopped the run, if any (the log is then left unfinished and
+    /// removed when dropped).
+    pub fn take_error(&mut self) -> Result<(), SimError> {
+        if self.error.is_none() && self.failed.load(Ordering::Relaxed) {
+            // The writing thread's own message.
+            self.error = Some(self.join_writer().err().unwrap_or_else(|| "the log could not be written".into()));
+        }
+        match self.error.take() {
+            Some(message) => Err(SimError::WriteLog { path: self.final_path.clone(), message }),
+            None => Ok(()),
+        }
+    }
+
+    /// Writes the summary, completes the file and moves it to its final path.
+    pub fn finish(mut self, summary: &Summary) -> Result<(), SimError> {
+        self.take_error()?;
+        let path = self.final_path.clone();
+        let fail = |message: String| SimError::WriteLog { path: path.clone(), message };
+        let result =
+            self.send(Record::Finish(summary.to_metadata())).and_then(|()| self.join_writer()).and_then(|()| {
+                std::fs::rename(&self.temp_path, &self.final_path)
+                    .map_err(|e| format!("cannot move it into place: {e}"))
+            });
+        self.completed = result.is_ok();
+        result.map_err(fail)
+    }
+
+    fn record(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
+        let s = r.state;
+        let load = s.load_position(self.cable_length);
+        if let Some(detector) = &mut self.events {
+            let events = detector.update(r, &load);
+            for event in events {
+                self.send(Record::Event(event))?;
+            }
+        }
+        if r.step.is_multiple_of(self.state_every) {
+            self.state(&StateMessage::from_step(r, &load))?;
+        }
+        if r.step.is_multiple_of(self.scene_every) {
+            self.send(Record::Scene(SceneSample {
+                time: r.time,
+                vehicle: s.position,
+                attitude: s.world_from_body,
+                load,
+                reference: r.reference.position,
+                repulsive: *r.field_force,
+            }))?;
+        }
+        Ok(())
+    }
+}
+
+impl LogWriter {
+    /// The writing thread: writes each record as it comes. After an error it sets `failed`
+    /// and drops the rest; it returns the first error, or the outcome of `Finish`.
+    fn run(mut self, batches: &Receiver<Vec<Record>>, failed: &AtomicBool) -> Result<(), String> {
+        let mut error = None;
+        for record in batches.iter().flatten() {
+            let result = match record {
+                Record::State(message) => self.state(&message),
+                Record::Event(message) => self.event(&message),
+                Record::Scene(sample) => self.scene(&sample),
+                Record::Finish(metadata) => return error.map_or_else(|| self.finish(metadata), Err),
+            };
+            if let Err(e) = result
+                && error.is_none()
+            {
+                error = Some(e);
+                failed.store(true, Ordering::Relaxed);
+            }
+        }
+        // The recorder was dropped unfinished: it removes the file.
+        error.map_or(Ok(()), Err)
+    }
+
+    /// Writes the summary, completes the file and flushes it to disk.
+    fn finish(self, metadata: BTreeMap<String, String>) -> Result<(), String> {
+        let mut writer = self.writer;
+        let e = |e: mcap::McapError| e.to_string();
+        writer.write_metadata(&mcap::records::Metadata { name: "summary".into(), metadata }).map_err(e)?;
+        writer.finish().map_err(e)?;
+        let file = writer.into_inner();
+        file.into_inner().map_err(|e| e.into_error().to_string())?.sync_all().map_err(|e| e.to_string())
+    }
+
     fn write(&mut self, channel_id: u16, t: f64) -> Result<(), String> {
         self.sequence += 1;
+        if self.fail_after.is_some_and(|n| self.sequence > n) {
+            return Err("No space left on device (os error 28)".into());
+        }
         let header = mcap::records::MessageHeader {
             channel_id,
             sequence: self.sequence,
             log_time: nanos(t),
             publish_time: nanos(t),
         };
-        let writer = self.writer.as_mut().ok_or("log already finished")?;
-        writer.write_to_known_channel(&header, &self.buffer).map_err(|e| e.to_string())
+        self.writer.write_to_known_channel(&header, &self.buffer).map_err(|e| e.to_string())
     }
 
     /// Writes one state sample.
-    pub fn state(&mut self, message: &StateMessage) -> Result<(), String> {
+    fn state(&mut self, message: &StateMessage) -> Result<(), String> {
         self.buffer.clear();
         match self.state_encoding {
             LogEncoding::Protobuf => message.encode_protobuf(&mut self.buffer),
@@ -286,11 +468,11 @@ impl McapRecorder {
     }
 
     /// Writes one cable or ground event.
-    pub fn event(&mut self, message: &EventMessage) -> Result<(), String> {
+    fn event(&mut self, message: &EventMessage) -> Result<(), String> {
         let channel = match self.event_channel {
             Some(channel) => channel,
             None => {
-                let writer = self.writer.as_mut().ok_or("log already finished")?;
+                let writer = &mut self.writer;
                 let e = |e: mcap::McapError| e.to_string();
                 let schema = writer
                     .add_schema("slung.Event", "jsonschema", EventMessage::json_schema().as_bytes())
@@ -305,8 +487,20 @@ impl McapRecorder {
         self.write(channel, message.t)
     }
 
-    /// Writes one scene update and transform.
+    /// Writes the clearances, then one scene update and transform.
     fn scene(&mut self, s: &SceneSample) -> Result<(), String> {
+        let (c, _) = self.clearances.clearances(&self.forest, &s.vehicle, &s.load);
+        let message = ClearanceMessage {
+            t: s.time,
+            vehicle: c.vehicle,
+            load: c.load,
+            cable: c.cable,
+            vehicle_ground: c.vehicle_ground,
+            load_ground: c.load_ground,
+        };
+        self.buffer.clear();
+        message.encode_protobuf(&mut self.buffer);
+        self.write(self.clearance_channel, s.time)?;
         if let Some(scene) = self.static_scene.take() {
             self.buffer.clear();
             scene.encode(&mut self.buffer).map_err(|e| e.to_string())?;
@@ -387,72 +581,6 @@ impl McapRecorder {
         tf.encode(&mut self.buffer).map_err(|e| e.to_string())?;
         self.write(self.tf_channel, s.time)
     }
-
-    /// The write error that stopped the run, if any (the log is then left unfinished and
-    /// removed when dropped).
-    pub fn take_error(&mut self) -> Result<(), SimError> {
-        match self.error.take() {
-            Some(message) => Err(SimError::WriteLog { path: self.final_path.clone(), message }),
-            None => Ok(()),
-        }
-    }
-
-    /// Writes the summary, completes the file and moves it to its final path.
-    pub fn finish(mut self, summary: &Summary) -> Result<(), SimError> {
-        self.take_error()?;
-        let path = self.final_path.clone();
-        let fail = |message: String| SimError::WriteLog { path: path.clone(), message };
-        let mut writer = self.writer.take().ok_or_else(|| fail("log already finished".into()))?;
-        let metadata = summary.to_metadata();
-        let result = (|| -> Result<(), String> {
-            let e = |e: mcap::McapError| e.to_string();
-            writer.write_metadata(&mcap::records::Metadata { name: "summary".into(), metadata }).map_err(e)?;
-            writer.finish().map_err(e)?;
-            let file = writer.into_inner();
-            file.into_inner().map_err(|e| e.into_error().to_string())?.sync_all().map_err(|e| e.to_string())?;
-            std::fs::rename(&self.temp_path, &self.final_path).map_err(|e| format!("cannot move it into place: {e}"))
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&self.temp_path);
-        }
-        result.map_err(fail)
-    }
-
-    fn record(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
-        let s = r.state;
-        let load = s.load_position(self.cable_length);
-        if let Some(detector) = &mut self.events {
-            for event in detector.update(r, &load) {
-                self.event(&event)?;
-            }
-        }
-        if r.step.is_multiple_of(self.state_every) {
-            self.state(&StateMessage::from_step(r, &load))?;
-        }
-        if r.step.is_multiple_of(self.scene_every) {
-            let (c, _) = self.clearances.clearances(&self.forest, &s.position, &load);
-            let message = ClearanceMessage {
-                t: r.time,
-                vehicle: c.vehicle,
-                load: c.load,
-                cable: c.cable,
-                vehicle_ground: c.vehicle_ground,
-                load_ground: c.load_ground,
-            };
-            self.buffer.clear();
-            message.encode_protobuf(&mut self.buffer);
-            self.write(self.clearance_channel, r.time)?;
-            self.scene(&SceneSample {
-                time: r.time,
-                vehicle: s.position,
-                attitude: s.world_from_body,
-                load,
-                reference: r.reference.position,
-                repulsive: *r.field_force,
-            })?;
-        }
-        Ok(())
-    }
 }
 
 impl Observer for McapRecorder {
@@ -472,8 +600,12 @@ impl Observer for McapRecorder {
 
 impl Drop for McapRecorder {
     fn drop(&mut self) {
-        // Unfinished (an error before `finish`): leave nothing half-written behind.
-        if self.writer.is_some() {
+        // Unfinished (an error before or in `finish`): stop the writing thread and leave
+        // nothing half-written behind.
+        if !self.completed {
+            if self.writer.is_some() {
+                let _ = self.join_writer();
+            }
             let _ = std::fs::remove_file(&self.temp_path);
         }
     }
@@ -546,6 +678,28 @@ fn static_scene(setup: &RecorderSetup<'_>) -> SceneUpdate {
 
 #[cfg(test)]
 mod tests {
+    /// A write that fails during the run (a disk filling up, as the writing thread sees it):
+    /// the run stops soon after, the error is reported with the log's path, and neither the
+    /// log nor its temporary file is left behind.
+    #[test]
+    fn a_write_error_during_the_run_stops_it_and_is_reported() {
+        use super::*;
+        let scenario =
+            Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml")).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("full.mcap");
+        // 500 messages: about 4 s of the 20.7 s mission at 100 Hz state and 20 Hz scene.
+        let mut recorder = McapRecorder::start(&path, &scenario.recorder_setup(0), Some(500)).unwrap();
+        let summary = scenario.simulation().observer(&mut recorder).run().unwrap();
+        assert_eq!(summary.reason.as_deref(), Some("the log could not be written"));
+        // Stopped within the records already queued (16 batches of 128) of the failure.
+        assert!(summary.simulated_time_s < 25.0 * 0.5, "stopped at {} s", summary.simulated_time_s);
+        let error = recorder.take_error().unwrap_err().to_string();
+        assert!(error.contains("full.mcap") && error.contains("No space left"), "{error}");
+        drop(recorder);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing left behind");
+    }
+
     /// Regression: without serde_json's `float_roundtrip`, parsed floats could be one ULP off,
     /// so merged batch shards and exported CSV differed in the last digit from the original.
     #[test]
