@@ -39,12 +39,9 @@ fn committed_rows() -> Vec<BTreeMap<String, String>> {
     lines.map(|line| header.iter().cloned().zip(fields(line)).collect()).collect()
 }
 
-/// Interpolated between closest ranks, as the batch aggregate computes it.
-fn percentile(values: &mut [f64], p: f64) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let rank = p / 100.0 * (values.len() - 1) as f64;
-    let (lo, hi) = (rank.floor() as usize, rank.ceil() as usize);
-    values[lo] + (values[hi] - values[lo]) * (rank - lo as f64)
+/// The aggregate tables' percentile.
+fn percentile(values: &[f64], p: f64) -> f64 {
+    slung_cli::batch::percentile(values, p).unwrap()
 }
 
 /// One point of the study: what the targets are about.
@@ -75,9 +72,9 @@ fn points() -> BTreeMap<(String, u64), Point> {
         .into_iter()
         .map(|(key, rows)| {
             let delivered: Vec<_> = rows.iter().filter(|r| r["outcome"] == "delivered").collect();
-            let mut swings: Vec<f64> = rows.iter().filter_map(|r| number(r, "peak_swing_deg")).collect();
-            let mut times: Vec<f64> = delivered.iter().filter_map(|r| number(r, "time_to_target_s")).collect();
-            let mut clearances: Vec<f64> = rows.iter().filter_map(|r| number(r, "min_clearance_vehicle")).collect();
+            let swings: Vec<f64> = rows.iter().filter_map(|r| number(r, "peak_swing_deg")).collect();
+            let times: Vec<f64> = delivered.iter().filter_map(|r| number(r, "time_to_target_s")).collect();
+            let clearances: Vec<f64> = rows.iter().filter_map(|r| number(r, "min_clearance_vehicle")).collect();
             let point = Point {
                 runs: rows.len(),
                 delivered: delivered.len(),
@@ -89,15 +86,15 @@ fn points() -> BTreeMap<(String, u64), Point> {
                             || number(r, "min_clearance_cable").unwrap() <= 0.0
                     })
                     .count(),
-                swing_p50: percentile(&mut swings, 50.0),
-                swing_p95: percentile(&mut swings, 95.0),
+                swing_p50: percentile(&swings, 50.0),
+                swing_p95: percentile(&swings, 95.0),
                 // The forest is flown at 1 m/s commanded.
                 slowest_speed_ratio: delivered
                     .iter()
                     .map(|r| number(r, "mean_forward_speed").unwrap())
                     .fold(f64::INFINITY, f64::min),
-                time_to_target_p50: percentile(&mut times, 50.0),
-                clearance_p5: percentile(&mut clearances, 5.0),
+                time_to_target_p50: percentile(&times, 50.0),
+                clearance_p5: percentile(&clearances, 5.0),
             };
             (key, point)
         })

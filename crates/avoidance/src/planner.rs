@@ -306,12 +306,7 @@ impl LatticePlanner {
         let p = self.params;
         self.next_replan = time + p.replan_period_s;
         self.stats.replans += 1;
-        let current = self.plan.unwrap_or(Plan {
-            start: time,
-            path_time: time,
-            offset: Quintic::constant(0.0),
-            rate: Quintic::constant(1.0),
-        });
+        let current = self.plan_at(time);
         let (path_time, rate, offset) = current.at(time);
         let previous_target = current.offset.end();
         let samples = (p.horizon_s / p.sample_period_s).ceil() as usize;
@@ -439,12 +434,20 @@ impl LatticePlanner {
         targets
     }
 
-    /// The planned reference at `time` (s), on the nominal path until the first replan.
+    /// The plan being flown; before the first replan, the nominal path itself from `time`.
+    fn plan_at(&self, time: f64) -> Plan {
+        self.plan.unwrap_or(Plan {
+            start: time,
+            path_time: time,
+            offset: Quintic::constant(0.0),
+            rate: Quintic::constant(1.0),
+        })
+    }
+
+    /// The planned reference at `time` (s), on the nominal path until the first replan. It
+    /// reads `nominal` once, at the plan's path time.
     pub fn sample(&self, time: f64, nominal: &mut dyn FnMut(f64) -> PathPoint) -> Guided {
-        let (path_time, rate, offset) = match &self.plan {
-            Some(plan) => plan.at(time),
-            None => (time, [1.0, 0.0, 0.0], [0.0; 3]),
-        };
+        let (path_time, rate, offset) = self.plan_at(time).at(time);
         let point = nominal(path_time);
         let (h, dh) = point.direction();
         let n = Vector2::new(-h.y, h.x);

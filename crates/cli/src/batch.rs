@@ -98,7 +98,9 @@ pub struct Aggregate {
     speed_loss: Vec<f64>,
 }
 
-fn percentile(values: &[f64], p: f64) -> Option<f64> {
+/// The `p`-th percentile of `values`, interpolated between the closest ranks (`None` when
+/// empty): the aggregate tables' percentiles.
+pub fn percentile(values: &[f64], p: f64) -> Option<f64> {
     if values.is_empty() {
         return None;
     }

@@ -38,18 +38,28 @@ impl ForceField for FieldAdapter<'_> {
         match &self.lidar {
             None => self.field.sample(self.forest, &position.xy(), &velocity.xy(), heading).force,
             Some(lidar) => {
-                let mut lidar = lidar.borrow_mut();
-                // The rays leave from where the vehicle is; the trunks they find are placed
-                // relative to where it thinks it is, so a position error moves them with it.
-                let scan = lidar.scan(self.forest, true_position, heading);
-                let estimate_error = position.xy() - true_position.xy();
-                let map = lidar.local_map(&scan, true_position).iter().map(|o| o.translated(&estimate_error)).collect();
+                let map = lidar_map(&mut lidar.borrow_mut(), self.forest, position, true_position, heading);
                 // An estimate that fails validation (never seen) leaves the map empty.
                 let local = Forest::try_new(map, self.field.params.sensing_range).unwrap_or_else(|_| Forest::empty());
                 self.field.sample(&local, &position.xy(), &velocity.xy(), heading).force
             }
         }
     }
+}
+
+/// One LIDAR scan's local map. The rays leave from where the vehicle is; the trunks they find
+/// are placed relative to where it thinks it is (`position`), so a position error moves them
+/// with it.
+fn lidar_map(
+    lidar: &mut Lidar,
+    forest: &Forest,
+    position: &Vector3<f64>,
+    true_position: &Vector3<f64>,
+    heading: &Vector2<f64>,
+) -> Vec<Obstacle> {
+    let scan = lidar.scan(forest, true_position, heading);
+    let estimate_error = position.xy() - true_position.xy();
+    lidar.local_map(&scan, true_position).iter().map(|o| o.translated(&estimate_error)).collect()
 }
 
 /// A [`LatticePlanner`] flying the nominal reference around what the vehicle senses: the true
@@ -84,18 +94,13 @@ impl<'a> PlannerGuidance<'a> {
                 self.forest.near(&position.xy(), self.sensing_range, &mut self.scratch);
                 self.scratch.iter().map(|&i| self.forest.obstacles()[i]).collect()
             }
-            Some(lidar) => {
-                let scan = lidar.scan(self.forest, true_position, &self.heading);
-                let estimate_error = position.xy() - true_position.xy();
-                lidar.local_map(&scan, true_position).iter().map(|o| o.translated(&estimate_error)).collect()
-            }
+            Some(lidar) => lidar_map(lidar, self.forest, position, true_position, &self.heading),
         }
     }
 }
 
-/// The nominal reference's horizontal part at path time τ, for the planner.
-fn path_point(nominal: &dyn Reference, path_time: f64) -> PathPoint {
-    let r = nominal.sample(path_time);
+/// The horizontal part of a nominal reference sample, for the planner.
+fn path_point(r: &ReferenceSample) -> PathPoint {
     PathPoint {
         position: r.position.xy(),
         velocity: r.velocity.xy(),
@@ -112,14 +117,18 @@ impl Guidance for PlannerGuidance<'_> {
         measured: &State,
         true_position: &Vector3<f64>,
     ) -> ReferenceSample {
-        let mut path = |tau| path_point(nominal, tau);
         if self.planner.due(time) {
             let obstacles = self.sense(&measured.position, true_position);
-            self.planner.replan(time, &mut path, &obstacles);
+            self.planner.replan(time, &mut |tau| path_point(&nominal.sample(tau)), &obstacles);
         }
-        let guided = self.planner.sample(time, &mut path);
-        // Height and yaw follow the nominal reference at the plan's path time τ, slowed by κ.
-        let r = nominal.sample(guided.path_time);
+        // `sample` reads the nominal reference once, at the plan's path time τ: keep that
+        // sample, whose height and yaw (slowed by κ) the guided reference takes.
+        let mut at_tau = ReferenceSample::default();
+        let guided = self.planner.sample(time, &mut |tau| {
+            at_tau = nominal.sample(tau);
+            path_point(&at_tau)
+        });
+        let r = at_tau;
         let (kappa, kappa_dot) = (guided.rate, guided.rate_derivative);
         self.slowest_rate = self.slowest_rate.min(kappa);
         self.heading = Vector2::new(r.yaw.cos(), r.yaw.sin());
