@@ -96,6 +96,22 @@ impl Clearances {
 /// Travel of the vehicle, m, between two spatial queries of the monitor for nearby obstacles.
 const NEAR_MARGIN: f64 = 1.0;
 
+/// Kept off every margin of a quiet stretch, m: far above the rounding of the bounds it stands
+/// for (positions of 10³ m round at 10⁻¹³ m), so a skipped step is one the full pass would
+/// also have skipped.
+const QUIET_GUARD: f64 = 1e-9;
+
+/// Where a step found no obstacle that could matter, and by how much: until vehicle and load
+/// have moved enough to use that up, no obstacle can matter and the monitor does no per-obstacle
+/// work (see [`ClearanceMonitor::clearances`]).
+#[derive(Debug, Clone, Copy)]
+struct Quiet {
+    vehicle: Vector3<f64>,
+    load: Vector3<f64>,
+    /// The smallest margin of any skip condition over the nearby obstacles, m.
+    margin: f64,
+}
+
 /// Watches clearances over a run; call [`ClearanceMonitor::update`] at every physics step.
 #[derive(Debug, Clone)]
 pub struct ClearanceMonitor {
@@ -112,6 +128,8 @@ pub struct ClearanceMonitor {
     near_reach: f64,
     /// Whether the ground is a modelled contact (touching it is then no collision).
     ground_is_modelled: bool,
+    /// Set by a step at which every nearby obstacle was skipped.
+    quiet: Option<Quiet>,
 }
 
 impl ClearanceMonitor {
@@ -126,6 +144,7 @@ impl ClearanceMonitor {
             near_anchor: Vector2::zeros(),
             near_reach: f64::NEG_INFINITY,
             ground_is_modelled: false,
+            quiet: None,
         }
     }
 
@@ -153,14 +172,31 @@ impl ClearanceMonitor {
             load_ground: load.z - g.load_radius,
             ..Clearances::unbounded()
         };
+        // Every skip condition below compares a horizontal gap with a floor or a reach. Moving
+        // the vehicle by a and the load by b shrinks each gap, and grows each reach, by at
+        // most 2a + b (the cable's spread changes by at most a + b), and the floors (run
+        // minima) only fall: while 2a + b stays under the margin of a step that skipped
+        // everything, every obstacle would be skipped again.
+        if let Some(q) = self.quiet {
+            let moved = 2.0 * (vehicle - q.vehicle).norm() + (load - q.load).norm();
+            if moved < q.margin {
+                return (now, None);
+            }
+            self.quiet = None;
+        }
         let reach = (load - vehicle).norm() + g.vehicle_radius.max(g.load_radius) + self.range;
         // Every obstacle within `reach` of the vehicle now is within `near_reach` of the anchor
         // while the vehicle has moved less than the difference (triangle inequality).
-        if (vehicle.xy() - self.near_anchor).norm() + reach > self.near_reach {
+        let mut anchor_gap = (vehicle.xy() - self.near_anchor).norm() + reach;
+        if anchor_gap > self.near_reach {
             self.near_anchor = vehicle.xy();
             self.near_reach = reach + NEAR_MARGIN;
             forest.near(&self.near_anchor, self.near_reach, &mut self.near);
+            anchor_gap = reach;
         }
+        // The smallest margin of the skip conditions, the spatial query's first (it must not
+        // be due): −∞ once an obstacle is measured.
+        let mut margin = self.near_reach - anchor_gap;
         let mut touching = None;
         let floor = self.minimum;
         let spread = (load.xy() - vehicle.xy()).norm();
@@ -170,6 +206,7 @@ impl ClearanceMonitor {
             let vehicle_gap = (vehicle.xy() - o.centre()).norm() - footprint;
             if vehicle_gap >= reach {
                 // In the cached superset but out of range now: as if not queried.
+                margin = margin.min(vehicle_gap - reach);
                 continue;
             }
             // The whole system lies within `spread` of the vehicle horizontally: when no body
@@ -182,8 +219,14 @@ impl ClearanceMonitor {
                 && cable_bound >= floor.cable
                 && vehicle_bound.min(load_bound) > 0.0
             {
+                margin = margin
+                    .min(vehicle_bound - floor.vehicle)
+                    .min(load_bound - floor.load)
+                    .min(cable_bound - floor.cable)
+                    .min(vehicle_bound.min(load_bound));
                 continue;
             }
+            margin = f64::NEG_INFINITY;
             // The horizontal gap to the obstacle's enclosing circle bounds every 3-D distance from
             // below: when it cannot beat the run's minimum (and so cannot be a contact either),
             // the exact distance is not needed.
@@ -220,6 +263,9 @@ impl ClearanceMonitor {
                     None
                 };
             }
+        }
+        if margin - QUIET_GUARD > 0.0 {
+            self.quiet = Some(Quiet { vehicle: *vehicle, load: *load, margin: margin - QUIET_GUARD });
         }
         (now, touching)
     }

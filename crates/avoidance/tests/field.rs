@@ -309,3 +309,56 @@ fn the_literal_field_is_eq_21_summed_over_every_obstacle() {
     let ahead = field.sample(&f, &Vector2::new(-0.5, 0.0), &cruise(&Vector2::x()), &Vector2::x());
     assert!(ahead.force.x < 0.0 && ahead.force.y == 0.0, "{:?}", ahead.force);
 }
+
+/// The monitor's run minima and first contact, step by step, against every obstacle measured
+/// exactly at every step: its bounds and its quiet stretches (no per-obstacle work while
+/// vehicle and load have not moved enough to matter) must skip only what changes nothing.
+#[test]
+fn the_monitor_skips_only_what_cannot_change_its_minima() {
+    let mut next = stream(4);
+    let mut obstacles: Vec<Obstacle> =
+        (0..150).map(|_| trunk(next() * 40.0, next() * 12.0 - 6.0, 0.1 + 0.3 * next())).collect();
+    obstacles.extend((0..30).map(|_| {
+        Obstacle::Box(BoxObstacle {
+            centre: Vector2::new(next() * 40.0, next() * 12.0 - 6.0),
+            half_size: Vector2::new(0.1 + 0.3 * next(), 0.1 + 0.3 * next()),
+            yaw: next() * 3.0,
+            height: 0.5 + 2.0 * next(),
+        })
+    }));
+    let f = forest(obstacles);
+    let geometry = BodyGeometry { vehicle_radius: 0.26, load_radius: 0.05 };
+    let range = 2.0;
+    let mut monitor = ClearanceMonitor::new(geometry, range);
+    let (mut vehicle_min, mut load_min, mut cable_min) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut contact = None;
+    // 40 m at 1 m/s sampled at 1 kHz, weaving 4 m across, a 1 m cable swinging up to 60° at
+    // 3 rad/s: the load moves faster than the vehicle, sideways to it.
+    for step in 0..40_000 {
+        let t = f64::from(step) * 1e-3;
+        let vehicle = Vector3::new(t, 2.0 * (0.4 * t).sin(), 1.0 + 0.3 * (0.7 * t).cos());
+        let swing = 1.0 * (3.0 * t).sin();
+        let direction = Vector3::new(swing.sin() * (0.5 * t).cos(), swing.sin() * (0.5 * t).sin(), -swing.cos());
+        let load = vehicle + direction;
+        let reach = (load - vehicle).norm() + 0.26 + range;
+        for (i, o) in f.obstacles().iter().enumerate() {
+            if (vehicle.xy() - o.centre()).norm() - o.footprint_radius() >= reach {
+                continue;
+            }
+            let v = f.distance_to_sphere(i, &vehicle, geometry.vehicle_radius);
+            let l = f.distance_to_sphere(i, &load, geometry.load_radius);
+            let c = f.distance_to_segment(i, &vehicle, &load);
+            if contact.is_none() && v.min(l).min(c) <= 0.0 {
+                contact = Some(t);
+            }
+            (vehicle_min, load_min, cable_min) = (vehicle_min.min(v), load_min.min(l), cable_min.min(c));
+        }
+        let seen = monitor.update(&f, t, &vehicle, &load);
+        if seen.is_some() {
+            assert_eq!(Some(t), contact, "first contact");
+        }
+        let m = monitor.minimum();
+        assert_eq!((m.vehicle, m.load, m.cable), (vehicle_min, load_min, cable_min), "minima at t = {t}");
+    }
+    assert_eq!(monitor.first_contact().map(|c| c.time), contact);
+}
