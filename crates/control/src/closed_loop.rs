@@ -231,13 +231,14 @@ fn check_state(
     if let Some(quantity) = state.first_non_finite() {
         return fail(quantity, f64::NAN);
     }
-    if state.velocity.norm() > MAX_SPEED {
+    // Squared norms: no square root at every step for bounds that are almost never reached.
+    if state.velocity.norm_squared() > MAX_SPEED * MAX_SPEED {
         return fail("speed", state.velocity.norm());
     }
-    if state.angular_velocity_body.norm() > MAX_ANGULAR_SPEED {
+    if state.angular_velocity_body.norm_squared() > MAX_ANGULAR_SPEED * MAX_ANGULAR_SPEED {
         return fail("angular speed", state.angular_velocity_body.norm());
     }
-    if state.position.norm() > MAX_DISTANCE {
+    if state.position.norm_squared() > MAX_DISTANCE * MAX_DISTANCE {
         return fail("distance from origin", state.position.norm());
     }
     if !outputs.cable_tension.is_finite() {

@@ -106,11 +106,10 @@ impl Integrator {
 }
 
 fn rk4(f: &impl Fn(&State) -> StateDerivative, state: &State, k1: &StateDerivative, dt: f64) -> State {
-    let k1 = *k1;
-    let k2 = f(&advance(state, &[(0.5, &k1)], dt));
+    let k2 = f(&advance(state, &[(0.5, k1)], dt));
     let k3 = f(&advance(state, &[(0.5, &k2)], dt));
     let k4 = f(&advance(state, &[(1.0, &k3)], dt));
-    advance(state, &[(1.0 / 6.0, &k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt).projected()
+    advance(state, &[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt).projected()
 }
 
 /// Largest scaled difference between two states, for step-size control.

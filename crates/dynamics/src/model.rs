@@ -143,6 +143,9 @@ pub struct SlungLoadModel {
     params: SystemParams,
     /// J⁻¹, cached because every evaluation needs it.
     inertia_inverse: nalgebra::Matrix3<f64>,
+    /// The diagonals of J and J⁻¹ when J is diagonal (principal axes along the body axes, as
+    /// for the AR.Drone): the products then skip the off-diagonal zeros.
+    principal: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl SlungLoadModel {
@@ -152,7 +155,10 @@ impl SlungLoadModel {
         // A zero inverse would silently freeze the attitude: fall back only for invalid
         // parameters, which `validate` rejects.
         let inertia_inverse = params.vehicle.inertia.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
-        Self { params, inertia_inverse }
+        let j = &params.vehicle.inertia;
+        let diagonal = (0..3).all(|r| (0..3).all(|c| r == c || j[(r, c)] == 0.0));
+        let principal = diagonal.then(|| (j.diagonal(), inertia_inverse.diagonal()));
+        Self { params, inertia_inverse, principal }
     }
 
     /// The parameters the model was built with.
@@ -192,7 +198,7 @@ impl SlungLoadModel {
     /// rigid cable is workless; an elastic cable's spring is in the energy, its damper is not).
     pub fn input_power(&self, state: &State, input: &Actuation) -> f64 {
         let l = self.params.load.cable_length;
-        let body_z = state.world_from_body * Vector3::z();
+        let body_z = state.body_z();
         let (on_vehicle, on_load) = self.forces_from_outside(state, input);
         input.thrust * body_z.dot(&state.velocity)
             + input.torque_body.dot(&state.angular_velocity_body)
@@ -238,7 +244,7 @@ impl SlungLoadModel {
         let (m, m_c, l, g) = (p.vehicle.mass, p.load.mass, p.load.cable_length, p.gravity);
         let n = state.cable_direction;
         let n_rate = state.cable_direction_rate;
-        let body_z = state.world_from_body * Vector3::z();
+        let body_z = state.body_z();
         let applied = input.thrust * body_z + on_vehicle;
 
         let tension = (m_c * m * l * n_rate.norm_squared() + m * n.dot(&on_load) - m_c * n.dot(&applied)) / (m + m_c);
@@ -264,7 +270,7 @@ impl SlungLoadModel {
         let n = state.cable_direction;
         let n_rate = state.cable_direction_rate;
         let distance = p.load.cable_length + state.cable_extension;
-        let body_z = state.world_from_body * Vector3::z();
+        let body_z = state.body_z();
         let gravity = Vector3::new(0.0, 0.0, -g);
         let acceleration = (input.thrust * body_z + on_vehicle + tension * n) / m + gravity;
         let load_acceleration = (on_load - tension * n) / m_c + gravity;
@@ -287,9 +293,12 @@ impl SlungLoadModel {
         cable_tension: f64,
     ) -> StateDerivative {
         let w = state.angular_velocity_body;
-        let j = &self.params.vehicle.inertia;
-        let angular_acceleration_body = self.inertia_inverse * (input.torque_body - w.cross(&(j * w)));
-        let attitude_rate = state.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5;
+        let angular_acceleration_body = match &self.principal {
+            // The same values as the full products (their other terms are exact zeros).
+            Some((j, j_inverse)) => j_inverse.component_mul(&(input.torque_body - w.cross(&j.component_mul(&w)))),
+            None => self.inertia_inverse * (input.torque_body - w.cross(&(self.params.vehicle.inertia * w))),
+        };
+        let attitude_rate = attitude_rate(&state.world_from_body.coords, &w);
         StateDerivative {
             velocity: state.velocity,
             acceleration,
@@ -302,6 +311,20 @@ impl SlungLoadModel {
             cable_tension,
         }
     }
+}
+
+/// q̇ = ½ q ⊗ (0, Ω) for q = (i, j, k, w) stored as nalgebra does: the Hamilton product's
+/// value, to the bit, without its multiplications by the pure quaternion's zero real part.
+#[inline]
+fn attitude_rate(q: &nalgebra::Vector4<f64>, w: &Vector3<f64>) -> Quaternion<f64> {
+    let (qi, qj, qk, qw) = (q.x, q.y, q.z, q.w);
+    let product = Quaternion::new(
+        -(qi * w.x) - qj * w.y - qk * w.z,
+        (qw * w.x + qj * w.z) - qk * w.y,
+        (qw * w.y - qi * w.z) + qk * w.x,
+        (qw * w.z + qi * w.y) - qj * w.x,
+    );
+    product * 0.5
 }
 
 impl Dynamics for SlungLoadModel {
@@ -500,6 +523,32 @@ mod tests {
     use approx::assert_relative_eq;
 
     #[test]
+    fn the_attitude_rate_and_the_principal_inertia_give_the_full_products_to_the_bit() {
+        let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+        let model = SlungLoadModel::new(params.clone());
+        assert!(model.principal.is_some());
+        let j = params.vehicle.inertia;
+        for a in 0..6 {
+            for b in 0..6 {
+                let q = nalgebra::UnitQuaternion::from_euler_angles(
+                    0.7 * f64::from(a) - 2.0,
+                    0.5 * f64::from(b) - 1.2,
+                    1.1,
+                );
+                let w = Vector3::new(0.3 * f64::from(a) - 0.8, -1.7 + 0.6 * f64::from(b), 2.5 - f64::from(a * b) * 0.1);
+                let full = q.into_inner() * Quaternion::from_parts(0.0, w) * 0.5;
+                assert_eq!(attitude_rate(&q.coords, &w), full);
+                let mut state = State::hover(Vector3::zeros());
+                (state.world_from_body, state.angular_velocity_body) = (q, w);
+                let input = Actuation { torque_body: Vector3::new(0.01, -0.02, 0.003), ..Actuation::hover(&params) };
+                let torque = input.torque_body - w.cross(&(j * w));
+                let expected = j.try_inverse().unwrap() * torque;
+                assert_eq!(model.derivative(&state, &input).angular_acceleration_body, expected);
+            }
+        }
+    }
+
+    #[test]
     fn hover_is_an_equilibrium_with_tension_equal_to_load_weight() {
         let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
         let model = SlungLoadModel::new(params.clone());
@@ -536,7 +585,7 @@ mod tests {
         );
         // Newton for the whole system: total external force = total rate of momentum.
         let p = model.params();
-        let body_z = state.world_from_body * Vector3::z();
+        let body_z = state.body_z();
         let external = input.thrust * body_z + input.external.on_vehicle + input.external.on_load
             - Vector3::z() * p.total_mass() * p.gravity;
         let momentum_rate = p.vehicle.mass * d.acceleration

@@ -159,21 +159,32 @@ impl State {
     /// Cosine of [`State::tilt_angle`]: the world z component of the body z axis. Cheaper
     /// than the angle where only the order matters (the largest tilt has the smallest cosine).
     pub fn tilt_cosine(&self) -> f64 {
-        (self.world_from_body * Vector3::z()).z
+        self.body_z().z
+    }
+
+    /// The body z axis b₃ = 𝓡 e₃ in the world frame (the thrust's direction).
+    ///
+    /// The same value, to the bit, as rotating e₃ by the quaternion (`t = 2 q⃗ × e₃`,
+    /// `e₃ + w t + q⃗ × t`), with its multiplications by the zeros and ones of e₃ left out: it is
+    /// needed at every evaluation of the model.
+    #[inline]
+    pub fn body_z(&self) -> Vector3<f64> {
+        let q = self.world_from_body.coords;
+        let (i, j, k, w) = (q.x, q.y, q.z, q.w);
+        let (tx, ty) = (j * 2.0, -i * 2.0);
+        Vector3::new(tx * w - k * ty, ty * w + k * tx, (i * ty - j * tx) + 1.0)
     }
 
     /// Name of the first non-finite part of the state, if any.
     pub fn first_non_finite(&self) -> Option<&'static str> {
         // Fast path, once per step: a sum of finite values is finite unless it overflows, and
         // any NaN or infinity makes it non-finite; only then is each part looked at.
-        let sum = self.position.sum()
-            + self.velocity.sum()
-            + self.world_from_body.coords.sum()
-            + self.angular_velocity_body.sum()
-            + self.cable_direction.sum()
-            + self.cable_direction_rate.sum()
-            + self.cable_extension
-            + self.cable_extension_rate;
+        // Summed as a tree of short independent chains rather than one long one.
+        let sum3 = |v: &Vector3<f64>| (v.x + v.y) + v.z;
+        let q = &self.world_from_body.coords;
+        let sum = ((sum3(&self.position) + sum3(&self.velocity)) + ((q.x + q.y) + (q.z + q.w)))
+            + ((sum3(&self.angular_velocity_body) + sum3(&self.cable_direction))
+                + (sum3(&self.cable_direction_rate) + (self.cable_extension + self.cable_extension_rate)));
         if sum.is_finite() {
             return None;
         }
@@ -213,6 +224,22 @@ impl State {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn body_z_is_the_rotation_of_e3_to_the_bit() {
+        // Attitudes over the whole sphere, from a fixed lattice of Euler angles.
+        for a in 0..7 {
+            for b in 0..7 {
+                for c in 0..7 {
+                    let (roll, pitch, yaw) = (0.9 * f64::from(a) - 2.7, 0.45 * f64::from(b) - 1.35, f64::from(c) - 3.0);
+                    let mut state = State::hover(Vector3::zeros());
+                    state.world_from_body = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                    let rotated = state.world_from_body * Vector3::z();
+                    assert_eq!(state.body_z(), rotated, "roll {roll}, pitch {pitch}, yaw {yaw}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn load_angles_round_trip() {
