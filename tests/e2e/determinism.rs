@@ -75,12 +75,12 @@ fn golden_hash(name: &str) -> u64 {
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
 /// that debug and release builds compute the same bits.
 const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0x3a318d42ba85dd49),
-    ("paper-exp1", 0x649ab88d61d8fc59),
-    ("paper-exp2", 0x4e063c63ece6f415),
-    ("paper-exp3", 0x99f66e1309bfba43),
-    ("paper-fig2", 0xaac609e72ab2ed2d),
-    ("paper-load-stabilisation", 0xa9c030d311dae5eb),
+    ("forest", 0x927e34672fd3e5b5),
+    ("paper-exp1", 0x53fdcac2f1bf2195),
+    ("paper-exp2", 0x65484a8a7769cf5b),
+    ("paper-exp3", 0xb92767f6317b0463),
+    ("paper-fig2", 0xe5e2f54f8dc7766e),
+    ("paper-load-stabilisation", 0xdfe267100d436395),
 ];
 
 #[test]

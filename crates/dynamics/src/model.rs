@@ -146,6 +146,17 @@ pub struct SlungLoadModel {
     /// The diagonals of J and J⁻¹ when J is diagonal (principal axes along the body axes, as
     /// for the AR.Drone): the products then skip the off-diagonal zeros.
     principal: Option<(Vector3<f64>, Vector3<f64>)>,
+    reciprocals: Reciprocals,
+}
+
+/// 1/m, 1/m_c, 1/(m + m_c) and 1/l: the model multiplies by them rather than dividing at
+/// every evaluation (three divisions in a row would lie on each stage's critical path).
+#[derive(Debug, Clone, PartialEq)]
+struct Reciprocals {
+    mass: f64,
+    load_mass: f64,
+    total_mass: f64,
+    cable_length: f64,
 }
 
 impl SlungLoadModel {
@@ -158,7 +169,14 @@ impl SlungLoadModel {
         let j = &params.vehicle.inertia;
         let diagonal = (0..3).all(|r| (0..3).all(|c| r == c || j[(r, c)] == 0.0));
         let principal = diagonal.then(|| (j.diagonal(), inertia_inverse.diagonal()));
-        Self { params, inertia_inverse, principal }
+        let (m, m_c) = (params.vehicle.mass, params.load.mass);
+        let reciprocals = Reciprocals {
+            mass: 1.0 / m,
+            load_mass: 1.0 / m_c,
+            total_mass: 1.0 / (m + m_c),
+            cable_length: 1.0 / params.load.cable_length,
+        };
+        Self { params, inertia_inverse, principal, reciprocals }
     }
 
     /// The parameters the model was built with.
@@ -247,11 +265,13 @@ impl SlungLoadModel {
         let body_z = state.body_z();
         let applied = input.thrust * body_z + on_vehicle;
 
-        let tension = (m_c * m * l * n_rate.norm_squared() + m * n.dot(&on_load) - m_c * n.dot(&applied)) / (m + m_c);
+        let r = &self.reciprocals;
+        let tension =
+            (m_c * m * l * n_rate.norm_squared() + m * n.dot(&on_load) - m_c * n.dot(&applied)) * r.total_mass;
         let gravity = Vector3::new(0.0, 0.0, -g);
-        let acceleration = (applied + tension * n) / m + gravity;
-        let load_acceleration = (on_load - tension * n) / m_c + gravity;
-        let cable_direction_acceleration = (load_acceleration - acceleration) / l;
+        let acceleration = (applied + tension * n) * r.mass + gravity;
+        let load_acceleration = (on_load - tension * n) * r.load_mass + gravity;
+        let cable_direction_acceleration = (load_acceleration - acceleration) * r.cable_length;
         self.with_attitude(state, input, acceleration, cable_direction_acceleration, 0.0, tension)
     }
 
@@ -266,18 +286,19 @@ impl SlungLoadModel {
         tension: f64,
     ) -> StateDerivative {
         let p = &self.params;
-        let (m, m_c, g) = (p.vehicle.mass, p.load.mass, p.gravity);
+        let g = p.gravity;
         let n = state.cable_direction;
         let n_rate = state.cable_direction_rate;
         let distance = p.load.cable_length + state.cable_extension;
         let body_z = state.body_z();
         let gravity = Vector3::new(0.0, 0.0, -g);
-        let acceleration = (input.thrust * body_z + on_vehicle + tension * n) / m + gravity;
-        let load_acceleration = (on_load - tension * n) / m_c + gravity;
+        let r = &self.reciprocals;
+        let acceleration = (input.thrust * body_z + on_vehicle + tension * n) * r.mass + gravity;
+        let load_acceleration = (on_load - tension * n) * r.load_mass + gravity;
         let relative = load_acceleration - acceleration;
         let extension_acceleration = n.dot(&relative) + distance * n_rate.norm_squared();
         let cable_direction_acceleration =
-            (relative - extension_acceleration * n - 2.0 * state.cable_extension_rate * n_rate) / distance;
+            (relative - extension_acceleration * n - 2.0 * state.cable_extension_rate * n_rate) * (1.0 / distance);
         self.with_attitude(state, input, acceleration, cable_direction_acceleration, extension_acceleration, tension)
     }
 

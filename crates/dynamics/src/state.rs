@@ -212,8 +212,10 @@ impl State {
     /// rate orthogonal to the direction. Integrators call this after every step, which keeps
     /// the constraint drift at round-off level without changing the method's order.
     pub fn projected(mut self) -> Self {
-        self.world_from_body = UnitQuaternion::new_normalize(self.world_from_body.into_inner());
-        self.cable_direction = self.cable_direction.normalize();
+        // One division and a multiplication per component rather than a division per component.
+        let q = self.world_from_body.into_inner().coords;
+        self.world_from_body = UnitQuaternion::new_unchecked(nalgebra::Quaternion::from(q * (1.0 / q.norm())));
+        self.cable_direction *= 1.0 / self.cable_direction.norm();
         let n = self.cable_direction;
         self.cable_direction_rate -= n * n.dot(&self.cable_direction_rate);
         self
