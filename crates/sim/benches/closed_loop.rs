@@ -1,5 +1,5 @@
 //! The `paper-exp3` mission end to end (30 Hz controller, 1 kHz physics, clearance monitor),
-//! without and with the MCAP log at 100 Hz; a 1,000/ha forest flown by the anticipating field
+//! without and with the MCAP log at 100 Hz (on disk, and on tmpfs where there is one); a 1,000/ha forest flown by the anticipating field
 //! and by the lattice planner; and a batch of 1,000 short missions on 1 and on 2
 //! threads. Run: `cargo bench -p slung-sim --bench closed_loop`.
 
@@ -15,6 +15,16 @@ fn bench(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bench.mcap");
     group.bench_function("mcap_log_100hz", |b| b.iter(|| scenario.simulation().seed(0).log(&path).run().unwrap()));
+    // The same log in memory (tmpfs), where the safe write's fsync and rename cost next to
+    // nothing: slung's own cost of logging, without the disk's.
+    let in_memory = std::path::Path::new("/dev/shm");
+    if in_memory.is_dir() {
+        let shm = tempfile::tempdir_in(in_memory).unwrap();
+        let path = shm.path().join("bench.mcap");
+        group.bench_function("mcap_log_100hz_tmpfs", |b| {
+            b.iter(|| scenario.simulation().seed(0).log(&path).run().unwrap())
+        });
+    }
     group.finish();
 
     // A 1 km × 1 km forest of 100,000 trunks (1,000/ha): the first 60 s of the flight across it.

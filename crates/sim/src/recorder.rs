@@ -15,12 +15,12 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::mpsc::{Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 
 use foxglove::Encode;
@@ -150,6 +150,10 @@ pub struct McapRecorder {
     /// Records not yet handed over: they go in batches, so that the writing thread is woken
     /// once per batch rather than once per message.
     pending: Vec<Record>,
+    /// Emptied batches the writing thread hands back, to be filled again: after the first few,
+    /// the run allocates nothing for its log (a buffer freed by the other thread would take
+    /// the allocator's lock that the run's own allocations need).
+    recycled: Receiver<Vec<Record>>,
     writer: Option<JoinHandle<Result<(), String>>>,
     /// Set by the writing thread at its first error; the run is stopped at it.
     failed: Arc<AtomicBool>,
@@ -167,7 +171,7 @@ pub struct McapRecorder {
 
 /// What the writing thread is handed, in the order it writes it.
 enum Record {
-    State(Box<StateMessage>),
+    State(StateMessage),
     Event(EventMessage),
     /// A clearance message, then (first time only) the static scene, the scene and `/tf`.
     Scene(SceneSample),
@@ -182,7 +186,7 @@ const QUEUE: usize = 16;
 
 /// The writing thread's side: the MCAP writer and everything encoding needs.
 struct LogWriter {
-    writer: mcap::Writer<BufWriter<File>>,
+    writer: mcap::Writer<BufWriter<SyncingFile>>,
     state_channel: u16,
     state_encoding: LogEncoding,
     scene_channel: u16,
@@ -202,6 +206,39 @@ struct LogWriter {
     fail_after: Option<u32>,
 }
 
+/// Bytes written between two flushes of the log's data to the disk during the run.
+const SYNC_EVERY: u64 = 256 * 1024;
+
+/// The log's file, which flushes its data to the disk every [`SYNC_EVERY`] bytes as it is
+/// written: on the writing thread, during the run, so that the `fsync` that completes the log
+/// (before it is renamed into place) has little left to write while the run waits for it.
+struct SyncingFile {
+    file: File,
+    unsynced: u64,
+}
+
+impl Write for SyncingFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let written = self.file.write(buf)?;
+        self.unsynced += written as u64;
+        if self.unsynced >= SYNC_EVERY {
+            self.file.sync_data()?;
+            self.unsynced = 0;
+        }
+        Ok(written)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for SyncingFile {
+    fn seek(&mut self, position: SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(position)
+    }
+}
+
 /// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
 pub fn temporary_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
@@ -209,7 +246,10 @@ pub fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-fn add_encoded_channel<T: Encode>(writer: &mut mcap::Writer<BufWriter<File>>, topic: &str) -> Result<u16, String> {
+fn add_encoded_channel<T: Encode>(
+    writer: &mut mcap::Writer<BufWriter<SyncingFile>>,
+    topic: &str,
+) -> Result<u16, String> {
     let schema = T::get_schema().ok_or("foxglove schema missing")?;
     let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
     writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())
@@ -251,15 +291,17 @@ impl McapRecorder {
         };
         let failed = Arc::new(AtomicBool::new(false));
         let (to_writer, records) = std::sync::mpsc::sync_channel(QUEUE);
+        let (give_back, recycled) = std::sync::mpsc::channel();
         let flag = Arc::clone(&failed);
         let thread = std::thread::Builder::new()
             .name("slung-log".into())
-            .spawn(move || log.run(&records, &flag))
+            .spawn(move || log.run(&records, &give_back, &flag))
             .map_err(|e| fail(format!("cannot start the log's writing thread: {e}")))?;
         let every = |rate: f64| steps_between(rate, setup.physics_dt);
         Ok(Self {
             to_writer: Some(to_writer),
             pending: Vec::with_capacity(BATCH),
+            recycled,
             writer: Some(thread),
             failed,
             temp_path,
@@ -283,7 +325,8 @@ impl McapRecorder {
         let last = matches!(record, Record::Finish(_));
         self.pending.push(record);
         if self.pending.len() >= BATCH || last {
-            let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+            let empty = self.recycled.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH));
+            let batch = std::mem::replace(&mut self.pending, empty);
             let sender = self.to_writer.as_ref().ok_or("log already finished")?;
             sender.send(batch).map_err(|_| "the log's writing thread stopped".to_string())?;
         }
@@ -301,7 +344,7 @@ impl McapRecorder {
 
     /// The writer with its schemas, channels (state, scene, tf, clearance), metadata and
     /// attachment.
-    fn open(file: File, setup: &RecorderSetup<'_>) -> Result<(mcap::Writer<BufWriter<File>>, [u16; 4]), String> {
+    fn open(file: File, setup: &RecorderSetup<'_>) -> Result<(mcap::Writer<BufWriter<SyncingFile>>, [u16; 4]), String> {
         let options = mcap::WriteOptions::new()
             .profile("")
             .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
@@ -311,7 +354,7 @@ impl McapRecorder {
                 LogCompression::None => None,
             });
         let e = |e: mcap::McapError| e.to_string();
-        let mut writer = options.create(BufWriter::new(file)).map_err(e)?;
+        let mut writer = options.create(BufWriter::new(SyncingFile { file, unsynced: 0 })).map_err(e)?;
         let state_channel = match setup.settings.encoding {
             LogEncoding::Protobuf => {
                 let schema = StateMessage::protobuf_schema();
@@ -349,7 +392,7 @@ impl McapRecorder {
 
     /// Writes one state sample (encoded by the writing thread).
     pub fn state(&mut self, message: &StateMessage) -> Result<(), String> {
-        self.send(Record::State(Box::new(*message)))
+        self.send(Record::State(*message))
     }
 
     /// Writes one cable or ground event.
@@ -413,21 +456,30 @@ impl McapRecorder {
 impl LogWriter {
     /// The writing thread: writes each record as it comes. After an error it sets `failed`
     /// and drops the rest; it returns the first error, or the outcome of `Finish`.
-    fn run(mut self, batches: &Receiver<Vec<Record>>, failed: &AtomicBool) -> Result<(), String> {
+    fn run(
+        mut self,
+        batches: &Receiver<Vec<Record>>,
+        give_back: &Sender<Vec<Record>>,
+        failed: &AtomicBool,
+    ) -> Result<(), String> {
         let mut error = None;
-        for record in batches.iter().flatten() {
-            let result = match record {
-                Record::State(message) => self.state(&message),
-                Record::Event(message) => self.event(&message),
-                Record::Scene(sample) => self.scene(&sample),
-                Record::Finish(metadata) => return error.map_or_else(|| self.finish(metadata), Err),
-            };
-            if let Err(e) = result
-                && error.is_none()
-            {
-                error = Some(e);
-                failed.store(true, Ordering::Relaxed);
+        for mut batch in batches.iter() {
+            for record in batch.drain(..) {
+                let result = match record {
+                    Record::State(message) => self.state(&message),
+                    Record::Event(message) => self.event(&message),
+                    Record::Scene(sample) => self.scene(&sample),
+                    Record::Finish(metadata) => return error.map_or_else(|| self.finish(metadata), Err),
+                };
+                if let Err(e) = result
+                    && error.is_none()
+                {
+                    error = Some(e);
+                    failed.store(true, Ordering::Relaxed);
+                }
             }
+            // The run may have stopped listening; the batch is then simply dropped.
+            let _ = give_back.send(batch);
         }
         // The recorder was dropped unfinished: it removes the file.
         error.map_or(Ok(()), Err)
@@ -440,7 +492,7 @@ impl LogWriter {
         writer.write_metadata(&mcap::records::Metadata { name: "summary".into(), metadata }).map_err(e)?;
         writer.finish().map_err(e)?;
         let file = writer.into_inner();
-        file.into_inner().map_err(|e| e.into_error().to_string())?.sync_all().map_err(|e| e.to_string())
+        file.into_inner().map_err(|e| e.into_error().to_string())?.file.sync_all().map_err(|e| e.to_string())
     }
 
     fn write(&mut self, channel_id: u16, t: f64) -> Result<(), String> {
