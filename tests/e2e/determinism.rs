@@ -75,12 +75,12 @@ fn golden_hash(name: &str) -> u64 {
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
 /// that debug and release builds compute the same bits.
 const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0x927e34672fd3e5b5),
-    ("paper-exp1", 0x53fdcac2f1bf2195),
-    ("paper-exp2", 0x65484a8a7769cf5b),
-    ("paper-exp3", 0xb92767f6317b0463),
-    ("paper-fig2", 0xe5e2f54f8dc7766e),
-    ("paper-load-stabilisation", 0xdfe267100d436395),
+    ("forest", 0xa55214f291df20ac),
+    ("paper-exp1", 0x9d5a9f9eedca47bb),
+    ("paper-exp2", 0x404b8388371aa126),
+    ("paper-exp3", 0xa619b62f20f932b3),
+    ("paper-fig2", 0x3e83ea3a084dafb9),
+    ("paper-load-stabilisation", 0xbc4061460d7e3401),
 ];
 
 #[test]

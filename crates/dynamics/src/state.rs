@@ -147,8 +147,17 @@ impl State {
     }
 
     /// Angle between the cable and the downward vertical, rad: the load's swing.
+    ///
+    /// Below 45° from the sine (the cable's horizontal extent), above it from the cosine: the
+    /// arc cosine of a cosine near 1 loses half its digits (a 10⁻¹⁶ error in the cosine is a
+    /// 10⁻⁸ rad error in the angle), and the arc sine of a small sine is also the cheaper one.
     pub fn swing_angle(&self) -> f64 {
-        (-self.cable_direction.z).clamp(-1.0, 1.0).acos()
+        let n = &self.cable_direction;
+        if n.z < -std::f64::consts::FRAC_1_SQRT_2 {
+            (n.x * n.x + n.y * n.y).sqrt().min(1.0).asin()
+        } else {
+            (-n.z).clamp(-1.0, 1.0).acos()
+        }
     }
 
     /// Angle between the body z axis and the world z axis, rad: the vehicle's tilt.
@@ -226,6 +235,22 @@ impl State {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn the_swing_is_accurate_at_every_angle() {
+        use std::f64::consts::FRAC_PI_4;
+        // From 1e-7 rad to 170°, either side of the 45° switch: the angle to a few ulps. The arc
+        // cosine alone would be 1e-8 rad off at the smallest, a relative error of 0.1.
+        for &theta in &[1e-7, 1e-5, 1e-3, 0.1, FRAC_PI_4 - 1e-7, FRAC_PI_4 + 1e-7, 1.2, 3.0] {
+            for &azimuth in &[0.0, 1.0, -2.5] {
+                let (st, ct) = f64::sin_cos(theta);
+                let mut state = State::hover(Vector3::zeros());
+                state.cable_direction = Vector3::new(st * f64::cos(azimuth), st * f64::sin(azimuth), -ct);
+                let swing = state.swing_angle();
+                assert!((swing - theta).abs() <= 4.0 * f64::EPSILON * theta, "θ = {theta}: {swing}");
+            }
+        }
+    }
 
     #[test]
     fn body_z_is_the_rotation_of_e3_to_the_bit() {
