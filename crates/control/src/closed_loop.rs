@@ -573,16 +573,14 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
             wind.advance(dt);
         }
         let model = &closed_loop.model;
-        let stepped = model.step_from(&closed_loop.integrator, &self.state, &acting.actuation, &acting.derivative, dt);
-        let stepped = stepped.map_err(|e| match e {
+        let stepped =
+            model.step_in_place(&closed_loop.integrator, &mut self.state, &acting.actuation, &acting.derivative, dt);
+        (self.jerk, self.slack_onset) = stepped.map_err(|e| match e {
             slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
                 LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
             }
             other => LoopError::Dynamics(other),
         })?;
-        self.state = stepped.state;
-        self.jerk = stepped.jerk;
-        self.slack_onset = stepped.slack_onset;
         self.step += 1;
         Ok(())
     }

@@ -103,6 +103,28 @@ impl Integrator {
         };
         checked(next, dt)
     }
+
+    /// [`Integrator::step_from`] that overwrites `state` with the stepped state (left as it
+    /// was on an error): the same values, without moving a state out through a `Result`.
+    pub fn step_in_place<M: Dynamics + ?Sized>(
+        &self,
+        model: &M,
+        state: &mut State,
+        input: &Actuation,
+        start: &StateDerivative,
+        dt: f64,
+    ) -> Result<(), DynamicsError> {
+        if let Self::Rk4 = self {
+            let next = rk4(&|s: &State| model.derivative(s, input), state, start, dt);
+            if let Some(quantity) = next.first_non_finite() {
+                return Err(DynamicsError::NonFinite { quantity, dt });
+            }
+            *state = next;
+            return Ok(());
+        }
+        *state = self.step_from(model, state, input, start, dt)?;
+        Ok(())
+    }
 }
 
 fn rk4(f: &impl Fn(&State) -> StateDerivative, state: &State, k1: &StateDerivative, dt: f64) -> State {

@@ -135,6 +135,22 @@ pub trait Dynamics {
     ) -> Result<Stepped, DynamicsError> {
         Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None, slack_onset: None })
     }
+
+    /// [`Dynamics::step_from`] that overwrites `state` with the stepped state (left as it was on
+    /// an error) and returns the step's events, the jerk and the slack onset: the same values,
+    /// for a caller that keeps one state and steps it (a closed loop).
+    fn step_in_place(
+        &self,
+        integrator: &Integrator,
+        state: &mut State,
+        input: &Actuation,
+        start: &StateDerivative,
+        dt: f64,
+    ) -> Result<(Option<CableJerk>, Option<f64>), DynamicsError> {
+        let stepped = self.step_from(integrator, state, input, start, dt)?;
+        *state = stepped.state;
+        Ok((stepped.jerk, stepped.slack_onset))
+    }
 }
 
 /// The coupled rigid-body + rigid-cable point-mass model.
@@ -386,6 +402,24 @@ impl Dynamics for SlungLoadModel {
             Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None, slack_onset: None })
         }
     }
+
+    fn step_in_place(
+        &self,
+        integrator: &Integrator,
+        state: &mut State,
+        input: &Actuation,
+        start: &StateDerivative,
+        dt: f64,
+    ) -> Result<(Option<CableJerk>, Option<f64>), DynamicsError> {
+        if self.params.load.cable == CableModel::Hybrid {
+            let stepped = self.hybrid_step(integrator, state, input, start, dt, 0)?;
+            *state = stepped.state;
+            Ok((stepped.jerk, stepped.slack_onset))
+        } else {
+            integrator.step_in_place(self, state, input, start, dt)?;
+            Ok((None, None))
+        }
+    }
 }
 
 /// The coupled model with the cable always taut (the rigid cable's equations, whatever the
@@ -566,6 +600,27 @@ mod tests {
                 let expected = j.try_inverse().unwrap() * torque;
                 assert_eq!(model.derivative(&state, &input).angular_acceleration_body, expected);
             }
+        }
+    }
+
+    #[test]
+    fn stepping_in_place_gives_the_stepped_state_and_events() {
+        for cable in [CableModel::Rigid, CableModel::Hybrid] {
+            let mut params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+            params.load.cable = cable;
+            let model = SlungLoadModel::new(params.clone());
+            let mut state =
+                State::hover(Vector3::new(0.0, 0.0, 2.0)).with_load_angles(LoadAngles { theta: 0.3, phi: 0.1 });
+            // The vehicle pushed down faster than the load falls: the hybrid cable goes slack.
+            let external = ExternalForces { on_vehicle: Vector3::new(0.0, 0.0, -10.0), ..ExternalForces::default() };
+            let input = Actuation { external, ..Actuation::hover(&params) };
+            for _ in 0..50 {
+                let start = model.derivative(&state, &input);
+                let stepped = model.step_from(&Integrator::Rk4, &state, &input, &start, 1e-3).unwrap();
+                let events = model.step_in_place(&Integrator::Rk4, &mut state, &input, &start, 1e-3).unwrap();
+                assert_eq!((state, events), (stepped.state, (stepped.jerk, stepped.slack_onset)));
+            }
+            assert_eq!(state.cable_slack(), cable == CableModel::Hybrid);
         }
     }
 
