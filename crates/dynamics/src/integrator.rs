@@ -61,10 +61,11 @@ fn advance(state: &State, terms: &[(f64, &StateDerivative)], h: f64) -> State {
     next
 }
 
-fn checked(state: State, dt: f64) -> Result<State, DynamicsError> {
+/// A non-finite part of a stepped state is an error of the step (of length `dt`).
+fn check(state: &State, dt: f64) -> Result<(), DynamicsError> {
     match state.first_non_finite() {
         Some(quantity) => Err(DynamicsError::NonFinite { quantity, dt }),
-        None => Ok(state),
+        None => Ok(()),
     }
 }
 
@@ -91,17 +92,9 @@ impl Integrator {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<State, DynamicsError> {
-        let f = |s: &State| model.derivative(s, input);
-        let next = match self {
-            Self::Euler => advance(state, &[(1.0, start)], dt).projected(),
-            Self::Heun => {
-                let k2 = f(&advance(state, &[(1.0, start)], dt));
-                advance(state, &[(0.5, start), (0.5, &k2)], dt).projected()
-            }
-            Self::Rk4 => rk4(&f, state, start, dt),
-            Self::DormandPrince(tol) => return dormand_prince(&f, state, start, dt, tol),
-        };
-        checked(next, dt)
+        let mut next = *state;
+        self.step_in_place(model, &mut next, input, start, dt)?;
+        Ok(next)
     }
 
     /// [`Integrator::step_from`] that overwrites `state` with the stepped state (left as it
@@ -114,15 +107,18 @@ impl Integrator {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<(), DynamicsError> {
-        if let Self::Rk4 = self {
-            let next = rk4(&|s: &State| model.derivative(s, input), state, start, dt);
-            if let Some(quantity) = next.first_non_finite() {
-                return Err(DynamicsError::NonFinite { quantity, dt });
+        let f = |s: &State| model.derivative(s, input);
+        let next = match self {
+            Self::Euler => advance(state, &[(1.0, start)], dt).projected(),
+            Self::Heun => {
+                let k2 = f(&advance(state, &[(1.0, start)], dt));
+                advance(state, &[(0.5, start), (0.5, &k2)], dt).projected()
             }
-            *state = next;
-            return Ok(());
-        }
-        *state = self.step_from(model, state, input, start, dt)?;
+            Self::Rk4 => rk4(&f, state, start, dt),
+            Self::DormandPrince(tol) => dormand_prince(&f, state, start, dt, tol)?,
+        };
+        check(&next, dt)?;
+        *state = next;
         Ok(())
     }
 }
@@ -191,7 +187,8 @@ fn dormand_prince(
         }
         if err <= 1.0 {
             t += h;
-            y = checked(fifth.projected(), h)?;
+            y = fifth.projected();
+            check(&y, h)?;
             if t < dt {
                 k1 = f(&y);
             }

@@ -147,9 +147,7 @@ pub trait Dynamics {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<(Option<CableJerk>, Option<f64>), DynamicsError> {
-        let stepped = self.step_from(integrator, state, input, start, dt)?;
-        *state = stepped.state;
-        Ok((stepped.jerk, stepped.slack_onset))
+        Ok(self.step_from(integrator, state, input, start, dt)?.write_state(state))
     }
 }
 
@@ -412,9 +410,7 @@ impl Dynamics for SlungLoadModel {
         dt: f64,
     ) -> Result<(Option<CableJerk>, Option<f64>), DynamicsError> {
         if self.params.load.cable == CableModel::Hybrid {
-            let stepped = self.hybrid_step(integrator, state, input, start, dt, 0)?;
-            *state = stepped.state;
-            Ok((stepped.jerk, stepped.slack_onset))
+            Ok(self.hybrid_step(integrator, state, input, start, dt, 0)?.write_state(state))
         } else {
             integrator.step_in_place(self, state, input, start, dt)?;
             Ok((None, None))
@@ -561,6 +557,12 @@ impl SlungLoadModel {
 }
 
 impl Stepped {
+    /// Moves the stepped state into `state` and returns the step's events (jerk, slack onset).
+    fn write_state(self, state: &mut State) -> (Option<CableJerk>, Option<f64>) {
+        *state = self.state;
+        (self.jerk, self.slack_onset)
+    }
+
     /// The same result for a sub-step that began `offset` s into the step.
     fn after(self, offset: f64) -> Self {
         Self {
