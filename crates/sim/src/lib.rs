@@ -69,7 +69,7 @@ pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
 pub use schema::{ControllerKind, ControllerModel, LogCompression, LogEncoding, LogSettings, SuccessCriteria};
 pub use simulation::Simulation;
 pub use state::{
-    STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage, steps_between,
+    STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage, StateSample, steps_between,
 };
 pub use summary::{PlannerSummary, Summary};
 pub use trace::Trace;

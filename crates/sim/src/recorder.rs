@@ -36,7 +36,7 @@ use crate::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage}
 use crate::contact::MONITOR_RANGE;
 use crate::events::{EventDetector, EventMessage};
 use crate::schema::{LogCompression, LogEncoding, LogSettings};
-use crate::state::{StateMessage, steps_between};
+use crate::state::{StateMessage, StateSample, steps_between};
 use crate::wire::STATE_SCHEMA_NAME;
 use crate::{Scenario, SimError, Summary};
 
@@ -142,9 +142,10 @@ impl Scenario {
 /// completes it and moves it into place. Dropped unfinished (a failed run), it removes the
 /// temporary file: no half-written log is ever left under the final name.
 ///
-/// The run's thread only samples what is logged; a writing thread encodes, measures the
-/// logged clearances, compresses and writes it, in the order it was sampled, so the file's
-/// bytes are the same as if one thread did both (and the run does not wait on compression).
+/// The run's thread only samples what is logged; a writing thread derives the logged angles,
+/// encodes, measures the logged clearances, compresses and writes it, in the order it was
+/// sampled, so the file's bytes are the same as if one thread did both (and the run does not
+/// wait on compression).
 pub struct McapRecorder {
     to_writer: Option<SyncSender<Vec<Record>>>,
     /// Records not yet handed over: they go in batches, so that the writing thread is woken
@@ -171,6 +172,9 @@ pub struct McapRecorder {
 
 /// What the writing thread is handed, in the order it writes it.
 enum Record {
+    /// A state sample, whose message the writing thread derives.
+    Sample(StateSample),
+    /// A message made by the caller ([`McapRecorder::state`]).
     State(StateMessage),
     Event(EventMessage),
     /// A clearance message, then (first time only) the static scene, the scene and `/tf`.
@@ -437,7 +441,7 @@ impl McapRecorder {
             }
         }
         if r.step.is_multiple_of(self.state_every) {
-            self.state(&StateMessage::from_step(r, &load))?;
+            self.send(Record::Sample(StateSample::from_step(r, &load)))?;
         }
         if r.step.is_multiple_of(self.scene_every) {
             self.send(Record::Scene(SceneSample {
@@ -466,6 +470,7 @@ impl LogWriter {
         for mut batch in batches.iter() {
             for record in batch.drain(..) {
                 let result = match record {
+                    Record::Sample(sample) => self.state(&sample.message()),
                     Record::State(message) => self.state(&message),
                     Record::Event(message) => self.event(&message),
                     Record::Scene(sample) => self.scene(&sample),

@@ -3,16 +3,14 @@
 //! from); the message struct, the CSV column list, the values in column order and the JSON
 //! Schema are all generated from it, so they cannot drift apart.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_control::StepRecord;
-use slung_dynamics::{LoadAngles, State};
+use slung_dynamics::{LoadAngles, RotorForces, State};
 
 /// What a column's value is computed from at one step.
 struct Source<'a> {
-    record: &'a StepRecord<'a>,
-    state: &'a State,
-    load: &'a Vector3<f64>,
+    sample: &'a StateSample,
     euler: Vector3<f64>,
     angles: LoadAngles,
 }
@@ -64,46 +62,93 @@ pub fn steps_between(rate_hz: f64, physics_dt: f64) -> u64 {
 pub const STATE_COLUMN_COUNT: usize = 33;
 
 state_columns!(|c| {
-    t = 1: "Simulation time, s." => c.record.time,
-    x = 2: "Vehicle position x, m." => c.state.position.x,
-    y = 3: "Vehicle position y, m." => c.state.position.y,
-    z = 4: "Vehicle position z (height), m." => c.state.position.z,
-    vx = 5: "Vehicle velocity x, m/s." => c.state.velocity.x,
-    vy = 6: "Vehicle velocity y, m/s." => c.state.velocity.y,
-    vz = 7: "Vehicle velocity z, m/s." => c.state.velocity.z,
+    t = 1: "Simulation time, s." => c.sample.time,
+    x = 2: "Vehicle position x, m." => c.sample.state.position.x,
+    y = 3: "Vehicle position y, m." => c.sample.state.position.y,
+    z = 4: "Vehicle position z (height), m." => c.sample.state.position.z,
+    vx = 5: "Vehicle velocity x, m/s." => c.sample.state.velocity.x,
+    vy = 6: "Vehicle velocity y, m/s." => c.sample.state.velocity.y,
+    vz = 7: "Vehicle velocity z, m/s." => c.sample.state.velocity.z,
     roll = 8: "Roll φ (ZYX Euler angles), rad." => c.euler.x,
     pitch = 9: "Pitch θ (ZYX Euler angles), rad." => c.euler.y,
     yaw = 10: "Yaw ψ (ZYX Euler angles), rad." => c.euler.z,
-    p = 11: "Body rate about body x, rad/s." => c.state.angular_velocity_body.x,
-    q = 12: "Body rate about body y, rad/s." => c.state.angular_velocity_body.y,
-    r = 13: "Body rate about body z, rad/s." => c.state.angular_velocity_body.z,
-    load_x = 14: "Load position x, m." => c.load.x,
-    load_y = 15: "Load position y, m." => c.load.y,
-    load_z = 16: "Load position z, m." => c.load.z,
+    p = 11: "Body rate about body x, rad/s." => c.sample.state.angular_velocity_body.x,
+    q = 12: "Body rate about body y, rad/s." => c.sample.state.angular_velocity_body.y,
+    r = 13: "Body rate about body z, rad/s." => c.sample.state.angular_velocity_body.z,
+    load_x = 14: "Load position x, m." => c.sample.load.x,
+    load_y = 15: "Load position y, m." => c.sample.load.y,
+    load_z = 16: "Load position z, m." => c.sample.load.z,
     load_theta = 17: "The paper's load angle θ_c, rad." => c.angles.theta,
     load_phi = 18: "The paper's load angle φ_c, rad." => c.angles.phi,
-    swing = 19: "Angle of the cable from the downward vertical, rad." => c.state.swing_angle(),
-    tension = 20: "Cable tension, N." => c.record.derivative.cable_tension,
-    f1 = 21: "Applied rotor force 1 (front-left), N." => c.record.applied_rotor_forces.0.x,
-    f2 = 22: "Applied rotor force 2 (rear-left), N." => c.record.applied_rotor_forces.0.y,
-    f3 = 23: "Applied rotor force 3 (rear-right), N." => c.record.applied_rotor_forces.0.z,
-    f4 = 24: "Applied rotor force 4 (front-right), N." => c.record.applied_rotor_forces.0.w,
-    ref_x = 25: "Reference position x, m." => c.record.reference.position.x,
-    ref_y = 26: "Reference position y, m." => c.record.reference.position.y,
-    ref_z = 27: "Reference position z, m." => c.record.reference.position.z,
-    ref_vx = 28: "Reference velocity x, m/s." => c.record.reference.velocity.x,
-    ref_vy = 29: "Reference velocity y, m/s." => c.record.reference.velocity.y,
-    ref_vz = 30: "Reference velocity z, m/s." => c.record.reference.velocity.z,
-    ref_yaw = 31: "Reference yaw, rad." => c.record.reference.yaw,
-    repulsive_fx = 32: "Repulsive force x (world), N." => c.record.field_force.x,
-    repulsive_fy = 33: "Repulsive force y (world), N." => c.record.field_force.y,
+    swing = 19: "Angle of the cable from the downward vertical, rad." => c.sample.state.swing_angle(),
+    tension = 20: "Cable tension, N." => c.sample.cable_tension,
+    f1 = 21: "Applied rotor force 1 (front-left), N." => c.sample.rotor_forces.0.x,
+    f2 = 22: "Applied rotor force 2 (rear-left), N." => c.sample.rotor_forces.0.y,
+    f3 = 23: "Applied rotor force 3 (rear-right), N." => c.sample.rotor_forces.0.z,
+    f4 = 24: "Applied rotor force 4 (front-right), N." => c.sample.rotor_forces.0.w,
+    ref_x = 25: "Reference position x, m." => c.sample.reference_position.x,
+    ref_y = 26: "Reference position y, m." => c.sample.reference_position.y,
+    ref_z = 27: "Reference position z, m." => c.sample.reference_position.z,
+    ref_vx = 28: "Reference velocity x, m/s." => c.sample.reference_velocity.x,
+    ref_vy = 29: "Reference velocity y, m/s." => c.sample.reference_velocity.y,
+    ref_vz = 30: "Reference velocity z, m/s." => c.sample.reference_velocity.z,
+    ref_yaw = 31: "Reference yaw, rad." => c.sample.reference_yaw,
+    repulsive_fx = 32: "Repulsive force x (world), N." => c.sample.field_force.x,
+    repulsive_fy = 33: "Repulsive force y (world), N." => c.sample.field_force.y,
 });
+
+/// What the log copies out of one step to make its [`StateMessage`]: the angles (Euler, the
+/// paper's load angles, the swing) are derived from it later, on the log's writing thread,
+/// so that the run pays only for the copy.
+#[derive(Debug, Clone, Copy)]
+pub struct StateSample {
+    /// Simulation time, s.
+    pub time: f64,
+    /// The true state.
+    pub state: State,
+    /// Where the load hangs (world, m).
+    pub load: Vector3<f64>,
+    /// Cable tension, N.
+    pub cable_tension: f64,
+    /// Rotor forces applied during the step, N.
+    pub rotor_forces: RotorForces,
+    /// Reference position, m.
+    pub reference_position: Vector3<f64>,
+    /// Reference velocity, m/s.
+    pub reference_velocity: Vector3<f64>,
+    /// Reference yaw, rad.
+    pub reference_yaw: f64,
+    /// Repulsive force (world x–y), N.
+    pub field_force: Vector2<f64>,
+}
+
+impl StateSample {
+    /// The sample of step `record`, whose load hangs at `load` (world, m).
+    pub fn from_step(record: &StepRecord<'_>, load: &Vector3<f64>) -> Self {
+        Self {
+            time: record.time,
+            state: *record.state,
+            load: *load,
+            cable_tension: record.derivative.cable_tension,
+            rotor_forces: *record.applied_rotor_forces,
+            reference_position: record.reference.position,
+            reference_velocity: record.reference.velocity,
+            reference_yaw: record.reference.yaw,
+            field_force: *record.field_force,
+        }
+    }
+
+    /// The logged message, with the angles derived from the state.
+    pub fn message(&self) -> StateMessage {
+        let state = &self.state;
+        StateMessage::from_source(&Source { sample: self, euler: state.euler_angles(), angles: state.load_angles() })
+    }
+}
 
 impl StateMessage {
     /// The sample of step `record`, whose load hangs at `load` (world, m).
     pub fn from_step(record: &StepRecord<'_>, load: &Vector3<f64>) -> Self {
-        let state = record.state;
-        Self::from_source(&Source { record, state, load, euler: state.euler_angles(), angles: state.load_angles() })
+        StateSample::from_step(record, load).message()
     }
 
     /// JSON Schema of the message (for Foxglove and other readers), with each column's
