@@ -15,13 +15,14 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::io::BufWriter;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, Sender, SyncSender};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, TryRecvError};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use foxglove::Encode;
 use foxglove::schemas::{
@@ -91,14 +92,15 @@ struct SceneSample {
 
 /// What a recorder needs of a run: what to write, how often, and the static scene. Build it
 /// with [`Scenario::recorder_setup`], or by hand for a loop assembled without a scenario.
+/// It is handed to the recorder's writing thread, which writes the file's opening records.
 #[derive(Debug, Clone)]
-pub struct RecorderSetup<'a> {
+pub struct RecorderSetup {
     /// Scenario name, for the `scenario` metadata.
-    pub name: &'a str,
+    pub name: String,
     /// Seed of the run, for the `scenario` metadata.
     pub seed: u64,
     /// The scenario's TOML text, embedded as metadata and attachment (empty: none).
-    pub source: &'a str,
+    pub source: String,
     /// Rates and compression.
     pub settings: LogSettings,
     /// Physics step of the run, s (the rates are counted in steps).
@@ -119,13 +121,13 @@ pub struct RecorderSetup<'a> {
 
 impl Scenario {
     /// What an [`McapRecorder`] needs to log a run of this scenario with `seed`.
-    pub fn recorder_setup(&self, seed: u64) -> RecorderSetup<'_> {
+    pub fn recorder_setup(&self, seed: u64) -> RecorderSetup {
         let params = &self.params;
         let events = self.has_cable_events().then(|| EventDetector::new(params.ground, self.timing.physics_dt));
         RecorderSetup {
-            name: &self.name,
+            name: self.name.clone(),
             seed,
-            source: &self.source,
+            source: self.source.clone(),
             settings: self.log,
             physics_dt: self.timing.physics_dt,
             cable_length: params.load.cable_length,
@@ -142,14 +144,16 @@ impl Scenario {
 /// completes it and moves it into place. Dropped unfinished (a failed run), it removes the
 /// temporary file: no half-written log is ever left under the final name.
 ///
-/// The run's thread only samples what is logged; a writing thread derives the logged angles,
-/// encodes, measures the logged clearances, compresses and writes it, in the order it was
-/// sampled, so the file's bytes are the same as if one thread did both (and the run does not
-/// wait on compression).
+/// The run's thread only samples what is logged; a writing thread opens the file's records,
+/// derives the logged angles, encodes, measures the logged clearances, compresses and writes,
+/// in the order things were sampled, so the file's bytes are the same as if one thread did
+/// both (and the run does not wait on compression). The run does not wake that thread while
+/// it runs (a wake-up is a system call, and on a virtual machine an interrupt to the other
+/// processor): finding nothing to write, the thread yields the processor for a while, then
+/// naps for growing intervals, and it is woken only to finish.
 pub struct McapRecorder {
     to_writer: Option<SyncSender<Vec<Record>>>,
-    /// Records not yet handed over: they go in batches, so that the writing thread is woken
-    /// once per batch rather than once per message.
+    /// Records not yet handed over: they go in batches of [`BATCH`].
     pending: Vec<Record>,
     /// Emptied batches the writing thread hands back, to be filled again: after the first few,
     /// the run allocates nothing for its log (a buffer freed by the other thread would take
@@ -183,14 +187,44 @@ enum Record {
     Finish(BTreeMap<String, String>),
 }
 
-/// Records handed to the writing thread at a time.
-const BATCH: usize = 128;
+/// Records handed to the writing thread at a time (one batch every 50 µs in a run at 4,000×
+/// real time: handing one over costs the run no system call, so they can be small).
+const BATCH: usize = 32;
 /// How many batches may wait for the writing thread before the run waits for it.
-const QUEUE: usize = 16;
+const QUEUE: usize = 64;
+/// How long the writing thread, finding nothing to write, yields the processor before it
+/// naps: in a fast run the next batch comes sooner, and a thread that stays awake needs no
+/// wake-up (an interrupt to its processor, about 0.1 ms on a virtual machine).
+const YIELD_FOR: Duration = Duration::from_micros(200);
+/// The writing thread's first nap once it has yielded for [`YIELD_FOR`]; each further empty
+/// look doubles it, up to [`LONGEST_NAP`].
+const FIRST_NAP: Duration = Duration::from_micros(100);
+/// The longest nap: a run stepped slowly (from Python, say) costs a wake-up this often.
+const LONGEST_NAP: Duration = Duration::from_millis(10);
+/// How long the run, having handed over the summary, waits for the writing thread to end by
+/// yielding the processor before it blocks (for the same reason).
+const YIELD_AT_MOST: Duration = Duration::from_millis(20);
+
+/// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
+pub fn temporary_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(format!(".{}.tmp", std::process::id()));
+    path.with_file_name(name)
+}
+
+/// Waits for the writing thread to end, yielding for up to [`YIELD_AT_MOST`] before blocking,
+/// and returns what it returned.
+fn join_soon(thread: JoinHandle<Result<(), String>>) -> Result<(), String> {
+    let start = Instant::now();
+    while !thread.is_finished() && start.elapsed() < YIELD_AT_MOST {
+        std::thread::yield_now();
+    }
+    thread.join().unwrap_or_else(|_| Err("the log's writing thread panicked".into()))
+}
 
 /// The writing thread's side: the MCAP writer and everything encoding needs.
 struct LogWriter {
-    writer: mcap::Writer<BufWriter<SyncingFile>>,
+    writer: mcap::Writer<BufWriter<File>>,
     state_channel: u16,
     state_encoding: LogEncoding,
     scene_channel: u16,
@@ -210,50 +244,7 @@ struct LogWriter {
     fail_after: Option<u32>,
 }
 
-/// Bytes written between two flushes of the log's data to the disk during the run.
-const SYNC_EVERY: u64 = 256 * 1024;
-
-/// The log's file, which flushes its data to the disk every [`SYNC_EVERY`] bytes as it is
-/// written: on the writing thread, during the run, so that the `fsync` that completes the log
-/// (before it is renamed into place) has little left to write while the run waits for it.
-struct SyncingFile {
-    file: File,
-    unsynced: u64,
-}
-
-impl Write for SyncingFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let written = self.file.write(buf)?;
-        self.unsynced += written as u64;
-        if self.unsynced >= SYNC_EVERY {
-            self.file.sync_data()?;
-            self.unsynced = 0;
-        }
-        Ok(written)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
-    }
-}
-
-impl Seek for SyncingFile {
-    fn seek(&mut self, position: SeekFrom) -> std::io::Result<u64> {
-        self.file.seek(position)
-    }
-}
-
-/// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
-pub fn temporary_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(format!(".{}.tmp", std::process::id()));
-    path.with_file_name(name)
-}
-
-fn add_encoded_channel<T: Encode>(
-    writer: &mut mcap::Writer<BufWriter<SyncingFile>>,
-    topic: &str,
-) -> Result<u16, String> {
+fn add_encoded_channel<T: Encode>(writer: &mut mcap::Writer<BufWriter<File>>, topic: &str) -> Result<u16, String> {
     let schema = T::get_schema().ok_or("foxglove schema missing")?;
     let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
     writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())
@@ -261,47 +252,36 @@ fn add_encoded_channel<T: Encode>(
 
 impl McapRecorder {
     /// Opens the temporary file next to `path` (so an unwritable location fails before the
-    /// run) and writes the scenario and the static scene.
-    pub fn create(path: impl AsRef<Path>, setup: &RecorderSetup<'_>) -> Result<Self, SimError> {
+    /// run) and starts the writing thread, which writes the scenario and the static scene
+    /// first (an error there stops the run at its first step, as any write error does).
+    pub fn create(path: impl AsRef<Path>, setup: RecorderSetup) -> Result<Self, SimError> {
         Self::start(path.as_ref(), setup, None)
     }
 
     /// [`McapRecorder::create`]; with `fail_after`, the writing thread fails as a full disk
     /// would once that many messages are written (to test the error path).
-    fn start(path: &Path, setup: &RecorderSetup<'_>, fail_after: Option<u32>) -> Result<Self, SimError> {
+    fn start(path: &Path, mut setup: RecorderSetup, fail_after: Option<u32>) -> Result<Self, SimError> {
         let temp_path = temporary_path(path);
         let file =
             File::create(&temp_path).map_err(|source| SimError::CreateLog { path: path.to_path_buf(), source })?;
-        let fail = |message: String| {
-            let _ = std::fs::remove_file(&temp_path);
-            SimError::WriteLog { path: path.to_path_buf(), message }
-        };
-        let (writer, channels) = Self::open(file, setup).map_err(fail)?;
-        let log = LogWriter {
-            writer,
-            state_channel: channels[0],
-            state_encoding: setup.settings.encoding,
-            scene_channel: channels[1],
-            tf_channel: channels[2],
-            clearance_channel: channels[3],
-            clearances: ClearanceMonitor::new(setup.bodies, MONITOR_RANGE),
-            forest: Arc::clone(&setup.forest),
-            event_channel: None,
-            sequence: 0,
-            buffer: Vec::with_capacity(4096),
-            static_scene: Some(static_scene(setup)),
-            bodies: setup.bodies,
-            fail_after,
-        };
+        let events = setup.events.take();
+        let every = |rate: f64| steps_between(rate, setup.physics_dt);
+        let (state_every, scene_every) = (every(setup.settings.rate_hz), every(setup.settings.scene_rate_hz));
+        let cable_length = setup.cable_length;
         let failed = Arc::new(AtomicBool::new(false));
         let (to_writer, records) = std::sync::mpsc::sync_channel(QUEUE);
         let (give_back, recycled) = std::sync::mpsc::channel();
         let flag = Arc::clone(&failed);
         let thread = std::thread::Builder::new()
             .name("slung-log".into())
-            .spawn(move || log.run(&records, &give_back, &flag))
-            .map_err(|e| fail(format!("cannot start the log's writing thread: {e}")))?;
-        let every = |rate: f64| steps_between(rate, setup.physics_dt);
+            .spawn(move || LogWriter::write_all(file, &setup, fail_after, &records, &give_back, &flag))
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&temp_path);
+                SimError::WriteLog {
+                    path: path.to_path_buf(),
+                    message: format!("cannot start the log's writing thread: {e}"),
+                }
+            })?;
         Ok(Self {
             to_writer: Some(to_writer),
             pending: Vec::with_capacity(BATCH),
@@ -310,10 +290,10 @@ impl McapRecorder {
             failed,
             temp_path,
             final_path: path.to_path_buf(),
-            state_every: every(setup.settings.rate_hz),
-            scene_every: every(setup.settings.scene_rate_hz),
-            cable_length: setup.cable_length,
-            events: setup.events.clone(),
+            state_every,
+            scene_every,
+            cable_length,
+            events,
             error: None,
             completed: false,
         })
@@ -333,6 +313,9 @@ impl McapRecorder {
             let batch = std::mem::replace(&mut self.pending, empty);
             let sender = self.to_writer.as_ref().ok_or("log already finished")?;
             sender.send(batch).map_err(|_| "the log's writing thread stopped".to_string())?;
+            if last && let Some(thread) = &self.writer {
+                thread.thread().unpark();
+            }
         }
         Ok(())
     }
@@ -341,57 +324,13 @@ impl McapRecorder {
     fn join_writer(&mut self) -> Result<(), String> {
         self.to_writer = None;
         match self.writer.take() {
-            Some(thread) => thread.join().unwrap_or_else(|_| Err("the log's writing thread panicked".into())),
+            Some(thread) => {
+                // It sees the closed channel at once, not after its nap.
+                thread.thread().unpark();
+                join_soon(thread)
+            }
             None => Err("log already finished".into()),
         }
-    }
-
-    /// The writer with its schemas, channels (state, scene, tf, clearance), metadata and
-    /// attachment.
-    fn open(file: File, setup: &RecorderSetup<'_>) -> Result<(mcap::Writer<BufWriter<SyncingFile>>, [u16; 4]), String> {
-        let options = mcap::WriteOptions::new()
-            .profile("")
-            .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
-            .compression(match setup.settings.compression {
-                LogCompression::Lz4 => Some(mcap::Compression::Lz4),
-                LogCompression::Zstd => Some(mcap::Compression::Zstd),
-                LogCompression::None => None,
-            });
-        let e = |e: mcap::McapError| e.to_string();
-        let mut writer = options.create(BufWriter::new(SyncingFile { file, unsynced: 0 })).map_err(e)?;
-        let state_channel = match setup.settings.encoding {
-            LogEncoding::Protobuf => {
-                let schema = StateMessage::protobuf_schema();
-                let id = writer.add_schema(STATE_SCHEMA_NAME, "protobuf", &schema).map_err(e)?;
-                writer.add_channel(id, STATE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?
-            }
-            LogEncoding::Json => {
-                let schema = StateMessage::json_schema();
-                let id = writer.add_schema(STATE_SCHEMA_NAME, "jsonschema", schema.as_bytes()).map_err(e)?;
-                writer.add_channel(id, STATE_TOPIC, "json", &BTreeMap::new()).map_err(e)?
-            }
-        };
-        let scene_channel = add_encoded_channel::<SceneUpdate>(&mut writer, SCENE_TOPIC)?;
-        let tf_channel = add_encoded_channel::<FrameTransforms>(&mut writer, TF_TOPIC)?;
-        let clearance_schema =
-            writer.add_schema(CLEARANCE_SCHEMA_NAME, "protobuf", &ClearanceMessage::protobuf_schema()).map_err(e)?;
-        let clearance_channel =
-            writer.add_channel(clearance_schema, CLEARANCE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?;
-        let mut metadata = BTreeMap::new();
-        metadata.insert("name".to_string(), setup.name.to_string());
-        metadata.insert("seed".to_string(), setup.seed.to_string());
-        metadata.insert("toml".to_string(), setup.source.to_string());
-        writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).map_err(e)?;
-        writer
-            .attach(&mcap::Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: "scenario.toml".into(),
-                media_type: "application/toml".into(),
-                data: std::borrow::Cow::Borrowed(setup.source.as_bytes()),
-            })
-            .map_err(e)?;
-        Ok((writer, [state_channel, scene_channel, tf_channel, clearance_channel]))
     }
 
     /// Writes one state sample (encoded by the writing thread).
@@ -458,8 +397,91 @@ impl McapRecorder {
 }
 
 impl LogWriter {
-    /// The writing thread: writes each record as it comes. After an error it sets `failed`
-    /// and drops the rest; it returns the first error, or the outcome of `Finish`.
+    /// The writing thread: opens the log (header, schemas, channels, the scenario), then
+    /// writes each record as it comes. After an error it sets `failed` and drops the rest; it
+    /// returns the first error, or the outcome of `Finish`.
+    fn write_all(
+        file: File,
+        setup: &RecorderSetup,
+        fail_after: Option<u32>,
+        batches: &Receiver<Vec<Record>>,
+        give_back: &Sender<Vec<Record>>,
+        failed: &AtomicBool,
+    ) -> Result<(), String> {
+        let opened = Self::open(file, setup).map(|(writer, channels)| LogWriter {
+            writer,
+            state_channel: channels[0],
+            state_encoding: setup.settings.encoding,
+            scene_channel: channels[1],
+            tf_channel: channels[2],
+            clearance_channel: channels[3],
+            clearances: ClearanceMonitor::new(setup.bodies, MONITOR_RANGE),
+            forest: Arc::clone(&setup.forest),
+            event_channel: None,
+            sequence: 0,
+            buffer: Vec::with_capacity(4096),
+            static_scene: Some(static_scene(setup)),
+            bodies: setup.bodies,
+            fail_after,
+        });
+        match opened {
+            Ok(log) => log.run(batches, give_back, failed),
+            Err(e) => {
+                failed.store(true, Ordering::Relaxed);
+                Err(e)
+            }
+        }
+    }
+
+    /// The writer with its schemas, channels (state, scene, tf, clearance), metadata and
+    /// attachment.
+    fn open(file: File, setup: &RecorderSetup) -> Result<(mcap::Writer<BufWriter<File>>, [u16; 4]), String> {
+        let options = mcap::WriteOptions::new()
+            .profile("")
+            .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
+            .compression(match setup.settings.compression {
+                LogCompression::Lz4 => Some(mcap::Compression::Lz4),
+                LogCompression::Zstd => Some(mcap::Compression::Zstd),
+                LogCompression::None => None,
+            });
+        let e = |e: mcap::McapError| e.to_string();
+        let mut writer = options.create(BufWriter::new(file)).map_err(e)?;
+        let state_channel = match setup.settings.encoding {
+            LogEncoding::Protobuf => {
+                let schema = StateMessage::protobuf_schema();
+                let id = writer.add_schema(STATE_SCHEMA_NAME, "protobuf", &schema).map_err(e)?;
+                writer.add_channel(id, STATE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?
+            }
+            LogEncoding::Json => {
+                let schema = StateMessage::json_schema();
+                let id = writer.add_schema(STATE_SCHEMA_NAME, "jsonschema", schema.as_bytes()).map_err(e)?;
+                writer.add_channel(id, STATE_TOPIC, "json", &BTreeMap::new()).map_err(e)?
+            }
+        };
+        let scene_channel = add_encoded_channel::<SceneUpdate>(&mut writer, SCENE_TOPIC)?;
+        let tf_channel = add_encoded_channel::<FrameTransforms>(&mut writer, TF_TOPIC)?;
+        let clearance_schema =
+            writer.add_schema(CLEARANCE_SCHEMA_NAME, "protobuf", &ClearanceMessage::protobuf_schema()).map_err(e)?;
+        let clearance_channel =
+            writer.add_channel(clearance_schema, CLEARANCE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?;
+        let mut metadata = BTreeMap::new();
+        metadata.insert("name".to_string(), setup.name.clone());
+        metadata.insert("seed".to_string(), setup.seed.to_string());
+        metadata.insert("toml".to_string(), setup.source.clone());
+        writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).map_err(e)?;
+        writer
+            .attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: "scenario.toml".into(),
+                media_type: "application/toml".into(),
+                data: std::borrow::Cow::Borrowed(setup.source.as_bytes()),
+            })
+            .map_err(e)?;
+        Ok((writer, [state_channel, scene_channel, tf_channel, clearance_channel]))
+    }
+
+    /// Writes each record as it comes (see [`LogWriter::write_all`]).
     fn run(
         mut self,
         batches: &Receiver<Vec<Record>>,
@@ -467,7 +489,25 @@ impl LogWriter {
         failed: &AtomicBool,
     ) -> Result<(), String> {
         let mut error = None;
-        for mut batch in batches.iter() {
+        let mut idle_since = None;
+        let mut nap = FIRST_NAP;
+        loop {
+            let mut batch = match batches.try_recv() {
+                Ok(batch) => batch,
+                Err(TryRecvError::Empty) => {
+                    let idle = *idle_since.get_or_insert_with(Instant::now);
+                    if idle.elapsed() < YIELD_FOR {
+                        std::thread::yield_now();
+                    } else {
+                        // Unparked by `finish` and by a recorder dropped unfinished.
+                        std::thread::park_timeout(nap);
+                        nap = (2 * nap).min(LONGEST_NAP);
+                    }
+                    continue;
+                }
+                Err(TryRecvError::Disconnected) => break,
+            };
+            (idle_since, nap) = (None, FIRST_NAP);
             for record in batch.drain(..) {
                 let result = match record {
                     Record::Sample(sample) => self.state(&sample.message()),
@@ -496,8 +536,10 @@ impl LogWriter {
         let e = |e: mcap::McapError| e.to_string();
         writer.write_metadata(&mcap::records::Metadata { name: "summary".into(), metadata }).map_err(e)?;
         writer.finish().map_err(e)?;
-        let file = writer.into_inner();
-        file.into_inner().map_err(|e| e.into_error().to_string())?.file.sync_all().map_err(|e| e.to_string())
+        let file = writer.into_inner().into_inner().map_err(|e| e.into_error().to_string())?;
+        // The whole file is flushed here, none of it during the run: measured on ext4, flushes
+        // during the run slowed the run by more than they shortened this one.
+        file.sync_all().map_err(|e| e.to_string())
     }
 
     fn write(&mut self, channel_id: u16, t: f64) -> Result<(), String> {
@@ -669,7 +711,7 @@ impl Drop for McapRecorder {
 }
 
 /// Trunks, boxes and the desired line, drawn once with no expiry.
-fn static_scene(setup: &RecorderSetup<'_>) -> SceneUpdate {
+fn static_scene(setup: &RecorderSetup) -> SceneUpdate {
     let line = setup.line;
     let mut obstacles: Vec<&Obstacle> = setup.forest.obstacles().iter().collect();
     if obstacles.len() > MAX_DRAWN_OBSTACLES {
@@ -746,10 +788,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("full.mcap");
         // 500 messages: about 4 s of the 20.7 s mission at 100 Hz state and 20 Hz scene.
-        let mut recorder = McapRecorder::start(&path, &scenario.recorder_setup(0), Some(500)).unwrap();
+        let mut recorder = McapRecorder::start(&path, scenario.recorder_setup(0), Some(500)).unwrap();
         let summary = scenario.simulation().observer(&mut recorder).run().unwrap();
         assert_eq!(summary.reason.as_deref(), Some("the log could not be written"));
-        // Stopped within the records already queued (16 batches of 128) of the failure.
+        // Stopped within the records already queued (64 batches of 32) of the failure.
         assert!(summary.simulated_time_s < 25.0 * 0.5, "stopped at {} s", summary.simulated_time_s);
         let error = recorder.take_error().unwrap_err().to_string();
         assert!(error.contains("full.mcap") && error.contains("No space left"), "{error}");

@@ -77,7 +77,7 @@ impl<'a> Simulation<'a> {
     pub fn run(self) -> Result<Summary, SimError> {
         let Self { scenario, seed, log, mut observers } = self;
         let mut recorder = match &log {
-            Some(path) => Some(McapRecorder::create(path, &scenario.recorder_setup(seed))?),
+            Some(path) => Some(McapRecorder::create(path, scenario.recorder_setup(seed))?),
             None => None,
         };
         let summary = fly(scenario, seed, recorder.as_mut(), &mut observers)?;
