@@ -4,10 +4,15 @@
 //! spells (both runs of a pair share them) disturb far less than the medians. The log goes to
 //! the path given (default `/dev/shm/slung-log-overhead.mcap`, tmpfs, which leaves out the
 //! disk's `fsync`); `nolog` or `log` as the first argument flies only one kind, for `perf
-//! stat`, and a third argument names another scenario.
+//! stat`, and a third argument names another scenario. Every logged run replaces the log of
+//! the one before, as a user's repeated `slung run -o` does; `fresh` as the fourth argument
+//! gives each its own file instead (removed at the end), which leaves out the cost of
+//! replacing a file: freeing its blocks (and, on a file system mounted with `discard`,
+//! trimming them at the next journal commit).
 //!
 //! ```sh
 //! cargo run --release -p slung-sim --example log_overhead -- both /tmp/x.mcap
+//! cargo run --release -p slung-sim --example log_overhead -- both /tmp/x.mcap scenarios/paper-exp3.toml fresh
 //! ```
 
 use std::time::Instant;
@@ -23,13 +28,20 @@ fn main() {
     let path = std::path::PathBuf::from(args.next().unwrap_or_else(|| "/dev/shm/slung-log-overhead.mcap".into()));
     let scenario_path =
         args.next().unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml").into());
+    let fresh = args.next().is_some_and(|a| a == "fresh");
     let scenario = slung_sim::Scenario::from_path(&scenario_path).expect("the scenario loads");
-    let time = |log: bool| {
+    let mut written = Vec::new();
+    let mut time = |log: bool| {
+        let log_path = if fresh { path.with_extension(format!("{}.mcap", written.len())) } else { path.clone() };
         let start = Instant::now();
         let simulation = scenario.simulation().seed(0);
-        let simulation = if log { simulation.log(&path) } else { simulation };
+        let simulation = if log { simulation.log(&log_path) } else { simulation };
         simulation.run().expect("the run completes and its log is written");
-        start.elapsed().as_secs_f64() * 1e3
+        let elapsed = start.elapsed().as_secs_f64() * 1e3;
+        if log {
+            written.push(log_path);
+        }
+        elapsed
     };
     let (mut without, mut with) = (Vec::new(), Vec::new());
     for _ in 0..60 {
@@ -39,6 +51,9 @@ fn main() {
         if mode != "nolog" {
             with.push(time(true));
         }
+    }
+    if fresh {
+        written.iter().for_each(|p| std::fs::remove_file(p).expect("the log was written"));
     }
     let ratios: Vec<f64> = with.iter().zip(&without).map(|(w, wo)| w / wo).collect();
     let show = |m: Option<f64>| m.map_or_else(|| "—".to_string(), |m| format!("{m:.3} ms"));
