@@ -8,7 +8,8 @@
 //! the one before, as a user's repeated `slung run -o` does; `fresh` as the fourth argument
 //! gives each its own file instead (removed at the end), which leaves out the cost of
 //! replacing a file: freeing its blocks (and, on a file system mounted with `discard`,
-//! trimming them at the next journal commit).
+//! trimming them at the next journal commit). Further arguments `KEY=VALUE` override the
+//! scenario (a TOML value: `'log.compression="zstd"'`).
 //!
 //! ```sh
 //! cargo run --release -p slung-sim --example log_overhead -- both /tmp/x.mcap
@@ -28,8 +29,19 @@ fn main() {
     let path = std::path::PathBuf::from(args.next().unwrap_or_else(|| "/dev/shm/slung-log-overhead.mcap".into()));
     let scenario_path =
         args.next().unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml").into());
-    let fresh = args.next().is_some_and(|a| a == "fresh");
-    let scenario = slung_sim::Scenario::from_path(&scenario_path).expect("the scenario loads");
+    let rest: Vec<String> = args.collect();
+    let fresh = rest.iter().any(|a| a == "fresh");
+    let overrides: Vec<(&str, toml::Value)> = rest
+        .iter()
+        .filter_map(|a| a.split_once('='))
+        .map(|(key, value)| {
+            let table: toml::Table = toml::from_str(&format!("v = {value}")).expect("a TOML value after '='");
+            (key, table["v"].clone())
+        })
+        .collect();
+    let scenario = slung_sim::Scenario::from_path(&scenario_path)
+        .and_then(|s| if overrides.is_empty() { Ok(s) } else { s.with_overrides(overrides) })
+        .expect("the scenario loads");
     let mut written = Vec::new();
     let mut time = |log: bool| {
         let log_path = if fresh { path.with_extension(format!("{}.mcap", written.len())) } else { path.clone() };
