@@ -439,6 +439,9 @@ impl LogWriter {
         let options = mcap::WriteOptions::new()
             .profile("")
             .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
+            // zstd on the writing thread alone: its own worker threads (one per core by
+            // default) would compete with the run for the cores.
+            .compression_threads(0)
             .compression(match setup.settings.compression {
                 LogCompression::Lz4 => Some(mcap::Compression::Lz4),
                 LogCompression::Zstd => Some(mcap::Compression::Zstd),
@@ -797,6 +800,45 @@ mod tests {
         assert!(error.contains("full.mcap") && error.contains("No space left"), "{error}");
         drop(recorder);
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing left behind");
+    }
+
+    /// Every compression writes the same messages: the logs of one run read back the same,
+    /// and zstd's file is the smallest (its compression runs on the writing thread alone).
+    #[test]
+    fn every_compression_reads_back_the_same_messages() {
+        use super::*;
+        use crate::LogFile;
+        let scenario =
+            Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml")).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let logs: Vec<(u64, Vec<StateMessage>, Vec<crate::ClearanceMessage>)> = ["lz4", "zstd", "none"]
+            .iter()
+            .map(|kind| {
+                let path = dir.path().join(format!("{kind}.mcap"));
+                let variant = scenario
+                    .with_overrides([
+                        ("log.compression", toml::Value::String((*kind).into())),
+                        ("duration_s", toml::Value::Float(4.0)),
+                    ])
+                    .unwrap();
+                variant.simulation().log(&path).run().unwrap();
+                let log = LogFile::open(&path).unwrap();
+                (std::fs::metadata(&path).unwrap().len(), log.states().unwrap(), log.clearances().unwrap())
+            })
+            .collect();
+        assert_eq!(logs[0].1.len(), 401, "4 s at 100 Hz");
+        for (_, states, clearances) in &logs[1..] {
+            assert_eq!(states.len(), logs[0].1.len());
+            assert!(
+                states
+                    .iter()
+                    .zip(&logs[0].1)
+                    .all(|(a, b)| a.values().map(f64::to_bits) == b.values().map(f64::to_bits))
+            );
+            assert_eq!(clearances.len(), logs[0].2.len());
+        }
+        let [lz4, zstd, none] = [logs[0].0, logs[1].0, logs[2].0];
+        assert!(zstd < lz4 && lz4 < none, "zstd {zstd}, lz4 {lz4}, none {none} bytes");
     }
 
     /// Regression: without serde_json's `float_roundtrip`, parsed floats could be one ULP off,

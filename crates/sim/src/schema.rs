@@ -188,12 +188,13 @@ impl Default for RawPhysics {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LogCompression {
-    /// LZ4: fast (half the time of zstd for `paper-exp3`), about 1.5× larger files.
+    /// LZ4: fast (on tmpfs the log adds 12–15% to `paper-exp3`, against 24–26% with zstd),
+    /// files 1.15× those of zstd.
     #[default]
     Lz4,
-    /// Zstandard: the smallest files.
+    /// Zstandard (level 3, on the writing thread alone): the smallest files.
     Zstd,
-    /// No compression.
+    /// No compression: files twice those of LZ4 (the double-precision values compress little).
     None,
 }
 
