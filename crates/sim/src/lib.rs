@@ -40,6 +40,7 @@ mod reading;
 mod recorder;
 pub mod render;
 mod scenario;
+mod scene;
 pub mod schema;
 pub mod seeds;
 mod simulation;
@@ -61,11 +62,9 @@ pub use field::FieldAdapter;
 pub use metrics::{Line, MissionMetrics, SETTLING_THRESHOLDS_DEG};
 pub use outcome::{Delivery, LoopEnd, Outcome, judge};
 pub use reading::{LogError, LogFile, Recovered, recover};
-pub use recorder::{
-    EVENT_TOPIC, MAX_DRAWN_OBSTACLES, McapRecorder, RecorderSetup, SCENE_TOPIC, STATE_TOPIC, TF_TOPIC, nanos,
-    temporary_path,
-};
+pub use recorder::{EVENT_TOPIC, McapRecorder, RecorderSetup, SCENE_TOPIC, STATE_TOPIC, TF_TOPIC, temporary_path};
 pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
+pub use scene::{MAX_DRAWN_OBSTACLES, nanos};
 pub use schema::{ControllerKind, ControllerModel, LogCompression, LogEncoding, LogSettings, SuccessCriteria};
 pub use simulation::Simulation;
 pub use state::{

@@ -1,0 +1,196 @@
+//! What the log draws for Foxglove's 3D panel: the static scene (trunks, boxes, the desired
+//! line) once, and at each scene sample the vehicle, load, cable, reference and repulsive
+//! force (`foxglove.SceneUpdate`) and the `world` → `body` transform.
+
+use foxglove::schemas::{
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3,
+    Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3 as FoxVector3,
+};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
+use slung_avoidance::{BodyGeometry, Forest, Obstacle};
+
+/// At most this many obstacles are drawn in the scene (the nearest to the mission line).
+pub const MAX_DRAWN_OBSTACLES: usize = 20_000;
+
+/// Time in ns for MCAP records and Foxglove timestamps; simulation time starts at 0.
+pub fn nanos(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
+}
+
+fn timestamp(t: f64) -> Timestamp {
+    let ns = nanos(t);
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+fn point(v: &Vector3<f64>) -> Point3 {
+    Point3 { x: v.x, y: v.y, z: v.z }
+}
+
+fn pose(position: &Vector3<f64>, rotation: &UnitQuaternion<f64>) -> Pose {
+    let q = rotation.quaternion();
+    Pose {
+        position: Some(FoxVector3 { x: position.x, y: position.y, z: position.z }),
+        orientation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+    }
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+/// What the scene shows at one instant.
+pub(crate) struct SceneSample {
+    /// Simulation time, s.
+    pub time: f64,
+    /// Vehicle position (world), m.
+    pub vehicle: Vector3<f64>,
+    /// Vehicle attitude, world from body.
+    pub attitude: UnitQuaternion<f64>,
+    /// Load position (world), m.
+    pub load: Vector3<f64>,
+    /// Reference position (world), m.
+    pub reference: Vector3<f64>,
+    /// Repulsive force, N (world x–y).
+    pub repulsive: Vector2<f64>,
+}
+
+impl SceneSample {
+    /// The moving bodies at this instant, drawn with the sizes of `bodies`.
+    pub(crate) fn update(&self, bodies: &BodyGeometry) -> SceneUpdate {
+        let ts = Some(timestamp(self.time));
+        let force_len = self.repulsive.norm();
+        let mut arrows = Vec::new();
+        if force_len > 1e-6 {
+            let direction = Vector3::new(self.repulsive.x, self.repulsive.y, 0.0) / force_len;
+            let rotation =
+                UnitQuaternion::rotation_between(&Vector3::x(), &direction).unwrap_or_else(UnitQuaternion::identity);
+            // Drawn at 0.2 m per newton.
+            arrows.push(ArrowPrimitive {
+                pose: Some(pose(&self.vehicle, &rotation)),
+                shaft_length: 0.2 * force_len,
+                shaft_diameter: 0.02,
+                head_length: 0.08,
+                head_diameter: 0.05,
+                color: color(0.9, 0.1, 0.1, 1.0),
+            });
+        }
+        let moving = SceneEntity {
+            timestamp: ts,
+            frame_id: "world".into(),
+            id: "vehicle".into(),
+            cubes: vec![CubePrimitive {
+                pose: Some(pose(&self.vehicle, &self.attitude)),
+                size: Some(FoxVector3 { x: 2.0 * bodies.vehicle_radius, y: 2.0 * bodies.vehicle_radius, z: 0.08 }),
+                color: color(0.1, 0.3, 0.9, 0.9),
+            }],
+            spheres: vec![
+                SpherePrimitive {
+                    pose: Some(pose(&self.load, &UnitQuaternion::identity())),
+                    size: Some(FoxVector3 {
+                        x: 2.0 * bodies.load_radius,
+                        y: 2.0 * bodies.load_radius,
+                        z: 2.0 * bodies.load_radius,
+                    }),
+                    color: color(0.9, 0.2, 0.1, 1.0),
+                },
+                SpherePrimitive {
+                    pose: Some(pose(&self.reference, &UnitQuaternion::identity())),
+                    size: Some(FoxVector3 { x: 0.05, y: 0.05, z: 0.05 }),
+                    color: color(0.1, 0.8, 0.2, 0.8),
+                },
+            ],
+            lines: vec![LinePrimitive {
+                r#type: 0,
+                thickness: 0.01,
+                points: vec![point(&self.vehicle), point(&self.load)],
+                color: color(0.2, 0.2, 0.2, 1.0),
+                ..LinePrimitive::default()
+            }],
+            arrows,
+            ..SceneEntity::default()
+        };
+        SceneUpdate { deletions: vec![], entities: vec![moving] }
+    }
+
+    /// The `world` → `body` transform at this instant.
+    pub(crate) fn transforms(&self) -> FrameTransforms {
+        let q = self.attitude.quaternion();
+        FrameTransforms {
+            transforms: vec![FrameTransform {
+                timestamp: Some(timestamp(self.time)),
+                parent_frame_id: "world".into(),
+                child_frame_id: "body".into(),
+                translation: Some(FoxVector3 { x: self.vehicle.x, y: self.vehicle.y, z: self.vehicle.z }),
+                rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+            }],
+        }
+    }
+}
+
+/// Trunks, boxes and the desired line, drawn once with no expiry.
+pub(crate) fn static_scene(
+    forest: &Forest,
+    line: Option<(Vector2<f64>, Vector2<f64>, f64)>,
+    start: Vector3<f64>,
+) -> SceneUpdate {
+    let mut obstacles: Vec<&Obstacle> = forest.obstacles().iter().collect();
+    if obstacles.len() > MAX_DRAWN_OBSTACLES {
+        let anchor = line.map_or(start.xy(), |(a, _, _)| a);
+        let distance = |o: &Obstacle| match line {
+            Some((a, b, _)) => {
+                let ab = b - a;
+                let s = ((o.centre() - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+                (o.centre() - (a + ab * s)).norm()
+            }
+            None => (o.centre() - anchor).norm(),
+        };
+        obstacles.sort_by(|x, y| distance(x).total_cmp(&distance(y)));
+        obstacles.truncate(MAX_DRAWN_OBSTACLES);
+    }
+    let trunk_color = color(0.45, 0.3, 0.15, 1.0);
+    let mut cylinders = Vec::new();
+    let mut cubes = Vec::new();
+    for o in obstacles {
+        match o {
+            Obstacle::Trunk(t) => cylinders.push(CylinderPrimitive {
+                pose: Some(pose(&Vector3::new(t.centre.x, t.centre.y, 0.5 * t.height), &UnitQuaternion::identity())),
+                size: Some(FoxVector3 { x: 2.0 * t.radius, y: 2.0 * t.radius, z: t.height }),
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color: trunk_color,
+            }),
+            Obstacle::Box(b) => cubes.push(CubePrimitive {
+                pose: Some(pose(
+                    &Vector3::new(b.centre.x, b.centre.y, 0.5 * b.height),
+                    &UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw),
+                )),
+                size: Some(FoxVector3 { x: 2.0 * b.half_size.x, y: 2.0 * b.half_size.y, z: b.height }),
+                color: trunk_color,
+            }),
+        }
+    }
+    let mut entities = vec![SceneEntity {
+        timestamp: Some(timestamp(0.0)),
+        frame_id: "world".into(),
+        id: "obstacles".into(),
+        cylinders,
+        cubes,
+        ..SceneEntity::default()
+    }];
+    if let Some((a, b, z)) = line {
+        entities.push(SceneEntity {
+            timestamp: Some(timestamp(0.0)),
+            frame_id: "world".into(),
+            id: "desired_line".into(),
+            lines: vec![LinePrimitive {
+                r#type: 0,
+                thickness: 0.01,
+                points: vec![point(&Vector3::new(a.x, a.y, z)), point(&Vector3::new(b.x, b.y, z))],
+                color: color(0.1, 0.3, 0.9, 0.6),
+                ..LinePrimitive::default()
+            }],
+            ..SceneEntity::default()
+        });
+    }
+    SceneUpdate { deletions: vec![], entities }
+}
