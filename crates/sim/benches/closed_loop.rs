@@ -1,7 +1,8 @@
 //! The `paper-exp3` mission end to end (30 Hz controller, 1 kHz physics, clearance monitor),
-//! without and with the MCAP log at 100 Hz (on disk, and on tmpfs where there is one); a 1,000/ha forest flown by the anticipating field
-//! and by the lattice planner; and a batch of 1,000 short missions on 1 and on 2
-//! threads. Run: `cargo bench -p slung-sim --bench closed_loop`.
+//! without and with the MCAP log at 100 Hz (on disk, and on tmpfs where there is one); a
+//! 1,000/ha forest flown by the anticipating field and by the lattice planner; and a batch of
+//! 1,000 short missions on 1 and on 2 threads. Run: `cargo bench -p slung-sim --bench
+//! closed_loop`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slung_sim::{Batch, Outcome, Scenario};

@@ -271,9 +271,6 @@ impl McapRecorder {
             let batch = std::mem::replace(&mut self.pending, empty);
             let sender = self.to_writer.as_ref().ok_or("log already finished")?;
             sender.send(batch).map_err(|_| "the log's writing thread stopped".to_string())?;
-            if last && let Some(thread) = &self.writer {
-                thread.thread().unpark();
-            }
         }
         Ok(())
     }
@@ -283,7 +280,7 @@ impl McapRecorder {
         self.to_writer = None;
         match self.writer.take() {
             Some(thread) => {
-                // It sees the closed channel at once, not after its nap.
+                // It sees the last batch (or the closed channel) at once, not after its nap.
                 thread.thread().unpark();
                 join_soon(thread)
             }
