@@ -8,7 +8,8 @@
 use nalgebra::Quaternion;
 use serde::{Deserialize, Serialize};
 
-use crate::{Actuation, Dynamics, DynamicsError, State, StateDerivative};
+use crate::error::DynamicsError;
+use crate::state::{State, StateDerivative};
 
 /// Error tolerances of the adaptive Dormand–Prince method.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -70,52 +71,52 @@ fn check(state: &State, dt: f64) -> Result<(), DynamicsError> {
 }
 
 impl Integrator {
-    /// Advances `state` by `dt` seconds under a constant `input`.
-    pub fn step<M: Dynamics + ?Sized>(
+    /// Advances `state` by `dt` seconds along `derivative`, the system's time derivative at a
+    /// state (its input held constant over the step). A model is stepped through
+    /// [`Dynamics::step`](crate::Dynamics::step), which also handles its discrete events.
+    pub fn step(
         &self,
-        model: &M,
+        derivative: impl Fn(&State) -> StateDerivative,
         state: &State,
-        input: &Actuation,
         dt: f64,
     ) -> Result<State, DynamicsError> {
-        self.step_from(model, state, input, &model.derivative(state, input), dt)
+        let start = derivative(state);
+        self.step_from(derivative, state, &start, dt)
     }
 
-    /// [`Integrator::step`] given `start`, the model's derivative at `state` under `input`
-    /// (which a caller that needed it anyway has): every method's first stage is that
-    /// derivative, so it is not evaluated again. The result is the same to the bit.
-    pub fn step_from<M: Dynamics + ?Sized>(
+    /// [`Integrator::step`] given `start`, the derivative at `state` (which a caller that
+    /// needed it anyway has): every method's first stage is that derivative, so it is not
+    /// evaluated again. The result is the same to the bit.
+    pub fn step_from(
         &self,
-        model: &M,
+        derivative: impl Fn(&State) -> StateDerivative,
         state: &State,
-        input: &Actuation,
         start: &StateDerivative,
         dt: f64,
     ) -> Result<State, DynamicsError> {
         let mut next = *state;
-        self.step_in_place(model, &mut next, input, start, dt)?;
+        self.step_in_place(derivative, &mut next, start, dt)?;
         Ok(next)
     }
 
     /// [`Integrator::step_from`] that overwrites `state` with the stepped state (left as it
     /// was on an error): the same values, without moving a state out through a `Result`.
-    pub fn step_in_place<M: Dynamics + ?Sized>(
+    pub fn step_in_place(
         &self,
-        model: &M,
+        derivative: impl Fn(&State) -> StateDerivative,
         state: &mut State,
-        input: &Actuation,
         start: &StateDerivative,
         dt: f64,
     ) -> Result<(), DynamicsError> {
-        let f = |s: &State| model.derivative(s, input);
+        let f = &derivative;
         let next = match self {
             Self::Euler => advance(state, &[(1.0, start)], dt).projected(),
             Self::Heun => {
                 let k2 = f(&advance(state, &[(1.0, start)], dt));
                 advance(state, &[(0.5, start), (0.5, &k2)], dt).projected()
             }
-            Self::Rk4 => rk4(&f, state, start, dt),
-            Self::DormandPrince(tol) => dormand_prince(&f, state, start, dt, tol)?,
+            Self::Rk4 => rk4(f, state, start, dt),
+            Self::DormandPrince(tol) => dormand_prince(f, state, start, dt, tol)?,
         };
         check(&next, dt)?;
         *state = next;

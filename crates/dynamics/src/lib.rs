@@ -20,7 +20,7 @@
 //!   that can go slack ([`CableModel`]) and a ground to rest on ([`GroundParams`]).
 //!
 //! ```
-//! use slung_dynamics::{Actuation, Integrator, SlungLoadModel, State, SystemParams};
+//! use slung_dynamics::{Actuation, Dynamics, Integrator, SlungLoadModel, State, SystemParams};
 //! use nalgebra::Vector3;
 //!
 //! let params = SystemParams::ardrone_paper(slung_dynamics::CABLE_LENGTH_L1);
@@ -28,7 +28,7 @@
 //! let mut state = State::hover(Vector3::new(0.0, 0.0, 1.5));
 //! let hover = Actuation::hover(&params);
 //! for _ in 0..1000 {
-//!     state = Integrator::Rk4.step(&model, &state, &hover, 1e-3).unwrap();
+//!     state = Integrator::Rk4.step(|s| model.derivative(s, &hover), &state, 1e-3).unwrap();
 //! }
 //! assert!((state.position.z - 1.5).abs() < 1e-9);
 //! let outputs = model.evaluate(&state, &hover);

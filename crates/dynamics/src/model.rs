@@ -20,10 +20,13 @@
 
 use nalgebra::{Quaternion, Vector3};
 
-use crate::{
-    CableJerk, CableModel, DynamicsError, Integrator, RotorAllocation, RotorForces, State, Stepped, SystemParams,
-    jerk_taut,
-};
+use crate::contact::{CableJerk, CableModel, Stepped, jerk_taut};
+use crate::error::DynamicsError;
+use crate::integrator::Integrator;
+use crate::params::SystemParams;
+use crate::rotors::{RotorAllocation, RotorForces};
+use crate::state::State;
+pub use crate::state::StateDerivative;
 
 /// What the rotors apply: collective thrust along body +z and body torques.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -69,29 +72,6 @@ impl Actuation {
     }
 }
 
-/// Time derivative of [`State`], plus the cable tension found on the way.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StateDerivative {
-    /// ξ̇, m/s.
-    pub velocity: Vector3<f64>,
-    /// ξ̈, m/s².
-    pub acceleration: Vector3<f64>,
-    /// q̇ of the attitude quaternion (as a plain 4-vector), 1/s.
-    pub attitude_rate: Quaternion<f64>,
-    /// Ω̇ in the body frame, rad/s².
-    pub angular_acceleration_body: Vector3<f64>,
-    /// ṅ, 1/s.
-    pub cable_direction_rate: Vector3<f64>,
-    /// n̈, 1/s².
-    pub cable_direction_acceleration: Vector3<f64>,
-    /// ė, m/s.
-    pub cable_extension_rate: f64,
-    /// ë, m/s².
-    pub cable_extension_acceleration: f64,
-    /// Cable tension T, N (negative means the rigid-cable model no longer holds).
-    pub cable_tension: f64,
-}
-
 /// Quantities derived from one evaluation of the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outputs {
@@ -133,7 +113,11 @@ pub trait Dynamics {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
-        Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None, slack_onset: None })
+        Ok(Stepped {
+            state: integrator.step_from(|s| self.derivative(s, input), state, start, dt)?,
+            jerk: None,
+            slack_onset: None,
+        })
     }
 
     /// [`Dynamics::step_from`] that overwrites `state` with the stepped state (left as it was on
@@ -247,14 +231,14 @@ impl SlungLoadModel {
         let mut on_load = input.external.on_load;
         if d.vehicle_drag_area > 0.0 {
             on_vehicle +=
-                crate::drag_force(d.vehicle_drag_area, d.air_density, &(state.velocity - input.air.at_vehicle));
+                crate::aero::drag_force(d.vehicle_drag_area, d.air_density, &(state.velocity - input.air.at_vehicle));
         }
         // The load's velocity once, for drag and ground alike (none for the paper's model).
         let load_velocity = (d.load_drag_area > 0.0 || self.params.ground.is_some()).then(|| state.load_velocity(l));
         if let Some(v) = load_velocity
             && d.load_drag_area > 0.0
         {
-            on_load += crate::drag_force(d.load_drag_area, d.air_density, &(v - input.air.at_load));
+            on_load += crate::aero::drag_force(d.load_drag_area, d.air_density, &(v - input.air.at_load));
         }
         if let (Some(ground), Some(v)) = (&self.params.ground, load_velocity) {
             on_vehicle += ground.force(ground.vehicle_clearance, &state.position, &state.velocity);
@@ -397,7 +381,11 @@ impl Dynamics for SlungLoadModel {
         if self.params.load.cable == CableModel::Hybrid {
             self.hybrid_step(integrator, state, input, start, dt, 0)
         } else {
-            Ok(Stepped { state: integrator.step_from(self, state, input, start, dt)?, jerk: None, slack_onset: None })
+            Ok(Stepped {
+                state: integrator.step_from(|s| self.derivative(s, input), state, start, dt)?,
+                jerk: None,
+                slack_onset: None,
+            })
         }
     }
 
@@ -412,7 +400,7 @@ impl Dynamics for SlungLoadModel {
         if self.params.load.cable == CableModel::Hybrid {
             Ok(self.hybrid_step(integrator, state, input, start, dt, 0)?.write_state(state))
         } else {
-            integrator.step_in_place(self, state, input, start, dt)?;
+            integrator.step_in_place(|s| self.derivative(s, input), state, start, dt)?;
             Ok((None, None))
         }
     }
@@ -473,7 +461,7 @@ impl SlungLoadModel {
         depth: u8,
     ) -> Result<Stepped, DynamicsError> {
         let on_manifold = state.cable_on_taut_manifold();
-        let after = integrator.step_from(self, state, input, start, dt)?;
+        let after = integrator.step_from(|s| self.derivative(s, input), state, start, dt)?;
         if depth >= MAX_EVENTS_PER_STEP {
             let jerked = (after.cable_extension > 0.0).then(|| self.jerk(&after, dt));
             return Ok(match jerked {
@@ -488,7 +476,7 @@ impl SlungLoadModel {
             // Left the manifold: the rigid tension reached zero inside the step.
             let taut = TautOnly(self);
             let taut_after = |h: f64| -> Result<(State, f64), DynamicsError> {
-                let s = integrator.step_from(&taut, state, input, start, h)?;
+                let s = integrator.step_from(|s| taut.derivative(s, input), state, start, h)?;
                 let tension = taut.derivative(&s, input).cable_tension;
                 Ok((s, tension))
             };
@@ -517,7 +505,7 @@ impl SlungLoadModel {
         let (straight, at_straight) = locate(
             dt,
             after,
-            |h| integrator.step_from(self, state, input, start, h),
+            |h| integrator.step_from(|s| self.derivative(s, input), state, start, h),
             |s: &State| s.cable_extension > 0.0,
         )?;
         let (jerked, jerk) = self.jerk(&at_straight, straight);

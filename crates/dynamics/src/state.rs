@@ -1,6 +1,6 @@
 //! The evolving state of the coupled system, and outputs derived from it.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// State of the vehicle and its slung load, all in the world frame (z up) unless named.
@@ -229,6 +229,29 @@ impl State {
         self.cable_direction_rate -= n * n.dot(&self.cable_direction_rate);
         self
     }
+}
+
+/// Time derivative of [`State`], plus the cable tension found on the way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateDerivative {
+    /// ξ̇, m/s.
+    pub velocity: Vector3<f64>,
+    /// ξ̈, m/s².
+    pub acceleration: Vector3<f64>,
+    /// q̇ of the attitude quaternion (as a plain 4-vector), 1/s.
+    pub attitude_rate: Quaternion<f64>,
+    /// Ω̇ in the body frame, rad/s².
+    pub angular_acceleration_body: Vector3<f64>,
+    /// ṅ, 1/s.
+    pub cable_direction_rate: Vector3<f64>,
+    /// n̈, 1/s².
+    pub cable_direction_acceleration: Vector3<f64>,
+    /// ė, m/s.
+    pub cable_extension_rate: f64,
+    /// ë, m/s².
+    pub cable_extension_acceleration: f64,
+    /// Cable tension T, N (negative means the rigid-cable model no longer holds).
+    pub cable_tension: f64,
 }
 
 #[cfg(test)]
