@@ -195,3 +195,41 @@ fn the_planner_flies_on_a_lidar_map() {
     assert_eq!(truth.outcome, Outcome::Delivered);
     assert_ne!(with_lidar.peak_swing_deg, truth.peak_swing_deg, "the LIDAR map should change the run");
 }
+
+/// Issue #24: the drone as flown through a dense forest, less ideal in every way at once (the
+/// onboard attitude loop over a 30 ms motor lag, the planner on a LIDAR map, motion-capture
+/// noise, a gusty 3 m/s crosswind with drag) loses no run at the start. Before, the lagged
+/// motors started at rest: the vehicle fell at t = 0, the rigid cable's tension went negative,
+/// and 13 of 30 such runs diverged at step 0. The first 2 s of 30 seeded forests.
+#[test]
+fn the_windy_lagged_drone_as_flown_starts_trimmed_in_every_forest() {
+    let base = crate::common::load("forest");
+    let float = toml::Value::Float;
+    let triple = |v: [f64; 3]| toml::Value::Array(v.map(toml::Value::Float).to_vec());
+    let mut lost = Vec::new();
+    for seed in 0..30 {
+        let scenario = base
+            .with_overrides([
+                ("duration_s", float(2.0)),
+                ("forest.seed", toml::Value::Integer(seed)),
+                ("forest.density_per_ha", float(1000.0)),
+                ("avoidance.kind", toml::Value::String("lattice_planner".into())),
+                ("controller.attitude_loop.rate_hz", float(200.0)),
+                ("vehicle.motor_time_constant_s", float(0.03)),
+                ("lidar.beams", toml::Value::Integer(720)),
+                ("lidar.range_std", float(0.01)),
+                ("sensor.position_std", float(0.01)),
+                ("sensor.velocity_std", float(0.02)),
+                ("vehicle.drag_area", float(0.004)),
+                ("load.drag_area", float(0.03)),
+                ("environment.wind.mean", triple([0.0, 3.0, 0.0])),
+                ("environment.wind.gust_std", triple([1.0, 1.0, 0.4])),
+            ])
+            .unwrap();
+        let summary = scenario.simulation().seed(seed as u64).run().unwrap();
+        if summary.outcome == Outcome::Diverged {
+            lost.push((seed, summary.reason));
+        }
+    }
+    assert!(lost.is_empty(), "runs lost: {lost:?}");
+}

@@ -177,4 +177,54 @@ mod tests {
         let ideal = ideal90.unwrap() - ideal10.unwrap();
         assert!((rise - ideal).abs() < 0.1 * ideal, "rise time {rise} s against {ideal} s");
     }
+
+    /// From a spinning start (2, −1.5, 3 rad/s) with an inertia that has products, the loop at
+    /// 1 kHz makes every Euler angle follow its designed second-order response from that start
+    /// (the ideal response integrated alongside from the same angles and rates): the
+    /// gyroscopic term and the Euler kinematics are exact, not just near hover (issue #24).
+    #[test]
+    fn from_a_spinning_start_each_angle_follows_its_designed_response() {
+        let mut params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+        params.load.mass = 1e-9;
+        params.vehicle.inertia = nalgebra::Matrix3::new(
+            2.4e-3, 1.0e-4, -2.0e-4, //
+            1.0e-4, 2.7e-3, 1.5e-4, //
+            -2.0e-4, 1.5e-4, 4.9e-3,
+        );
+        let model = SlungLoadModel::new(params.clone());
+        let allocation = RotorAllocation::try_new(&params.vehicle).unwrap();
+        let inner = AttitudeLoop::default();
+        let setpoint = AttitudeSetpoint {
+            thrust: params.total_mass() * params.gravity,
+            attitude: Vector3::new(0.0, 0.0, 0.5),
+            yaw_rate: 0.0,
+        };
+        let mut state = State::hover(Vector3::new(0.0, 0.0, 10.0));
+        state.angular_velocity_body = Vector3::new(2.0, -1.5, 3.0);
+        let (mut ideal, mut ideal_rate) = (state.euler_angles(), state.euler_rates());
+        let gains = [inner.roll_pitch, inner.roll_pitch, inner.yaw];
+        let (dt, fine) = (1e-3, 100);
+        let mut worst = 0.0f64;
+        for _ in 0..1500 {
+            let torque = inner.torque(&state, &setpoint, &params.vehicle.inertia);
+            let forces = allocation.forces_for(setpoint.thrust, &torque);
+            let input = Actuation::from_rotor_forces(&allocation, &forces);
+            state = model.step(&Integrator::Rk4, &state, &input, dt).unwrap().state;
+            for _ in 0..fine {
+                let h = dt / fine as f64;
+                for i in 0..3 {
+                    let g = gains[i];
+                    let w = g.natural_frequency;
+                    let accel = w * w * (setpoint.attitude[i] - ideal[i]) - 2.0 * g.damping * w * ideal_rate[i];
+                    ideal_rate[i] += h * accel;
+                    ideal[i] += h * ideal_rate[i];
+                }
+            }
+            worst = worst.max((state.euler_angles() - ideal).amax());
+        }
+        // Measured: 5.5e-4 rad at most (the torque held over each 1 ms step while the rates
+        // are rad/s); without the gyroscopic term 5.5e-3 rad, with its sign wrong 1.1e-2 rad.
+        assert!(worst < 2e-3, "the angles left their designed response by {worst} rad");
+        assert!((state.euler_angles() - setpoint.attitude).amax() < 1e-3, "not settled: {:?}", state.euler_angles());
+    }
 }

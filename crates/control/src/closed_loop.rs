@@ -335,16 +335,39 @@ impl<M: Dynamics> ClosedLoop<M> {
 
     /// The same loop flown as real drones are: the outer controller's thrust and attitude
     /// setpoints, turned into rotor forces by the onboard `attitude_loop` at its own rate, for
-    /// a vehicle the onboard controller believes has `inertia` (body frame, kg·m²). Its rate is
-    /// rounded to whole physics steps. Fails on a loop slower than the controller.
+    /// a vehicle the onboard controller believes has `inertia` (body frame, kg·m²). Fails on a
+    /// loop slower than the controller, faster than the physics, or whose period is not a whole
+    /// number of physics steps (it would run at uneven intervals).
     pub fn with_attitude_loop(
         mut self,
         attitude_loop: AttitudeLoop,
         inertia: Matrix3<f64>,
     ) -> Result<Self, ControlError> {
         attitude_loop.validate(1.0 / self.timing.control_period)?;
-        let every = ((1.0 / (attitude_loop.rate_hz * self.timing.physics_dt)).round() as u64).max(1);
-        self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every, inertia });
+        let name = "controller.attitude_loop.rate_hz";
+        let physics_rate_hz = 1.0 / self.timing.physics_dt;
+        let steps = physics_rate_hz / attitude_loop.rate_hz;
+        let every = steps.round();
+        if steps < 1.0 - 1e-9 {
+            return Err(ControlError::Timing {
+                name,
+                reason: format!(
+                    "{} Hz is faster than the physics ({physics_rate_hz} Hz, physics.dt = {} s)",
+                    attitude_loop.rate_hz, self.timing.physics_dt
+                ),
+            });
+        }
+        if (steps - every).abs() > 1e-9 * steps {
+            return Err(ControlError::Timing {
+                name,
+                reason: format!(
+                    "{} Hz is not a whole number of physics steps ({physics_rate_hz} Hz / {} Hz = {steps:.4}): \
+                     choose a rate that divides {physics_rate_hz} Hz",
+                    attitude_loop.rate_hz, attitude_loop.rate_hz
+                ),
+            });
+        }
+        self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every: every as u64, inertia });
         Ok(self)
     }
 
@@ -375,86 +398,165 @@ impl<M: Dynamics> ClosedLoop<M> {
         Plant::new(self, initial)
     }
 
+    /// A run from `initial`, to be stepped by the caller ([`Stepper::step`]); [`ClosedLoop::run`]
+    /// is this, stepped to its end.
+    pub fn stepper(&self, initial: State) -> Stepper<&Self, M> {
+        Stepper::new(self, initial)
+    }
+
+    /// [`ClosedLoop::stepper`], owning the loop (for an environment that keeps it).
+    pub fn into_stepper(self, initial: State) -> Stepper<Self, M> {
+        Stepper::new(self, initial)
+    }
+
     /// Flies `flight` until the duration is simulated or the observer stops it.
     pub fn run(&self, flight: Flight<'_>) -> Result<RunEnd, LoopError> {
-        let Flight { controller, reference, initial, field, mut guidance, sensor, observer } = flight;
-        let mut ideal = Sensor::ideal();
-        let sensor = sensor.unwrap_or(&mut ideal);
-        let mut silent = ();
-        let observer: &mut dyn Observer = match observer {
-            Some(observer) => observer,
-            None => &mut silent,
-        };
-        let timing = &self.timing;
-        let steps = timing.steps();
-        let mut plant = self.plant(initial);
-        let mut control = ControlOutput::default();
-        let mut setpoint = AttitudeSetpoint::default();
-        let mut reference_now = ReferenceSample::default();
-        let mut field_force = Vector2::zeros();
-        let mut next_tick = 0u64;
-        let ticks_per_control = timing.control_period / timing.physics_dt;
-        let mut tick_count = 0u64;
+        let (initial, mut parts) = flight.into_parts();
+        let mut stepper = self.stepper(initial);
         loop {
-            let (step, time) = (plant.step, plant.time());
-            sensor.record(time, &plant.state);
-            let control_tick = step == next_tick;
-            if control_tick {
-                let state = &plant.state;
-                let measured = sensor.measure(time, state);
-                reference_now = match guidance.as_deref_mut() {
-                    Some(guidance) => guidance.guide(time, reference, &measured, &state.position),
-                    None => reference.sample(time),
-                };
-                field_force = field.map_or(Vector2::zeros(), |f| {
-                    f.force(&measured.position, &measured.velocity, &heading(&reference_now), &state.position)
-                });
-                control = controller.command(time, &measured, &reference_now, &field_force);
-                setpoint = AttitudeSetpoint {
-                    thrust: control.desired_force_world.norm(),
-                    attitude: control.desired_attitude,
-                    yaw_rate: reference_now.yaw_rate,
-                };
-                tick_count += 1;
-                // Tick times computed from the count, so non-integer ratios do not drift.
-                next_tick = (tick_count as f64 * ticks_per_control).round() as u64;
+            if let ControlFlow::Break(end) = stepper.step(&mut parts)? {
+                return Ok(end);
             }
-            if let Some(onboard) = &self.attitude_loop
-                && (control_tick || step.is_multiple_of(onboard.every))
-            {
-                // The onboard loop replaces the outer controller's torques with its own.
-                let (forces, saturated) = onboard.law.rotor_forces(
-                    &plant.state,
-                    &setpoint,
-                    &onboard.inertia,
-                    &self.allocation,
-                    self.rotor_force_max,
-                );
-                control.rotor_forces = forces;
-                control.saturated = saturated;
-            }
-            let now = plant.actuate(&control.rotor_forces)?;
-            let record = StepRecord {
-                step,
-                time,
-                state: &plant.state,
-                derivative: &now.derivative,
-                control: &control,
-                applied_rotor_forces: &now.applied,
-                reference: &reference_now,
-                field_force: &field_force,
-                control_tick,
-                jerk: plant.jerk,
-                slack_onset: plant.slack_onset,
-            };
-            if let ControlFlow::Break(reason) = observer.observe(&record) {
-                return Ok(RunEnd::Stopped { time, reason, state: plant.state });
-            }
-            if step == steps {
-                return Ok(RunEnd::Completed { state: plant.state });
-            }
-            plant.advance(&now)?;
         }
+    }
+}
+
+/// A run in progress: the plant and what the loop holds between physics steps (the
+/// controller's command, the latest reference and field force, the onboard loop's rotor
+/// forces, the controller's tick schedule). Each [`Stepper::step`] is one physics step of
+/// [`ClosedLoop::run`]; a caller that interleaves its own work (a learning environment between
+/// two actions) steps it itself.
+#[derive(Debug, Clone)]
+pub struct Stepper<L: Borrow<ClosedLoop<M>>, M: Dynamics = SlungLoadModel> {
+    plant: Plant<L, M>,
+    control: ControlOutput,
+    setpoint: AttitudeSetpoint,
+    /// The onboard loop's latest rotor forces and whether they were clipped: held between its
+    /// own updates, whatever the outer controller does meanwhile.
+    onboard: (RotorForces, bool),
+    reference: ReferenceSample,
+    field_force: Vector2<f64>,
+    next_tick: u64,
+    ticks: u64,
+    attitude_updates: u64,
+}
+
+impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Stepper<L, M> {
+    fn new(closed_loop: L, initial: State) -> Self {
+        Self {
+            plant: Plant::new(closed_loop, initial),
+            control: ControlOutput::default(),
+            setpoint: AttitudeSetpoint::default(),
+            onboard: (RotorForces::default(), false),
+            reference: ReferenceSample::default(),
+            field_force: Vector2::zeros(),
+            next_tick: 0,
+            ticks: 0,
+            attitude_updates: 0,
+        }
+    }
+
+    /// The plant: true state, time, steps taken.
+    pub fn plant(&self) -> &Plant<L, M> {
+        &self.plant
+    }
+
+    /// The physics step at which the controller runs next.
+    pub fn next_control_step(&self) -> u64 {
+        self.next_tick
+    }
+
+    /// How many times the controller has run.
+    pub fn control_ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// How many times the onboard attitude loop has run (0 without one).
+    pub fn attitude_updates(&self) -> u64 {
+        self.attitude_updates
+    }
+
+    /// The reference at the latest control tick.
+    pub fn reference(&self) -> &ReferenceSample {
+        &self.reference
+    }
+
+    /// The controller's latest output.
+    pub fn control(&self) -> &ControlOutput {
+        &self.control
+    }
+
+    /// One physics step with `parts`: the controller at its tick, the onboard loop at its
+    /// rate, the observer, then the integrator. `Break` carries how the run ended: the
+    /// observer stopped it at this step, or this step was the last of the duration (observed,
+    /// not integrated).
+    pub fn step(&mut self, parts: &mut FlightParts<'_>) -> Result<ControlFlow<RunEnd>, LoopError> {
+        let timing = self.plant.closed_loop().timing;
+        let attitude_every = self.plant.closed_loop().attitude_loop.as_ref().map(|onboard| onboard.every);
+        let plant = &mut self.plant;
+        let (step, time) = (plant.step, plant.time());
+        let FlightParts { controller, reference, field, guidance, sensor, observer } = parts;
+        if let Some(sensor) = sensor.as_deref_mut() {
+            sensor.record(time, &plant.state);
+        }
+        let control_tick = step == self.next_tick;
+        if control_tick {
+            let state = &plant.state;
+            let measured = match sensor.as_deref_mut() {
+                Some(sensor) => sensor.measure(time, state),
+                None => *state,
+            };
+            self.reference = match guidance.as_deref_mut() {
+                Some(guidance) => guidance.guide(time, *reference, &measured, &state.position),
+                None => reference.sample(time),
+            };
+            self.field_force = field.map_or(Vector2::zeros(), |f| {
+                f.force(&measured.position, &measured.velocity, &heading(&self.reference), &state.position)
+            });
+            self.control = controller.command(time, &measured, &self.reference, &self.field_force);
+            self.setpoint = AttitudeSetpoint {
+                thrust: self.control.desired_force_world.norm(),
+                attitude: self.control.desired_attitude,
+                yaw_rate: self.reference.yaw_rate,
+            };
+            self.ticks += 1;
+            // Tick times computed from the count, so non-integer ratios do not drift.
+            self.next_tick = (self.ticks as f64 * (timing.control_period / timing.physics_dt)).round() as u64;
+        }
+        if let Some(every) = attitude_every {
+            // At its own rate only: the outer controller's new setpoint waits for the next
+            // update, as on board.
+            if step.is_multiple_of(every) {
+                self.onboard = plant.onboard_rotor_forces(&self.setpoint);
+                self.attitude_updates += 1;
+            }
+            // The onboard loop replaces the outer controller's torques with its own.
+            (self.control.rotor_forces, self.control.saturated) = self.onboard;
+        }
+        let now = plant.actuate(&self.control.rotor_forces)?;
+        let record = StepRecord {
+            step,
+            time,
+            state: &plant.state,
+            derivative: &now.derivative,
+            control: &self.control,
+            applied_rotor_forces: &now.applied,
+            reference: &self.reference,
+            field_force: &self.field_force,
+            control_tick,
+            jerk: plant.jerk,
+            slack_onset: plant.slack_onset,
+        };
+        if let Some(observer) = observer.as_deref_mut()
+            && let ControlFlow::Break(reason) = observer.observe(&record)
+        {
+            return Ok(ControlFlow::Break(RunEnd::Stopped { time, reason, state: plant.state }));
+        }
+        if step == timing.steps() {
+            return Ok(ControlFlow::Break(RunEnd::Completed { state: plant.state }));
+        }
+        plant.advance(&now)?;
+        Ok(ControlFlow::Continue(()))
     }
 }
 
@@ -470,6 +572,9 @@ pub struct Plant<L: Borrow<ClosedLoop<M>>, M: Dynamics = SlungLoadModel> {
     step: u64,
     jerk: Option<CableJerk>,
     slack_onset: Option<f64>,
+    /// Whether the motors have run: the first command sets their forces, so that a vehicle
+    /// started in the air is trimmed rather than falling while its motors spin up.
+    motors_started: bool,
     model: PhantomData<M>,
 }
 
@@ -495,14 +600,16 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
             step: 0,
             jerk: None,
             slack_onset: None,
+            motors_started: false,
             model: PhantomData,
         };
         plant.restart(initial);
         plant
     }
 
-    /// Starts the plant over from `initial` at t = 0: motors at rest, the gusts from the start
-    /// of their stream (an environment's next episode on the same loop).
+    /// Starts the plant over from `initial` at t = 0: the motors to be set by the first
+    /// command, the gusts from the start of their stream (an environment's next episode on the
+    /// same loop).
     pub fn restart(&mut self, initial: State) {
         let cl = self.closed_loop.borrow();
         self.lag = MotorLag::new(cl.motor_time_constant, RotorForces::default());
@@ -511,6 +618,16 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
         self.step = 0;
         self.jerk = None;
         self.slack_onset = None;
+        self.motors_started = false;
+    }
+
+    /// The onboard attitude loop's rotor forces for `setpoint` now, and whether any was
+    /// clipped (zero forces without an onboard loop).
+    fn onboard_rotor_forces(&self, setpoint: &AttitudeSetpoint) -> (RotorForces, bool) {
+        let cl = self.closed_loop.borrow();
+        cl.attitude_loop.as_ref().map_or((RotorForces::default(), false), |onboard| {
+            onboard.law.rotor_forces(&self.state, setpoint, &onboard.inertia, &cl.allocation, cl.rotor_force_max)
+        })
     }
 
     /// The loop this plant belongs to.
@@ -544,6 +661,10 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
         let time = self.time();
         let closed_loop: &ClosedLoop<M> = self.closed_loop.borrow();
         let dt = closed_loop.timing.physics_dt;
+        if !self.motors_started {
+            self.lag.forces = commanded.saturated(closed_loop.rotor_force_max).0;
+            self.motors_started = true;
+        }
         let applied = if self.lag.time_constant > 0.0 {
             let now = self.lag.forces;
             self.lag.advance(commanded, dt);
@@ -601,44 +722,69 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
 /// assert!(matches!(end, RunEnd::Completed { .. }));
 /// ```
 pub struct Flight<'a> {
-    controller: &'a mut dyn Controller,
-    reference: &'a dyn Reference,
     initial: State,
-    field: Option<&'a dyn ForceField>,
-    guidance: Option<&'a mut dyn Guidance>,
-    sensor: Option<&'a mut Sensor>,
-    observer: Option<&'a mut dyn Observer>,
+    parts: FlightParts<'a>,
+}
+
+/// What a [`Stepper`] flies at each step: the controller, the reference it tracks, and the
+/// optional field, local planner, sensor (none: the controller sees the true state) and
+/// observer. A [`Flight`] is these and the initial state.
+pub struct FlightParts<'a> {
+    /// The controller, run at every control tick.
+    pub controller: &'a mut dyn Controller,
+    /// The nominal reference.
+    pub reference: &'a dyn Reference,
+    /// A horizontal force field the controller realises.
+    pub field: Option<&'a dyn ForceField>,
+    /// A local planner that replaces the nominal reference.
+    pub guidance: Option<&'a mut dyn Guidance>,
+    /// How the controller sees the state.
+    pub sensor: Option<&'a mut Sensor>,
+    /// Who watches every step (and may stop the run).
+    pub observer: Option<&'a mut dyn Observer>,
+}
+
+impl<'a> FlightParts<'a> {
+    /// `controller` tracking `reference`, with nothing else.
+    pub fn new(controller: &'a mut dyn Controller, reference: &'a dyn Reference) -> Self {
+        Self { controller, reference, field: None, guidance: None, sensor: None, observer: None }
+    }
 }
 
 impl<'a> Flight<'a> {
     /// `controller` tracks `reference` from `initial`, with an ideal sensor, no field and
     /// nobody watching.
     pub fn new(controller: &'a mut dyn Controller, reference: &'a dyn Reference, initial: State) -> Self {
-        Self { controller, reference, initial, field: None, guidance: None, sensor: None, observer: None }
+        Self { initial, parts: FlightParts::new(controller, reference) }
     }
 
     /// The controller tracks the reference this local planner makes of the nominal one.
     pub fn guidance(mut self, guidance: &'a mut dyn Guidance) -> Self {
-        self.guidance = Some(guidance);
+        self.parts.guidance = Some(guidance);
         self
     }
 
     /// The controller also realises this horizontal force field.
     pub fn field(mut self, field: &'a dyn ForceField) -> Self {
-        self.field = Some(field);
+        self.parts.field = Some(field);
         self
     }
 
     /// The controller sees the state through this sensor.
     pub fn sensor(mut self, sensor: &'a mut Sensor) -> Self {
-        self.sensor = Some(sensor);
+        self.parts.sensor = Some(sensor);
         self
     }
 
     /// Every physics step is reported to this observer (compose several as a tuple).
     pub fn observer(mut self, observer: &'a mut dyn Observer) -> Self {
-        self.observer = Some(observer);
+        self.parts.observer = Some(observer);
         self
+    }
+
+    /// The initial state and the parts, for a [`Stepper`].
+    pub fn into_parts(self) -> (State, FlightParts<'a>) {
+        (self.initial, self.parts)
     }
 }
 

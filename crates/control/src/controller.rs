@@ -33,3 +33,16 @@ pub trait Controller {
         external_force_xy: &Vector2<f64>,
     ) -> ControlOutput;
 }
+
+/// A boxed controller flies as the one inside (a scenario's controller chosen at run time).
+impl<T: Controller + ?Sized> Controller for Box<T> {
+    fn command(
+        &mut self,
+        t: f64,
+        measured: &State,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> ControlOutput {
+        (**self).command(t, measured, reference, external_force_xy)
+    }
+}

@@ -44,8 +44,8 @@ mod sensor;
 
 pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
 pub use closed_loop::{
-    Acting, ClosedLoop, Divergence, Flight, ForceField, Guidance, LoopError, Observer, Plant, RunEnd, StepRecord,
-    Timing,
+    Acting, ClosedLoop, Divergence, Flight, FlightParts, ForceField, Guidance, LoopError, Observer, Plant, RunEnd,
+    StepRecord, Stepper, Timing,
 };
 pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;

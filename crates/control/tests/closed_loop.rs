@@ -249,3 +249,77 @@ fn noisy_delayed_sensor_still_delivers() {
     assert_eq!(a.position, run(3).position);
     assert_ne!(a.position, run(4).position);
 }
+
+/// The rotor forces each physics step applied, and when.
+#[derive(Default)]
+struct Forces(Vec<(u64, [f64; 4])>);
+
+impl Observer for Forces {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        self.0.push((r.step, r.control.rotor_forces.0.into()));
+        ControlFlow::Continue(())
+    }
+}
+
+/// The drone as flown: the onboard attitude loop updates every 5 ms of simulated time at
+/// 200 Hz, whatever the 30 Hz outer loop does between (issue #24: it was re-triggered at every
+/// outer tick, at uneven 2 and 3 ms intervals). Counted over 3 s (601 updates at steps 0, 5,
+/// …, 3000), and the rotor forces change only at those steps.
+#[test]
+fn the_attitude_loop_updates_at_its_own_rate_whatever_the_outer_rate() {
+    let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+    let hover = Hover { position: Vector3::new(0.0, 0.0, 1.5), yaw: 0.0 };
+    let timing = Timing { duration: 3.0, ..Timing::default() };
+    let inertia = params.vehicle.inertia;
+    let closed_loop = ClosedLoop::new(SlungLoadModel::new(params.clone()), timing)
+        .unwrap()
+        .with_attitude_loop(slung_control::AttitudeLoop::default(), inertia)
+        .unwrap();
+    let mut controller = PflController::try_new(params, PflGains::default()).unwrap();
+    let mut forces = Forces::default();
+    let start = State::hover(hover.position).with_load_angles(LoadAngles { theta: 0.3, phi: -0.2 });
+    let (initial, mut parts) = Flight::new(&mut controller, &hover, start).observer(&mut forces).into_parts();
+    let mut stepper = closed_loop.stepper(initial);
+    while stepper.step(&mut parts).unwrap().is_continue() {}
+    assert_eq!(stepper.attitude_updates(), 601);
+    assert_eq!(stepper.control_ticks(), 91);
+    let changes: Vec<u64> = forces.0.windows(2).filter(|w| w[0].1 != w[1].1).map(|w| w[1].0).collect();
+    assert!(changes.len() > 100, "the swinging load keeps the loop busy: {} changes", changes.len());
+    assert!(changes.iter().all(|step| step % 5 == 0), "forces changed between updates: {changes:?}");
+}
+
+/// An attitude loop faster than the physics, or whose period is not a whole number of physics
+/// steps, is an error naming its key: it would be rounded to another rate.
+#[test]
+fn an_attitude_loop_rate_that_the_physics_cannot_keep_is_an_error() {
+    let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+    let inertia = params.vehicle.inertia;
+    for (rate_hz, says) in [(1e9, "faster than the physics"), (300.0, "not a whole number of physics steps")] {
+        let closed_loop = ClosedLoop::new(SlungLoadModel::new(params.clone()), Timing::default()).unwrap();
+        let attitude_loop = slung_control::AttitudeLoop { rate_hz, ..Default::default() };
+        let error = closed_loop.with_attitude_loop(attitude_loop, inertia).unwrap_err();
+        assert_eq!(error.key(), Some("controller.attitude_loop.rate_hz"));
+        assert!(error.to_string().contains(says), "{error}");
+    }
+}
+
+/// A vehicle started in the air with lagged motors starts trimmed: its motors at the force the
+/// first command asks for, not at rest (issue #24: it fell at t = 0, and a rigid cable went
+/// slack at step 0 in a wind). Hovering from rest with a 30 ms lag, it moves less than 1 mm in
+/// 0.5 s; with the motors at rest it would drop centimetres before they spin up.
+#[test]
+fn lagged_motors_start_at_the_first_command() {
+    let mut params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+    params.vehicle.motor_time_constant = 0.03;
+    let hover = Hover { position: Vector3::new(0.0, 0.0, 1.5), yaw: 0.0 };
+    let mut controller = PflController::try_new(params.clone(), PflGains::default()).unwrap();
+    let trace = fly(
+        &params,
+        &mut controller,
+        &hover,
+        State::hover(hover.position),
+        Timing { duration: 0.5, ..Timing::default() },
+    );
+    let worst = trace.position.iter().map(|p| (p - hover.position).norm()).fold(0.0, f64::max);
+    assert!(worst < 1e-3, "moved {worst} m");
+}
