@@ -26,6 +26,21 @@ pub enum AvoidanceError {
         /// Expected range.
         reason: &'static str,
     },
+    /// A random forest could not be grown: its trunks do not fit with their gap.
+    #[error(
+        "a forest of {density_per_ha} trunks/ha needs {wanted} trunks here, but only {placed} fitted \
+         with min_gap = {min_gap} m: lower the density or the gap"
+    )]
+    ForestTooDense {
+        /// Trunks per hectare asked for.
+        density_per_ha: f64,
+        /// Trunks the area needs at that density.
+        wanted: usize,
+        /// Trunks that fitted.
+        placed: usize,
+        /// Smallest gap between trunk surfaces, m.
+        min_gap: f64,
+    },
 }
 
 impl AvoidanceError {
@@ -35,6 +50,7 @@ impl AvoidanceError {
         match self {
             Self::InvalidObstacle { field, .. } => Some(field),
             Self::InvalidParameter { name, .. } => Some(name),
+            Self::ForestTooDense { .. } => Some("forest.density_per_ha"),
         }
     }
 }

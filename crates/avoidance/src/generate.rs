@@ -154,10 +154,11 @@ impl ForestSpec {
             }
         }
         if trunks.len() < count {
-            return Err(AvoidanceError::InvalidParameter {
-                name: "forest.density_per_ha",
-                value: self.density_per_ha,
-                reason: "too dense for min_gap: could not place every trunk",
+            return Err(AvoidanceError::ForestTooDense {
+                density_per_ha: self.density_per_ha,
+                wanted: count,
+                placed: trunks.len(),
+                min_gap: self.min_gap,
             });
         }
         Ok(trunks.into_iter().map(Obstacle::Trunk).collect())

@@ -9,8 +9,8 @@ use slung_dynamics::{RotorAllocation, RotorForces, State, VehicleParams};
 use crate::{ControlError, ControlOutput, Controller, ReferenceSample};
 
 /// One command of a schedule.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(untagged, deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
 pub enum OpenLoopCommand {
     /// Collective thrust (N) and body torques (N·m), mapped through the X-frame allocation.
     Wrench {
@@ -26,14 +26,46 @@ pub enum OpenLoopCommand {
     },
 }
 
-/// A schedule entry: `command` holds from `start_s` on.
+/// A schedule entry: `command` holds from `start_s` on. In a file: `start_s` with either
+/// `thrust` and `torque`, or `rotor_forces`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawScheduleEntry")]
 pub struct ScheduleEntry {
     /// Time from which the command holds, s.
     pub start_s: f64,
     /// What the rotors are asked for from `start_s` on: a wrench or four rotor forces.
     #[serde(flatten)]
     pub command: OpenLoopCommand,
+}
+
+/// A schedule entry as written, before its command is told apart.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScheduleEntry {
+    start_s: f64,
+    thrust: Option<f64>,
+    torque: Option<[f64; 3]>,
+    rotor_forces: Option<[f64; 4]>,
+}
+
+impl TryFrom<RawScheduleEntry> for ScheduleEntry {
+    type Error = String;
+
+    fn try_from(raw: RawScheduleEntry) -> Result<Self, String> {
+        let command = match (raw.thrust, raw.torque, raw.rotor_forces) {
+            (Some(thrust), Some(torque), None) => OpenLoopCommand::Wrench { thrust, torque },
+            (None, None, Some(rotor_forces)) => OpenLoopCommand::RotorForces { rotor_forces },
+            (Some(_), None, None) => return Err("`thrust` needs `torque` too ([τ_x, τ_y, τ_z], N·m)".into()),
+            (None, Some(_), None) => return Err("`torque` needs `thrust` too (N)".into()),
+            (None, None, None) => {
+                return Err("a schedule entry needs `thrust` (N) and `torque` (N·m), or `rotor_forces` \
+                            (four forces, N)"
+                    .into());
+            }
+            _ => return Err("give either `thrust` and `torque`, or `rotor_forces`, not both".into()),
+        };
+        Ok(Self { start_s: raw.start_s, command })
+    }
 }
 
 /// Replays a schedule; before the first entry it commands zero.

@@ -129,7 +129,17 @@ impl ControllerModel {
 }
 
 fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display) -> Problem {
-    problem(key.map_or(table, scenario_key), error.to_string())
+    let message = error.to_string();
+    // The located error names the key already: a library message that opens with it
+    // ("parameter `load.mass` = 0 is invalid: …") keeps only what follows ("0 is invalid: …").
+    let message = key
+        .and_then(|key| {
+            ["field parameter ", "parameter ", ""]
+                .iter()
+                .find_map(|opening| message.strip_prefix(&format!("{opening}`{key}` = ")))
+        })
+        .map_or_else(|| message.clone(), str::to_string);
+    problem(key.map_or(table, scenario_key), message)
 }
 
 impl RawScenario {
@@ -266,6 +276,19 @@ impl RawScenario {
             if !(value.is_finite() && value > 0.0) {
                 return Err(problem(key, "must be finite and > 0 Hz"));
             }
+            // The log samples whole physics steps: a rate that does not divide the physics
+            // rate would be rounded to another one without a word.
+            let physics_rate = 1.0 / physics_dt;
+            let steps = physics_rate / value;
+            if steps < 1.0 - 1e-9 || (steps - steps.round()).abs() > 1e-9 * steps {
+                return Err(problem(
+                    key,
+                    format!(
+                        "{value} Hz does not divide the physics rate ({physics_rate} Hz, physics.dt = {physics_dt} s): \
+                         the log samples whole physics steps"
+                    ),
+                ));
+            }
         }
         let s = self.success;
         if !(s.arrival_tolerance.is_finite() && s.arrival_tolerance > 0.0) {
@@ -303,6 +326,15 @@ impl RawScenario {
 
     fn wind(&self) -> Result<WindParams, Problem> {
         let w = &self.environment.wind;
+        if !w.is_calm() && self.vehicle.drag_area.unwrap_or(0.0) == 0.0 && self.load.drag_area == 0.0 {
+            // Air acts on vehicle and load through their drag alone: with both areas zero the
+            // wind would change nothing, and the run would fly as in still air.
+            return Err(problem(
+                "environment.wind",
+                "a wind acts only through drag, and vehicle.drag_area and load.drag_area are both 0: \
+                 set one of them (m²), or remove the wind",
+            ));
+        }
         finite("environment.wind.mean", w.mean.as_slice())?;
         let nonnegative = |key: &str, values: &[f64]| {
             if values.iter().all(|v| v.is_finite() && *v >= 0.0) {
@@ -386,19 +418,7 @@ impl RawScenario {
             },
             ground,
         };
-        params.validate().map_err(|e| {
-            let slung_dynamics::DynamicsError::InvalidParameter { name, .. } = &e else {
-                return problem("vehicle", e.to_string());
-            };
-            let key = match *name {
-                "gravity" => "environment.gravity".to_string(),
-                "vehicle.inertia" => "vehicle.inertia_diagonal".to_string(),
-                "vehicle.motor_time_constant" => "vehicle.motor_time_constant_s".to_string(),
-                "vehicle.drag_area" | "load.drag_area" | "environment.air_density" => name.to_string(),
-                other => other.to_string(),
-            };
-            problem(key, e.to_string())
-        })?;
+        params.validate().map_err(|e| library("vehicle", e.key(), e))?;
         let (m, m_c) = (params.vehicle.mass, params.load.mass);
         if let Some(ground) = &params.ground {
             ground.validate(m.min(m_c), params.gravity, self.physics.dt).map_err(|e| library("ground", e.key(), e))?;
@@ -599,10 +619,8 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("vehicle.motor_time_constant_s"));
         let e = error(&format!("{HOVER}\n[controller.pfl]\nmax_tilt_deg = 95.0\n"));
         assert_eq!(e.key.as_deref(), Some("controller.pfl.max_tilt_deg"));
-        assert_eq!(
-            e.to_string(),
-            "t.toml:7:16: `controller.pfl.max_tilt_deg`: `controller.pfl.max_tilt_deg` = 95 is invalid"
-        );
+        // The key once, not again in the message (issue #24).
+        assert_eq!(e.to_string(), "t.toml:7:16: `controller.pfl.max_tilt_deg`: 95 is invalid");
     }
 
     #[test]
@@ -641,6 +659,23 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("load.mass"));
         let e = scenario.with_overrides([("name.first", toml::Value::Integer(1))]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("name.first"));
+    }
+
+    /// A wind with no drag to act through is an error at the wind's table, not a still-air
+    /// run (issue #24); a log rate that does not divide the physics rate is one at its key.
+    #[test]
+    fn a_wind_without_drag_and_a_log_rate_that_rounds_are_located_errors() {
+        let wind = format!("{HOVER}[environment.wind]\nmean = [2.0, 0.0, 0.0]\n");
+        let e = error(&wind);
+        assert_eq!(e.key.as_deref(), Some("environment.wind"), "{e}");
+        assert!(e.message.contains("drag_area"), "{e}");
+        assert_eq!(e.location.unwrap().line, 5, "{e}");
+        Scenario::from_toml(&format!("{wind}[load]\ndrag_area = 0.01\n")).unwrap();
+        let e = error(&format!("{HOVER}[log]\nrate_hz = 300.0\n"));
+        assert_eq!(e.key.as_deref(), Some("log.rate_hz"), "{e}");
+        assert!(e.message.contains("does not divide the physics rate (1000 Hz"), "{e}");
+        let e = error(&format!("{HOVER}[log]\nscene_rate_hz = 3000.0\n"));
+        assert_eq!(e.key.as_deref(), Some("log.scene_rate_hz"), "{e}");
     }
 
     #[test]
