@@ -118,7 +118,7 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     use slung::sim::FieldAdapter;
 
     let scenario = load("paper-exp2");
-    let forest = scenario.forest();
+    let forest = scenario.shared_forest();
     let field = || RepulsiveField::new(*scenario.field());
     let lidar = |noise| {
         let params = LidarParams { range_std: noise, beams: 2880, ..LidarParams::default() };
@@ -128,8 +128,8 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     let truth = Vector3::new(-1.0, 0.05, 1.5);
     let error = Vector3::new(0.3, -0.05, 0.0);
     let (velocity, heading) = (Vector3::new(0.3, 0.0, 0.0), Vector2::x());
-    let global = FieldAdapter::new(field(), forest, None);
-    let local = FieldAdapter::new(field(), forest, lidar(0.0));
+    let global = FieldAdapter::new(field(), forest.clone(), None);
+    let local = FieldAdapter::new(field(), forest.clone(), lidar(0.0));
     let exact = global.force(&truth, &velocity, &heading, &truth);
     assert!(exact.norm() > 0.5, "the trunk pushes: {exact}");
     let with_lidar = local.force(&(truth + error), &velocity, &heading, &truth);

@@ -13,7 +13,7 @@ use pyo3::types::PyDict;
 use rayon::prelude::*;
 use slung_sim::{Batch, STATE_COLUMNS, Scenario, ScenarioError, Summary, Trace};
 
-use slung_sim::env::{EnvConfig, EnvCore, StepInfo, StepResult};
+use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult};
 
 create_exception!(
     slung,
@@ -247,8 +247,15 @@ fn env_config(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<EnvC
     if let Some(settings) = settings {
         for (key, value) in settings.iter() {
             let key: String = key.extract()?;
-            let value: f64 = value.extract().map_err(|_| PyValueError::new_err(format!("`{key}` needs a number")))?;
-            config.set(&key, value).map_err(PyValueError::new_err)?;
+            let set = match value.extract::<String>() {
+                Ok(name) => config.set_name(&key, &name),
+                Err(_) => {
+                    let value: f64 =
+                        value.extract().map_err(|_| PyValueError::new_err(format!("`{key}` needs a number")))?;
+                    config.set(&key, value)
+                }
+            };
+            set.map_err(value_error)?;
         }
     }
     Ok(config)
@@ -305,9 +312,21 @@ fn top_view<'py>(py: Python<'py>, core: &EnvCore, size: usize) -> PyResult<Bound
     Ok(array.into_pyarray(py))
 }
 
-fn action_of(action: &[f64]) -> PyResult<[f64; 3]> {
-    <[f64; 3]>::try_from(action)
-        .map_err(|_| PyValueError::new_err(format!("an action has 3 numbers, not {}", action.len())))
+/// An environment error as Python's ValueError (a setting, a scenario that does not validate,
+/// a forest too dense to grow) or RuntimeError (a step out of turn).
+fn value_error(error: EnvError) -> PyErr {
+    match error {
+        EnvError::Finished => PyRuntimeError::new_err(error.to_string()),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+fn check_action(core: &EnvCore, action: &[f64]) -> PyResult<()> {
+    let size = core.config().action.size();
+    if size > 0 && action.len() != size {
+        return Err(PyValueError::new_err(format!("an action has {size} numbers, not {}", action.len())));
+    }
+    Ok(())
 }
 
 /// The stepping core of one environment (see slung.envs for the Gymnasium class).
@@ -322,14 +341,14 @@ impl PyEnvCore {
     #[new]
     #[pyo3(signature = (task, **settings))]
     fn new(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let core = EnvCore::new(env_config(task, settings)?).map_err(PyValueError::new_err)?;
+        let core = EnvCore::new(env_config(task, settings)?).map_err(value_error)?;
         Ok(Self { core })
     }
 
     /// Starts an episode; returns the first observation (float32).
     #[pyo3(signature = (seed = None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyArray1<f32>> {
-        PyArray1::from_vec(py, self.core.reset(seed))
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        Ok(PyArray1::from_vec(py, self.core.reset(seed).map_err(value_error)?))
     }
 
     /// Flies one action; returns (observation, reward, terminated, truncated, info).
@@ -339,9 +358,10 @@ impl PyEnvCore {
         py: Python<'py>,
         action: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
-        let action = action_of(action.as_slice()?)?;
+        let action = action.as_slice()?;
+        check_action(&self.core, action)?;
         let StepResult { observation, reward, terminated, truncated, info } =
-            self.core.step(&action).map_err(PyRuntimeError::new_err)?;
+            self.core.step(action).map_err(value_error)?;
         Ok((PyArray1::from_vec(py, observation), reward, terminated, truncated, info_dict(py, &info)?))
     }
 
@@ -368,6 +388,19 @@ impl PyEnvCore {
     fn time_limit_s(&self) -> f64 {
         self.core.config().time_limit_s
     }
+
+    /// This episode's scenario as TOML text: `slung run` of it with `seed` flies the episode
+    /// (with the scenario's own controller).
+    #[getter]
+    fn scenario_toml(&self) -> String {
+        self.core.scenario().source().to_string()
+    }
+
+    /// The seed of this episode's random streams.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.core.seed()
+    }
 }
 
 /// N environments stepped together in Rust (on all cores), with next-step autoreset.
@@ -389,7 +422,7 @@ impl PyVecEnvCore {
         }
         let config = env_config(task, settings)?;
         let cores = (0..num_envs).map(|_| EnvCore::new(config.clone())).collect::<Result<Vec<_>, _>>();
-        Ok(Self { cores: cores.map_err(PyValueError::new_err)?, pending_reset: vec![false; num_envs] })
+        Ok(Self { cores: cores.map_err(value_error)?, pending_reset: vec![false; num_envs] })
     }
 
     /// Resets every sub-environment; sub-environment i is seeded `seed + i`.
@@ -398,7 +431,7 @@ impl PyVecEnvCore {
         let d = self.cores[0].config().observation_size();
         let mut out = Vec::with_capacity(self.cores.len() * d);
         for (i, core) in self.cores.iter_mut().enumerate() {
-            out.extend(core.reset(seed.map(|s| s.wrapping_add(i as u64))));
+            out.extend(core.reset(seed.map(|s| s.wrapping_add(i as u64))).map_err(value_error)?);
         }
         self.pending_reset.fill(false);
         let array =
@@ -422,13 +455,17 @@ impl PyVecEnvCore {
     )> {
         let actions = actions.as_array();
         let n = self.cores.len();
-        if actions.shape() != [n, 3] {
-            return Err(PyValueError::new_err(format!("actions must have shape ({n}, 3), not {:?}", actions.shape())));
+        let size = self.cores[0].config().action.size();
+        if actions.shape()[0] != n || (size > 0 && actions.shape()[1] != size) {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}, {size}), not {:?}",
+                actions.shape()
+            )));
         }
-        let actions: Vec<[f64; 3]> = actions.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        let actions: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
         let cores = &mut self.cores;
         let pending = &mut self.pending_reset;
-        let results: Vec<Result<StepResult, String>> = py.detach(|| {
+        let results: Vec<Result<StepResult, EnvError>> = py.detach(|| {
             // A few sub-environments per task: a step is ~10 µs, rayon's hand-off ~1 µs.
             cores
                 .par_iter_mut()
@@ -438,7 +475,7 @@ impl PyVecEnvCore {
                 .map(|((core, pending), action)| {
                     if std::mem::take(pending) {
                         // Next-step autoreset: this step starts the new episode, its action unused.
-                        let observation = core.reset(None);
+                        let observation = core.reset(None)?;
                         return Ok(StepResult {
                             observation,
                             reward: 0.0,
@@ -459,7 +496,7 @@ impl PyVecEnvCore {
             (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
         let mut infos = Vec::with_capacity(n);
         for result in results {
-            let r = result.map_err(PyRuntimeError::new_err)?;
+            let r = result.map_err(value_error)?;
             observations.extend(r.observation);
             rewards.push(r.reward);
             terminated.push(r.terminated);

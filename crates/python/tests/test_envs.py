@@ -10,6 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import slung  # noqa: F401  (registers the environments)
+from slung._slung import EnvCore
 from slung.envs import SlungEnv, SlungVectorEnv
 
 
@@ -129,3 +130,22 @@ def test_gymnasium_make_vec_uses_the_rust_vector_env():
     obs, rewards, terminations, truncations, infos = envs.step(np.zeros((3, 3)))
     assert rewards.shape == (3,) and infos["swing_deg"].shape == (3,)
     assert obs in envs.observation_space
+
+
+def test_a_forest_too_dense_to_grow_is_a_value_error_naming_the_density():
+    with pytest.raises(ValueError, match=r"20000 trunks/ha .* fitted"):
+        EnvCore("forest", density_per_ha=20000)
+
+
+def test_an_episode_flown_by_the_scenario_controller_is_the_run_of_its_scenario():
+    # One core: the episode's scenario, run by slung with the episode's seed, ends the same way.
+    core = EnvCore("forest", action="scenario", density_per_ha=1000, time_limit_s=30)
+    core.reset(seed=3)
+    while True:
+        _, _, terminated, truncated, info = core.step(np.zeros(0))
+        if terminated or truncated:
+            break
+    assert info["collided"]
+    run = slung.Scenario.from_toml(core.scenario_toml).run(seed=core.seed)
+    assert run.outcome == "collided"
+    assert run.summary["simulated_time_s"] == pytest.approx(info["time"], abs=1e-9)

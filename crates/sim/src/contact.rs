@@ -2,6 +2,7 @@
 //! obstacle or the ground, or when the vehicle crashes onto a modelled ground.
 
 use std::ops::ControlFlow;
+use std::sync::Arc;
 
 use slung_avoidance::{Body, BodyGeometry, ClearanceMonitor, Clearances, Contact, Forest, Touched};
 use slung_control::{Observer, StepRecord};
@@ -15,8 +16,8 @@ pub const MONITOR_RANGE: f64 = 5.0;
 pub const HARD_LANDING_SPEED: f64 = 1.0;
 
 /// Watches the clearances of vehicle, load and cable and stops the run at the first contact.
-pub struct ContactStop<'a> {
-    forest: &'a Forest,
+pub struct ContactStop {
+    forest: Arc<Forest>,
     monitor: ClearanceMonitor,
     ground: Option<GroundParams>,
     cable_length: f64,
@@ -25,10 +26,10 @@ pub struct ContactStop<'a> {
     swing_at_contact: Option<f64>,
 }
 
-impl<'a> ContactStop<'a> {
+impl ContactStop {
     /// A stop for bodies of size `bodies` among `forest`, over `ground` if modelled, with the
     /// load `cable_length` m below the vehicle.
-    pub fn new(forest: &'a Forest, bodies: BodyGeometry, ground: Option<GroundParams>, cable_length: f64) -> Self {
+    pub fn new(forest: Arc<Forest>, bodies: BodyGeometry, ground: Option<GroundParams>, cable_length: f64) -> Self {
         let monitor = ClearanceMonitor::new(bodies, MONITOR_RANGE);
         let monitor = if ground.is_some() { monitor.with_ground_contact() } else { monitor };
         Self { forest, monitor, ground, cable_length, contact: None, swing_at_contact: None }
@@ -50,11 +51,11 @@ impl<'a> ContactStop<'a> {
     }
 }
 
-impl Observer for ContactStop<'_> {
+impl Observer for ContactStop {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
         let s = r.state;
         let load = s.load_position(self.cable_length);
-        if let Some(contact) = self.monitor.update(self.forest, r.time, &s.position, &load) {
+        if let Some(contact) = self.monitor.update(&self.forest, r.time, &s.position, &load) {
             self.contact = Some(contact);
             self.swing_at_contact = Some(s.swing_angle());
             let what = match contact.touched {

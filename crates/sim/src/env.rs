@@ -3,11 +3,17 @@
 //! Gymnasium environments (`slung/Forest-v0`, `slung/Hover-v0`), in Rust so that one step
 //! costs microseconds; a Rust learner can use it directly.
 //!
+//! A task is a scenario plus an action interface: [`EnvConfig::scenario_toml`] writes the
+//! task's scenario, each episode is a [`Run`] of it (a new forest or initial swing per
+//! episode), and the run's own rules end it: the contact stop, divergence, the duration and
+//! the delivery rule of [`judge`](crate::judge). The action interface is a
+//! [`Controller`] that the policy's action sets before each control period.
+//!
 //! ```
 //! use slung_sim::env::{EnvConfig, EnvCore};
 //!
 //! let mut env = EnvCore::new(EnvConfig::forest()).unwrap();
-//! let first = env.reset(Some(1));
+//! let first = env.reset(Some(1)).unwrap();
 //! assert_eq!(first.len(), env.config().observation_size());
 //! // Full forward acceleration for one second: the vehicle moves along the line.
 //! let mut progress = 0.0;
@@ -20,7 +26,8 @@
 //! assert!(progress > 0.9 && progress < 1.5, "{progress} m");
 //! ```
 //!
-//! **Action** (3 numbers in [−1, 1]): the vehicle's commanded acceleration in the world frame
+//! **Action** ([`ActionInterface::Acceleration`], 3 numbers in [−1, 1]): the vehicle's
+//! commanded acceleration in the world frame
 //! (z up), as a fraction of `max_horizontal_acceleration` (x, y) and
 //! `max_vertical_acceleration` (z, on top of hovering). It is held for one controller period
 //! (`control_rate_hz`, 30 Hz as the AR.Drone's link) and realised by slung's PFL controller:
@@ -28,6 +35,8 @@
 //! vehicle accelerates as commanded whatever the load does), the yaw is held along the line,
 //! the tilt is limited to 25°. Damping the swing is the policy's job; `swing_damping = 1` adds
 //! the controller's own swing feedback to the command instead (an easier task).
+//! [`ActionInterface::Scenario`] ignores the action: the scenario's own controller flies the
+//! mission (a baseline, and the proof that an episode is a `slung run`).
 //!
 //! **Observation** (`19 + 4 K` numbers, `K = nearest_trunks`): height z; velocity (3); roll,
 //! pitch and yaw relative to the line (3); body rates p, q, r (3); cable direction n and its
@@ -44,18 +53,89 @@
 //! - hover: `− position · |p − p_hover| − swing · (β/15°)² − tilt · (tilt/25°)²`,
 //!   `− collision` on touching the ground.
 //!
-//! An episode terminates on delivery (within `arrival_tolerance` of the target, slower than
-//! `arrival_speed`), on contact, on leaving the area or on numerical divergence, and is
-//! truncated at `time_limit_s`.
+//! An episode terminates on delivery (the forest task: within `arrival_tolerance` of the
+//! target, slower than `arrival_speed`, the delivery rule of a run's outcome applied at every
+//! step), on contact (vehicle, load or cable with a trunk, or with the ground at z = 0: the
+//! run's contact stop), on numerical divergence (the run's checks), or on leaving the area (the
+//! task's own bound: more than 3 m beyond the forest's sides, 5 m above the cruise height or
+//! beyond the line's ends; 10 m from the hover point), and is truncated at `time_limit_s`,
+//! the run's duration.
 
 use nalgebra::{Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest, ForestSpec};
-use slung_control::{
-    ClosedLoop, Controller, PflController, PflGains, Plant, ReferenceSample, TanhGains, Timing, wrap_angle,
-};
-use slung_dynamics::{LoadAngles, SlungLoadModel, State, SystemParams};
+use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
+use slung_control::{ControlOutput, Controller, PflController, ReferenceSample, RunEnd, wrap_angle};
+use slung_dynamics::State;
+
+use crate::error::ScenarioError;
+use crate::outcome::Delivery;
+use crate::scenario::{ControllerSpec, Scenario};
+use crate::simulation::Run;
+use crate::summary::Summary;
+
+/// Why an environment could not be built, reset or stepped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EnvError {
+    /// A setting is unknown or out of range.
+    #[error("`{key}`: {message}")]
+    Setting {
+        /// The setting's name.
+        key: String,
+        /// What is wrong, with the value.
+        message: String,
+    },
+    /// The task's scenario does not validate (a forest too dense to grow, among others): the
+    /// error names the scenario key.
+    #[error(transparent)]
+    Scenario(#[from] Box<ScenarioError>),
+    /// A step after the episode ended.
+    #[error("the episode has ended: call reset() first")]
+    Finished,
+    /// A non-finite action.
+    #[error("the action {0:?} is not finite")]
+    Action(Vec<f64>),
+}
+
+impl From<ScenarioError> for EnvError {
+    fn from(error: ScenarioError) -> Self {
+        Self::Scenario(Box::new(error))
+    }
+}
+
+fn setting(key: &str, message: impl Into<String>) -> EnvError {
+    EnvError::Setting { key: key.to_string(), message: message.into() }
+}
+
+/// What the policy's action is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ActionInterface {
+    /// The commanded acceleration, realised by the PFL controller (3 numbers, module doc).
+    #[default]
+    Acceleration,
+    /// None: the scenario's own controller flies (the action is ignored).
+    Scenario,
+}
+
+impl ActionInterface {
+    /// The setting's value by name (`acceleration`, `scenario`).
+    pub fn from_name(name: &str) -> Result<Self, EnvError> {
+        match name {
+            "acceleration" => Ok(Self::Acceleration),
+            "scenario" => Ok(Self::Scenario),
+            other => Err(setting("action", format!("unknown action interface `{other}` (acceleration, scenario)"))),
+        }
+    }
+
+    /// Numbers in one action.
+    pub fn size(self) -> usize {
+        match self {
+            Self::Acceleration => 3,
+            Self::Scenario => 0,
+        }
+    }
+}
 
 /// Which task an environment poses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -148,6 +228,8 @@ pub struct EnvConfig {
     pub swing_damping: bool,
     /// The reward's weights.
     pub weights: RewardWeights,
+    /// What the action is.
+    pub action: ActionInterface,
 }
 
 impl EnvConfig {
@@ -175,6 +257,7 @@ impl EnvConfig {
             initial_swing_deg: 0.0,
             swing_damping: false,
             weights: RewardWeights::default(),
+            action: ActionInterface::Acceleration,
         }
     }
 
@@ -188,8 +271,9 @@ impl EnvConfig {
         19 + 4 * self.nearest_trunks
     }
 
-    /// Sets the setting `key` (a field name; reward weights as `reward_progress`, …).
-    pub fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
+    /// Sets the setting `key` (a field name; reward weights as `reward_progress`, …) to a
+    /// number.
+    pub fn set(&mut self, key: &str, value: f64) -> Result<(), EnvError> {
         let w = &mut self.weights;
         let field = match key {
             "length" => &mut self.length,
@@ -219,28 +303,94 @@ impl EnvConfig {
             "reward_delivery" => &mut w.delivery,
             "swing_damping" => {
                 if value != 0.0 && value != 1.0 {
-                    return Err(format!("`swing_damping` = {value}: 0 (off) or 1 (on)"));
+                    return Err(setting(key, format!("= {value}: 0 (off) or 1 (on)")));
                 }
                 self.swing_damping = value == 1.0;
                 return Ok(());
             }
             "nearest_trunks" => {
                 if !(value.is_finite() && value >= 0.0 && value.fract() == 0.0 && value <= 64.0) {
-                    return Err(format!("`nearest_trunks` = {value}: needs a whole number from 0 to 64"));
+                    return Err(setting(key, format!("= {value}: needs a whole number from 0 to 64")));
                 }
                 self.nearest_trunks = value as usize;
                 return Ok(());
             }
-            other => return Err(format!("unknown setting `{other}`")),
+            "action" => return Err(setting(key, "takes a name (acceleration, scenario), not a number")),
+            _ => return Err(setting(key, "unknown setting")),
         };
         if !value.is_finite() {
-            return Err(format!("`{key}` = {value}: must be finite"));
+            return Err(setting(key, format!("= {value}: must be finite")));
         }
         *field = value;
         Ok(())
     }
 
-    fn validate(&self) -> Result<(), String> {
+    /// Sets the setting `key` to a name (`action`: `acceleration` or `scenario`).
+    pub fn set_name(&mut self, key: &str, value: &str) -> Result<(), EnvError> {
+        match key {
+            "action" => self.action = ActionInterface::from_name(value)?,
+            _ => return Err(setting(key, format!("takes a number, not `{value}`"))),
+        }
+        Ok(())
+    }
+
+    /// Margin around the line beyond which the forest task's vehicle has left the area, m.
+    const AREA_MARGIN: f64 = 3.0;
+
+    /// The task's scenario, as TOML: what `slung run` flies for this task (the forest's seed
+    /// and the hover task's initial swing are drawn per episode).
+    pub fn scenario_toml(&self) -> String {
+        let c = self;
+        let mut text = format!(
+            "name = \"env-{task}\"\nduration_s = {duration}\n\
+             [load]\nmass = {mass}\ncable_length = {cable}\n\
+             [physics]\ndt = {dt}\n\
+             [controller]\nrate_hz = {rate}\n[controller.pfl]\nswing_feedback = {swing}\n\
+             [success]\narrival_tolerance = {tolerance}\narrival_speed = {speed}\n\
+             [avoidance]\nkind = \"none\"\nsensing_range = {sensing}\n",
+            task = if c.task == Task::Forest { "forest" } else { "hover" },
+            duration = c.time_limit_s,
+            mass = c.load_mass,
+            cable = c.cable_length,
+            dt = c.physics_dt,
+            rate = c.control_rate_hz,
+            swing = c.swing_damping,
+            tolerance = c.arrival_tolerance,
+            speed = c.arrival_speed,
+            sensing = c.sensing_range.max(1.0),
+        );
+        match c.task {
+            Task::Forest => {
+                let margin = Self::AREA_MARGIN;
+                let (start, target) = ([-margin, 0.0], [c.length + margin, 0.0]);
+                text += &format!(
+                    "[mission]\nstart = {start:?}\ntarget = {target:?}\ncruise_height = {h}\n\
+                     forward_speed = {v}\n[initial]\nposition = [{x}, 0.0, {h}]\n",
+                    h = c.cruise_height,
+                    v = c.forward_speed,
+                    x = start[0],
+                );
+                if c.density_per_ha > 0.0 {
+                    text += &format!(
+                        "[forest]\nseed = 0\narea_min = [0.0, {ymin}]\narea_max = [{length}, {ymax}]\n\
+                         density_per_ha = {density}\nmin_gap = {gap}\nheight = 15.0\n\
+                         keep_clear = [{start:?}, {target:?}]\nkeep_clear_radius = 2.0\n",
+                        ymin = -0.5 * c.width,
+                        ymax = 0.5 * c.width,
+                        length = c.length,
+                        density = c.density_per_ha,
+                        gap = c.min_gap,
+                    );
+                }
+            }
+            Task::Hover => {
+                text += &format!("[hover]\nposition = [0.0, 0.0, {h}]\n", h = c.cruise_height);
+            }
+        }
+        text
+    }
+
+    fn validate(&self) -> Result<(), EnvError> {
         let positive = [
             ("length", self.length),
             ("width", self.width),
@@ -260,19 +410,21 @@ impl EnvConfig {
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err(format!("`{key}` = {value}: must be finite and > 0"));
+                return Err(setting(key, format!("= {value}: must be finite and > 0")));
             }
         }
-        if !(self.density_per_ha >= 0.0 && self.min_gap >= 0.0) {
-            return Err("`density_per_ha` and `min_gap` must be >= 0".into());
+        for (key, value) in [("density_per_ha", self.density_per_ha), ("min_gap", self.min_gap)] {
+            if value.is_nan() || value < 0.0 {
+                return Err(setting(key, format!("= {value}: must be >= 0")));
+            }
         }
         if !(0.0..90.0).contains(&self.initial_swing_deg) {
-            return Err(format!("`initial_swing_deg` = {}: must lie in [0, 90)", self.initial_swing_deg));
+            return Err(setting("initial_swing_deg", format!("= {}: must lie in [0, 90)", self.initial_swing_deg)));
         }
         if self.cruise_height <= self.cable_length + 0.1 {
-            return Err(format!(
-                "`cruise_height` = {} m leaves the {} m cable's load on the ground",
-                self.cruise_height, self.cable_length
+            return Err(setting(
+                "cruise_height",
+                format!("= {} m leaves the {} m cable's load on the ground", self.cruise_height, self.cable_length),
             ));
         }
         Ok(())
@@ -318,66 +470,106 @@ pub struct StepResult {
     pub info: StepInfo,
 }
 
-/// One environment: a forest (or none), the plant stepped at `physics_dt`, the PFL controller
-/// that realises the action, and the clearance monitor.
+/// The controller an episode is flown by: the policy's action interface, or the scenario's own.
+#[expect(clippy::large_enum_variant, reason = "one per environment, stepped at every tick: boxing would buy nothing")]
+enum EnvController {
+    /// The commanded acceleration, realised by the PFL controller.
+    Acceleration {
+        /// The scenario's PFL controller.
+        pfl: PflController,
+        /// The policy's acceleration, world frame, m/s².
+        commanded: Vector3<f64>,
+        /// The yaw held (along the line), rad.
+        yaw: f64,
+    },
+    /// The scenario's controller.
+    Scenario(Box<dyn Controller + Send + Sync>),
+}
+
+impl Controller for EnvController {
+    fn command(
+        &mut self,
+        t: f64,
+        measured: &State,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> ControlOutput {
+        match self {
+            Self::Acceleration { pfl, commanded, yaw } => {
+                // The reference is where the vehicle is: the tracking terms vanish and the
+                // controller realises the commanded acceleration (with its load compensation
+                // and tilt limit).
+                let here = ReferenceSample {
+                    position: measured.position,
+                    velocity: measured.velocity,
+                    acceleration: *commanded,
+                    yaw: *yaw,
+                    ..ReferenceSample::default()
+                };
+                pfl.command(t, measured, &here, &Vector2::zeros())
+            }
+            Self::Scenario(controller) => controller.command(t, measured, reference, external_force_xy),
+        }
+    }
+}
+
+/// One environment: the task's scenario, the episode's run of it, and the clearance
+/// measurement of the reward.
 pub struct EnvCore {
     config: EnvConfig,
+    /// The task's scenario with the forest seed and initial swing of episode 0.
+    base: Scenario,
+    /// This episode's scenario.
+    scenario: Scenario,
+    run: Run<EnvController>,
     rng: ChaCha8Rng,
-    controller: PflController,
-    forest: Forest,
+    /// Measures the clearances the reward needs (the run's contact stop makes the rules).
     monitor: ClearanceMonitor,
-    plant: Plant<ClosedLoop>,
     hover_point: Vector3<f64>,
     start: Vector2<f64>,
     target: Vector3<f64>,
     line_yaw: f64,
     along: f64,
-    ticks: u64,
     finished: bool,
     near: Vec<usize>,
 }
 
 impl EnvCore {
     /// An environment with `config`, reset with seed 0 (call [`EnvCore::reset`] to choose).
-    pub fn new(config: EnvConfig) -> Result<Self, String> {
+    pub fn new(config: EnvConfig) -> Result<Self, EnvError> {
         config.validate()?;
-        let mut params = SystemParams::ardrone_paper(config.cable_length);
-        params.load.mass = config.load_mass;
-        let controller = PflController::try_new(params.clone(), Self::gains(&config)).map_err(|e| e.to_string())?;
-        let timing = Timing {
-            physics_dt: config.physics_dt,
-            control_period: 1.0 / config.control_rate_hz,
-            duration: config.time_limit_s,
-        };
-        // Built once; each episode restarts its plant.
-        let closed_loop = ClosedLoop::new(SlungLoadModel::new(params), timing).map_err(|e| e.to_string())?;
-        let plant = closed_loop.into_plant(State::hover(Vector3::zeros()));
+        let base = Scenario::from_toml_named(&config.scenario_toml(), &format!("<{:?} task>", config.task))?;
+        let run = Run::flown_by(&base, 0, Self::controller(&config, &base));
         let mut env = Self {
+            monitor: ClearanceMonitor::new(*base.bodies(), config.weights.clearance_margin),
+            scenario: base.clone(),
+            base,
+            run,
             rng: ChaCha8Rng::seed_from_u64(0),
-            controller,
-            forest: Forest::empty(),
-            monitor: Self::monitor(&config),
-            plant,
             hover_point: Vector3::zeros(),
             start: Vector2::zeros(),
             target: Vector3::zeros(),
             line_yaw: 0.0,
             along: 0.0,
-            ticks: 0,
             finished: true,
             near: Vec::new(),
             config,
         };
-        env.reset(Some(0));
+        env.reset(Some(0))?;
         Ok(env)
     }
 
-    /// The PFL's gains: the defaults, without the swing feedback unless asked for.
-    fn gains(config: &EnvConfig) -> PflGains {
-        let defaults = PflGains::default();
-        let swing =
-            if config.swing_damping { defaults.swing } else { TanhGains { k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0 } };
-        PflGains { swing, ..defaults }
+    fn controller(config: &EnvConfig, scenario: &Scenario) -> EnvController {
+        match (config.action, scenario.controller()) {
+            (ActionInterface::Acceleration, ControllerSpec::Pfl(pfl)) => {
+                EnvController::Acceleration { pfl: pfl.clone(), commanded: Vector3::zeros(), yaw: 0.0 }
+            }
+            (_, spec) => EnvController::Scenario(match spec {
+                ControllerSpec::Pfl(c) => Box::new(c.clone()),
+                ControllerSpec::Geometric(c) => Box::new(c.clone()),
+                ControllerSpec::OpenLoop(c) => Box::new(c.clone()),
+            }),
+        }
     }
 
     /// The settings.
@@ -385,14 +577,29 @@ impl EnvCore {
         &self.config
     }
 
+    /// This episode's scenario: `slung run` of it with [`EnvCore::seed`] flies the same run.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The seed of this episode's random streams (the scenario's own).
+    pub fn seed(&self) -> u64 {
+        self.scenario.seed()
+    }
+
     /// The trunks of this episode.
     pub fn forest(&self) -> &Forest {
-        &self.forest
+        self.scenario.forest()
     }
 
     /// The true state now.
     pub fn state(&self) -> &State {
-        self.plant.state()
+        self.run.stepper().plant().state()
+    }
+
+    /// The summary of the episode so far (at its end: the run's summary, with its outcome).
+    pub fn summary(&self) -> Summary {
+        self.run.summary(&self.scenario)
     }
 
     /// Where the line starts (x, y) and the target (m).
@@ -407,162 +614,105 @@ impl EnvCore {
 
     /// Starts a new episode. With a seed, the environment's random stream restarts from it;
     /// without, it goes on (so a sequence of resets after one seeded reset is reproducible).
-    /// Returns the first observation.
-    pub fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+    /// Returns the first observation; fails if the episode's forest cannot be grown.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f32>, EnvError> {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         let c = &self.config;
-        let mut initial = State::hover(Vector3::zeros());
-        match c.task {
-            Task::Forest => {
-                let margin = 3.0;
-                self.start = Vector2::new(-margin, 0.0);
-                self.target = Vector3::new(c.length + margin, 0.0, c.cruise_height);
-                let spec = ForestSpec {
-                    seed: self.rng.random(),
-                    area_min: Vector2::new(0.0, -0.5 * c.width),
-                    area_max: Vector2::new(c.length, 0.5 * c.width),
-                    density_per_ha: c.density_per_ha,
-                    diameter_mean: 0.25,
-                    diameter_std: 0.08,
-                    diameter_min: 0.075,
-                    diameter_max: 0.75,
-                    min_gap: c.min_gap,
-                    height: 15.0,
-                    keep_clear: vec![self.start, self.target.xy()],
-                    keep_clear_radius: 2.0,
-                };
-                // A forest too dense for its gap keeps the trunks it could place.
-                let trunks = spec.generate().unwrap_or_default();
-                self.forest = Forest::try_new(trunks, c.sensing_range.max(1.0)).unwrap_or_else(|_| Forest::empty());
-                initial.position = Vector3::new(self.start.x, self.start.y, c.cruise_height);
-                self.hover_point = initial.position;
+        let episode_seed: u64 = self.rng.random();
+        let drawn = match c.task {
+            Task::Forest if c.density_per_ha > 0.0 => {
+                vec![("forest.seed", toml::Value::Integer((episode_seed >> 1) as i64))]
             }
+            Task::Forest => Vec::new(),
             Task::Hover => {
-                self.forest = Forest::empty();
+                let max = c.initial_swing_deg;
+                let mut angle = || if max > 0.0 { self.rng.random_range(-max..=max) } else { 0.0 };
+                let (theta, phi) = (angle(), angle());
+                vec![("initial.load_angles_deg", toml::Value::Array(vec![theta.into(), phi.into()]))]
+            }
+        };
+        let scenario = self.base.with_overrides(drawn)?.with_seed(episode_seed);
+        let run = Run::flown_by(&scenario, scenario.seed(), Self::controller(c, &scenario));
+        self.scenario = scenario;
+        self.run = run;
+        match self.scenario.mission() {
+            Some(m) => {
+                let p = m.params();
+                self.start = p.start;
+                self.target = Vector3::new(p.target.x, p.target.y, p.cruise_height);
+                self.hover_point = self.scenario.initial().position;
+            }
+            None => {
                 self.start = Vector2::zeros();
-                self.target = Vector3::new(0.0, 0.0, c.cruise_height);
+                self.target = self.scenario.initial().position;
                 self.hover_point = self.target;
-                initial.position = self.target;
-                let max = c.initial_swing_deg.to_radians();
-                let angle = |rng: &mut ChaCha8Rng| if max > 0.0 { rng.random_range(-max..=max) } else { 0.0 };
-                let theta = angle(&mut self.rng);
-                let phi = angle(&mut self.rng);
-                initial = initial.with_load_angles(LoadAngles { theta, phi });
             }
         }
         self.line_yaw = 0.0;
-        // The controller holds no state between commands: only the plant starts over.
-        self.plant.restart(initial.projected());
-        self.monitor = Self::monitor(&self.config);
+        self.monitor = ClearanceMonitor::new(*self.scenario.bodies(), self.config.weights.clearance_margin);
         self.along = 0.0;
-        self.ticks = 0;
         self.finished = false;
-        self.observation()
+        Ok(self.observation())
     }
 
     /// Flies `action` for one controller period. Fails on a finished episode (reset first) or
-    /// a non-finite action; components beyond [−1, 1] are clipped.
-    pub fn step(&mut self, action: &[f64; 3]) -> Result<StepResult, String> {
+    /// a non-finite action; components beyond [−1, 1] are clipped. The scenario interface
+    /// takes any action and ignores it.
+    pub fn step(&mut self, action: &[f64]) -> Result<StepResult, EnvError> {
         if self.finished {
-            return Err("the episode has ended: call reset() first".into());
+            return Err(EnvError::Finished);
         }
         if action.iter().any(|a| !a.is_finite()) {
-            return Err(format!("the action {action:?} is not finite"));
+            return Err(EnvError::Action(action.to_vec()));
         }
         let c = &self.config;
-        let a = action.map(|a| a.clamp(-1.0, 1.0));
-        let commanded = Vector3::new(
-            a[0] * c.max_horizontal_acceleration,
-            a[1] * c.max_horizontal_acceleration,
-            a[2] * c.max_vertical_acceleration,
-        );
-        let measured = *self.plant.state();
-        // The reference is where the vehicle is: the tracking terms vanish and the controller
-        // realises the commanded acceleration (with its load compensation and tilt limit).
-        let reference = ReferenceSample {
-            position: measured.position,
-            velocity: measured.velocity,
-            acceleration: commanded,
-            yaw: self.line_yaw,
-            ..ReferenceSample::default()
-        };
-        let control = self.controller.command(self.plant.time(), &measured, &reference, &Vector2::zeros());
-        self.ticks += 1;
-        let ticks_per_control = 1.0 / (c.control_rate_hz * c.physics_dt);
-        let until = (self.ticks as f64 * ticks_per_control).round() as u64;
-        let l = c.cable_length;
-        let (check_trunks, trunk_near) = self.trunks_within_reach(1.0 / c.control_rate_hz);
-        let mut info = StepInfo::default();
-        while self.plant.steps_taken() < until {
-            let acting = match self.plant.actuate(&control.rotor_forces) {
-                Ok(acting) => acting,
-                Err(_) => {
-                    info.diverged = true;
-                    break;
-                }
-            };
-            let state = self.plant.state();
-            let load = state.load_position(l);
-            let ground_hit = state.position.z < BodyGeometry::default().vehicle_radius || load.z < 0.0;
-            let touched =
-                check_trunks && self.monitor.update(&self.forest, self.plant.time(), &state.position, &load).is_some();
-            if touched || ground_hit {
-                info.collided = true;
-                break;
-            }
-            if self.plant.advance(&acting).is_err() {
-                info.diverged = true;
-                break;
-            }
+        if let EnvController::Acceleration { commanded, yaw, .. } = self.run.controller_mut() {
+            let a = |i: usize| action.get(i).map_or(0.0, |a| a.clamp(-1.0, 1.0));
+            *commanded = Vector3::new(
+                a(0) * c.max_horizontal_acceleration,
+                a(1) * c.max_horizontal_acceleration,
+                a(2) * c.max_vertical_acceleration,
+            );
+            *yaw = self.line_yaw;
         }
-        Ok(self.finish_step(info, trunk_near))
+        self.run.fly_control_period();
+        let mut info = StepInfo::default();
+        match self.run.end() {
+            Some(Err(_)) => info.diverged = true,
+            Some(Ok(RunEnd::Stopped { .. })) => info.collided = self.run.contact().is_some(),
+            _ => {}
+        }
+        Ok(self.finish_step(info))
     }
 
-    /// Whether a trunk could be touched, and whether one could come within the clearance
-    /// margin, during `period` s: the vehicle and its load, on a taut cable, stay within
-    /// `vehicle_radius + l + load_radius` of the vehicle's centre, and the centre moves less
-    /// than `(|v| + a T) T` with a = 20 m/s² (more than the rotors can give it). Far from every
-    /// trunk the exact checks are skipped: they are the costliest part of a step, and cannot
-    /// find anything there.
-    fn trunks_within_reach(&mut self, period: f64) -> (bool, bool) {
-        const MAX_ACCELERATION: f64 = 20.0;
-        let s = self.plant.state();
+    /// The smallest clearance of vehicle, load and cable to a trunk, m, or ∞ when no trunk can
+    /// be within the reward's margin: the vehicle and its load, on a taut cable, stay within
+    /// `vehicle_radius + l + load_radius` of the vehicle's centre.
+    fn clearance(&mut self) -> f64 {
+        let s = *self.run.stepper().plant().state();
         let g = BodyGeometry::default();
-        let travel = (s.velocity.norm() + MAX_ACCELERATION * period) * period;
-        let contact_reach = g.vehicle_radius + self.config.cable_length + g.load_radius + travel;
-        let here = s.position.xy();
-        self.forest.near(&here, contact_reach + self.config.weights.clearance_margin, &mut self.near);
-        let obstacles = self.forest.obstacles();
-        let contact = self
-            .near
-            .iter()
-            .any(|&i| (obstacles[i].centre() - here).norm() - obstacles[i].footprint_radius() < contact_reach);
-        (contact, !self.near.is_empty())
+        let l = self.config.cable_length;
+        let reach = g.vehicle_radius + l + g.load_radius + self.config.weights.clearance_margin;
+        let forest = self.scenario.forest();
+        forest.near(&s.position.xy(), reach, &mut self.near);
+        if self.near.is_empty() {
+            return f64::INFINITY;
+        }
+        let (now, _) = self.monitor.clearances(forest, &s.position, &s.load_position(l));
+        now.vehicle.min(now.load).min(now.cable)
     }
 
-    /// A clearance monitor that measures only what the reward needs: obstacles within the
-    /// clearance margin.
-    fn monitor(config: &EnvConfig) -> ClearanceMonitor {
-        ClearanceMonitor::new(BodyGeometry::default(), config.weights.clearance_margin)
-    }
-
-    fn finish_step(&mut self, mut info: StepInfo, trunk_near: bool) -> StepResult {
+    fn finish_step(&mut self, mut info: StepInfo) -> StepResult {
+        info.clearance = self.clearance();
         let c = &self.config;
         let w = c.weights;
-        let s = *self.plant.state();
-        let load = s.load_position(c.cable_length);
+        let s = *self.run.stepper().plant().state();
         let period = 1.0 / c.control_rate_hz;
-        info.time = self.plant.time();
+        info.time = self.run.stepper().plant().time();
         info.swing_deg = s.swing_angle().to_degrees();
         info.tilt_deg = s.tilt_angle().to_degrees();
-        info.clearance = if trunk_near {
-            let (now, _) = self.monitor.clearances(&self.forest, &s.position, &load);
-            now.vehicle.min(now.load).min(now.cable)
-        } else {
-            f64::INFINITY
-        };
         let shape = w.swing * (info.swing_deg / 15.0).powi(2) + w.tilt * (info.tilt_deg / 25.0).powi(2);
         let mut reward = -shape;
         match c.task {
@@ -573,12 +723,18 @@ impl EnvCore {
                 if info.clearance.is_finite() {
                     reward -= w.clearance * (1.0 - info.clearance / w.clearance_margin).max(0.0);
                 }
-                info.out_of_bounds = s.position.y.abs() > 0.5 * c.width + 3.0
+                let margin = EnvConfig::AREA_MARGIN;
+                info.out_of_bounds = s.position.y.abs() > 0.5 * c.width + margin
                     || s.position.z > c.cruise_height + 5.0
                     || s.position.x < self.start.x - 5.0
                     || s.position.x > self.target.x + 5.0;
-                info.delivered =
-                    (s.position - self.target).norm() <= c.arrival_tolerance && s.velocity.norm() <= c.arrival_speed;
+                let success = self.scenario.success();
+                info.delivered = !self.run.ended()
+                    && Delivery::Vehicle { end: self.target }.reached(
+                        &s,
+                        success.arrival_tolerance,
+                        success.arrival_speed,
+                    );
             }
             Task::Hover => {
                 reward -= w.position * (s.position - self.hover_point).norm();
@@ -593,14 +749,14 @@ impl EnvCore {
             reward += w.delivery;
         }
         let terminated = failed || info.delivered;
-        let truncated = !terminated && info.time >= c.time_limit_s - 0.5 * c.physics_dt;
+        let truncated = !terminated && self.run.ended();
         self.finished = terminated || truncated;
         StepResult { observation: self.observation(), reward, terminated, truncated, info }
     }
 
     /// The observation now (layout in the module doc).
     pub fn observation(&mut self) -> Vec<f32> {
-        let s = self.plant.state();
+        let s = *self.run.stepper().plant().state();
         let c = &self.config;
         let euler = s.euler_angles();
         let to_target = self.target - s.position;
@@ -614,8 +770,9 @@ impl EnvCore {
         push(s.cable_direction_rate.as_slice());
         push(to_target.as_slice());
         let here = s.position.xy();
-        self.forest.near(&here, c.sensing_range, &mut self.near);
-        let obstacles = self.forest.obstacles();
+        let forest = self.scenario.forest();
+        forest.near(&here, c.sensing_range, &mut self.near);
+        let obstacles = forest.obstacles();
         let surface = |i: usize| (obstacles[i].centre() - here).norm() - obstacles[i].footprint_radius();
         self.near.sort_by(|&a, &b| surface(a).total_cmp(&surface(b)).then(a.cmp(&b)));
         for k in 0..c.nearest_trunks {
@@ -637,7 +794,7 @@ mod tests {
     use super::*;
 
     fn rollout(env: &mut EnvCore, seed: u64, steps: usize) -> Vec<(Vec<f32>, f64)> {
-        env.reset(Some(seed));
+        env.reset(Some(seed)).unwrap();
         (0..steps)
             .map_while(|k| {
                 let a = [(k as f64 * 0.37).sin(), (k as f64 * 0.11).cos() * 0.5, 0.1];
@@ -653,17 +810,17 @@ mod tests {
         assert_eq!(a, rollout(&mut env, 5, 200));
         assert_ne!(a, rollout(&mut env, 6, 200));
         // Unseeded resets go on from the last seed: the same sequence of forests again.
-        env.reset(Some(9));
+        env.reset(Some(9)).unwrap();
         let first: Vec<usize> = (0..3)
             .map(|_| {
-                env.reset(None);
+                env.reset(None).unwrap();
                 env.forest().len()
             })
             .collect();
-        env.reset(Some(9));
+        env.reset(Some(9)).unwrap();
         let again: Vec<usize> = (0..3)
             .map(|_| {
-                env.reset(None);
+                env.reset(None).unwrap();
                 env.forest().len()
             })
             .collect();
@@ -677,7 +834,7 @@ mod tests {
         let mut config = EnvConfig::forest();
         config.density_per_ha = 0.0;
         let mut env = EnvCore::new(config).unwrap();
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         let mut speed_at = Vec::new();
         for _ in 0..45 {
             env.step(&[1.0, 0.0, 0.0]).unwrap();
@@ -699,17 +856,61 @@ mod tests {
         let mut config = EnvConfig::hover();
         config.time_limit_s = 0.1;
         let mut env = EnvCore::new(config).unwrap();
-        env.reset(Some(0));
+        env.reset(Some(0)).unwrap();
         let mut last = env.step(&[0.0; 3]).unwrap();
         while !last.truncated {
             assert!(!last.terminated);
             last = env.step(&[0.0; 3]).unwrap();
         }
-        assert!(env.step(&[0.0; 3]).unwrap_err().contains("reset"));
+        assert_eq!(env.step(&[0.0; 3]).unwrap_err(), EnvError::Finished);
         assert!(env.step(&[f64::NAN, 0.0, 0.0]).is_err());
         let mut config = EnvConfig::forest();
-        assert!(config.set("lenght", 3.0).unwrap_err().contains("unknown setting `lenght`"));
+        assert_eq!(config.set("lenght", 3.0).unwrap_err().to_string(), "`lenght`: unknown setting");
         config.set("cruise_height", 0.4).unwrap();
-        assert!(EnvCore::new(config).err().unwrap().contains("cruise_height"));
+        assert!(EnvCore::new(config).err().unwrap().to_string().contains("cruise_height"));
+    }
+
+    /// A forest that cannot be grown is an error naming the density and how many trunks
+    /// fitted, never an empty forest (issue #24).
+    #[test]
+    fn a_forest_too_dense_to_grow_is_an_error_not_an_empty_forest() {
+        let mut config = EnvConfig::forest();
+        config.set("density_per_ha", 20_000.0).unwrap();
+        let message = EnvCore::new(config).err().unwrap().to_string();
+        assert!(message.contains("forest.density_per_ha"), "{message}");
+        assert!(message.contains("20000 trunks/ha") && message.contains("fitted"), "{message}");
+    }
+
+    /// An episode is a `slung run` of the task's scenario: flown by the scenario's controller,
+    /// it ends as the run does, in the same state to the bit and with the same summary. Forest
+    /// episodes collide with a trunk (no avoidance) at the same step; a hover episode runs the
+    /// whole duration and is truncated where the run completes.
+    #[test]
+    fn an_episode_is_the_run_of_its_scenario_to_the_bit() {
+        let mut dense = EnvConfig::forest();
+        dense.set("density_per_ha", 1000.0).unwrap();
+        dense.set("time_limit_s", 30.0).unwrap();
+        let mut hover = EnvConfig::hover();
+        hover.set("time_limit_s", 8.0).unwrap();
+        for (mut config, seed, collides) in [(dense, 3, true), (hover, 4, false)] {
+            config.set_name("action", "scenario").unwrap();
+            let mut env = EnvCore::new(config).unwrap();
+            env.reset(Some(seed)).unwrap();
+            let mut last = env.step(&[]).unwrap();
+            while !(last.terminated || last.truncated) {
+                last = env.step(&[]).unwrap();
+            }
+            assert_eq!(last.info.collided, collides, "{:?} {:?}", last.info, env.summary().reason);
+            assert_eq!(last.truncated, !collides);
+            let summary = env.scenario().simulation().seed(env.seed()).run().unwrap();
+            assert_eq!(summary, env.summary());
+            // `Simulation::run` is this run flown to its end.
+            let mut run = Run::new(env.scenario(), env.seed());
+            run.fly_to_end(None, &mut ());
+            let (episode, run) = (env.state(), run.stepper().plant().state());
+            assert_eq!(episode.position.map(f64::to_bits), run.position.map(f64::to_bits));
+            assert_eq!(episode.cable_direction.map(f64::to_bits), run.cable_direction.map(f64::to_bits));
+            assert_eq!(episode.world_from_body.coords.map(f64::to_bits), run.world_from_body.coords.map(f64::to_bits));
+        }
     }
 }

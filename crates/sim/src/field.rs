@@ -2,7 +2,7 @@
 //! [`ForceField`], the lattice planner as [`Guidance`], each over the true obstacles or over
 //! the local map of a LIDAR.
 
-use std::cell::RefCell;
+use std::sync::{Arc, Mutex};
 
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{Forest, LatticePlanner, Lidar, Obstacle, PathPoint, RepulsiveField};
@@ -12,22 +12,23 @@ use slung_dynamics::State;
 use crate::PlannerSummary;
 
 /// A [`RepulsiveField`] over a [`Forest`], optionally seen through a [`Lidar`].
-pub struct FieldAdapter<'a> {
+pub struct FieldAdapter {
     field: RepulsiveField,
-    forest: &'a Forest,
+    forest: Arc<Forest>,
     /// With a LIDAR, the field sees the local map of each scan instead of the true obstacles
-    /// (in a cell because a scan draws noise, behind the trait's `&self`).
-    lidar: Option<RefCell<Lidar>>,
+    /// (behind a lock because a scan draws noise, behind the trait's `&self`; never contended:
+    /// one run, one thread).
+    lidar: Option<Mutex<Lidar>>,
 }
 
-impl<'a> FieldAdapter<'a> {
+impl FieldAdapter {
     /// `field` over the true obstacles of `forest`, or over what `lidar` detects of them.
-    pub fn new(field: RepulsiveField, forest: &'a Forest, lidar: Option<Lidar>) -> Self {
-        Self { field, forest, lidar: lidar.map(RefCell::new) }
+    pub fn new(field: RepulsiveField, forest: Arc<Forest>, lidar: Option<Lidar>) -> Self {
+        Self { field, forest, lidar: lidar.map(Mutex::new) }
     }
 }
 
-impl ForceField for FieldAdapter<'_> {
+impl ForceField for FieldAdapter {
     fn force(
         &self,
         position: &Vector3<f64>,
@@ -36,9 +37,11 @@ impl ForceField for FieldAdapter<'_> {
         true_position: &Vector3<f64>,
     ) -> Vector2<f64> {
         match &self.lidar {
-            None => self.field.sample(self.forest, &position.xy(), &velocity.xy(), heading).force,
+            None => self.field.sample(&self.forest, &position.xy(), &velocity.xy(), heading).force,
             Some(lidar) => {
-                let map = lidar_map(&mut lidar.borrow_mut(), self.forest, position, true_position, heading);
+                // A poisoned lock means a scan panicked on this run's thread: the run is already lost.
+                let mut lidar = lidar.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                let map = lidar_map(&mut lidar, &self.forest, position, true_position, heading);
                 // An estimate that fails validation (never seen) leaves the map empty.
                 let local = Forest::try_new(map, self.field.params.sensing_range).unwrap_or_else(|_| Forest::empty());
                 self.field.sample(&local, &position.xy(), &velocity.xy(), heading).force
@@ -64,9 +67,9 @@ fn lidar_map(
 
 /// A [`LatticePlanner`] flying the nominal reference around what the vehicle senses: the true
 /// obstacles within `sensing_range` of its measured position, or the local map of a LIDAR.
-pub struct PlannerGuidance<'a> {
+pub struct PlannerGuidance {
     planner: LatticePlanner,
-    forest: &'a Forest,
+    forest: Arc<Forest>,
     lidar: Option<Lidar>,
     sensing_range: f64,
     /// Direction the LIDAR faces: the yaw of the latest guided reference.
@@ -75,10 +78,10 @@ pub struct PlannerGuidance<'a> {
     scratch: Vec<usize>,
 }
 
-impl<'a> PlannerGuidance<'a> {
+impl PlannerGuidance {
     /// `planner` over the true obstacles of `forest` within `sensing_range` (m), or over what
     /// `lidar` detects of them.
-    pub fn new(planner: LatticePlanner, forest: &'a Forest, lidar: Option<Lidar>, sensing_range: f64) -> Self {
+    pub fn new(planner: LatticePlanner, forest: Arc<Forest>, lidar: Option<Lidar>, sensing_range: f64) -> Self {
         Self { planner, forest, lidar, sensing_range, heading: Vector2::x(), slowest_rate: 1.0, scratch: Vec::new() }
     }
 
@@ -94,7 +97,7 @@ impl<'a> PlannerGuidance<'a> {
                 self.forest.near(&position.xy(), self.sensing_range, &mut self.scratch);
                 self.scratch.iter().map(|&i| self.forest.obstacles()[i]).collect()
             }
-            Some(lidar) => lidar_map(lidar, self.forest, position, true_position, &self.heading),
+            Some(lidar) => lidar_map(lidar, &self.forest, position, true_position, &self.heading),
         }
     }
 }
@@ -109,7 +112,7 @@ fn path_point(r: &ReferenceSample) -> PathPoint {
     }
 }
 
-impl Guidance for PlannerGuidance<'_> {
+impl Guidance for PlannerGuidance {
     fn guide(
         &mut self,
         time: f64,

@@ -66,7 +66,7 @@ pub use recorder::{EVENT_TOPIC, McapRecorder, RecorderSetup, SCENE_TOPIC, STATE_
 pub use scenario::{ControllerSpec, ReferenceSpec, Scenario};
 pub use scene::{MAX_DRAWN_OBSTACLES, nanos};
 pub use schema::{ControllerKind, ControllerModel, LogCompression, LogEncoding, LogSettings, SuccessCriteria};
-pub use simulation::Simulation;
+pub use simulation::{Run, Simulation};
 pub use state::{
     STATE_COLUMN_COUNT, STATE_COLUMN_DOCS, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage, StateSample, steps_between,
 };

@@ -85,6 +85,27 @@ pub enum Delivery {
     },
 }
 
+impl Delivery {
+    /// Whether a vehicle in `state` has delivered, with the arrival tolerance (m) and speed
+    /// (m/s): at `end`, slower than the speed (a landing's load set down within the
+    /// tolerance). The rule [`judge`] applies at the end of a run, and a learning environment
+    /// at every step.
+    pub fn reached(&self, state: &slung_dynamics::State, arrival_tolerance: f64, arrival_speed: f64) -> bool {
+        self.arrived(state.position, state.velocity.norm(), arrival_tolerance, arrival_speed)
+    }
+
+    fn arrived(&self, position: Vector3<f64>, speed: f64, arrival_tolerance: f64, arrival_speed: f64) -> bool {
+        let at_target = match *self {
+            Delivery::NoTarget => return false,
+            Delivery::Vehicle { end } => (position - end).norm() <= arrival_tolerance,
+            Delivery::LoadSetDown { target, load_xy, load_on_ground } => {
+                load_on_ground && (load_xy - target).norm() <= arrival_tolerance
+            }
+        };
+        at_target && speed <= arrival_speed
+    }
+}
+
 /// The outcome of a run that ended as `end`, judged against `delivery` with the scenario's
 /// arrival tolerance (m) and arrival speed (m/s).
 pub fn judge(end: LoopEnd, delivery: Delivery, arrival_tolerance: f64, arrival_speed: f64) -> Outcome {
@@ -92,16 +113,13 @@ pub fn judge(end: LoopEnd, delivery: Delivery, arrival_tolerance: f64, arrival_s
         LoopEnd::Diverged => Outcome::Diverged,
         LoopEnd::Stopped { contact: true } => Outcome::Collided,
         LoopEnd::Stopped { contact: false } => Outcome::Interrupted,
+        LoopEnd::Completed { .. } if delivery == Delivery::NoTarget => Outcome::Completed,
         LoopEnd::Completed { position, speed } => {
-            let slow = speed <= arrival_speed;
-            let arrived = match delivery {
-                Delivery::NoTarget => return Outcome::Completed,
-                Delivery::Vehicle { end } => (position - end).norm() <= arrival_tolerance,
-                Delivery::LoadSetDown { target, load_xy, load_on_ground } => {
-                    load_on_ground && (load_xy - target).norm() <= arrival_tolerance
-                }
-            };
-            if arrived && slow { Outcome::Delivered } else { Outcome::TimedOut }
+            if delivery.arrived(position, speed, arrival_tolerance, arrival_speed) {
+                Outcome::Delivered
+            } else {
+                Outcome::TimedOut
+            }
         }
     }
 }

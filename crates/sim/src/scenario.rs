@@ -3,7 +3,7 @@
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
 use slung_control::{
-    ClosedLoop, GeometricController, Hover, Mission, OpenLoopController, PflController, SensorParams, Timing,
+    ClosedLoop, GeometricController, Hover, Mission, OpenLoopController, PflController, Reference, SensorParams, Timing,
 };
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
@@ -17,6 +17,16 @@ pub enum ReferenceSpec {
     Mission(Mission),
     /// Hold a point and a yaw.
     Hover(Hover),
+}
+
+impl ReferenceSpec {
+    /// The reference as the closed loop samples it.
+    pub fn as_reference(&self) -> &dyn Reference {
+        match self {
+            Self::Mission(m) => m,
+            Self::Hover(h) => h,
+        }
+    }
 }
 
 /// The controller, built and ready to fly (each run flies a fresh copy).
@@ -123,6 +133,12 @@ impl Scenario {
 
     /// Every obstacle (listed and generated), indexed for queries.
     pub fn forest(&self) -> &Forest {
+        &self.forest
+    }
+
+    /// The forest, shared: what the observers and adapters of a run hold ([`crate::FieldAdapter`],
+    /// [`crate::ContactStop`]).
+    pub fn shared_forest(&self) -> &std::sync::Arc<Forest> {
         &self.forest
     }
 

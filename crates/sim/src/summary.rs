@@ -117,7 +117,7 @@ impl Summary {
         ending: Ending,
         metrics: &MissionMetrics,
         events: Option<&CableEvents>,
-        contact: &ContactStop<'_>,
+        contact: &ContactStop,
     ) -> Self {
         let min = contact.minimum();
         let finite = |v: f64| v.is_finite().then_some(v);

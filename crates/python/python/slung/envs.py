@@ -8,8 +8,15 @@
 Action (``Box(-1, 1, (3,))``): the vehicle's commanded acceleration in the world frame (x, y,
 z up), as a fraction of ``max_horizontal_acceleration`` and ``max_vertical_acceleration``
 (3 m/s² each), held for one controller period (30 Hz) while the physics runs at 1 kHz. slung's
-PFL controller realises it (thrust and attitude, load compensation and swing damping, yaw held
-along the line, tilt limited to 25°).
+PFL controller realises it (thrust and attitude, the load's pull cancelled, yaw held along the
+line, tilt limited to 25°). Damping the swing is the policy's job: the controller's own swing
+feedback is off unless ``swing_damping=1``. ``action="scenario"`` ignores the action and lets
+the task scenario's own PFL controller fly the mission (a baseline).
+
+Each episode is a run of the task's scenario (``EnvCore.scenario_toml``), flown by the same
+core as ``slung run``: the same model, controller, forest generator, contact and delivery
+rules. A forest too dense to grow raises ``ValueError`` naming the density and how many trunks
+fitted.
 
 Observation (``Box(-inf, inf, (19 + 4 K,), float32)``, K = ``nearest_trunks`` = 8): height;
 velocity (3); roll, pitch, yaw relative to the line; body rates (3); cable direction and its
@@ -19,7 +26,9 @@ nearest first, as (dx, dy, surface distance, radius), padded with (0, 0, 5, 0).
 Reward, with keyword weights: forest: ``reward_progress * Δs / (v T)`` (1 per step at the
 commanded ``forward_speed``) ``- reward_swing * (swing/15°)² - reward_tilt * (tilt/25°)²
 - reward_clearance * max(0, 1 - clearance/clearance_margin)``, ``+ reward_delivery`` on
-arrival, ``- reward_collision`` on contact, leaving the area or divergence. Hover: ``-
+arrival (within ``arrival_tolerance`` of the target, slower than ``arrival_speed``),
+``- reward_collision`` on contact (trunks, or the ground at z = 0), leaving the area or
+divergence. Hover: ``-
 reward_position * |p - p_hover|`` with the same swing and tilt terms. Terminated on delivery,
 contact, leaving the area or divergence; truncated at ``time_limit_s`` (60 s forest, 15 s
 hover). ``reset(seed=...)`` grows a new seeded forest (hover: a new initial swing).
