@@ -20,9 +20,8 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, Sender, SyncSender, TryRecvError};
+use std::sync::mpsc::{Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
 
 use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, SceneUpdate};
@@ -105,10 +104,9 @@ impl Scenario {
 /// The run's thread only samples what is logged; a writing thread opens the file's records,
 /// derives the logged angles, encodes, measures the logged clearances, compresses and writes,
 /// in the order things were sampled, so the file's bytes are the same as if one thread did
-/// both (and the run does not wait on compression). The run does not wake that thread while
-/// it runs (a wake-up is a system call, and on a virtual machine an interrupt to the other
-/// processor): finding nothing to write, the thread yields the processor for a while, then
-/// naps for growing intervals, and it is woken only to finish.
+/// both (and the run does not wait on compression). The thread sleeps until a batch is handed
+/// over; batches are large, so the run wakes it rarely (a wake-up is a system call, and on a
+/// virtual machine an interrupt to the other processor).
 pub struct McapRecorder {
     to_writer: Option<SyncSender<Vec<Record>>>,
     /// Records not yet handed over: they go in batches of [`BATCH`].
@@ -145,39 +143,17 @@ enum Record {
     Finish(BTreeMap<String, String>),
 }
 
-/// Records handed to the writing thread at a time (one batch every 50 µs in a run at 4,000×
-/// real time: handing one over costs the run no system call, so they can be small).
-const BATCH: usize = 32;
+/// Records handed to the writing thread at a time: about one hand-over, and so one wake-up
+/// of the writing thread, per 2 s of a run logged at 100 Hz.
+const BATCH: usize = 256;
 /// How many batches may wait for the writing thread before the run waits for it.
-const QUEUE: usize = 64;
-/// How long the writing thread, finding nothing to write, yields the processor before it
-/// naps: in a fast run the next batch comes sooner, and a thread that stays awake needs no
-/// wake-up (an interrupt to its processor, about 0.1 ms on a virtual machine).
-const YIELD_FOR: Duration = Duration::from_micros(200);
-/// The writing thread's first nap once it has yielded for [`YIELD_FOR`]; each further empty
-/// look doubles it, up to [`LONGEST_NAP`].
-const FIRST_NAP: Duration = Duration::from_micros(100);
-/// The longest nap: a run stepped slowly (from Python, say) costs a wake-up this often.
-const LONGEST_NAP: Duration = Duration::from_millis(10);
-/// How long the run, having handed over the summary, waits for the writing thread to end by
-/// yielding the processor before it blocks (for the same reason).
-const YIELD_AT_MOST: Duration = Duration::from_millis(20);
+const QUEUE: usize = 16;
 
 /// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
 pub fn temporary_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
     name.push(format!(".{}.tmp", std::process::id()));
     path.with_file_name(name)
-}
-
-/// Waits for the writing thread to end, yielding for up to [`YIELD_AT_MOST`] before blocking,
-/// and returns what it returned.
-fn join_soon(thread: JoinHandle<Result<(), String>>) -> Result<(), String> {
-    let start = Instant::now();
-    while !thread.is_finished() && start.elapsed() < YIELD_AT_MOST {
-        std::thread::yield_now();
-    }
-    thread.join().unwrap_or_else(|_| Err("the log's writing thread panicked".into()))
 }
 
 /// The writing thread's side: the MCAP writer and everything encoding needs.
@@ -279,11 +255,7 @@ impl McapRecorder {
     fn join_writer(&mut self) -> Result<(), String> {
         self.to_writer = None;
         match self.writer.take() {
-            Some(thread) => {
-                // It sees the last batch (or the closed channel) at once, not after its nap.
-                thread.thread().unpark();
-                join_soon(thread)
-            }
+            Some(thread) => thread.join().unwrap_or_else(|_| Err("the log's writing thread panicked".into())),
             None => Err("log already finished".into()),
         }
     }
@@ -447,25 +419,8 @@ impl LogWriter {
         failed: &AtomicBool,
     ) -> Result<(), String> {
         let mut error = None;
-        let mut idle_since = None;
-        let mut nap = FIRST_NAP;
-        loop {
-            let mut batch = match batches.try_recv() {
-                Ok(batch) => batch,
-                Err(TryRecvError::Empty) => {
-                    let idle = *idle_since.get_or_insert_with(Instant::now);
-                    if idle.elapsed() < YIELD_FOR {
-                        std::thread::yield_now();
-                    } else {
-                        // Unparked by `finish` and by a recorder dropped unfinished.
-                        std::thread::park_timeout(nap);
-                        nap = (2 * nap).min(LONGEST_NAP);
-                    }
-                    continue;
-                }
-                Err(TryRecvError::Disconnected) => break,
-            };
-            (idle_since, nap) = (None, FIRST_NAP);
+        // Blocks until a batch comes; ends when the recorder is dropped unfinished.
+        while let Ok(mut batch) = batches.recv() {
             for record in batch.drain(..) {
                 let result = match record {
                     Record::Sample(sample) => self.state(&sample.message()),
