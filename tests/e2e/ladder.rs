@@ -115,8 +115,9 @@ fn the_forest_ladder_reproduces_the_committed_results() {
 /// A load with drag as the damping the paper's experiments show? The 50 g polystyrene sphere of
 /// about 10 cm: C_d A = 0.47 × π (0.05 m)² = 3.69e-3 m² (a smooth sphere's C_d at subcritical
 /// Reynolds numbers; Re ≈ 7,000 at 1 m/s). With it the literal controller settles below 2° at
-/// 12.47 s instead of 12.60 s (measured; within 5%): air drag on the load is no substitute for
-/// the swing feedback, which takes 2.20 s.
+/// 12.47 s instead of 12.60 s (measured; each asserted to 0.03 s, so that a load whose drag is
+/// ignored fails): air drag on the load is no substitute for the swing feedback, which takes
+/// 2.20 s.
 #[test]
 fn the_papers_sphere_drag_does_not_settle_the_literal_controller() {
     let path = root().join("scenarios/literal/load-stabilisation.toml");
@@ -127,7 +128,8 @@ fn the_papers_sphere_drag_does_not_settle_the_literal_controller() {
     };
     let sphere = 0.47 * std::f64::consts::PI * 0.05f64.powi(2);
     let (still_air, dragged) = (with_drag(0.0), with_drag(sphere));
-    assert!((still_air - 12.60).abs() < 0.05 * 12.60, "{still_air} s");
-    assert!((dragged - 12.47).abs() < 0.05 * 12.47, "{dragged} s");
-    assert!(still_air - dragged < 0.02 * still_air, "drag bought {} s", still_air - dragged);
+    assert!((still_air - 12.60).abs() < 0.03, "{still_air} s");
+    assert!((dragged - 12.47).abs() < 0.03, "{dragged} s");
+    let bought = still_air - dragged;
+    assert!(bought > 0.06 && bought < 0.02 * still_air, "drag bought {bought} s");
 }

@@ -576,6 +576,30 @@ mod tests {
         assert!(planner.stats().blocked == 0, "braking is admissible: {:?}", planner.stats());
     }
 
+    /// The fallback (issue #24): a trunk first sensed already within `min_clearance` of the
+    /// line, 0.4 m ahead, leaves no admissible candidate. The planner says so (blocked
+    /// replans), flies the candidate whose closest approach is farthest, which turns away from
+    /// the trunk rather than along the line, and stops being blocked once it is clear.
+    #[test]
+    fn with_no_admissible_candidate_it_flies_the_farthest_approach_and_reports_it() {
+        let params = PlannerParams::default();
+        let on_the_line = 0.5 * params.min_clearance;
+        let obstacles = [trunk(0.4, BODY + 0.15 + on_the_line, 0.15)];
+        let mut planner = LatticePlanner::new(params, BODY, RANGE);
+        let flown = fly(&mut planner, &obstacles, 10.0);
+        let stats = planner.stats();
+        assert!(stats.blocked >= 1, "{stats:?}");
+        assert!(stats.blocked < stats.replans / 2, "still blocked once clear: {stats:?}");
+        let closest = flown.iter().map(|(_, g)| clearance(g, &obstacles)).fold(f64::INFINITY, f64::min);
+        let away = flown.iter().map(|(_, g)| g.offset).fold(0.0, f64::min);
+        // Measured: 24 of 101 replans blocked; it turns away (offset down to −5.24 m) and
+        // passes 0.137 m from the trunk (±5%), more than the 0.05 m of the line. Picking the
+        // nearest approach instead goes through the trunk (−0.38 m).
+        assert!(away < -1.0, "did not turn away: offset {away} m");
+        assert!(closest > on_the_line, "closest approach {closest} m, {on_the_line} m on the line");
+        assert!((closest - 0.137).abs() < 0.007, "closest approach {closest} m");
+    }
+
     /// A replan starts from the plan's own value, rate and acceleration: the reference is
     /// continuous across it to round-off, also when it swerves and slows.
     #[test]
