@@ -104,3 +104,56 @@ fn every_shipped_study_loads_with_its_base_scenario() {
     }
     assert!(studies >= 9, "{studies} studies");
 }
+
+/// Issue #24: a diverged run's reason is in runs.csv's `error` column (it was only in
+/// runs.jsonl and on stderr), and `slung merge -q` prints nothing but the failures. Also the
+/// regression found on the way: `merge` refused the runs.jsonl of a run that diverged at step
+/// 0 (its load–ground clearance was ∞, which JSON writes as null).
+#[test]
+fn a_diverged_run_says_why_in_runs_csv_and_merge_can_be_quiet() {
+    let dir = temp_dir();
+    let d = dir.path();
+    // Upside down at full thrust: the rigid cable would have to push (diverged at step 0).
+    let base = "name = \"flip\"\nduration_s = 0.5\n[initial]\nposition = [0.0, 0.0, 5.0]\n\
+                attitude_deg = [0.0, 0.0, 0.0]\n[controller]\nkind = \"open_loop\"\n\
+                [[controller.schedule]]\nstart_s = 0.0\nthrust = 6.0\ntorque = [0.0, 0.0, 0.0]\n";
+    std::fs::write(d.join("flip.toml"), base).unwrap();
+    std::fs::write(
+        d.join("spec.toml"),
+        "base = \"flip.toml\"\nseed = 1\nruns_per_point = 1\n[grid]\n\"initial.attitude_deg\" = [[0.0, 0.0, 0.0], [180.0, 0.0, 0.0]]\n",
+    )
+    .unwrap();
+    let out = slung(d, &["batch", "spec.toml", "-o", "r", "-q"]);
+    assert_eq!(out.status.code(), Some(5), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = read(d, "r/runs.csv");
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert!(rows[0].contains(",completed,,"), "a completed run has no error: {}", rows[0]);
+    assert!(rows[1].contains(",diverged,\"diverged at t = 0.0000 s (step 0): cable tension"), "{}", rows[1]);
+    let merged = slung(d, &["merge", "r", "-o", "m", "-q"]);
+    assert_eq!(merged.status.code(), Some(0));
+    assert!(merged.stdout.is_empty(), "{}", String::from_utf8_lossy(&merged.stdout));
+    assert!(String::from_utf8_lossy(&merged.stderr).contains("run 1"), "the failure is still reported");
+    assert_eq!(csv, read(d, "m/runs.csv"));
+}
+
+/// Issue #24: `slung run --set KEY=VALUE` varies a scenario as batches and Python do, with
+/// the same dotted keys and located errors.
+#[test]
+fn run_takes_overrides_with_located_errors() {
+    let dir = temp_dir();
+    let d = dir.path();
+    let exp2 = scenario_path("paper-exp2");
+    let exp2 = exp2.to_str().unwrap();
+    let out =
+        slung(d, &["run", exp2, "--set", "duration_s=3.0", "--set", "avoidance.kind=none", "--summary", "s.json"]);
+    assert_eq!(out.status.code(), Some(3), "timed out after 3 s: {}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&read(d, "s.json")).unwrap();
+    assert_eq!(summary["simulated_time_s"].as_f64(), Some(3.0));
+    let bad = slung(d, &["run", exp2, "--set", "load.mass=-1.0"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(stderr.contains("`load.mass`") && stderr.contains("-1 is invalid"), "{stderr}");
+    let malformed = slung(d, &["run", exp2, "--set", "load.mass"]);
+    assert_eq!(malformed.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&malformed.stderr).contains("not KEY=VALUE"));
+}

@@ -43,7 +43,8 @@ pub fn csv_line(row: &Row) -> String {
         row.seed.to_string(),
         csv_field(&row.group),
         s.map_or("error".into(), |s| s.outcome.as_str().to_string()),
-        csv_field(row.error.as_deref().unwrap_or("")),
+        // The error that stopped the run, or the reason a run diverged (as in runs.jsonl).
+        csv_field(&row.failure_reason().unwrap_or_default()),
         o(s.and_then(|s| s.time_to_target_s)),
         o(s.and_then(|s| s.forward_speed_loss)),
         o(s.and_then(|s| s.min_clearance_vehicle)),
@@ -236,8 +237,7 @@ impl ResultsWriter {
             self.groups.entry(row.group.clone()).or_default().add(row);
         }
         if row.failed() {
-            let reason =
-                row.error.clone().or_else(|| row.summary.as_ref().and_then(|s| s.reason.clone())).unwrap_or_default();
+            let reason = row.failure_reason().unwrap_or_default();
             self.failures.push(Failure { run: row.run, seed: row.seed, reason });
         }
         Ok(())

@@ -52,6 +52,10 @@ pub struct RunArgs {
     /// Also write the summary as JSON here.
     #[arg(long, value_name = "OUT.json")]
     pub summary: Option<PathBuf>,
+    /// Set a scenario key for this run (dotted, as in batch files): `--set
+    /// mission.forward_speed=0.6 --set avoidance.kind=lattice_planner`. Validated again.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
@@ -61,6 +65,16 @@ impl RunArgs {
     /// Runs; the outcome decides the exit code.
     pub fn run(&self) -> Result<()> {
         let scenario = load_scenario(self.scenario.as_deref())?;
+        let assignments = self
+            .overrides
+            .iter()
+            .map(|a| slung_sim::overrides::parse_assignment(a).map_err(|e| BadInput(format!("--set {e}"))))
+            .collect::<Result<Vec<_>, _>>()?;
+        let scenario = if assignments.is_empty() {
+            scenario
+        } else {
+            scenario.with_overrides(assignments.iter().map(|(k, v)| (k.as_str(), v.clone()))).map_err(BadInput::from)?
+        };
         let seed = self.seed.unwrap_or(scenario.seed());
         if let Some(path) = &self.summary {
             check_writable(path)?;
@@ -432,6 +446,9 @@ pub struct MergeArgs {
     /// Directory for the merged runs.csv, runs.jsonl, aggregate.txt.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
+    /// Print nothing but errors (the failed runs).
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 impl MergeArgs {
@@ -473,7 +490,9 @@ impl MergeArgs {
             }
         }
         let (aggregate, failures) = writer.finish(&self.output)?;
-        println!("{}", aggregate.table());
+        if !self.quiet {
+            println!("{}", aggregate.table());
+        }
         print_failures(&failures);
         Ok(())
     }

@@ -31,14 +31,12 @@ fn main() {
         args.next().unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml").into());
     let rest: Vec<String> = args.collect();
     let fresh = rest.iter().any(|a| a == "fresh");
-    let overrides: Vec<(&str, toml::Value)> = rest
+    let assignments: Vec<(String, toml::Value)> = rest
         .iter()
-        .filter_map(|a| a.split_once('='))
-        .map(|(key, value)| {
-            let table: toml::Table = toml::from_str(&format!("v = {value}")).expect("a TOML value after '='");
-            (key, table["v"].clone())
-        })
+        .filter(|a| a.contains('='))
+        .map(|a| slung_sim::overrides::parse_assignment(a).expect("KEY=VALUE"))
         .collect();
+    let overrides: Vec<(&str, toml::Value)> = assignments.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
     let scenario = slung_sim::Scenario::from_path(&scenario_path)
         .and_then(|s| if overrides.is_empty() { Ok(s) } else { s.with_overrides(overrides) })
         .expect("the scenario loads");

@@ -102,6 +102,15 @@ impl Row {
     pub fn failed(&self) -> bool {
         self.error.is_some() || self.summary.as_ref().is_some_and(|s| s.outcome == Outcome::Diverged)
     }
+
+    /// Why a failed row failed: the error that stopped it, or the divergence its summary
+    /// reports. `None` for a row that did not fail (a collision is an outcome, not a failure).
+    pub fn failure_reason(&self) -> Option<String> {
+        if !self.failed() {
+            return None;
+        }
+        self.error.clone().or_else(|| self.summary.as_ref().and_then(|s| s.reason.clone()))
+    }
 }
 
 /// A loaded batch: the spec and the base scenario's TOML.

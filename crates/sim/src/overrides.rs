@@ -20,9 +20,43 @@ pub fn set(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(),
     unreachable!("a key with no empty part has a last part")
 }
 
+/// Parses one `KEY=VALUE` assignment, as `slung run --set` takes them: the value is TOML
+/// (`0.6`, `true`, `"zstd"`, `[0.0, 3.0, 0.0]`); a bare word (`lattice_planner`) is a string.
+pub fn parse_assignment(text: &str) -> Result<(String, toml::Value), String> {
+    let (key, value) =
+        text.split_once('=').ok_or_else(|| format!("`{text}` is not KEY=VALUE (e.g. mission.forward_speed=0.6)"))?;
+    let (key, value) = (key.trim(), value.trim());
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(format!("`{key}` is not a dotted key (e.g. mission.forward_speed)"));
+    }
+    let parsed = toml::from_str::<toml::Table>(&format!("v = {value}")).ok().and_then(|mut t| t.remove("v"));
+    let bare_word = value.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    match parsed {
+        Some(value) => Ok((key.to_string(), value)),
+        None if bare_word => Ok((key.to_string(), toml::Value::String(value.to_string()))),
+        None => Err(format!("`{key}`: `{value}` is not a TOML value (a number, true, \"text\", [1.0, 2.0])")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn assignments_take_toml_values_and_bare_words() {
+        assert_eq!(parse_assignment("mission.forward_speed=0.6").unwrap().1, toml::Value::Float(0.6));
+        assert_eq!(parse_assignment("log.compression = \"zstd\"").unwrap().1, toml::Value::String("zstd".into()));
+        assert_eq!(
+            parse_assignment("avoidance.kind=lattice_planner").unwrap(),
+            ("avoidance.kind".to_string(), toml::Value::String("lattice_planner".into()))
+        );
+        let wind = parse_assignment("environment.wind.mean=[0.0, 3.0, 0.0]").unwrap().1;
+        assert_eq!(wind.as_array().map(Vec::len), Some(3));
+        assert!(parse_assignment("mission.forward_speed").unwrap_err().contains("not KEY=VALUE"));
+        assert!(parse_assignment("=1").unwrap_err().contains("not a dotted key"));
+        assert!(parse_assignment("load.mass=0.1 kg").unwrap_err().contains("not a TOML value"));
+    }
 
     #[test]
     fn sets_nested_keys_and_refuses_to_descend_into_values() {

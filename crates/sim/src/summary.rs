@@ -62,8 +62,9 @@ pub struct Summary {
     pub min_clearance_load: Option<f64>,
     /// Smallest cable–obstacle clearance, m.
     pub min_clearance_cable: Option<f64>,
-    /// Smallest load–ground clearance, m.
-    pub min_clearance_load_ground: f64,
+    /// Smallest load–ground clearance, m (`None` for a run that stopped before its first
+    /// step was measured: a divergence at step 0).
+    pub min_clearance_load_ground: Option<f64>,
     /// Largest swing of the cable from the vertical while taut, degrees.
     pub peak_swing_deg: f64,
     /// RMS swing over the run while taut, degrees.
@@ -146,7 +147,7 @@ impl Summary {
             min_clearance_vehicle: finite(min.vehicle),
             min_clearance_load: finite(min.load),
             min_clearance_cable: finite(min.cable),
-            min_clearance_load_ground: min.load_ground,
+            min_clearance_load_ground: finite(min.load_ground),
             peak_swing_deg: metrics.peak_swing().to_degrees(),
             rms_swing_deg: metrics.rms_swing().to_degrees(),
             swing_settled_5deg_s: settled[0],
@@ -188,7 +189,7 @@ impl Summary {
             ("min clearance vehicle", opt(self.min_clearance_vehicle, "m", 1.0, 3)),
             ("min clearance load", opt(self.min_clearance_load, "m", 1.0, 3)),
             ("min clearance cable", opt(self.min_clearance_cable, "m", 1.0, 3)),
-            ("min load–ground clearance", format!("{:.3} m", self.min_clearance_load_ground)),
+            ("min load–ground clearance", opt(self.min_clearance_load_ground, "m", 1.0, 3)),
             ("peak / RMS load swing", format!("{:.2}° / {:.2}°", self.peak_swing_deg, self.rms_swing_deg)),
             (
                 "swing below 5° / 2° from",
