@@ -70,7 +70,7 @@ def test_flying_the_line_makes_progress_and_a_swing_damping_policy_damps_the_swi
 
     def swing_after(policy, seconds=10.0):
         hover = SlungEnv("hover")
-        observation, _ = hover.reset(seed=2)
+        observation, _ = hover.reset(seed=5)
         swings = []
         for _ in range(int(30 * seconds)):
             observation, _, terminated, _, info = hover.step(policy(observation))
@@ -79,7 +79,7 @@ def test_flying_the_line_makes_progress_and_a_swing_damping_policy_damps_the_swi
         return max(swings[:30]), max(swings[-30:])
 
     # Zero acceleration: the load compensation holds the vehicle nearly still, and the load
-    # goes on swinging; only slowly does the swing fade (measured 22.9° to 7.0° in 10 s: the
+    # goes on swinging; only slowly does the swing fade (measured 22.7° to 6.9° in 10 s: the
     # cancellation holds at the 30 Hz ticks, and between them the vehicle gives a little).
     start, end = swing_after(lambda o: np.zeros(3))
     zero_end = end
@@ -91,7 +91,7 @@ def test_flying_the_line_makes_progress_and_a_swing_damping_policy_damps_the_swi
         a = 3.0 * np.tanh(0.954 * l * o[13:15]) + 2.0 * np.tanh(1.145 * l * o[10:12])
         return np.array([a[0] / 3.0, a[1] / 3.0, 0.0])
 
-    # Measured 0.03° at the end, from the same 22.9°.
+    # Measured 0.03° at the end, from the same 22.7°.
     start, end = swing_after(damping)
     assert start > 20.0 and end < 0.01 * start and end < 0.05 * zero_end
 
