@@ -1,7 +1,7 @@
 //! The repulsive fields flown in closed loop.
 
 use nalgebra::Vector3;
-use slung::sim::{CLEARANCE_TOPIC, ClearanceMessage};
+use slung::sim::log::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
 use slung::{Outcome, Summary};
 
 use crate::common::{fly, load, load_edited, replace, run_logged, states_of, trajectory, y_at_x};
@@ -115,7 +115,7 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     use nalgebra::{Vector2, Vector3};
     use slung::avoidance::{Lidar, LidarParams, RepulsiveField};
     use slung::control::ForceField;
-    use slung::sim::FieldAdapter;
+    use slung::sim::run::field::FieldAdapter;
 
     let scenario = load("paper-exp2");
     let forest = scenario.shared_forest();
@@ -247,7 +247,8 @@ fn experiment_3s_second_deviation_is_the_second_obstacles_not_the_side_pairs() {
 #[test]
 #[ignore = "180 forest runs: a study, run on demand"]
 fn contact_classes_of_the_density_study_are_the_docs_table() {
-    use slung::sim::{Batch, ContactKind};
+    use slung::sim::Batch;
+    use slung::sim::contact_cases::ContactKind;
     use std::collections::BTreeMap;
     let batch = Batch::load(&crate::common::root().join("studies/forest-density.toml")).unwrap();
     let mut table: BTreeMap<(String, u64), BTreeMap<ContactKind, usize>> = BTreeMap::new();

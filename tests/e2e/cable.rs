@@ -3,7 +3,9 @@
 
 use slung::Scenario;
 use slung::control::Reference;
-use slung::sim::{EVENT_TOPIC, EventKind, EventMessage, ReferenceSpec};
+use slung::sim::log::recorder::EVENT_TOPIC;
+use slung::sim::run::events::{EventKind, EventMessage};
+use slung::sim::scenario::ReferenceSpec;
 use slung::{Outcome, Summary};
 
 use crate::common::{fly, load, load_edited, messages_on, replace, run_logged, trajectory};

@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use slung::sim::{STATE_TOPIC, StateMessage};
+use slung::sim::StateMessage;
+use slung::sim::log::recorder::STATE_TOPIC;
 use slung::{Scenario, Summary};
 
 /// The workspace root (the tests are built as slung-cli's, two levels below it).

@@ -59,9 +59,10 @@ fn a_malformed_state_message_is_refused_with_the_message_named() {
     let mut writer =
         mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(d.join("bad.mcap")).unwrap())).unwrap();
     let schema = writer
-        .add_schema(slung::sim::STATE_SCHEMA_NAME, "protobuf", &slung::sim::StateMessage::protobuf_schema())
+        .add_schema(slung::sim::log::wire::STATE_SCHEMA_NAME, "protobuf", &slung::sim::StateMessage::protobuf_schema())
         .unwrap();
-    let channel = writer.add_channel(schema, slung::sim::STATE_TOPIC, "protobuf", &Default::default()).unwrap();
+    let channel =
+        writer.add_channel(schema, slung::sim::log::recorder::STATE_TOPIC, "protobuf", &Default::default()).unwrap();
     let header = mcap::records::MessageHeader { channel_id: channel, sequence: 1, log_time: 0, publish_time: 0 };
     // Field 1 (t) as a double, with only three of its eight bytes.
     writer.write_to_known_channel(&header, &[1 << 3 | 1, 0, 0, 0]).unwrap();

@@ -11,7 +11,7 @@ fn csv_values_equal_the_logged_values() {
     assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
     let csv = std::fs::read_to_string(dir.path().join("run.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next().unwrap(), slung::sim::STATE_COLUMNS.join(","));
+    assert_eq!(lines.next().unwrap(), slung::sim::log::state::STATE_COLUMNS.join(","));
     let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
     let states = states_of(&bytes);
     for (rows, logged) in states.iter().enumerate() {

@@ -5,7 +5,8 @@
 
 use std::collections::BTreeMap;
 
-use slung::sim::{Batch, Point};
+use slung::sim::Batch;
+use slung::sim::batch::Point;
 use slung::{Outcome, Summary};
 
 use crate::common::{fly, load, root};

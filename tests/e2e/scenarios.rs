@@ -167,7 +167,7 @@ fn logs_open_with_the_mcap_reader_and_hold_the_documented_topics() {
         if message.channel.topic == "/slung/state" {
             states += 1;
             assert_eq!(message.channel.message_encoding, "protobuf");
-            assert_eq!(message.channel.schema.as_ref().unwrap().name, slung::sim::STATE_SCHEMA_NAME);
+            assert_eq!(message.channel.schema.as_ref().unwrap().name, slung::sim::log::wire::STATE_SCHEMA_NAME);
             assert!(message.log_time >= last_time, "log time runs forward");
             last_time = message.log_time;
         }

@@ -8,7 +8,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
-use slung_sim::{Outcome, STATE_COLUMNS, Scenario};
+use slung_sim::log::state::STATE_COLUMNS;
+use slung_sim::{Outcome, Scenario};
 
 use crate::error::{BadInput, BatchPartial, RunFailed, from_sim, read_log};
 use crate::observers::{Interrupt, Progress};
@@ -25,14 +26,14 @@ fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
 
 /// Writes `text` to `path` through a temporary file, so a crash never leaves half a file.
 fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let temp = slung_sim::temporary_path(path);
+    let temp = slung_sim::log::recorder::temporary_path(path);
     std::fs::write(&temp, text).map_err(|e| BadInput(format!("cannot write {}: {e}", path.display())))?;
     std::fs::rename(&temp, path).with_context(|| format!("cannot move {} into place", path.display()))
 }
 
 /// Checks that a file can be created at `path`, without leaving anything there.
 fn check_writable(path: &Path) -> Result<()> {
-    let temp = slung_sim::temporary_path(path);
+    let temp = slung_sim::log::recorder::temporary_path(path);
     std::fs::File::create(&temp).map_err(|e| BadInput(format!("cannot write {}: {e}", path.display())))?;
     let _ = std::fs::remove_file(&temp);
     Ok(())
@@ -68,7 +69,7 @@ impl RunArgs {
         let assignments = self
             .overrides
             .iter()
-            .map(|a| slung_sim::overrides::parse_assignment(a).map_err(|e| BadInput(format!("--set {e}"))))
+            .map(|a| slung_sim::scenario::overrides::parse_assignment(a).map_err(|e| BadInput(format!("--set {e}"))))
             .collect::<Result<Vec<_>, _>>()?;
         let scenario = if assignments.is_empty() {
             scenario

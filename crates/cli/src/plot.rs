@@ -10,7 +10,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use slung_avoidance::{ClearanceMonitor, Forest, Obstacle};
 
-use slung_sim::{MONITOR_RANGE, Scenario, StateMessage};
+use slung_sim::run::contact::MONITOR_RANGE;
+use slung_sim::{Scenario, StateMessage};
 
 use crate::error::BadInput;
 

@@ -11,7 +11,9 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
-use slung_sim::{Batch, STATE_COLUMNS, Scenario, ScenarioError, Summary, Trace};
+use slung_sim::log::state::STATE_COLUMNS;
+use slung_sim::log::trace::Trace;
+use slung_sim::{Batch, Scenario, ScenarioError, Summary};
 
 use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult};
 
@@ -306,7 +308,7 @@ fn batched_info<'py>(py: Python<'py>, infos: &[StepInfo]) -> PyResult<Bound<'py,
 
 /// The top view of `core` as a `size` × `size` × 3 uint8 array.
 fn top_view<'py>(py: Python<'py>, core: &EnvCore, size: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    let image = slung_sim::render::top_view(core, size);
+    let image = slung_sim::env::render::top_view(core, size);
     let array = numpy::ndarray::Array3::from_shape_vec((size, size, 3), image)
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     Ok(array.into_pyarray(py))

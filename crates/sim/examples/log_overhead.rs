@@ -34,7 +34,7 @@ fn main() {
     let assignments: Vec<(String, toml::Value)> = rest
         .iter()
         .filter(|a| a.contains('='))
-        .map(|a| slung_sim::overrides::parse_assignment(a).expect("KEY=VALUE"))
+        .map(|a| slung_sim::scenario::overrides::parse_assignment(a).expect("KEY=VALUE"))
         .collect();
     let overrides: Vec<(&str, toml::Value)> = assignments.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
     let scenario = slung_sim::Scenario::from_path(&scenario_path)

@@ -18,8 +18,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::seeds::{Stream, derive, stream_seed};
-use crate::{Outcome, Scenario, ScenarioError, Summary};
+use crate::error::ScenarioError;
+use crate::run::outcome::Outcome;
+use crate::run::seeds::{Stream, derive, stream_seed};
+use crate::run::summary::Summary;
+use crate::scenario::Scenario;
 
 /// How one parameter is drawn for each run.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -228,21 +231,21 @@ impl Batch {
     fn build(&self, index: usize, seed: u64, parameters: &BTreeMap<String, toml::Value>) -> Result<Scenario, String> {
         let mut table: toml::Table = toml::from_str(&self.base_text).map_err(|e| e.to_string())?;
         // TOML integers are i64: the file gets a placeholder, the scenario the full seed.
-        crate::overrides::set(&mut table, "seed", toml::Value::Integer(0))?;
+        crate::scenario::overrides::set(&mut table, "seed", toml::Value::Integer(0))?;
         if table.contains_key("forest") {
             let forest_seed = stream_seed(seed, Stream::Forest);
             // Cannot fail: forest seeds are shifted to fit in an i64.
             let forest_seed = i64::try_from(forest_seed).map_err(|e| e.to_string())?;
-            crate::overrides::set(&mut table, "forest.seed", toml::Value::Integer(forest_seed))?;
+            crate::scenario::overrides::set(&mut table, "forest.seed", toml::Value::Integer(forest_seed))?;
         }
         let named = parameters
             .get(POINT)
             .and_then(|name| self.spec.points.iter().find(|p| Some(p.name.as_str()) == name.as_str()));
         for (key, value) in named.iter().flat_map(|p| &p.set) {
-            crate::overrides::set(&mut table, key, value.clone())?;
+            crate::scenario::overrides::set(&mut table, key, value.clone())?;
         }
         for (key, value) in parameters.iter().filter(|(k, _)| k.as_str() != POINT) {
-            crate::overrides::set(&mut table, key, value.clone())?;
+            crate::scenario::overrides::set(&mut table, key, value.clone())?;
         }
         let text = toml::to_string(&table).map_err(|e| e.to_string())?;
         let scenario =

@@ -20,7 +20,8 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use slung_avoidance::{Body, Obstacle, Touched};
 
-use crate::{Scenario, SimError};
+use crate::error::SimError;
+use crate::scenario::Scenario;
 
 /// Surface-to-surface gap below which two obstacles make a narrow gap: the vehicle's width
 /// (2 × 0.26 m) and 0.1 m, m.

@@ -15,10 +15,10 @@ use slung_dynamics::{
     WindParams,
 };
 
-use crate::ScenarioError;
+use crate::error::ScenarioError;
 use crate::location::{path_at, span_of};
+use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
-use crate::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario};
 
 impl Scenario {
     /// Reads and validates a scenario file.
@@ -64,7 +64,7 @@ impl Scenario {
         let mut table: toml::Table =
             toml::from_str(&self.source).map_err(|e| fail(None, format!("the scenario text no longer parses: {e}")))?;
         for (key, value) in overrides {
-            crate::overrides::set(&mut table, key, value).map_err(|message| fail(Some(key), message))?;
+            crate::scenario::overrides::set(&mut table, key, value).map_err(|message| fail(Some(key), message))?;
         }
         let text = toml::to_string(&table).map_err(|e| fail(None, e.to_string()))?;
         Self::from_toml_named(&text, &file)
@@ -614,7 +614,7 @@ mod tests {
         // The dynamics crate names it `gravity`; the file has it under [environment].
         let e = error(&format!("{HOVER}\n[environment]\ngravity = -9.81\n"));
         assert_eq!(e.key.as_deref(), Some("environment.gravity"));
-        assert_eq!(e.location, Some(crate::Location { line: 7, column: 11 }));
+        assert_eq!(e.location, Some(crate::error::Location { line: 7, column: 11 }));
         let e = error(&format!("{HOVER}\n[vehicle]\nmotor_time_constant_s = -0.1\n"));
         assert_eq!(e.key.as_deref(), Some("vehicle.motor_time_constant_s"));
         let e = error(&format!("{HOVER}\n[controller.pfl]\nmax_tilt_deg = 95.0\n"));

@@ -29,14 +29,16 @@ use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
 use slung_control::{Observer, StepRecord};
 
-use crate::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
-use crate::contact::MONITOR_RANGE;
-use crate::events::{EventDetector, EventMessage};
-use crate::scene::{SceneSample, nanos, static_scene};
-use crate::schema::{LogCompression, LogEncoding, LogSettings};
-use crate::state::{StateMessage, StateSample, steps_between};
-use crate::wire::STATE_SCHEMA_NAME;
-use crate::{Scenario, SimError, Summary};
+use crate::error::SimError;
+use crate::log::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
+use crate::log::scene::{SceneSample, nanos, static_scene};
+use crate::log::state::{StateMessage, StateSample, steps_between};
+use crate::log::wire::STATE_SCHEMA_NAME;
+use crate::run::contact::MONITOR_RANGE;
+use crate::run::events::{EventDetector, EventMessage};
+use crate::run::summary::Summary;
+use crate::scenario::Scenario;
+use crate::scenario::schema::{LogCompression, LogEncoding, LogSettings};
 
 /// State topic.
 pub const STATE_TOPIC: &str = "/slung/state";
@@ -584,11 +586,11 @@ mod tests {
     #[test]
     fn every_compression_reads_back_the_same_messages() {
         use super::*;
-        use crate::LogFile;
+        use crate::log::reading::LogFile;
         let scenario =
             Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp3.toml")).unwrap();
         let dir = tempfile::tempdir().unwrap();
-        let logs: Vec<(u64, Vec<StateMessage>, Vec<crate::ClearanceMessage>)> = ["lz4", "zstd", "none"]
+        let logs: Vec<(u64, Vec<StateMessage>, Vec<crate::log::clearance::ClearanceMessage>)> = ["lz4", "zstd", "none"]
             .iter()
             .map(|kind| {
                 let path = dir.path().join(format!("{kind}.mcap"));

@@ -9,7 +9,7 @@ use slung_avoidance::{Forest, LatticePlanner, Lidar, Obstacle, PathPoint, Repuls
 use slung_control::{ForceField, Guidance, Reference, ReferenceSample};
 use slung_dynamics::State;
 
-use crate::PlannerSummary;
+use crate::run::summary::PlannerSummary;
 
 /// A [`RepulsiveField`] over a [`Forest`], optionally seen through a [`Lidar`].
 pub struct FieldAdapter {

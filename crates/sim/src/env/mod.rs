@@ -6,7 +6,7 @@
 //! A task is a scenario plus an action interface: [`EnvConfig::scenario_toml`] writes the
 //! task's scenario, each episode is a [`Run`] of it (a new forest or initial swing per
 //! episode), and the run's own rules end it: the contact stop, divergence, the duration and
-//! the delivery rule of [`judge`](crate::judge). The action interface is a
+//! the delivery rule of [`judge`](crate::run::outcome::judge). The action interface is a
 //! [`Controller`] that the policy's action sets before each control period.
 //!
 //! ```
@@ -61,6 +61,8 @@
 //! beyond the line's ends; 10 m from the hover point), and is truncated at `time_limit_s`,
 //! the run's duration.
 
+pub mod render;
+
 use nalgebra::{Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -69,10 +71,10 @@ use slung_control::{ControlOutput, Controller, PflController, ReferenceSample, R
 use slung_dynamics::State;
 
 use crate::error::ScenarioError;
-use crate::outcome::Delivery;
+use crate::run::flight::Run;
+use crate::run::outcome::Delivery;
+use crate::run::summary::Summary;
 use crate::scenario::{ControllerSpec, Scenario};
-use crate::simulation::Run;
-use crate::summary::Summary;
 
 /// Why an environment could not be built, reset or stepped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -906,7 +908,7 @@ mod tests {
             assert_eq!(summary, env.summary());
             // `Simulation::run` is this run flown to its end.
             let mut run = Run::new(env.scenario(), env.seed());
-            run.fly_to_end(None, &mut ());
+            run.fly_to_end(&mut (), &mut ());
             let (episode, run) = (env.state(), run.stepper().plant().state());
             assert_eq!(episode.position.map(f64::to_bits), run.position.map(f64::to_bits));
             assert_eq!(episode.cable_direction.map(f64::to_bits), run.cable_direction.map(f64::to_bits));

@@ -10,7 +10,7 @@ use prost::Message;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
-use crate::state::{STATE_COLUMN_COUNT, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage};
+use crate::log::state::{STATE_COLUMN_COUNT, STATE_COLUMNS, STATE_FIELD_NUMBERS, StateMessage};
 
 /// Fully qualified name of the protobuf message, the MCAP schema name.
 pub const STATE_SCHEMA_NAME: &str = "slung.State";

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use crate::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
-use crate::events::EventMessage;
-use crate::recorder::{EVENT_TOPIC, STATE_TOPIC};
-use crate::state::StateMessage;
+use crate::log::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
+use crate::log::recorder::{EVENT_TOPIC, STATE_TOPIC};
+use crate::log::state::StateMessage;
+use crate::run::events::EventMessage;
 
 /// A log that cannot be used, and why.
 #[derive(Debug, thiserror::Error)]
@@ -230,7 +230,7 @@ pub fn recover(path: impl AsRef<Path>, out: impl AsRef<Path>) -> Result<Recovere
             problem: "not an MCAP file (it does not start with the MCAP magic bytes)".into(),
         });
     }
-    let temp = crate::recorder::temporary_path(out);
+    let temp = crate::log::recorder::temporary_path(out);
     let write_error = |e: &dyn std::fmt::Display| LogError::Corrupt {
         path: out.to_path_buf(),
         problem: format!("cannot write: {e}"),
@@ -315,7 +315,7 @@ fn copy_complete(bytes: &[u8], sink: std::io::BufWriter<std::fs::File>) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Scenario;
+    use crate::scenario::Scenario;
 
     fn logged(dir: &Path) -> (PathBuf, Vec<u8>) {
         let scenario = Scenario::from_toml(

@@ -5,9 +5,9 @@ use std::ops::ControlFlow;
 
 use slung_control::{Observer, StepRecord};
 
-use crate::Scenario;
-use crate::events::{EventDetector, EventMessage};
-use crate::state::{StateMessage, steps_between};
+use crate::log::state::{StateMessage, steps_between};
+use crate::run::events::{EventDetector, EventMessage};
+use crate::scenario::Scenario;
 
 /// Records the state at the log rate and every cable and ground event.
 #[derive(Debug, Clone)]

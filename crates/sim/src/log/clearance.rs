@@ -1,11 +1,11 @@
 //! The logged clearances (`/slung/clearance`, protobuf `slung.Clearance`, with the scene at
 //! `log.scene_rate_hz`):
 //! the exact distance from vehicle, load and cable to the nearest obstacle and from vehicle
-//! and load to the ground, m, for plots. Obstacles farther than [`crate::MONITOR_RANGE`] are
+//! and load to the ground, m, for plots. Obstacles farther than [`MONITOR_RANGE`](crate::run::contact::MONITOR_RANGE) are
 //! not measured: a clearance with none in range is +∞ (protobuf carries it; a plot leaves it
 //! out).
 
-use crate::wire::{decode_doubles, encode_doubles, flat_schema};
+use crate::log::wire::{decode_doubles, encode_doubles, flat_schema};
 
 /// Clearance topic.
 pub const CLEARANCE_TOPIC: &str = "/slung/clearance";

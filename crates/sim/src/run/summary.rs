@@ -7,10 +7,11 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_avoidance::Contact;
 
-use crate::contact::ContactStop;
-use crate::events::{CableEvents, CableSummary};
-use crate::metrics::MissionMetrics;
-use crate::{Outcome, Scenario};
+use crate::run::contact::ContactStop;
+use crate::run::events::{CableEvents, CableSummary};
+use crate::run::metrics::MissionMetrics;
+use crate::run::outcome::Outcome;
+use crate::scenario::Scenario;
 
 /// How a run ended, as the summary reports it.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,5 +1,11 @@
-//! The validated scenario: everything a run needs, built and checked once from a TOML file
-//! ([`Scenario::from_path`], [`Scenario::from_toml`], in the validation module).
+//! The scenario: the file as written ([`schema`], serde types with `deny_unknown_fields`), its
+//! one validation into a [`Scenario`] (ranges, finiteness, geometry; everything a run needs
+//! built once: [`Scenario::from_path`], [`Scenario::from_toml`]), errors located at file, line
+//! and key, and dotted-key [`overrides`].
+
+pub mod overrides;
+pub mod schema;
+mod validate;
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
 use slung_control::{
@@ -7,7 +13,7 @@ use slung_control::{
 };
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
-use crate::schema::{LogSettings, SuccessCriteria};
+use crate::scenario::schema::{LogSettings, SuccessCriteria};
 
 /// What the vehicle is asked to do.
 #[derive(Debug, Clone)]
@@ -136,7 +142,7 @@ impl Scenario {
         &self.forest
     }
 
-    /// The forest, shared: what the observers and adapters of a run hold ([`crate::FieldAdapter`],
+    /// The forest, shared: what the observers and adapters of a run hold ([`FieldAdapter`](crate::run::field::FieldAdapter),
     /// [`crate::ContactStop`]).
     pub fn shared_forest(&self) -> &std::sync::Arc<Forest> {
         &self.forest
