@@ -118,6 +118,33 @@ impl<C: Controller> Run<C> {
     /// `observers` see it after the contact check. Returns whether the run has ended (then
     /// nothing more is flown).
     pub fn step(&mut self, log: &mut dyn Observer, observers: &mut dyn Observer) -> bool {
+        self.fly(log, observers, |_| true)
+    }
+
+    /// Flies to the end of the run (see [`Run::step`] for `log` and `observers`).
+    pub fn fly_to_end(&mut self, log: &mut dyn Observer, observers: &mut dyn Observer) {
+        self.fly(log, observers, |_| false);
+    }
+
+    /// Flies from this control tick to the next (one command of the controller), or to the
+    /// end of the run. Returns whether the run has ended. At the last tick of the duration it
+    /// also flies the final step, so that a run never waits on a command it will not use.
+    pub fn fly_control_period(&mut self) -> bool {
+        let steps = self.stepper.plant().closed_loop().timing().steps();
+        self.fly(&mut (), &mut (), |stepper| {
+            let taken = stepper.plant().steps_taken();
+            taken >= stepper.next_control_step() && taken < steps
+        })
+    }
+
+    /// Flies physics steps until the run ends (returns true) or `pause` says so after a step
+    /// (returns false). The parts are handed to the stepper once for the whole stretch.
+    fn fly(
+        &mut self,
+        log: &mut dyn Observer,
+        observers: &mut dyn Observer,
+        mut pause: impl FnMut(&Stepper<ClosedLoop>) -> bool,
+    ) -> bool {
         if self.end.is_some() {
             return true;
         }
@@ -133,36 +160,21 @@ impl<C: Controller> Run<C> {
             sensor: Some(sensor),
             observer: Some(&mut watch),
         };
-        match stepper.step(&mut parts) {
-            Ok(ControlFlow::Continue(())) => false,
-            Ok(ControlFlow::Break(run_end)) => {
-                *end = Some(Ok(run_end));
-                true
-            }
-            Err(error) => {
-                *end = Some(Err(error));
-                true
-            }
-        }
-    }
-
-    /// Flies to the end of the run (see [`Run::step`] for `log` and `observers`).
-    pub fn fly_to_end(&mut self, log: &mut dyn Observer, observers: &mut dyn Observer) {
-        while !self.step(log, observers) {}
-    }
-
-    /// Flies from this control tick to the next (one command of the controller), or to the
-    /// end of the run. Returns whether the run has ended. At the last tick of the duration it
-    /// also flies the final step, so that a run never waits on a command it will not use.
-    pub fn fly_control_period(&mut self) -> bool {
-        let steps = self.stepper.plant().closed_loop().timing().steps();
         loop {
-            if self.step(&mut (), &mut ()) {
-                return true;
-            }
-            let taken = self.stepper.plant().steps_taken();
-            if taken >= self.stepper.next_control_step() && taken < steps {
-                return false;
+            match stepper.step(&mut parts) {
+                Ok(ControlFlow::Continue(())) => {
+                    if pause(stepper) {
+                        return false;
+                    }
+                }
+                Ok(ControlFlow::Break(run_end)) => {
+                    *end = Some(Ok(run_end));
+                    return true;
+                }
+                Err(error) => {
+                    *end = Some(Err(error));
+                    return true;
+                }
             }
         }
     }
