@@ -233,3 +233,38 @@ fn the_windy_lagged_drone_as_flown_starts_trimmed_in_every_forest() {
     }
     assert!(lost.is_empty(), "runs lost: {lost:?}");
 }
+
+/// Issue #24: the dense-forest targets on forests flown here and now, not only on the
+/// committed study: 20 forests at 1,000/ha from batch seed 24 (not the study's 2020, and not
+/// tuned on). Bounds from that count's spread: at the 95% the issue asks for (the committed
+/// study delivers 100%), 20 forests give 17 or more with probability 0.984 (binomial); 16 or
+/// fewer points at a real regression.
+#[test]
+fn the_planner_meets_the_dense_forest_targets_on_fresh_forests() {
+    let dir = crate::common::temp_dir();
+    let spec = dir.path().join("fresh.toml");
+    let base = root().join("scenarios/forest.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "base = {:?}\nseed = 24\nruns_per_point = 20\n[grid]\n\"forest.density_per_ha\" = [1000.0]\n\
+             \"avoidance.kind\" = [\"lattice_planner\"]\n",
+            base.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let batch = Batch::load(&spec).unwrap();
+    let rows: Vec<_> = (0..batch.len()).map(|i| batch.run_one(i, None)).collect();
+    let summaries: Vec<_> = rows.iter().map(|r| r.summary.as_ref().expect("every run runs")).collect();
+    let delivered: Vec<_> = summaries.iter().filter(|s| s.outcome == Outcome::Delivered).collect();
+    let touched = |s: &slung::Summary| {
+        s.min_clearance_load.is_some_and(|c| c <= 0.0) || s.min_clearance_cable.is_some_and(|c| c <= 0.0)
+    };
+    let mut swings: Vec<f64> = delivered.iter().map(|s| s.peak_swing_deg).collect();
+    swings.sort_by(f64::total_cmp);
+    let swing_p95 = percentile(&swings, 95.0);
+    // Measured: 20 of 20 delivered, swing p95 8.9°.
+    assert!(delivered.len() >= 17, "{} of 20 delivered", delivered.len());
+    assert_eq!(delivered.iter().filter(|s| touched(s)).count(), 0, "a delivered run's load or cable touched a trunk");
+    assert!(swing_p95 <= 15.0, "swing p95 {swing_p95}°");
+}
