@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates every table of docs/reproduction.md (about 3 minutes on 2 cores).
+# Regenerates every table of docs/reproduction.md (8 minutes on this 2-core machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p out
