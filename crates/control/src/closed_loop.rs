@@ -387,13 +387,13 @@ impl<M: Dynamics> ClosedLoop<M> {
     }
 
     /// The physical half of the loop, ready to step from `initial`: motor lag, rotor limits,
-    /// wind, integrator and the divergence checks, without controller or reference. An
-    /// environment that chooses the command itself steps it; [`ClosedLoop::run`] is built on it.
+    /// wind, integrator and the divergence checks, without controller or reference: for a
+    /// caller that chooses the rotor forces itself, step by step. [`Stepper`] is built on it.
     pub fn plant(&self, initial: State) -> Plant<&Self, M> {
         Plant::new(self, initial)
     }
 
-    /// [`ClosedLoop::plant`], owning the loop (for an environment that keeps it).
+    /// [`ClosedLoop::plant`], owning the loop (for a caller that keeps it).
     pub fn into_plant(self, initial: State) -> Plant<Self, M> {
         Plant::new(self, initial)
     }
@@ -404,7 +404,8 @@ impl<M: Dynamics> ClosedLoop<M> {
         Stepper::new(self, initial)
     }
 
-    /// [`ClosedLoop::stepper`], owning the loop (for an environment that keeps it).
+    /// [`ClosedLoop::stepper`], owning the loop (for a caller that keeps it, as
+    /// `slung_sim::Run` does).
     pub fn into_stepper(self, initial: State) -> Stepper<Self, M> {
         Stepper::new(self, initial)
     }
@@ -608,8 +609,7 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Plant<L, M> {
     }
 
     /// Starts the plant over from `initial` at t = 0: the motors to be set by the first
-    /// command, the gusts from the start of their stream (an environment's next episode on the
-    /// same loop).
+    /// command, the gusts from the start of their stream (another flight on the same loop).
     pub fn restart(&mut self, initial: State) {
         let cl = self.closed_loop.borrow();
         self.lag = MotorLag::new(cl.motor_time_constant, RotorForces::default());
