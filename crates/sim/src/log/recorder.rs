@@ -147,9 +147,9 @@ enum Record {
 
 /// Records handed to the writing thread at a time: about one hand-over, and so one wake-up
 /// of the writing thread, per 2 s of a run logged at 100 Hz.
-const BATCH: usize = 256;
+const BATCH: usize = 128;
 /// How many batches may wait for the writing thread before the run waits for it.
-const QUEUE: usize = 16;
+const QUEUE: usize = 32;
 
 /// The temporary path a file is written to before it is complete: `NAME.PID.tmp` beside it.
 pub fn temporary_path(path: &Path) -> PathBuf {
