@@ -146,7 +146,9 @@ enum Record {
 }
 
 /// Records handed to the writing thread at a time: about one hand-over, and so one wake-up
-/// of the writing thread, per 2 s of a run logged at 100 Hz.
+/// of the writing thread, per simulated second of a run logged at 100 Hz. Larger batches
+/// leave more to write after the run's last step, smaller ones wake the thread more often
+/// (measured: 32 and 256 both cost a logged paper-exp3 run more than 128).
 const BATCH: usize = 128;
 /// How many batches may wait for the writing thread before the run waits for it.
 const QUEUE: usize = 32;
