@@ -566,11 +566,7 @@ impl EnvCore {
             (ActionInterface::Acceleration, ControllerSpec::Pfl(pfl)) => {
                 EnvController::Acceleration { pfl: pfl.clone(), commanded: Vector3::zeros(), yaw: 0.0 }
             }
-            (_, spec) => EnvController::Scenario(match spec {
-                ControllerSpec::Pfl(c) => Box::new(c.clone()),
-                ControllerSpec::Geometric(c) => Box::new(c.clone()),
-                ControllerSpec::OpenLoop(c) => Box::new(c.clone()),
-            }),
+            (_, spec) => EnvController::Scenario(spec.boxed()),
         }
     }
 

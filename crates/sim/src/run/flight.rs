@@ -12,7 +12,7 @@ use crate::run::metrics::{Line, MissionMetrics};
 use crate::run::outcome::{Delivery, LoopEnd, judge};
 use crate::run::seeds::{Stream, stream_seed};
 use crate::run::summary::{Ending, Summary};
-use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
+use crate::scenario::{ReferenceSpec, Scenario};
 
 /// A run of a scenario in flight, owning its parts (controller, reference, field or planner,
 /// sensor, the observers that make the summary, the plant), so that its caller steps it:
@@ -38,12 +38,7 @@ pub struct Run<C: Controller = Box<dyn Controller + Send + Sync>> {
 impl Run {
     /// A run of `scenario` flown by its own controller, its random streams seeded from `seed`.
     pub fn new(scenario: &Scenario, seed: u64) -> Self {
-        let controller: Box<dyn Controller + Send + Sync> = match &scenario.controller {
-            ControllerSpec::Pfl(c) => Box::new(c.clone()),
-            ControllerSpec::Geometric(c) => Box::new(c.clone()),
-            ControllerSpec::OpenLoop(c) => Box::new(c.clone()),
-        };
-        Self::flown_by(scenario, seed, controller)
+        Self::flown_by(scenario, seed, scenario.controller.boxed())
     }
 }
 

@@ -9,7 +9,8 @@ mod validate;
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
 use slung_control::{
-    ClosedLoop, GeometricController, Hover, Mission, OpenLoopController, PflController, Reference, SensorParams, Timing,
+    ClosedLoop, Controller, GeometricController, Hover, Mission, OpenLoopController, PflController, Reference,
+    SensorParams, Timing,
 };
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
@@ -44,6 +45,17 @@ pub enum ControllerSpec {
     Geometric(GeometricController),
     /// A replayed schedule of rotor commands.
     OpenLoop(OpenLoopController),
+}
+
+impl ControllerSpec {
+    /// A fresh copy of the controller, boxed (each run flies its own).
+    pub fn boxed(&self) -> Box<dyn Controller + Send + Sync> {
+        match self {
+            Self::Pfl(c) => Box::new(c.clone()),
+            Self::Geometric(c) => Box::new(c.clone()),
+            Self::OpenLoop(c) => Box::new(c.clone()),
+        }
+    }
 }
 
 /// A validated scenario, ready to run. It is immutable: what it holds was checked together
