@@ -27,10 +27,10 @@ copy forest top_view
 copy compare-exp3 compare_top_view
 copy ground-take-off-set-down cable
 # Two of the anticipating field's contacts in a 1,000/ha forest, with the lattice planner
-# through the same forest (replicates 10 and 13 of batch seed 2020; docs/avoidance.md).
+# through the same forest (replicates 22 and 24 of batch seed 2020; docs/avoidance.md).
 printf 'base = "../../scenarios/forest.toml"\nseed = 2020\nruns_per_point = 30\nlogs = true\n[grid]\n"forest.density_per_ha" = [1000.0]\n"avoidance.kind" = ["anticipating", "lattice_planner"]\n' > out/figures/cases.toml
 $slung batch out/figures/cases.toml -o out/figures/cases -q || true   # collisions are results
-for pair in "return-into-trunk 10 40 3,13" "pushed-into-trunk 13 43 48,60"; do
+for pair in "return-into-trunk 22 52 5,16" "thin-trunk-ahead 24 54 25,37"; do
   set -- $pair
   mkdir -p out/figures/case-$1
   cp "$(printf 'out/figures/cases/logs/run-%06d.mcap' "$2")" out/figures/case-$1/anticipating.mcap

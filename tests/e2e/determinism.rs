@@ -73,14 +73,18 @@ fn golden_hash(name: &str) -> u64 {
 
 /// Recorded from a release build. Physics changes change these: update them deliberately,
 /// saying why in the commit. The test runs in the dev profile in CI, so agreement also shows
-/// that debug and release builds compute the same bits.
-const GOLDEN: [(&str, u64); 6] = [
-    ("forest", 0xa55214f291df20ac),
-    ("paper-exp1", 0x9d5a9f9eedca47bb),
-    ("paper-exp2", 0x404b8388371aa126),
-    ("paper-exp3", 0xa619b62f20f932b3),
-    ("paper-fig2", 0x3e83ea3a084dafb9),
-    ("paper-load-stabilisation", 0xbc4061460d7e3401),
+/// that debug and release builds compute the same bits. CI runs it once more with the
+/// platform's transcendental functions made to abort (`.ci/no-platform-math.c`): these runs
+/// touch no platform libm, so their bits are those of every platform.
+const GOLDEN: [(&str, u64); 8] = [
+    ("forest", 0x70133531cbc82ef4),
+    ("forest-wind", 0xace75ad17193d90e),
+    ("ground-take-off-set-down", 0x28d6fd466b712e04),
+    ("paper-exp1", 0xde50230477c74d7c),
+    ("paper-exp2", 0x808f9ebc1773ce1e),
+    ("paper-exp3", 0x2b9cdc1ada6ecf7a),
+    ("paper-fig2", 0x5a9a40b274f3c8c2),
+    ("paper-load-stabilisation", 0x1d329202ff57c2a7),
 ];
 
 #[test]

@@ -31,8 +31,8 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
 const PEAK_TILT_DEG: [(&str, f64); 8] = [
-    ("forest-wind", 10.591),
-    ("forest", 10.679),
+    ("forest-wind", 9.523),
+    ("forest", 9.490),
     ("ground-take-off-set-down", 10.252),
     ("paper-exp1", 1.724),
     ("paper-exp2", 3.926),

@@ -10,7 +10,7 @@ use crate::BoxObstacle;
 
 /// The box's frame: `p` relative to the footprint centre, rotated by −yaw.
 fn local(cuboid: &BoxObstacle, p: &Vector3<f64>) -> Vector3<f64> {
-    let (sin, cos) = cuboid.yaw.sin_cos();
+    let (sin, cos) = slung_math::sin_cos(cuboid.yaw);
     let d = p.xy() - cuboid.centre;
     Vector3::new(cos * d.x + sin * d.y, -sin * d.x + cos * d.y, p.z)
 }

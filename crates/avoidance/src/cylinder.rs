@@ -18,7 +18,7 @@ pub(crate) fn sphere_distance(trunk: &Trunk, centre: &Vector3<f64>, radius: f64)
     } else {
         0.0
     };
-    (horizontal.hypot(vertical) - radius).max(0.0)
+    (slung_math::hypot(horizontal, vertical) - radius).max(0.0)
 }
 
 /// Distance from the segment `a`–`b` to the trunk, 0 when touching, when both ends lie within

@@ -318,7 +318,8 @@ impl RepulsiveField {
                     if d >= p.influence_distance || (p.paper_rear == PaperRear::Ignore && along > 0.0) {
                         continue;
                     }
-                    let profile = ((p.influence_distance - d) / (p.influence_distance - p.min_distance)).tanh();
+                    let profile =
+                        slung_math::tanh((p.influence_distance - d) / (p.influence_distance - p.min_distance));
                     let magnitude = p.max_force * (along.abs() / centre_distance) * profile;
                     let direction = match p.paper_direction {
                         PaperDirection::Across => left * side,
@@ -354,9 +355,10 @@ impl RepulsiveField {
                         (1.0 + 2.0 * ahead / p.min_distance).clamp(0.0, 1.0)
                     };
                     let weight = u * u * (3.0 - 2.0 * u);
-                    let anticipation = if shortfall > 0.0 { (shortfall / p.shortfall_scale).tanh() } else { 0.0 };
+                    let anticipation =
+                        if shortfall > 0.0 { slung_math::tanh(shortfall / p.shortfall_scale) } else { 0.0 };
                     // Inside Δ_min the push stays on whatever the prediction says.
-                    let inside = ((p.min_distance - d) / p.shortfall_scale).max(0.0).tanh();
+                    let inside = slung_math::tanh(((p.min_distance - d) / p.shortfall_scale).max(0.0));
                     let magnitude = p.max_force * weight * anticipation.max(inside);
                     if magnitude == 0.0 {
                         continue;

@@ -4,8 +4,8 @@
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
+use slung_math::normal::Normal;
 
 use crate::{AvoidanceError, Obstacle, Trunk};
 
@@ -105,12 +105,11 @@ impl ForestSpec {
         self.validate()?;
         let count = self.target_count() as usize;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let diameter =
-            Normal::new(self.diameter_mean, self.diameter_std).map_err(|_| AvoidanceError::InvalidParameter {
-                name: "forest.diameter_std",
-                value: self.diameter_std,
-                reason: "not a valid normal distribution",
-            })?;
+        let diameter = Normal::new(self.diameter_mean, self.diameter_std).ok_or(AvoidanceError::InvalidParameter {
+            name: "forest.diameter_std",
+            value: self.diameter_std,
+            reason: "not a valid normal distribution",
+        })?;
         // Grid of cells no smaller than the largest exclusion distance.
         let cell = (self.diameter_max + self.min_gap).max(1e-3);
         let size = self.area_max - self.area_min;

@@ -7,8 +7,8 @@
 use nalgebra::{Vector2, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
+use slung_math::normal::Normal;
 
 use crate::{AvoidanceError, Forest, Obstacle, Trunk};
 
@@ -88,10 +88,10 @@ impl Lidar {
             return hits;
         }
         let fov = p.field_of_view_deg.to_radians();
-        let start = heading.y.atan2(heading.x) - 0.5 * fov;
+        let start = slung_math::atan2(heading.y, heading.x) - 0.5 * fov;
         // A full circle has no duplicated end beam.
         let step = if p.field_of_view_deg >= 360.0 { fov / p.beams as f64 } else { fov / (p.beams.max(2) - 1) as f64 };
-        let noise = Normal::new(0.0, p.range_std.max(0.0)).ok();
+        let noise = Normal::new(0.0, p.range_std.max(0.0));
         // Each trunk covers an angular interval seen from the sensor: a beam is cast only at
         // the trunks whose interval holds it (an exact test, so nothing is missed).
         let spans: Vec<(usize, f64, f64)> = self
@@ -104,14 +104,14 @@ impl Lidar {
                 let half = if distance <= o.footprint_radius() {
                     std::f64::consts::PI
                 } else {
-                    (o.footprint_radius() / distance).asin() + 1e-9
+                    slung_math::asin(o.footprint_radius() / distance) + 1e-9
                 };
-                (i, offset.y.atan2(offset.x), half)
+                (i, slung_math::atan2(offset.y, offset.x), half)
             })
             .collect();
         for k in 0..p.beams {
             let angle = start + step * k as f64;
-            let direction = Vector2::new(angle.cos(), angle.sin());
+            let direction = Vector2::new(slung_math::cos(angle), slung_math::sin(angle));
             let ray = Vector3::new(direction.x, direction.y, 0.0);
             let mut nearest: Option<(f64, usize)> = None;
             for &(i, centre_angle, half) in &spans {
@@ -156,17 +156,17 @@ impl Lidar {
             k += group.len();
             // Beam angles about the mean beam (no wrap-around: a trunk fills less than π).
             let mean = group.iter().map(|h| h.direction).sum::<Vector2<f64>>().normalize();
-            let angle = |h: &Hit| mean.perp(&h.direction).atan2(mean.dot(&h.direction));
+            let angle = |h: &Hit| slung_math::atan2(mean.perp(&h.direction), mean.dot(&h.direction));
             let (low, high) = group
                 .iter()
                 .map(|h| angle(h))
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| (lo.min(a), hi.max(a)));
             let middle = 0.5 * (low + high);
             let bisector = Vector2::new(
-                mean.x * middle.cos() - mean.y * middle.sin(),
-                mean.x * middle.sin() + mean.y * middle.cos(),
+                mean.x * slung_math::cos(middle) - mean.y * slung_math::sin(middle),
+                mean.x * slung_math::sin(middle) + mean.y * slung_math::cos(middle),
             );
-            let sin_half = (0.5 * (high - low) + 0.5 * spacing).sin().min(0.95);
+            let sin_half = slung_math::sin(0.5 * (high - low) + 0.5 * spacing).min(0.95);
             let nearest_beam =
                 group.iter().max_by(|a, b| a.direction.dot(&bisector).total_cmp(&b.direction.dot(&bisector)));
             let Some(beam) = nearest_beam else { continue };

@@ -13,6 +13,14 @@ pub(crate) fn to_glam(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }
 
+/// The rotation by `angle` rad about the unit `axis`, with slung-math's sine and cosine (glam's
+/// constructors call the platform's).
+fn about_axis(axis: Vector, angle: f64) -> Rotation {
+    let (s, c) = slung_math::sin_cos(0.5 * angle);
+    let v = axis * s;
+    Rotation::from_xyzw(v.x, v.y, v.z, c)
+}
+
 /// A shape in the world with its pose.
 pub(crate) struct PlacedShape {
     pose: Pose,
@@ -27,13 +35,13 @@ pub(crate) fn placed(obstacle: &Obstacle) -> PlacedShape {
             // world Z, centred at half its height.
             let pose = Pose::from_parts(
                 Vector::new(t.centre.x, t.centre.y, 0.5 * t.height),
-                Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2),
+                about_axis(Vector::X, std::f64::consts::FRAC_PI_2),
             );
             PlacedShape { pose, shape: Box::new(Cylinder::new(0.5 * t.height, t.radius)) }
         }
         Obstacle::Box(b) => {
             let pose =
-                Pose::from_parts(Vector::new(b.centre.x, b.centre.y, 0.5 * b.height), Rotation::from_rotation_z(b.yaw));
+                Pose::from_parts(Vector::new(b.centre.x, b.centre.y, 0.5 * b.height), about_axis(Vector::Z, b.yaw));
             PlacedShape {
                 pose,
                 shape: Box::new(Cuboid::new(Vector::new(b.half_size.x, b.half_size.y, 0.5 * b.height))),

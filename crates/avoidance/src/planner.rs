@@ -637,7 +637,7 @@ mod tests {
     fn velocity_and_acceleration_are_the_derivatives_of_the_position() {
         let (radius, omega) = (10.0, 0.1);
         let mut circle = move |tau: f64| {
-            let (s, c) = (omega * tau).sin_cos();
+            let (s, c) = slung_math::sin_cos(omega * tau);
             PathPoint {
                 position: Vector2::new(radius * c, radius * s),
                 velocity: Vector2::new(-radius * omega * s, radius * omega * c),
@@ -647,7 +647,11 @@ mod tests {
         };
         let mut planner = LatticePlanner::new(PlannerParams::default(), BODY, RANGE);
         // A trunk just inside the circle, seen from the start: the plan swerves (d ≠ 0).
-        planner.replan(0.0, &mut circle, &[trunk(radius * 0.2f64.cos() - 0.1, radius * 0.2f64.sin(), 0.2)]);
+        planner.replan(
+            0.0,
+            &mut circle,
+            &[trunk(radius * slung_math::cos(0.2f64) - 0.1, radius * slung_math::sin(0.2f64), 0.2)],
+        );
         let plan = planner.plan.unwrap();
         // Force a slowdown as well, so that κ and κ̇ are not trivial.
         planner.plan = Some(Plan { rate: Quintic::to_rest([1.0, 0.0, 0.0], 0.5, 3.0), ..plan });

@@ -39,7 +39,7 @@ fn zero_beyond_influence_distance_and_continuous_at_it() {
     let heading = Vector2::x();
     for field in [RepulsiveField::new(FieldParams::default()), RepulsiveField::new(away())] {
         // Approaching at 30° off the line of travel.
-        let direction = Vector2::new(-(30f64.to_radians().cos()), 30f64.to_radians().sin());
+        let direction = Vector2::new(-(slung_math::cos(30f64.to_radians())), slung_math::sin(30f64.to_radians()));
         let outside = field.sample(&f, &(direction * (1.1 + 1e-9)), &cruise(&heading), &heading);
         assert_eq!(outside.force, Vector2::zeros());
         assert_eq!(outside.active, 0);
@@ -47,7 +47,7 @@ fn zero_beyond_influence_distance_and_continuous_at_it() {
         assert!(inside.force.norm() > 0.0 && inside.force.norm() < 5.0 * 1e-5, "jump at Δ_D: {}", inside.force.norm());
         // At Δ_min, dead ahead, the paper's force is f_max tanh(1) (cos β ≈ 1).
         let at_min = field.sample(&f, &Vector2::new(-0.9, 0.0), &cruise(&heading), &heading);
-        assert_relative_eq!(at_min.force.norm(), 5.0 * 1f64.tanh(), max_relative = 1e-12);
+        assert_relative_eq!(at_min.force.norm(), 5.0 * slung_math::tanh(1f64), max_relative = 1e-12);
     }
 }
 
@@ -76,7 +76,7 @@ fn force_points_away_from_the_trunk_and_mirrors() {
         for k in 0..200 {
             let angle = 0.03 + k as f64 * 0.0314;
             let distance = 0.3 + 0.8 * ((k * 37) % 100) as f64 / 100.0;
-            let p = Vector2::new(angle.cos(), angle.sin()) * distance;
+            let p = Vector2::new(slung_math::cos(angle), slung_math::sin(angle)) * distance;
             if p.y.abs() < 0.1 {
                 continue; // the tie-break band, where the side is fixed
             }
@@ -295,8 +295,9 @@ fn the_literal_field_is_eq_21_summed_over_every_obstacle() {
             let d = delta.norm();
             if d < params.influence_distance {
                 let cos_beta = delta.dot(&heading).abs() / d;
-                let profile =
-                    ((params.influence_distance - d) / (params.influence_distance - params.min_distance)).tanh();
+                let profile = slung_math::tanh(
+                    (params.influence_distance - d) / (params.influence_distance - params.min_distance),
+                );
                 expected += delta / d * (params.max_force * cos_beta * profile);
             }
         }
@@ -336,9 +337,13 @@ fn the_monitor_skips_only_what_cannot_change_its_minima() {
     // 3 rad/s: the load moves faster than the vehicle, sideways to it.
     for step in 0..40_000 {
         let t = f64::from(step) * 1e-3;
-        let vehicle = Vector3::new(t, 2.0 * (0.4 * t).sin(), 1.0 + 0.3 * (0.7 * t).cos());
-        let swing = 1.0 * (3.0 * t).sin();
-        let direction = Vector3::new(swing.sin() * (0.5 * t).cos(), swing.sin() * (0.5 * t).sin(), -swing.cos());
+        let vehicle = Vector3::new(t, 2.0 * slung_math::sin(0.4 * t), 1.0 + 0.3 * slung_math::cos(0.7 * t));
+        let swing = 1.0 * slung_math::sin(3.0 * t);
+        let direction = Vector3::new(
+            slung_math::sin(swing) * slung_math::cos(0.5 * t),
+            slung_math::sin(swing) * slung_math::sin(0.5 * t),
+            -slung_math::cos(swing),
+        );
         let load = vehicle + direction;
         let reach = (load - vehicle).norm() + 0.26 + range;
         for (i, o) in f.obstacles().iter().enumerate() {

@@ -155,7 +155,7 @@ fn top_view<DB: DrawingBackend>(
         let circle: Vec<(f64, f64)> = (0..=48)
             .map(|k| {
                 let a = k as f64 / 48.0 * std::f64::consts::TAU;
-                (c.x + r * a.cos(), c.y + r * a.sin())
+                (c.x + r * slung_math::cos(a), c.y + r * slung_math::sin(a))
             })
             .collect();
         chart.draw_series(std::iter::once(Polygon::new(circle, TRUNK.mix(0.8).filled()))).map_err(plot_error)?;

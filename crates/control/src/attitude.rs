@@ -157,7 +157,7 @@ mod tests {
         }
         let overshoot = 100.0 * (peak / step - 1.0);
         let zeta: f64 = 0.8;
-        let designed = 100.0 * (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        let designed = 100.0 * slung_math::exp(-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt());
         assert!((overshoot - designed).abs() < 0.2, "overshoot {overshoot:.3}% against {designed:.3}%");
         let rise = t90.unwrap() - t10.unwrap();
         // The ideal response x'' = ω²(1 − x) − 2ζωx', by semi-implicit Euler at 1 µs.

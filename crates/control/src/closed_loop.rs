@@ -791,7 +791,11 @@ impl<'a> Flight<'a> {
 /// Unit horizontal direction of travel: the reference velocity's, else the reference yaw's.
 fn heading(reference: &ReferenceSample) -> Vector2<f64> {
     let v = reference.velocity.xy();
-    if v.norm() > 1e-6 { v.normalize() } else { Vector2::new(reference.yaw.cos(), reference.yaw.sin()) }
+    if v.norm() > 1e-6 {
+        v.normalize()
+    } else {
+        Vector2::new(slung_math::cos(reference.yaw), slung_math::sin(reference.yaw))
+    }
 }
 
 /// Why a run could not finish.

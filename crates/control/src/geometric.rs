@@ -92,7 +92,7 @@ impl Controller for GeometricController {
         // Tilt limit, as for the PFL controller, so the comparison is fair.
         let force = crate::pfl::limit_tilt(force, g.max_tilt_deg.to_radians());
         let b3 = force.normalize();
-        let heading = Vector3::new(reference.yaw.cos(), reference.yaw.sin(), 0.0);
+        let heading = Vector3::new(slung_math::cos(reference.yaw), slung_math::sin(reference.yaw), 0.0);
         let b2 = b3.cross(&heading).normalize();
         let b1 = b2.cross(&b3);
         let desired = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
@@ -105,7 +105,7 @@ impl Controller for GeometricController {
         let torque = -g.attitude * e_r - g.angular_rate * e_omega + omega.cross(&(j * omega));
         let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
         let (rotor_forces, saturated) = unclipped.saturated(p.vehicle.rotor_force_max);
-        let (roll, pitch, yaw) = desired.euler_angles();
+        let (roll, pitch, yaw) = slung_math::rotation::euler_angles_of_matrix(&desired);
         ControlOutput {
             rotor_forces,
             desired_force_world: force,

@@ -46,7 +46,7 @@ pub struct TanhGains {
 impl TanhGains {
     /// K1 tanh(K2 ė) + K3 tanh(K4 e).
     pub fn law(&self, error: f64, error_rate: f64) -> f64 {
-        self.k1 * (self.k2 * error_rate).tanh() + self.k3 * (self.k4 * error).tanh()
+        self.k1 * slung_math::tanh(self.k2 * error_rate) + self.k3 * slung_math::tanh(self.k4 * error)
     }
 
     fn is_valid(&self) -> bool {
@@ -234,18 +234,18 @@ pub fn saturated_acceleration(force: &Vector2<f64>, mass: f64, max: f64) -> Vect
     } else if max.is_infinite() {
         force / mass
     } else {
-        force * (max * (norm / (mass * max)).tanh() / norm)
+        force * (max * slung_math::tanh(norm / (mass * max)) / norm)
     }
 }
 
 /// Roll and pitch (ZYX) that point the body z axis along `axis` at yaw `yaw`.
 fn roll_pitch_for_axis(axis: &Vector3<f64>, yaw: f64) -> (f64, f64) {
-    let (sy, cy) = yaw.sin_cos();
+    let (sy, cy) = slung_math::sin_cos(yaw);
     // The axis seen from the yaw-rotated frame: (sθ cφ, −sφ, cθ cφ).
     let forward = cy * axis.x + sy * axis.y;
     let left = -sy * axis.x + cy * axis.y;
-    let roll = (-left).clamp(-1.0, 1.0).asin();
-    let pitch = forward.atan2(axis.z);
+    let roll = slung_math::asin((-left).clamp(-1.0, 1.0));
+    let pitch = slung_math::atan2(forward, axis.z);
     (roll, pitch)
 }
 
@@ -253,7 +253,7 @@ fn roll_pitch_for_axis(axis: &Vector3<f64>, yaw: f64) -> (f64, f64) {
 pub(crate) fn limit_tilt(force: Vector3<f64>, max_tilt: f64) -> Vector3<f64> {
     let vertical = force.z.max(1e-3);
     let horizontal = force.xy();
-    let limit = vertical * max_tilt.tan();
+    let limit = vertical * slung_math::tan(max_tilt);
     let norm = horizontal.norm();
     let horizontal = if norm > limit { horizontal * (limit / norm) } else { horizontal };
     Vector3::new(horizontal.x, horizontal.y, vertical)
@@ -261,8 +261,8 @@ pub(crate) fn limit_tilt(force: Vector3<f64>, max_tilt: f64) -> Vector3<f64> {
 
 /// Ẇ_η for η = (φ, θ, ψ) and its rate, the derivative of the paper's W_η (eq. 3).
 fn euler_matrix_rate(eta: &Vector3<f64>, eta_rate: &Vector3<f64>) -> Matrix3<f64> {
-    let (sp, cp) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
+    let (sp, cp) = slung_math::sin_cos(eta.x);
+    let (st, ct) = slung_math::sin_cos(eta.y);
     let (dp, dt) = (eta_rate.x, eta_rate.y);
     #[rustfmt::skip]
     let w_dot = Matrix3::new(
@@ -289,8 +289,8 @@ pub(crate) fn linearized_torque(
 
 /// The paper's W_η (eq. 3): Ω = W_η η̇.
 pub fn euler_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
-    let (sp, cp) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
+    let (sp, cp) = slung_math::sin_cos(eta.x);
+    let (st, ct) = slung_math::sin_cos(eta.y);
     Matrix3::new(1.0, 0.0, -st, 0.0, cp, sp * ct, 0.0, -sp, cp * ct)
 }
 
@@ -369,7 +369,7 @@ mod tests {
         let axis = Vector3::new(0.2, -0.3, 0.9).normalize();
         for yaw in [-2.5, -0.3, 0.0, 1.0, 3.0] {
             let (roll, pitch) = roll_pitch_for_axis(&axis, yaw);
-            let r = nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+            let r = slung_math::rotation::from_euler_angles(roll, pitch, yaw);
             assert_relative_eq!(r * Vector3::z(), axis, epsilon = 1e-12);
         }
     }
@@ -409,12 +409,12 @@ mod tests {
             let mut controller = PflController::try_new(params.clone(), gains).unwrap();
             controller.command(0.0, &state, &reference, &Vector2::new(0.0, push)).desired_force_world.y
         };
-        assert_relative_eq!(horizontal(PflVariant::Slung, 0.5), m * (0.5 / m).tanh(), epsilon = 1e-12);
+        assert_relative_eq!(horizontal(PflVariant::Slung, 0.5), m * slung_math::tanh(0.5 / m), epsilon = 1e-12);
         assert_relative_eq!(horizontal(PflVariant::Paper, 0.5), 0.5, epsilon = 1e-12);
         // 5 N (f_max) asks for more than the 25° tilt allows: the limit caps it.
         let capped = horizontal(PflVariant::Paper, 5.0);
         let vertical = params.total_mass() * params.gravity;
-        assert_relative_eq!(capped, vertical * 25f64.to_radians().tan(), epsilon = 1e-9);
+        assert_relative_eq!(capped, vertical * slung_math::tan(25f64.to_radians()), epsilon = 1e-9);
         // Inconsistent: the paper's law with the load not cancelled.
         let gains =
             PflGains { variant: PflVariant::Paper, load_compensation: LoadCompensation::None, ..PflGains::default() };
@@ -425,6 +425,6 @@ mod tests {
     #[test]
     fn tilt_is_limited() {
         let limited = limit_tilt(Vector3::new(10.0, 0.0, 4.0), 25f64.to_radians());
-        assert_relative_eq!(limited.x.atan2(limited.z), 25f64.to_radians(), epsilon = 1e-12);
+        assert_relative_eq!(slung_math::atan2(limited.x, limited.z), 25f64.to_radians(), epsilon = 1e-12);
     }
 }

@@ -187,7 +187,7 @@ impl Mission {
             return Err(ControlError::InvalidParameter { name: "mission.target", value: length });
         }
         let direction = line / length;
-        let line_yaw = direction.y.atan2(direction.x);
+        let line_yaw = slung_math::atan2(direction.y, direction.x);
         // Cubic smoothstep: peak acceleration 1.5 V / T, distance covered V T / 2 per ramp.
         let reachable = (length * params.forward_acceleration / 1.5).sqrt();
         let speed = params.forward_speed.min(reachable);
@@ -417,7 +417,7 @@ mod tests {
         assert_relative_eq!(mid.velocity.xy().norm(), 0.3, epsilon = 1e-12);
         let lateral = mid.velocity.x * m.direction().y - mid.velocity.y * m.direction().x;
         assert_relative_eq!(lateral, 0.0, epsilon = 1e-12);
-        assert_relative_eq!(mid.yaw, 4f64.atan2(3.0), epsilon = 1e-12);
+        assert_relative_eq!(mid.yaw, slung_math::atan2(4f64, 3.0), epsilon = 1e-12);
         let end = m.sample(m.arrival_time() + 0.1);
         assert_relative_eq!(end.position, Vector3::new(3.0, 4.0, 1.5), epsilon = 1e-12);
         assert_eq!(m.phase_at(0.5 * (c0 + c1)), MissionPhase::Cruise);

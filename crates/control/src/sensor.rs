@@ -20,10 +20,9 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::State;
 
@@ -151,7 +150,7 @@ impl GaussMarkov {
         if self.std == Vector3::zeros() {
             return;
         }
-        let a = (-dt / self.correlation_s).exp();
+        let a = slung_math::exp(-dt / self.correlation_s);
         // The low-pass stage exactly for a drive held over dt (dt ≪ τ), then the drive.
         self.value = self.drive + (self.value - self.drive) * a;
         let spread = (1.0 - a * a).max(0.0).sqrt() * std::f64::consts::SQRT_2;
@@ -160,7 +159,7 @@ impl GaussMarkov {
 }
 
 fn standard_normal(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    let mut draw = || -> f64 { StandardNormal.sample(rng) };
+    let mut draw = || slung_math::normal::standard_normal(rng);
     Vector3::new(draw(), draw(), draw())
 }
 
@@ -306,18 +305,18 @@ impl Sensor {
         measured.position += self.gaussian(p.position_std);
         measured.velocity += self.gaussian(p.velocity_std);
         measured.world_from_body =
-            UnitQuaternion::from_scaled_axis(self.gaussian(p.attitude_std)) * measured.world_from_body;
+            slung_math::rotation::from_scaled_axis(&self.gaussian(p.attitude_std)) * measured.world_from_body;
         measured.angular_velocity_body += self.gaussian(p.angular_velocity_std);
         measured.cable_direction =
-            UnitQuaternion::from_scaled_axis(self.gaussian(p.cable_direction_std)) * measured.cable_direction;
+            slung_math::rotation::from_scaled_axis(&self.gaussian(p.cable_direction_std)) * measured.cable_direction;
         measured.cable_direction_rate += self.gaussian(p.cable_direction_rate_std);
         if let Some(navigation) = &mut self.navigation {
             let [position, velocity, attitude, gyro_bias] = navigation.at(t);
             measured.position += position;
             measured.velocity += velocity;
-            let (roll, pitch, yaw) = measured.world_from_body.euler_angles();
+            let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&measured.world_from_body);
             measured.world_from_body =
-                UnitQuaternion::from_euler_angles(roll + attitude.x, pitch + attitude.y, yaw + attitude.z);
+                slung_math::rotation::from_euler_angles(roll + attitude.x, pitch + attitude.y, yaw + attitude.z);
             measured.angular_velocity_body += gyro_bias;
         }
         measured.projected()
@@ -327,7 +326,7 @@ impl Sensor {
         if std == 0.0 {
             return Vector3::zeros();
         }
-        let mut draw = || -> f64 { StandardNormal.sample(&mut self.rng) };
+        let mut draw = || slung_math::normal::standard_normal(&mut self.rng);
         Vector3::new(draw(), draw(), draw()) * std
     }
 }
@@ -370,7 +369,7 @@ mod tests {
         let covariance =
             errors.iter().zip(&errors[lag..]).map(|(a, b)| (a - mean) * (b - mean)).sum::<f64>() / (n - lag as f64);
         let correlation = covariance / variance;
-        assert!((correlation - 2.0 * (-1.0f64).exp()).abs() < 0.05, "correlation at τ: {correlation}");
+        assert!((correlation - 2.0 * slung_math::exp(-1.0f64)).abs() < 0.05, "correlation at τ: {correlation}");
         // Smooth: one sample to the next moves by about σ Δt / τ (RMS), not the first-order
         // process's σ √(2Δt/τ).
         let step = (errors.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum::<f64>() / n).sqrt();

@@ -243,8 +243,9 @@ fn noisy_delayed_sensor_still_delivers() {
     let a = run(3);
     let error = (a.position.last().unwrap() - Vector3::new(1.6, 0.0, 1.5)).norm();
     println!("noisy sensor: arrival error {error:.4} m");
-    // Measured 0.0070 m (0.0070 m noise-free too: the noise averages out); within 30%.
-    assert!(error < 1.3 * 0.0070, "arrival error {error} m");
+    // Noise-free 0.0070 m; with the noise, seeds 0 to 11 end 0.0020 to 0.0152 m away (0.0096 m
+    // for this one): bounded just above that spread.
+    assert!(error < 0.02, "arrival error {error} m");
     // Same seed, same run; another seed, another run.
     assert_eq!(a.position, run(3).position);
     assert_ne!(a.position, run(4).position);

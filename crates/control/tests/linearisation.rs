@@ -4,7 +4,7 @@
 //! whatever the load does. That holds only if the controller's estimate of the cable force,
 //! T = m_c (l |ṅ|² − n·(a + g e₃)), is the plant's: a wrong model fails this test.
 
-use nalgebra::{UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 use slung_control::{Controller, LoadCompensation, PflController, PflGains, ReferenceSample, TanhGains};
 use slung_dynamics::{
     Actuation, CABLE_LENGTH_L2, Dynamics, LoadAngles, RotorAllocation, SlungLoadModel, State, SystemParams,
@@ -47,7 +47,7 @@ fn the_plant_realises_the_commanded_acceleration_exactly() {
         let spin = Vector3::new(random.next(-3.0, 3.0), random.next(-3.0, 3.0), random.next(-3.0, 3.0));
         state.cable_direction_rate = spin.cross(&n);
         let yaw = random.next(-3.0, 3.0);
-        state.world_from_body = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        state.world_from_body = slung_math::rotation::from_euler_angles(0.0, 0.0, yaw);
         let state = state.projected();
         let commanded = Vector3::new(random.next(-1.5, 1.5), random.next(-1.5, 1.5), random.next(-1.5, 1.5));
         let reference = ReferenceSample {
@@ -62,7 +62,7 @@ fn the_plant_realises_the_commanded_acceleration_exactly() {
         let first = controller.command(0.0, &state, &reference, &Vector2::zeros());
         let [roll, pitch, yaw] = [first.desired_attitude.x, first.desired_attitude.y, first.desired_attitude.z];
         let mut aligned = state;
-        aligned.world_from_body = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        aligned.world_from_body = slung_math::rotation::from_euler_angles(roll, pitch, yaw);
         let output = controller.command(0.0, &aligned, &reference, &Vector2::zeros());
         if output.saturated {
             continue;
@@ -84,8 +84,8 @@ fn the_plant_realises_the_commanded_acceleration_exactly() {
 /// formulation of Ω̇ = W_η η̈ + Ẇ_η η̇): with p = φ̇ − sθ ψ̇, q = cφ θ̇ + sφ cθ ψ̇,
 /// r = −sφ θ̇ + cφ cθ ψ̇, returns (W_η, Ẇ_η η̇).
 fn body_rate_kinematics(eta: &Vector3<f64>, rate: &Vector3<f64>) -> (nalgebra::Matrix3<f64>, Vector3<f64>) {
-    let (sf, cf) = eta.x.sin_cos();
-    let (st, ct) = eta.y.sin_cos();
+    let (sf, cf) = slung_math::sin_cos(eta.x);
+    let (st, ct) = slung_math::sin_cos(eta.y);
     let (df, dt, dp) = (rate.x, rate.y, rate.z);
     let w = nalgebra::Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct);
     let bias = Vector3::new(
@@ -117,7 +117,7 @@ fn the_attitude_torque_realises_the_commanded_euler_acceleration_at_any_body_rat
     for _ in 0..1000 {
         let mut state = State::hover(Vector3::new(0.0, 0.0, 2.0));
         let eta = Vector3::new(random.next(-0.6, 0.6), random.next(-0.6, 0.6), random.next(-3.0, 3.0));
-        state.world_from_body = UnitQuaternion::from_euler_angles(eta.x, eta.y, eta.z);
+        state.world_from_body = slung_math::rotation::from_euler_angles(eta.x, eta.y, eta.z);
         state.angular_velocity_body =
             Vector3::new(random.next(-3.0, 3.0), random.next(-3.0, 3.0), random.next(-3.0, 3.0));
         let setpoint = slung_control::AttitudeSetpoint {

@@ -3,7 +3,7 @@
 //! Run: `cargo bench -p slung-dynamics --bench step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use slung_dynamics::{
     Actuation, CABLE_LENGTH_L2, CableModel, Dynamics, Integrator, LoadAngles, SlungLoadModel, State, SystemParams,
 };
@@ -11,7 +11,7 @@ use std::hint::black_box;
 
 fn swinging_state() -> State {
     let mut state = State::hover(Vector3::new(0.0, 0.0, 1.0)).with_load_angles(LoadAngles { theta: 0.3, phi: -0.2 });
-    state.world_from_body = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.3);
+    state.world_from_body = slung_math::rotation::from_euler_angles(0.1, -0.05, 0.3);
     state.angular_velocity_body = Vector3::new(0.2, -0.1, 0.05);
     state
 }

@@ -22,7 +22,6 @@
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 /// Drag areas and the air density.
@@ -89,7 +88,7 @@ impl WindParams {
     /// Fraction of the wind that reaches height `z` (m) under the canopy.
     pub fn canopy_factor(&self, z: f64) -> f64 {
         if self.canopy_height > 0.0 && z < self.canopy_height {
-            (self.canopy_attenuation * (z.max(0.0) / self.canopy_height - 1.0)).exp()
+            slung_math::exp(self.canopy_attenuation * (z.max(0.0) / self.canopy_height - 1.0))
         } else {
             1.0
         }
@@ -116,7 +115,7 @@ impl Wind {
     }
 
     fn normal(&mut self) -> Vector3<f64> {
-        let mut draw = || -> f64 { StandardNormal.sample(&mut self.rng) };
+        let mut draw = || slung_math::normal::standard_normal(&mut self.rng);
         Vector3::new(draw(), draw(), draw())
     }
 
@@ -126,7 +125,7 @@ impl Wind {
             return;
         }
         let tau = self.params.gust_length / self.params.gust_reference_speed.max(1e-6);
-        let decay = (-dt / tau).exp();
+        let decay = slung_math::exp(-dt / tau);
         let spread = (1.0 - decay * decay).sqrt();
         let noise = self.normal();
         self.gust = self.gust * decay + noise.component_mul(&self.params.gust_std) * spread;
@@ -182,7 +181,7 @@ mod tests {
         // Autocorrelation at one time constant: e^{-1}.
         let lagged =
             samples.iter().zip(&samples[tau_steps..]).map(|(a, b)| a.x * b.x).sum::<f64>() / (n - tau_steps as f64);
-        assert_relative_eq!(lagged / var(0), (-1f64).exp(), epsilon = 0.03);
+        assert_relative_eq!(lagged / var(0), slung_math::exp(-1f64), epsilon = 0.03);
         assert_ne!(Wind::new(params, 4).gust(), Wind::new(params, 3).gust());
     }
 
@@ -200,7 +199,7 @@ mod tests {
         // At 1.5 m under a 15 m canopy: exp(2.5 (0.1 − 1)) ≈ 0.105 of the wind above.
         assert_relative_eq!(
             wind.velocity_at(&Vector3::new(0.0, 0.0, 1.5)).x,
-            5.0 * (2.5f64 * -0.9).exp(),
+            5.0 * slung_math::exp(2.5f64 * -0.9),
             epsilon = 1e-12
         );
     }

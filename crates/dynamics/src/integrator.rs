@@ -194,7 +194,7 @@ fn dormand_prince(
                 k1 = f(&y);
             }
         }
-        let factor = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+        let factor = if err == 0.0 { 5.0 } else { (0.9 * slung_math::powf(err, -0.2)).clamp(0.2, 5.0) };
         h *= factor;
         if h < min_step && t < dt {
             return Err(DynamicsError::StepSizeUnderflow { step: h, min_step });

@@ -575,11 +575,8 @@ mod tests {
         let j = params.vehicle.inertia;
         for a in 0..6 {
             for b in 0..6 {
-                let q = nalgebra::UnitQuaternion::from_euler_angles(
-                    0.7 * f64::from(a) - 2.0,
-                    0.5 * f64::from(b) - 1.2,
-                    1.1,
-                );
+                let q =
+                    slung_math::rotation::from_euler_angles(0.7 * f64::from(a) - 2.0, 0.5 * f64::from(b) - 1.2, 1.1);
                 let w = Vector3::new(0.3 * f64::from(a) - 0.8, -1.7 + 0.6 * f64::from(b), 2.5 - f64::from(a * b) * 0.1);
                 let full = q.into_inner() * Quaternion::from_parts(0.0, w) * 0.5;
                 assert_eq!(attitude_rate(&q.coords, &w), full);
@@ -632,7 +629,7 @@ mod tests {
         let mut state = State::hover(Vector3::zeros()).with_load_angles(LoadAngles { theta: 0.4, phi: -0.3 });
         state.cable_direction_rate = Vector3::new(0.3, 1.2, -0.5);
         state = state.projected();
-        state.world_from_body = nalgebra::UnitQuaternion::from_euler_angles(0.1, 0.3, -0.2);
+        state.world_from_body = slung_math::rotation::from_euler_angles(0.1, 0.3, -0.2);
         let input = Actuation {
             thrust: 5.0,
             torque_body: Vector3::new(0.01, 0.0, 0.0),

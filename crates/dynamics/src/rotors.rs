@@ -128,7 +128,7 @@ impl MotorLag {
         if self.time_constant <= 0.0 {
             self.forces = *command;
         } else {
-            let decay = (-dt / self.time_constant).exp();
+            let decay = slung_math::exp(-dt / self.time_constant);
             self.forces = RotorForces(command.0 + (self.forces.0 - command.0) * decay);
         }
         self.forces
@@ -166,7 +166,7 @@ mod tests {
     #[test]
     fn closed_form_equals_svd_pseudo_inverse_of_eq_13() {
         let alloc = RotorAllocation::try_new(&VehicleParams::ardrone()).unwrap();
-        let attitude = UnitQuaternion::from_euler_angles(0.2, -0.15, 0.7);
+        let attitude = slung_math::rotation::from_euler_angles(0.2, -0.15, 0.7);
         let force = Vector3::new(0.8, -0.5, 4.1);
         let torque = Vector3::new(0.004, -0.01, 0.002);
         let r_at = attitude * Vector3::z();
@@ -195,7 +195,7 @@ mod tests {
             lag.advance(&cmd, 1e-3);
         }
         // After one time constant: 1 − e^{-1}.
-        assert_relative_eq!(lag.forces.0.x, 1.0 - (-1f64).exp(), epsilon = 1e-12);
+        assert_relative_eq!(lag.forces.0.x, 1.0 - slung_math::exp(-1f64), epsilon = 1e-12);
     }
 
     #[test]

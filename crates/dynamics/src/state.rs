@@ -45,8 +45,8 @@ pub struct LoadAngles {
 impl LoadAngles {
     /// The cable direction (vehicle → load) for these angles: −Λ.
     pub fn cable_direction(&self) -> Vector3<f64> {
-        let (st, ct) = self.theta.sin_cos();
-        let (sp, cp) = self.phi.sin_cos();
+        let (st, ct) = slung_math::sin_cos(self.theta);
+        let (sp, cp) = slung_math::sin_cos(self.phi);
         -Vector3::new(st * cp, sp, ct * cp)
     }
 }
@@ -115,7 +115,7 @@ impl State {
 
     /// Roll φ, pitch θ, yaw ψ (ZYX: `world_from_body = Rz(ψ) Ry(θ) Rx(φ)`, paper eq. 7), rad.
     pub fn euler_angles(&self) -> Vector3<f64> {
-        let (roll, pitch, yaw) = self.world_from_body.euler_angles();
+        let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&self.world_from_body);
         Vector3::new(roll, pitch, yaw)
     }
 
@@ -123,8 +123,8 @@ impl State {
     /// Singular at pitch ±90°, which the controller never commands.
     pub fn euler_rates(&self) -> Vector3<f64> {
         let eta = self.euler_angles();
-        let (sp, cp) = eta.x.sin_cos();
-        let (st, ct) = eta.y.sin_cos();
+        let (sp, cp) = slung_math::sin_cos(eta.x);
+        let (st, ct) = slung_math::sin_cos(eta.y);
         let w = &self.angular_velocity_body;
         let yaw_rate = (sp * w.y + cp * w.z) / ct;
         Vector3::new(w.x + st * yaw_rate, cp * w.y - sp * w.z, yaw_rate)
@@ -133,7 +133,7 @@ impl State {
     /// The paper's load angles θ_c, φ_c (eq. 5).
     pub fn load_angles(&self) -> LoadAngles {
         let lambda = -self.cable_direction;
-        LoadAngles { theta: lambda.x.atan2(lambda.z), phi: lambda.y.clamp(-1.0, 1.0).asin() }
+        LoadAngles { theta: slung_math::atan2(lambda.x, lambda.z), phi: slung_math::asin(lambda.y.clamp(-1.0, 1.0)) }
     }
 
     /// Rates of the paper's load angles (θ̇_c, φ̇_c), rad/s.
@@ -154,15 +154,15 @@ impl State {
     pub fn swing_angle(&self) -> f64 {
         let n = &self.cable_direction;
         if n.z < -std::f64::consts::FRAC_1_SQRT_2 {
-            (n.x * n.x + n.y * n.y).sqrt().min(1.0).asin()
+            slung_math::asin((n.x * n.x + n.y * n.y).sqrt().min(1.0))
         } else {
-            (-n.z).clamp(-1.0, 1.0).acos()
+            slung_math::acos((-n.z).clamp(-1.0, 1.0))
         }
     }
 
     /// Angle between the body z axis and the world z axis, rad: the vehicle's tilt.
     pub fn tilt_angle(&self) -> f64 {
-        self.tilt_cosine().clamp(-1.0, 1.0).acos()
+        slung_math::acos(self.tilt_cosine().clamp(-1.0, 1.0))
     }
 
     /// Cosine of [`State::tilt_angle`]: the world z component of the body z axis. Cheaper
@@ -266,9 +266,9 @@ mod tests {
         // cosine alone would be 1e-8 rad off at the smallest, a relative error of 0.1.
         for &theta in &[1e-7, 1e-5, 1e-3, 0.1, FRAC_PI_4 - 1e-7, FRAC_PI_4 + 1e-7, 1.2, 3.0] {
             for &azimuth in &[0.0, 1.0, -2.5] {
-                let (st, ct) = f64::sin_cos(theta);
+                let (st, ct) = slung_math::sin_cos(theta);
                 let mut state = State::hover(Vector3::zeros());
-                state.cable_direction = Vector3::new(st * f64::cos(azimuth), st * f64::sin(azimuth), -ct);
+                state.cable_direction = Vector3::new(st * slung_math::cos(azimuth), st * slung_math::sin(azimuth), -ct);
                 let swing = state.swing_angle();
                 assert!((swing - theta).abs() <= 4.0 * f64::EPSILON * theta, "θ = {theta}: {swing}");
             }
@@ -283,7 +283,7 @@ mod tests {
                 for c in 0..7 {
                     let (roll, pitch, yaw) = (0.9 * f64::from(a) - 2.7, 0.45 * f64::from(b) - 1.35, f64::from(c) - 3.0);
                     let mut state = State::hover(Vector3::zeros());
-                    state.world_from_body = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                    state.world_from_body = slung_math::rotation::from_euler_angles(roll, pitch, yaw);
                     let rotated = state.world_from_body * Vector3::z();
                     assert_eq!(state.body_z(), rotated, "roll {roll}, pitch {pitch}, yaw {yaw}");
                 }
@@ -319,10 +319,10 @@ mod tests {
     fn euler_rates_invert_paper_eq_3() {
         let (roll, pitch, yaw) = (0.2, -0.3, 1.1);
         let mut state = State::hover(Vector3::zeros());
-        state.world_from_body = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        state.world_from_body = slung_math::rotation::from_euler_angles(roll, pitch, yaw);
         let eta_dot = Vector3::new(0.4, -0.7, 0.9);
-        let (sp, cp) = f64::sin_cos(roll);
-        let (st, ct) = f64::sin_cos(pitch);
+        let (sp, cp) = slung_math::sin_cos(roll);
+        let (st, ct) = slung_math::sin_cos(pitch);
         let w_eta = nalgebra::Matrix3::new(1.0, 0.0, -st, 0.0, cp, sp * ct, 0.0, -sp, cp * ct);
         state.angular_velocity_body = w_eta * eta_dot;
         assert_relative_eq!(state.euler_rates(), eta_dot, epsilon = 1e-12);

@@ -178,7 +178,7 @@ fn elastic_cable_oscillates_at_the_reduced_mass_frequency_and_decays_at_c_over_2
     let damped = (omega * omega - (c / (2.0 * reduced)).powi(2)).sqrt();
     let period = (peaks.last().unwrap().0 - peaks[0].0) / (peaks.len() - 1) as f64;
     assert_relative_eq!(period, 2.0 * std::f64::consts::PI / damped, max_relative = 2e-3);
-    let decay = (peaks[0].1 / peaks.last().unwrap().1).ln() / (peaks.last().unwrap().0 - peaks[0].0);
+    let decay = slung_math::ln(peaks[0].1 / peaks.last().unwrap().1) / (peaks.last().unwrap().0 - peaks[0].0);
     assert_relative_eq!(decay, c / (2.0 * reduced), max_relative = 2e-2);
 }
 
@@ -274,7 +274,7 @@ proptest::proptest! {
         let direction = LoadAngles { theta, phi }.cable_direction();
         let tangent = direction.cross(&Vector3::new(0.3, 0.5, 0.8)).normalize();
         let mut state = State::hover(Vector3::new(0.0, 0.0, 5.0));
-        state.world_from_body = nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+        state.world_from_body = slung_math::rotation::from_euler_angles(roll, pitch, 0.0);
         state.velocity = Vector3::new(0.1, -0.2, 0.3);
         let load_velocity = state.velocity + closing * direction + tangential * tangent;
         // Short of the length by what the closing speed covers in part of the step.
@@ -309,7 +309,7 @@ fn shaken(force: f64, hz: f64, dt: f64) -> (Vector3<f64>, Vec<(&'static str, f64
         let t0 = k as f64 * dt;
         let held = (t0 / 1e-3 + 1e-9).floor() * 1e-3;
         let mut input = hover;
-        input.external.on_vehicle = Vector3::new(force * (std::f64::consts::TAU * hz * held).sin(), 0.0, 0.0);
+        input.external.on_vehicle = Vector3::new(force * slung_math::sin(std::f64::consts::TAU * hz * held), 0.0, 0.0);
         let stepped = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
         let mut step_events: Vec<_> = stepped.slack_onset.map(|s| ("slack", t0 + s)).into_iter().collect();
         step_events.extend(stepped.jerk.map(|j| ("jerk", t0 + j.time_in_step)));

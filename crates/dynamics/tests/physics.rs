@@ -2,7 +2,7 @@
 //! error or a missing coupling term would break.
 
 use approx::assert_relative_eq;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use slung_dynamics::{
     Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, Dynamics, ExternalForces, Integrator, LoadAngles, SlungLoadModel,
     State, SystemParams,
@@ -88,8 +88,8 @@ fn work_done_by_thrust_and_torques_equals_change_in_mechanical_energy() {
     for step in 0..50_000 {
         let t = step as f64 * dt;
         let input = Actuation {
-            thrust: weight * (1.0 + 0.3 * (2.0 * t).sin()),
-            torque_body: Vector3::new(2e-4 * (3.0 * t).cos(), -1.5e-4 * t.sin(), 3e-4),
+            thrust: weight * (1.0 + 0.3 * slung_math::sin(2.0 * t)),
+            torque_body: Vector3::new(2e-4 * slung_math::cos(3.0 * t), -1.5e-4 * slung_math::sin(t), 3e-4),
             external: ExternalForces {
                 on_vehicle: Vector3::new(0.05, 0.0, 0.0),
                 on_load: Vector3::new(0.0, 0.02, 0.0),
@@ -134,7 +134,7 @@ fn constraint_drift_stays_at_round_off_over_60_s() {
 fn manoeuvre(integrator: Integrator, dt: f64) -> State {
     let (params, model) = model(CABLE_LENGTH_L2);
     let mut state = State::hover(Vector3::zeros()).with_load_angles(LoadAngles { theta: 0.6, phi: -0.4 });
-    state.world_from_body = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.3);
+    state.world_from_body = slung_math::rotation::from_euler_angles(0.2, -0.1, 0.3);
     state.angular_velocity_body = Vector3::new(0.5, -0.3, 0.8);
     state.velocity = Vector3::new(0.5, 0.2, -0.1);
     let input = Actuation {

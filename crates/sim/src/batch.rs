@@ -217,9 +217,9 @@ impl Batch {
         for (key, draw) in &self.spec.random {
             let value = match draw {
                 Draw::Uniform([a, b]) => toml::Value::Float(if a == b { *a } else { rng.random_range(*a..=*b) }),
-                Draw::Normal([m, s]) => match rand_distr::Normal::new(*m, *s) {
-                    Ok(n) => toml::Value::Float(rand_distr::Distribution::sample(&n, &mut rng)),
-                    Err(e) => return (seed, parameters, Some(e.to_string())),
+                Draw::Normal([m, s]) => match slung_math::normal::Normal::new(*m, *s) {
+                    Some(n) => toml::Value::Float(n.sample(&mut rng)),
+                    None => return (seed, parameters, Some(format!("normal draw of `{key}`: mean {m}, std {s}"))),
                 },
                 Draw::Choice(values) => values[rng.random_range(0..values.len())].clone(),
             };

@@ -795,7 +795,7 @@ mod tests {
         env.reset(Some(seed)).unwrap();
         (0..steps)
             .map_while(|k| {
-                let a = [(k as f64 * 0.37).sin(), (k as f64 * 0.11).cos() * 0.5, 0.1];
+                let a = [slung_math::sin(k as f64 * 0.37), slung_math::cos(k as f64 * 0.11) * 0.5, 0.1];
                 env.step(&a).ok().map(|r| (r.observation, r.reward))
             })
             .collect()

@@ -62,8 +62,8 @@ impl SceneSample {
         let mut arrows = Vec::new();
         if force_len > 1e-6 {
             let direction = Vector3::new(self.repulsive.x, self.repulsive.y, 0.0) / force_len;
-            let rotation =
-                UnitQuaternion::rotation_between(&Vector3::x(), &direction).unwrap_or_else(UnitQuaternion::identity);
+            let rotation = slung_math::rotation::rotation_between(&Vector3::x(), &direction)
+                .unwrap_or_else(UnitQuaternion::identity);
             // Drawn at 0.2 m per newton.
             arrows.push(ArrowPrimitive {
                 pose: Some(pose(&self.vehicle, &rotation)),
@@ -162,7 +162,7 @@ pub(crate) fn static_scene(
             Obstacle::Box(b) => cubes.push(CubePrimitive {
                 pose: Some(pose(
                     &Vector3::new(b.centre.x, b.centre.y, 0.5 * b.height),
-                    &UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw),
+                    &slung_math::rotation::from_euler_angles(0.0, 0.0, b.yaw),
                 )),
                 size: Some(FoxVector3 { x: 2.0 * b.half_size.x, y: 2.0 * b.half_size.y, z: b.height }),
                 color: trunk_color,

@@ -108,7 +108,7 @@ fn path_point(r: &ReferenceSample) -> PathPoint {
         position: r.position.xy(),
         velocity: r.velocity.xy(),
         acceleration: r.acceleration.xy(),
-        heading: Vector2::new(r.yaw.cos(), r.yaw.sin()),
+        heading: Vector2::new(slung_math::cos(r.yaw), slung_math::sin(r.yaw)),
     }
 }
 
@@ -134,7 +134,7 @@ impl Guidance for PlannerGuidance {
         let r = at_tau;
         let (kappa, kappa_dot) = (guided.rate, guided.rate_derivative);
         self.slowest_rate = self.slowest_rate.min(kappa);
-        self.heading = Vector2::new(r.yaw.cos(), r.yaw.sin());
+        self.heading = Vector2::new(slung_math::cos(r.yaw), slung_math::sin(r.yaw));
         ReferenceSample {
             position: Vector3::new(guided.position.x, guided.position.y, r.position.z),
             velocity: Vector3::new(guided.velocity.x, guided.velocity.y, kappa * r.velocity.z),

@@ -204,7 +204,7 @@ impl MissionMetrics {
 
     /// Largest tilt of the vehicle, rad.
     pub fn peak_tilt(&self) -> f64 {
-        self.lowest_tilt_cosine.clamp(-1.0, 1.0).acos()
+        slung_math::acos(self.lowest_tilt_cosine.clamp(-1.0, 1.0))
     }
 
     /// Largest distance behind the reference along the line, m (a field that brakes the

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use nalgebra::{UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{FieldKind, Forest};
 use slung_control::{
     ClosedLoop, GeometricController, Hover, Mission, MissionStart, OpenLoopController, PflController, Timing,
@@ -495,12 +495,12 @@ impl RawScenario {
         }
         let mut state = State::hover(position).with_load_angles(LoadAngles { theta, phi });
         state.velocity = Vector3::from(i.velocity);
-        state.world_from_body = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        state.world_from_body = slung_math::rotation::from_euler_angles(roll, pitch, yaw);
         state.angular_velocity_body = Vector3::from(i.body_rates);
         // ṅ from the load-angle rates: differentiate −Λ(θ_c, φ_c).
         let [theta_rate, phi_rate] = i.load_angle_rates;
-        let (st, ct) = theta.sin_cos();
-        let (sp, cp) = phi.sin_cos();
+        let (st, ct) = slung_math::sin_cos(theta);
+        let (sp, cp) = slung_math::sin_cos(phi);
         state.cable_direction_rate = -Vector3::new(
             ct * cp * theta_rate - st * sp * phi_rate,
             cp * phi_rate,
