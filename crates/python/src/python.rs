@@ -379,6 +379,13 @@ impl PyEnvCore {
         self.core.config().observation_size()
     }
 
+    /// Numbers in one action (its interface's: 3 for `acceleration`, 4 for `attitude` and
+    /// `rotor_forces`, 0 for `scenario`).
+    #[getter]
+    fn action_size(&self) -> usize {
+        self.core.config().action.size()
+    }
+
     /// Actions per second, Hz.
     #[getter]
     fn control_rate_hz(&self) -> f64 {
@@ -441,7 +448,7 @@ impl PyVecEnvCore {
         Ok(array.into_pyarray(py))
     }
 
-    /// Steps every sub-environment with its row of `actions` (N × 3), the GIL released.
+    /// Steps every sub-environment with its row of `actions` (N × action size), the GIL released.
     /// Returns (observations, rewards, terminations, truncations, infos: one array per key).
     #[allow(clippy::type_complexity, reason = "Gymnasium's step tuple")]
     fn step<'py>(
@@ -526,6 +533,12 @@ impl PyVecEnvCore {
     #[getter]
     fn observation_size(&self) -> usize {
         self.cores[0].config().observation_size()
+    }
+
+    /// Numbers in one action.
+    #[getter]
+    fn action_size(&self) -> usize {
+        self.cores[0].config().action.size()
     }
 
     /// The top view of sub-environment `index`.

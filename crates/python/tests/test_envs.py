@@ -27,6 +27,33 @@ def test_the_gymnasium_checker_passes(env_id, colours):
     assert len(np.unique(frame.reshape(-1, 3), axis=0)) >= colours, "the top view draws what it shows"
 
 
+INTERFACES = [("acceleration", 3), ("attitude", 4), ("rotor_forces", 4), ("scenario", 0)]
+
+
+@pytest.mark.parametrize("task", ["forest", "hover"])
+@pytest.mark.parametrize("action, size", INTERFACES)
+def test_every_task_and_action_interface_passes_the_gymnasium_checker(task, action, size):
+    env = SlungEnv(task, action=action)
+    assert env.action_space.shape == (size,)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*Box observation space m.*infinity")
+        check_env(env)
+    obs, _ = env.reset(seed=0)
+    # The zero action hovers, near enough, in every interface: a second later still flying.
+    for _ in range(30):
+        obs, _, terminated, _, info = env.step(np.zeros(size))
+        assert not terminated, info
+
+
+@pytest.mark.parametrize("task", ["forest", "hover"])
+@pytest.mark.parametrize("action, size", [i for i in INTERFACES if i[1] > 0])
+def test_stable_baselines3_check_env_passes(task, action, size):
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker", reason="stable-baselines3 not installed")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*Box observation space m.*infinity")
+        sb3.check_env(SlungEnv(task, action=action), warn=True)
+
+
 def test_a_random_policy_rollout_ends():
     env = gym.make("slung/Forest-v0")
     env.action_space.seed(0)
@@ -66,7 +93,9 @@ def test_flying_the_line_makes_progress_and_a_swing_damping_policy_damps_the_swi
         assert not terminated
     # 1 m/s reached within about a second: a little over 4 m in 5 s.
     assert 3.8 < progress < 5.0
-    assert total > 100.0
+    # The progress term pays 100 for the whole 36 m line (30 m of forest and 3 m either side),
+    # the shaping terms next to nothing at 1 m/s in still air.
+    assert total == pytest.approx(100.0 * progress / 36.0, abs=0.5)
 
     def swing_after(policy, seconds=10.0):
         hover = SlungEnv("hover")

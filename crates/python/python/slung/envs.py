@@ -5,13 +5,23 @@
 (next-step autoreset, Gymnasium's default). Both are registered as ``slung/Forest-v0`` and
 ``slung/Hover-v0``.
 
-Action (``Box(-1, 1, (3,))``): the vehicle's commanded acceleration in the world frame (x, y,
-z up), as a fraction of ``max_horizontal_acceleration`` and ``max_vertical_acceleration``
-(3 m/s² each), held for one controller period (30 Hz) while the physics runs at 1 kHz. slung's
-PFL controller realises it (thrust and attitude, the load's pull cancelled, yaw held along the
-line, tilt limited to 25°). Damping the swing is the policy's job: the controller's own swing
-feedback is off unless ``swing_damping=1``. ``action="scenario"`` ignores the action and lets
-the task scenario's own PFL controller fly the mission (a baseline).
+Action (``Box(-1, 1, (n,))``), held for one controller period (30 Hz) while the physics runs
+at 1 kHz, by the ``action`` setting; each hovers, near enough, on the zero action:
+
+- ``"acceleration"`` (n = 3, the default): the vehicle's commanded acceleration in the world
+  frame (x, y, z up), as a fraction of ``max_horizontal_acceleration`` and
+  ``max_vertical_acceleration`` (3 m/s² each). slung's PFL controller realises it (thrust and
+  attitude, the load's pull cancelled, yaw held along the line, tilt limited to 25°). Damping
+  the swing is the policy's job: the controller's own swing feedback is off unless
+  ``swing_damping=1``.
+- ``"attitude"`` (n = 4): the drone as flown. Thrust (hovering thrust times
+  ``1 + thrust_range * a0``, ``thrust_range`` = 0.5), roll and pitch (``max_tilt_deg * a1``,
+  ``a2``, 25°) and yaw (the line's plus ``pi * a3``) into the onboard attitude loop (200 Hz).
+- ``"rotor_forces"`` (n = 4): each rotor's force, a quarter of the hovering thrust times
+  ``1 + thrust_range * a_i``.
+- ``"scenario"`` (n = 0): the action is ignored and the task scenario's own PFL controller
+  flies the mission (a baseline); with ``avoidance="anticipating"`` it flies the forest with
+  slung's field and delivers.
 
 Each episode is a run of the task's scenario (``EnvCore.scenario_toml``), flown by the same
 core as ``slung run``: the same model, controller, forest generator, contact and delivery
@@ -23,15 +33,20 @@ velocity (3); roll, pitch, yaw relative to the line; body rates (3); cable direc
 rate (3 + 3); target minus position (3); the K nearest trunks within ``sensing_range`` (5 m),
 nearest first, as (dx, dy, surface distance, radius), padded with (0, 0, 5, 0).
 
-Reward, with keyword weights: forest: ``reward_progress * Δs / (v T)`` (1 per step at the
-commanded ``forward_speed``) ``- reward_swing * (swing/15°)² - reward_tilt * (tilt/25°)²
-- reward_clearance * max(0, 1 - clearance/clearance_margin)``, ``+ reward_delivery`` on
-arrival (within ``arrival_tolerance`` of the target, slower than ``arrival_speed``),
-``- reward_collision`` on contact (trunks, or the ground at z = 0), leaving the area or
-divergence. Hover: ``-
-reward_position * |p - p_hover|`` with the same swing and tilt terms. Terminated on delivery,
-contact, leaving the area or divergence; truncated at ``time_limit_s`` (60 s forest, 15 s
-hover). ``reset(seed=...)`` grows a new seeded forest (hover: a new initial swing).
+Reward, with keyword weights, each what its term can add to or take from a whole episode (N
+the steps in ``time_limit_s``; the shaping terms capped at 1 per step). Forest:
+``reward_progress * dx / L`` per step (100 for flying the whole line, paid back when flying
+back), ``- (reward_swing * min((swing/15°)², 1) + reward_tilt * min((tilt/25°)², 1) +
+reward_clearance * max(0, 1 - clearance/clearance_margin)) / N`` (10, 5, 20), ``+
+reward_delivery`` (100) on arrival (within ``arrival_tolerance`` of the target, slower than
+``arrival_speed``), ``- reward_collision`` (200) on contact (trunks, or the ground at z = 0),
+leaving the area or divergence. Hover: ``reward_position * (1 - |p - p_hover| / 10 m) / N``
+per step (100 for holding the point throughout) with the same swing and tilt terms, ``-
+reward_collision`` on a crash. So a delivery scores at least 163, an episode that stays safely
+in place at least -35, and one that crashes at most -86 (hover: holding >= -15, crashing <=
+-100). Terminated on delivery, contact, leaving the area or divergence; truncated at
+``time_limit_s`` (60 s forest, 15 s hover). ``reset(seed=...)`` grows a new seeded forest
+(hover: a new initial swing).
 """
 
 from __future__ import annotations
@@ -51,9 +66,10 @@ __all__ = ["SlungEnv", "SlungVectorEnv"]
 _RENDER_FPS = 30
 
 
-def _spaces(observation_size: int) -> tuple[spaces.Box, spaces.Box]:
+def _spaces(observation_size: int, action_size: int) -> tuple[spaces.Box, spaces.Box]:
     observation = spaces.Box(-np.inf, np.inf, shape=(observation_size,), dtype=np.float32)
-    action = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float64)
+    # float32, as learners expect (stable-baselines3's checker asks for it); the core flies f64.
+    action = spaces.Box(-1.0, 1.0, shape=(action_size,), dtype=np.float32)
     return observation, action
 
 
@@ -68,7 +84,7 @@ class SlungEnv(gym.Env):
         self.task = task
         self.render_mode = render_mode
         self._core = EnvCore(task, **settings)
-        self.observation_space, self.action_space = _spaces(self._core.observation_size)
+        self.observation_space, self.action_space = _spaces(self._core.observation_size, self._core.action_size)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -78,7 +94,7 @@ class SlungEnv(gym.Env):
         return observation, {}
 
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64).reshape(3)
+        action = np.asarray(action, dtype=np.float64).reshape(self.action_space.shape)
         return self._core.step(action)
 
     def render(self):
@@ -98,7 +114,9 @@ class SlungVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.render_mode = render_mode
         self._core = VecEnvCore(num_envs, task, **settings)
-        self.single_observation_space, self.single_action_space = _spaces(self._core.observation_size)
+        self.single_observation_space, self.single_action_space = _spaces(
+            self._core.observation_size, self._core.action_size
+        )
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
 
@@ -107,7 +125,7 @@ class SlungVectorEnv(VectorEnv):
         return self._core.reset(seed), {}
 
     def step(self, actions):
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3)
+        actions = np.asarray(actions, dtype=np.float64).reshape(self.action_space.shape)
         return self._core.step(actions)
 
     def render(self):

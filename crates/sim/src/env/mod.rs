@@ -26,17 +26,26 @@
 //! assert!(progress > 0.9 && progress < 1.5, "{progress} m");
 //! ```
 //!
-//! **Action** ([`ActionInterface::Acceleration`], 3 numbers in [−1, 1]): the vehicle's
-//! commanded acceleration in the world frame
-//! (z up), as a fraction of `max_horizontal_acceleration` (x, y) and
-//! `max_vertical_acceleration` (z, on top of hovering). It is held for one controller period
-//! (`control_rate_hz`, 30 Hz as the AR.Drone's link) and realised by slung's PFL controller:
-//! thrust and attitude follow from the acceleration, the load's pull is cancelled (so the
-//! vehicle accelerates as commanded whatever the load does), the yaw is held along the line,
-//! the tilt is limited to 25°. Damping the swing is the policy's job; `swing_damping = 1` adds
-//! the controller's own swing feedback to the command instead (an easier task).
-//! [`ActionInterface::Scenario`] ignores the action: the scenario's own controller flies the
-//! mission (a baseline, and the proof that an episode is a `slung run`).
+//! **Action**, numbers in [−1, 1] held for one controller period (`control_rate_hz`, 30 Hz as
+//! the AR.Drone's link), by the `action` setting ([`ActionInterface`]). Each hovers, near
+//! enough, on the zero action:
+//! - `acceleration` (3): the vehicle's commanded acceleration in the world frame (z up), as a
+//!   fraction of `max_horizontal_acceleration` (x, y) and `max_vertical_acceleration` (z, on
+//!   top of hovering), realised by slung's PFL controller: thrust and attitude follow from the
+//!   acceleration, the load's pull is cancelled (so the vehicle accelerates as commanded
+//!   whatever the load does), the yaw is held along the line, the tilt is limited to 25°.
+//!   Damping the swing is the policy's job; `swing_damping = 1` adds the controller's own
+//!   swing feedback to the command instead (an easier task).
+//! - `attitude` (4): the drone as flown. Collective thrust, hovering thrust (m + m_c) g times
+//!   1 + `thrust_range` · a₀; roll and pitch, `max_tilt_deg` · a₁ and a₂; yaw, the line's plus
+//!   π a₃. The onboard attitude loop (`[controller.attitude_loop]`, 200 Hz, in the task's
+//!   scenario) turns them into rotor forces, as on the AR.Drone.
+//! - `rotor_forces` (4): each rotor's force, a quarter of the hovering thrust times
+//!   1 + `thrust_range` · aᵢ, within the rotor's limits. Nothing between the policy and the
+//!   rotors.
+//! - `scenario` (0): the action is ignored and the scenario's own controller flies the mission
+//!   (a baseline, and the proof that an episode is a `slung run`); with `avoidance =
+//!   "anticipating"` it flies the forest with a field and delivers.
 //!
 //! **Observation** (`19 + 4 K` numbers, `K = nearest_trunks`): height z; velocity (3); roll,
 //! pitch and yaw relative to the line (3); body rates p, q, r (3); cable direction n and its
@@ -44,14 +53,29 @@
 //! `sensing_range`, nearest surface first, each as (x, y of its centre relative to the
 //! vehicle, surface distance, radius), padded with (0, 0, `sensing_range`, 0). SI units, rad.
 //!
-//! **Reward** per step, with the weights of [`RewardWeights`]:
-//! - forest: `progress · Δs/(v T) − swing · (β/15°)² − tilt · (tilt/25°)² − clearance ·
-//!   max(0, 1 − d/margin)`, where Δs is the advance along the line during the step of length T,
-//!   v the `forward_speed`, β the swing, d the smallest clearance of vehicle, load and cable
-//!   (∞ when no trunk comes within the margin during the step);
-//!   `+ delivery` on arrival, `− collision` on contact or on leaving the area;
-//! - hover: `− position · |p − p_hover| − swing · (β/15°)² − tilt · (tilt/25°)²`,
-//!   `− collision` on touching the ground.
+//! **Reward**, with the weights of [`RewardWeights`], each what its term can add to or take from
+//! a whole episode. N is the number of steps in `time_limit_s`, so that a term paid at every
+//! step sums to at most its weight; the shaping terms are capped at 1 per step.
+//! - forest, each step: `progress · Δx/L` (L the line's length, start to target; Δx the
+//!   step's advance along it: flying the whole line earns `progress`, and flying back pays it
+//!   back, so no loop or dither earns anything) `− (swing · min((β/15°)², 1) + tilt ·
+//!   min((tilt/25°)², 1) + clearance · max(0, 1 − d/margin)) / N`, where β is the swing and d
+//!   the smallest clearance of vehicle, load and cable (∞ when no trunk comes within the
+//!   margin). At the end: `+ delivery` on arrival; `− collision` on contact, on leaving the
+//!   area or on divergence.
+//! - hover, each step: `(position · (1 − |p − p_hover| / 10 m) − swing · … − tilt · …) / N`
+//!   (10 m: the edge of the area): holding the point for the whole episode earns `position`,
+//!   so ending early forfeits what the remaining steps would pay, and every metre nearer pays.
+//!   `− collision` on touching the ground or leaving the area.
+//!
+//! What each term is for: progress is the task; swing, tilt and clearance say how to fly it
+//! (gently, upright, away from the trunks) without outweighing it; collision and delivery rank
+//! the outcomes. With the defaults (100, 10, 5, 20; collision 200, delivery 100; hover: position
+//! 100) a delivered forest episode scores at least 100 (1 − tolerance/L) + 100 − 35 ≈ 163, one
+//! that crashes at most 100 (1 + 5 m/L) − 200 ≈ −86 (it cannot fly more than 5 m past the
+//! target), and one that stays in place safely at least −35; a hover episode that holds scores
+//! at least −15 and one that crashes at most −100. A test checks the ranking on scripted
+//! policies over seeded forests.
 //!
 //! An episode terminates on delivery (the forest task: within `arrival_tolerance` of the
 //! target, slower than `arrival_speed`, the delivery rule of a run's outcome applied at every
@@ -68,7 +92,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
 use slung_control::{ControlOutput, Controller, PflController, ReferenceSample, RunEnd, wrap_angle};
-use slung_dynamics::State;
+use slung_dynamics::{RotorForces, State};
 
 use crate::error::ScenarioError;
 use crate::run::flight::Run;
@@ -110,30 +134,51 @@ fn setting(key: &str, message: impl Into<String>) -> EnvError {
     EnvError::Setting { key: key.to_string(), message: message.into() }
 }
 
-/// What the policy's action is.
+/// What the policy's action is (module doc: each number's meaning and range). Every interface
+/// hovers, near enough, on the zero action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ActionInterface {
-    /// The commanded acceleration, realised by the PFL controller (3 numbers, module doc).
+    /// The commanded acceleration, realised by the PFL controller (3 numbers).
     #[default]
     Acceleration,
+    /// Thrust and attitude setpoints into the onboard attitude loop: the drone as flown
+    /// (4 numbers).
+    Attitude,
+    /// The four rotor forces (4 numbers).
+    RotorForces,
     /// None: the scenario's own controller flies (the action is ignored).
     Scenario,
 }
 
 impl ActionInterface {
-    /// The setting's value by name (`acceleration`, `scenario`).
+    /// Every interface, by its setting's name.
+    pub const NAMES: [(&'static str, Self); 4] = [
+        ("acceleration", Self::Acceleration),
+        ("attitude", Self::Attitude),
+        ("rotor_forces", Self::RotorForces),
+        ("scenario", Self::Scenario),
+    ];
+
+    /// The setting's value by name (`acceleration`, `attitude`, `rotor_forces`, `scenario`).
     pub fn from_name(name: &str) -> Result<Self, EnvError> {
-        match name {
-            "acceleration" => Ok(Self::Acceleration),
-            "scenario" => Ok(Self::Scenario),
-            other => Err(setting("action", format!("unknown action interface `{other}` (acceleration, scenario)"))),
-        }
+        Self::NAMES.iter().find(|(n, _)| *n == name).map(|(_, a)| *a).ok_or_else(|| {
+            setting(
+                "action",
+                format!("unknown action interface `{name}` (acceleration, attitude, rotor_forces, scenario)"),
+            )
+        })
+    }
+
+    /// The setting's name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES.iter().find(|(_, a)| *a == self).map_or("acceleration", |(n, _)| n)
     }
 
     /// Numbers in one action.
     pub fn size(self) -> usize {
         match self {
             Self::Acceleration => 3,
+            Self::Attitude | Self::RotorForces => 4,
             Self::Scenario => 0,
         }
     }
@@ -149,20 +194,26 @@ pub enum Task {
     Hover,
 }
 
-/// Weights of the reward terms (see the module doc).
+/// Weights of the reward terms (module doc). Each is what its term can add to or take from a
+/// whole episode, so that the ranking of outcomes can be read off them: with the defaults a
+/// delivery scores at least 165, an episode that stays safe at least −35 and one that crashes
+/// at most −86 (forest task; hover: safe ≥ −15, crash ≤ −100).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RewardWeights {
-    /// Progress along the line, per step at the commanded speed.
+    /// Progress: flying the whole line, start to target, earns this much; flying back pays it
+    /// back.
     pub progress: f64,
-    /// Squared swing, in units of 15°.
+    /// Swing: an episode at 15° or more throughout costs this much.
     pub swing: f64,
-    /// Squared tilt, in units of 25°.
+    /// Tilt: an episode at 25° or more throughout costs this much.
     pub tilt: f64,
-    /// Clearance shortfall below `clearance_margin`.
+    /// Clearance: an episode touching a trunk throughout costs this much (the shortfall below
+    /// `clearance_margin`, linear).
     pub clearance: f64,
     /// Clearance below which the shortfall is penalised, m.
     pub clearance_margin: f64,
-    /// Distance from the hover point, per m (hover task).
+    /// Hover task: holding the point for the whole episode earns this much (each step pays its
+    /// share less its distance from the point as a fraction of the area's 10 m radius).
     pub position: f64,
     /// Penalty on contact, on leaving the area, on divergence.
     pub collision: f64,
@@ -173,14 +224,14 @@ pub struct RewardWeights {
 impl Default for RewardWeights {
     fn default() -> Self {
         Self {
-            progress: 1.0,
-            swing: 0.1,
-            tilt: 0.05,
-            clearance: 0.5,
+            progress: 100.0,
+            swing: 10.0,
+            tilt: 5.0,
+            clearance: 20.0,
             clearance_margin: 0.5,
-            position: 1.0,
-            collision: 50.0,
-            delivery: 50.0,
+            position: 100.0,
+            collision: 200.0,
+            delivery: 100.0,
         }
     }
 }
@@ -228,10 +279,18 @@ pub struct EnvConfig {
     pub initial_swing_deg: f64,
     /// Add the PFL controller's swing feedback to the commanded acceleration.
     pub swing_damping: bool,
+    /// Attitude and rotor-force interfaces: a full thrust action is hovering thrust times
+    /// 1 ± this.
+    pub thrust_range: f64,
+    /// Attitude interface: roll or pitch of a full action, degrees.
+    pub max_tilt_deg: f64,
     /// The reward's weights.
     pub weights: RewardWeights,
     /// What the action is.
     pub action: ActionInterface,
+    /// The task scenario's `avoidance.kind` (`none`; `paper` or `anticipating` give the
+    /// scenario interface a field to fly the forest with: a baseline that delivers).
+    pub avoidance: String,
 }
 
 impl EnvConfig {
@@ -258,8 +317,11 @@ impl EnvConfig {
             arrival_speed: 0.5,
             initial_swing_deg: 0.0,
             swing_damping: false,
+            thrust_range: 0.5,
+            max_tilt_deg: 25.0,
             weights: RewardWeights::default(),
             action: ActionInterface::Acceleration,
+            avoidance: "none".to_string(),
         }
     }
 
@@ -295,6 +357,8 @@ impl EnvConfig {
             "arrival_tolerance" => &mut self.arrival_tolerance,
             "arrival_speed" => &mut self.arrival_speed,
             "initial_swing_deg" => &mut self.initial_swing_deg,
+            "thrust_range" => &mut self.thrust_range,
+            "max_tilt_deg" => &mut self.max_tilt_deg,
             "reward_progress" => &mut w.progress,
             "reward_swing" => &mut w.swing,
             "reward_tilt" => &mut w.tilt,
@@ -317,7 +381,13 @@ impl EnvConfig {
                 self.nearest_trunks = value as usize;
                 return Ok(());
             }
-            "action" => return Err(setting(key, "takes a name (acceleration, scenario), not a number")),
+            "action" => {
+                return Err(setting(
+                    key,
+                    "takes a name (acceleration, attitude, rotor_forces, scenario), not a number",
+                ));
+            }
+            "avoidance" => return Err(setting(key, "takes a name (none, paper, anticipating), not a number")),
             _ => return Err(setting(key, "unknown setting")),
         };
         if !value.is_finite() {
@@ -327,10 +397,12 @@ impl EnvConfig {
         Ok(())
     }
 
-    /// Sets the setting `key` to a name (`action`: `acceleration` or `scenario`).
+    /// Sets the setting `key` to a name (`action`: `acceleration`, `attitude`, `rotor_forces`
+    /// or `scenario`; `avoidance`: a field kind of the scenario file's `avoidance.kind`).
     pub fn set_name(&mut self, key: &str, value: &str) -> Result<(), EnvError> {
         match key {
             "action" => self.action = ActionInterface::from_name(value)?,
+            "avoidance" => self.avoidance = value.to_string(),
             _ => return Err(setting(key, format!("takes a number, not `{value}`"))),
         }
         Ok(())
@@ -338,6 +410,8 @@ impl EnvConfig {
 
     /// Margin around the line beyond which the forest task's vehicle has left the area, m.
     const AREA_MARGIN: f64 = 3.0;
+    /// Distance from the hover point beyond which the hover task's vehicle has left the area, m.
+    const HOVER_AREA_RADIUS: f64 = 10.0;
 
     /// The task's scenario, as TOML: what `slung run` flies for this task (the forest's seed
     /// and the hover task's initial swing are drawn per episode).
@@ -349,7 +423,7 @@ impl EnvConfig {
              [physics]\ndt = {dt}\n\
              [controller]\nrate_hz = {rate}\n[controller.pfl]\nswing_feedback = {swing}\n\
              [success]\narrival_tolerance = {tolerance}\narrival_speed = {speed}\n\
-             [avoidance]\nkind = \"none\"\nsensing_range = {sensing}\n",
+             [avoidance]\nkind = {avoidance:?}\nsensing_range = {sensing}\n",
             task = if c.task == Task::Forest { "forest" } else { "hover" },
             duration = c.time_limit_s,
             mass = c.load_mass,
@@ -360,7 +434,12 @@ impl EnvConfig {
             tolerance = c.arrival_tolerance,
             speed = c.arrival_speed,
             sensing = c.sensing_range.max(1.0),
+            avoidance = c.avoidance,
         );
+        if c.action == ActionInterface::Attitude {
+            // The drone as flown: the policy's setpoints go through the onboard loop.
+            text += "[controller.attitude_loop]\n";
+        }
         match c.task {
             Task::Forest => {
                 let margin = Self::AREA_MARGIN;
@@ -409,6 +488,8 @@ impl EnvConfig {
             ("arrival_tolerance", self.arrival_tolerance),
             ("arrival_speed", self.arrival_speed),
             ("clearance_margin", self.weights.clearance_margin),
+            ("thrust_range", self.thrust_range),
+            ("max_tilt_deg", self.max_tilt_deg),
         ];
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -419,6 +500,12 @@ impl EnvConfig {
             if value.is_nan() || value < 0.0 {
                 return Err(setting(key, format!("= {value}: must be >= 0")));
             }
+        }
+        if self.thrust_range > 1.0 {
+            return Err(setting("thrust_range", format!("= {}: at most 1 (no negative thrust)", self.thrust_range)));
+        }
+        if self.max_tilt_deg >= 90.0 {
+            return Err(setting("max_tilt_deg", format!("= {}: must be below 90", self.max_tilt_deg)));
         }
         if !(0.0..90.0).contains(&self.initial_swing_deg) {
             return Err(setting("initial_swing_deg", format!("= {}: must lie in [0, 90)", self.initial_swing_deg)));
@@ -484,6 +571,16 @@ enum EnvController {
         /// The yaw held (along the line), rad.
         yaw: f64,
     },
+    /// Thrust and attitude setpoints, turned into rotor forces by the scenario's onboard
+    /// attitude loop (which replaces the rotor forces of this output).
+    Attitude {
+        /// Collective thrust, N.
+        thrust: f64,
+        /// Roll, pitch, yaw setpoint, rad.
+        attitude: Vector3<f64>,
+    },
+    /// Rotor forces, N, as commanded.
+    RotorForces(RotorForces),
     /// The scenario's controller.
     Scenario(Box<dyn Controller + Send + Sync>),
 }
@@ -510,6 +607,14 @@ impl Controller for EnvController {
                 };
                 pfl.command(t, measured, &here, &Vector2::zeros())
             }
+            // The onboard loop reads the setpoint from the wanted force's magnitude and the
+            // desired attitude.
+            Self::Attitude { thrust, attitude } => ControlOutput {
+                desired_force_world: Vector3::new(0.0, 0.0, *thrust),
+                desired_attitude: *attitude,
+                ..ControlOutput::default()
+            },
+            Self::RotorForces(forces) => ControlOutput { rotor_forces: *forces, ..ControlOutput::default() },
             Self::Scenario(controller) => controller.command(t, measured, reference, external_force_xy),
         }
     }
@@ -531,6 +636,8 @@ pub struct EnvCore {
     start: Vector2<f64>,
     target: Vector3<f64>,
     line_yaw: f64,
+    /// Forest task: the line's length, start to target, m (what the progress term divides).
+    line_length: f64,
     along: f64,
     finished: bool,
     near: Vec<usize>,
@@ -552,6 +659,7 @@ impl EnvCore {
             start: Vector2::zeros(),
             target: Vector3::zeros(),
             line_yaw: 0.0,
+            line_length: 1.0,
             along: 0.0,
             finished: true,
             near: Vec::new(),
@@ -562,9 +670,16 @@ impl EnvCore {
     }
 
     fn controller(config: &EnvConfig, scenario: &Scenario) -> EnvController {
+        let hover_thrust = scenario.params().total_mass() * scenario.params().gravity;
         match (config.action, scenario.controller()) {
             (ActionInterface::Acceleration, ControllerSpec::Pfl(pfl)) => {
                 EnvController::Acceleration { pfl: pfl.clone(), commanded: Vector3::zeros(), yaw: 0.0 }
+            }
+            (ActionInterface::Attitude, _) => {
+                EnvController::Attitude { thrust: hover_thrust, attitude: Vector3::zeros() }
+            }
+            (ActionInterface::RotorForces, _) => {
+                EnvController::RotorForces(RotorForces(nalgebra::Vector4::repeat(0.25 * hover_thrust)))
             }
             (_, spec) => EnvController::Scenario(spec.boxed()),
         }
@@ -649,6 +764,7 @@ impl EnvCore {
             }
         }
         self.line_yaw = 0.0;
+        self.line_length = (self.target.xy() - self.start).norm().max(1e-9);
         self.monitor = ClearanceMonitor::new(*self.scenario.bodies(), self.config.weights.clearance_margin);
         self.along = 0.0;
         self.finished = false;
@@ -666,14 +782,31 @@ impl EnvCore {
             return Err(EnvError::Action(action.to_vec()));
         }
         let c = &self.config;
-        if let EnvController::Acceleration { commanded, yaw, .. } = self.run.controller_mut() {
-            let a = |i: usize| action.get(i).map_or(0.0, |a| a.clamp(-1.0, 1.0));
-            *commanded = Vector3::new(
-                a(0) * c.max_horizontal_acceleration,
-                a(1) * c.max_horizontal_acceleration,
-                a(2) * c.max_vertical_acceleration,
-            );
-            *yaw = self.line_yaw;
+        let a = |i: usize| action.get(i).map_or(0.0, |a| a.clamp(-1.0, 1.0));
+        let params = self.scenario.params();
+        let hover_thrust = params.total_mass() * params.gravity;
+        let rotor_force_max = params.vehicle.rotor_force_max;
+        let line_yaw = self.line_yaw;
+        match self.run.controller_mut() {
+            EnvController::Acceleration { commanded, yaw, .. } => {
+                *commanded = Vector3::new(
+                    a(0) * c.max_horizontal_acceleration,
+                    a(1) * c.max_horizontal_acceleration,
+                    a(2) * c.max_vertical_acceleration,
+                );
+                *yaw = line_yaw;
+            }
+            EnvController::Attitude { thrust, attitude } => {
+                *thrust = hover_thrust * (1.0 + c.thrust_range * a(0));
+                let tilt = c.max_tilt_deg.to_radians();
+                *attitude = Vector3::new(a(1) * tilt, a(2) * tilt, wrap_angle(line_yaw + a(3) * std::f64::consts::PI));
+            }
+            EnvController::RotorForces(forces) => {
+                let each = 0.25 * hover_thrust;
+                let force = |i: usize| (each * (1.0 + c.thrust_range * a(i))).clamp(0.0, rotor_force_max);
+                *forces = RotorForces(nalgebra::Vector4::new(force(0), force(1), force(2), force(3)));
+            }
+            EnvController::Scenario(_) => {}
         }
         self.run.fly_control_period();
         let mut info = StepInfo::default();
@@ -711,15 +844,19 @@ impl EnvCore {
         info.time = self.run.stepper().plant().time();
         info.swing_deg = s.swing_angle().to_degrees();
         info.tilt_deg = s.tilt_angle().to_degrees();
-        let shape = w.swing * (info.swing_deg / 15.0).powi(2) + w.tilt * (info.tilt_deg / 25.0).powi(2);
-        let mut reward = -shape;
+        // Each step's share of an episode's whole cost or pay: the shaping terms are capped at 1
+        // per step, so no run of them outweighs the outcome's terms (module doc).
+        let share = 1.0 / (c.time_limit_s / period).round().max(1.0);
+        let capped = |x: f64| x.min(1.0);
+        let shape = w.swing * capped((info.swing_deg / 15.0).powi(2)) + w.tilt * capped((info.tilt_deg / 25.0).powi(2));
+        let mut reward = -shape * share;
         match c.task {
             Task::Forest => {
                 let along = s.position.x - self.start.x;
-                reward += w.progress * (along - self.along) / (c.forward_speed * period);
+                reward += w.progress * (along - self.along) / self.line_length;
                 self.along = along;
                 if info.clearance.is_finite() {
-                    reward -= w.clearance * (1.0 - info.clearance / w.clearance_margin).max(0.0);
+                    reward -= w.clearance * share * (1.0 - info.clearance / w.clearance_margin).max(0.0);
                 }
                 let margin = EnvConfig::AREA_MARGIN;
                 info.out_of_bounds = s.position.y.abs() > 0.5 * c.width + margin
@@ -735,8 +872,11 @@ impl EnvCore {
                     );
             }
             Task::Hover => {
-                reward -= w.position * (s.position - self.hover_point).norm();
-                info.out_of_bounds = (s.position - self.hover_point).norm() > 10.0;
+                // Linear out to the area's edge, so that a policy far from the point still
+                // learns which way is better.
+                let distance = (s.position - self.hover_point).norm();
+                reward += w.position * share * (1.0 - capped(distance / EnvConfig::HOVER_AREA_RADIUS));
+                info.out_of_bounds = distance > EnvConfig::HOVER_AREA_RADIUS;
             }
         }
         info.progress = self.along;
@@ -910,5 +1050,137 @@ mod tests {
             assert_eq!(episode.cable_direction.map(f64::to_bits), run.cable_direction.map(f64::to_bits));
             assert_eq!(episode.world_from_body.coords.map(f64::to_bits), run.world_from_body.coords.map(f64::to_bits));
         }
+    }
+
+    /// An episode's return and how it ended, flown by `policy` from the observation-free
+    /// state.
+    fn episode(env: &mut EnvCore, seed: u64, policy: &dyn Fn(&EnvCore) -> Vec<f64>) -> (f64, StepInfo) {
+        env.reset(Some(seed)).unwrap();
+        let mut total = 0.0;
+        loop {
+            let action = policy(env);
+            let step = env.step(&action).unwrap();
+            total += step.reward;
+            if step.terminated || step.truncated {
+                return (total, step.info);
+            }
+        }
+    }
+
+    /// Flies straight along the line at the task's speed and stops at the target, holding the
+    /// line and the height with a PD law, blind to the trunks.
+    fn fly_straight(env: &EnvCore) -> Vec<f64> {
+        let (s, c) = (env.state(), env.config());
+        let (kp, kd) = (2.0, 2.5);
+        let to_go = env.line().1.x - s.position.x;
+        let ax = 2.0 * (c.forward_speed.min(0.5 * to_go) - s.velocity.x);
+        let ay = -kp * s.position.y - kd * s.velocity.y;
+        let az = -kp * (s.position.z - c.cruise_height) - kd * s.velocity.z;
+        vec![ax / c.max_horizontal_acceleration, ay / c.max_horizontal_acceleration, az / c.max_vertical_acceleration]
+    }
+
+    /// The rewards rank outcomes as a user does (issue #27), on scripted policies over seeded
+    /// 400/ha forests: every delivered episode (the scenario's PFL with the anticipating
+    /// field) above every one that crashes (flying straight, blind), and staying in place
+    /// (the zero action) above crashing too. The bounds of the module doc hold for each.
+    #[test]
+    fn rewards_rank_delivery_above_safety_above_crashing() {
+        let seeds = 0..8;
+        let mut delivering = EnvConfig::forest();
+        delivering.set_name("action", "scenario").unwrap();
+        delivering.set_name("avoidance", "anticipating").unwrap();
+        let mut delivering = EnvCore::new(delivering).unwrap();
+        let mut env = EnvCore::new(EnvConfig::forest()).unwrap();
+        let (mut delivered, mut crashed, mut safe) = (Vec::new(), Vec::new(), Vec::new());
+        for seed in seeds.clone() {
+            let (total, info) = episode(&mut delivering, seed, &|_| Vec::new());
+            if info.delivered {
+                delivered.push(total);
+            }
+            let (total, info) = episode(&mut env, seed, &fly_straight);
+            if info.collided || info.out_of_bounds {
+                crashed.push(total);
+            } else if info.delivered {
+                delivered.push(total);
+            }
+            let (total, info) = episode(&mut env, seed, &|_| vec![0.0; 3]);
+            assert!(!(info.collided || info.out_of_bounds || info.diverged), "zero action, seed {seed}: {info:?}");
+            safe.push(total);
+        }
+        println!("delivered {delivered:?}\ncrashed {crashed:?}\nsafe {safe:?}");
+        // Not vacuous: most forests are delivered by the field, and half are crashed into blind.
+        assert!(delivered.len() >= 8 && crashed.len() >= 3, "{} delivered, {} crashed", delivered.len(), crashed.len());
+        let worst = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+        let best = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(worst(&delivered) > best(&crashed) && worst(&safe) > best(&crashed));
+        assert!(worst(&delivered) >= 163.0 && best(&crashed) <= -86.0 && worst(&safe) >= -35.0);
+    }
+
+    /// Hover: holding the point scores above crashing into the ground, whatever the swing.
+    #[test]
+    fn hover_rewards_holding_above_crashing() {
+        let mut env = EnvCore::new(EnvConfig::hover()).unwrap();
+        for seed in 0..3 {
+            let (held, info) = episode(&mut env, seed, &|_| vec![0.0; 3]);
+            assert!(!info.collided, "{info:?}");
+            let (dropped, info) = episode(&mut env, seed, &|_| vec![0.0, 0.0, -1.0]);
+            assert!(info.collided, "{info:?}");
+            assert!(held >= -15.0 && dropped <= -100.0 && held > dropped, "held {held}, dropped {dropped}");
+        }
+    }
+
+    /// Each action interface hovers, near enough, on the zero action: after 2 s the vehicle is
+    /// within 0.3 m of its start and the episode still runs.
+    #[test]
+    fn every_interface_hovers_on_the_zero_action() {
+        for (name, interface) in ActionInterface::NAMES {
+            let mut config = EnvConfig::hover();
+            config.initial_swing_deg = 0.0;
+            config.set_name("action", name).unwrap();
+            let mut env = EnvCore::new(config).unwrap();
+            env.reset(Some(0)).unwrap();
+            let start = env.state().position;
+            for _ in 0..60 {
+                let step = env.step(&vec![0.0; interface.size()]).unwrap();
+                assert!(!step.terminated, "{name}: {:?}", step.info);
+            }
+            let moved = (env.state().position - start).norm();
+            assert!(moved < 0.3, "{name}: moved {moved} m");
+        }
+    }
+
+    /// Rotor forces: all four at hovering force × 1.5 lift vehicle and hanging load together
+    /// at g/2 (total thrust 1.5 (m + m_c) g against the weight (m + m_c) g).
+    #[test]
+    fn full_rotor_forces_climb_at_half_g() {
+        let mut config = EnvConfig::hover();
+        config.initial_swing_deg = 0.0;
+        config.set_name("action", "rotor_forces").unwrap();
+        let mut env = EnvCore::new(config).unwrap();
+        env.reset(Some(0)).unwrap();
+        for _ in 0..15 {
+            env.step(&[1.0; 4]).unwrap();
+        }
+        let g = env.scenario().params().gravity;
+        let climb = env.state().velocity.z;
+        assert!((climb - 0.5 * g * 0.5).abs() < 1e-6, "climbing at {climb} m/s after 0.5 s");
+    }
+
+    /// Attitude: a roll setpoint of 10° (0.4 of 25°) is reached by the onboard loop, and the
+    /// tilted thrust pushes the vehicle towards −y (a positive roll tilts body z to −y).
+    #[test]
+    fn the_attitude_interface_flies_through_the_onboard_loop() {
+        let mut config = EnvConfig::hover();
+        config.initial_swing_deg = 0.0;
+        config.set_name("action", "attitude").unwrap();
+        assert!(config.scenario_toml().contains("[controller.attitude_loop]"));
+        let mut env = EnvCore::new(config).unwrap();
+        env.reset(Some(0)).unwrap();
+        for _ in 0..15 {
+            env.step(&[0.0, 0.4, 0.0, 0.0]).unwrap();
+        }
+        let roll = env.state().euler_angles().x.to_degrees();
+        assert!((roll - 10.0).abs() < 0.5, "roll {roll}°");
+        assert!(env.state().velocity.y < -0.3, "{}", env.state().velocity);
     }
 }
