@@ -57,9 +57,32 @@ pub struct RunArgs {
     /// mission.forward_speed=0.6 --set avoidance.kind=lattice_planner`. Validated again.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
+    /// Serve a live view while the run flies: a Foxglove WebSocket server at ADDR:PORT
+    /// (default 127.0.0.1:8765) with the log's topics and schemas. In Foxglove: Open
+    /// connection → Foxglove WebSocket → ws://ADDR:PORT.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<std::net::SocketAddr>,
+    /// With --live: simulated seconds per wall-clock second (1: real time), or `max`, as fast
+    /// as it can.
+    #[arg(long, value_name = "X|max", default_value = "1", value_parser = parse_speed, requires = "live")]
+    pub speed: Speed,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// How fast a live run flies: a multiple of real time, or as fast as it can (`None`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Speed(pub Option<f64>);
+
+fn parse_speed(text: &str) -> Result<Speed, String> {
+    if text == "max" {
+        return Ok(Speed(None));
+    }
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(Speed(Some(x))),
+        _ => Err(format!("`{text}`: a positive number (1 = real time) or `max`")),
+    }
 }
 
 impl RunArgs {
@@ -97,6 +120,13 @@ impl RunArgs {
         if let Some(path) = &self.output {
             simulation = simulation.log(path);
         }
+        if let Some(address) = self.live {
+            simulation = simulation.live(slung_sim::log::live::LiveSettings { address, speed: self.speed.0 });
+            if !self.quiet {
+                let pace = self.speed.0.map_or("as fast as it can".to_string(), |x| format!("{x}× real time"));
+                eprintln!("live view: ws://{address} ({pace}); in Foxglove: Open connection → Foxglove WebSocket");
+            }
+        }
         let summary = simulation.run().map_err(from_sim)?;
         drop(progress);
         if let Some(path) = &self.summary {
@@ -104,7 +134,7 @@ impl RunArgs {
         }
         if !self.quiet {
             println!("{}", summary.table());
-            if self.output.is_none() {
+            if self.output.is_none() && self.live.is_none() {
                 println!("(no log written: add -o run.mcap to keep one)");
             }
         }

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::create_exception;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
@@ -112,9 +112,30 @@ impl PyScenario {
     }
 
     /// Runs the scenario (with the GIL released) and returns its summary, state and events.
-    /// `seed` defaults to the scenario's; with `log`, an MCAP log is written there too.
-    #[pyo3(signature = (seed = None, log = None))]
-    fn run(&self, py: Python<'_>, seed: Option<u64>, log: Option<PathBuf>) -> PyResult<PyRun> {
+    /// `seed` defaults to the scenario's; with `log`, an MCAP log is written there too. With
+    /// `live` ("ADDR:PORT", e.g. "127.0.0.1:8765"), the run is served to Foxglove while it
+    /// flies, as `slung run --live` does, paced at `speed` × real time (`None`: as fast as it
+    /// can).
+    #[pyo3(signature = (seed = None, log = None, live = None, speed = Some(1.0)))]
+    fn run(
+        &self,
+        py: Python<'_>,
+        seed: Option<u64>,
+        log: Option<PathBuf>,
+        live: Option<String>,
+        speed: Option<f64>,
+    ) -> PyResult<PyRun> {
+        let live = match live {
+            Some(text) => Some(text.parse::<std::net::SocketAddr>().map_err(|e| {
+                PyValueError::new_err(format!("live = {text:?}: {e} (an ADDR:PORT, such as 127.0.0.1:8765)"))
+            })?),
+            None => None,
+        };
+        if let Some(x) = speed
+            && !(x.is_finite() && x > 0.0)
+        {
+            return Err(PyValueError::new_err(format!("speed = {x}: a positive number (1 = real time) or None")));
+        }
         let scenario = self.inner.clone();
         let result = py.detach(move || {
             let mut trace = scenario.trace();
@@ -122,9 +143,15 @@ impl PyScenario {
             if let Some(path) = log {
                 simulation = simulation.log(path);
             }
+            if let Some(address) = live {
+                simulation = simulation.live(slung_sim::log::live::LiveSettings { address, speed });
+            }
             simulation.run().map(|summary| (summary, trace))
         });
-        let (summary, trace) = result.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let (summary, trace) = result.map_err(|e| match e {
+            slung_sim::SimError::Live { .. } => PyOSError::new_err(e.to_string()),
+            e => PyRuntimeError::new_err(e.to_string()),
+        })?;
         Ok(PyRun { summary, trace })
     }
 

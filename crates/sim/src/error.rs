@@ -63,4 +63,12 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
+    /// The live view's server could not be started (the address in use, say): nothing was run.
+    #[error("cannot serve the live view on {address}: {message}")]
+    Live {
+        /// The address asked for.
+        address: String,
+        /// What went wrong.
+        message: String,
+    },
 }

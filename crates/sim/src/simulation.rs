@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use slung_control::Observer;
 
 use crate::error::SimError;
+use crate::log::live::{LiveSettings, Pacer};
 use crate::log::recorder::McapRecorder;
 use crate::run::flight::Run;
 use crate::run::summary::Summary;
@@ -36,13 +37,14 @@ pub struct Simulation<'a> {
     scenario: &'a Scenario,
     seed: u64,
     log: Option<PathBuf>,
+    live: Option<LiveSettings>,
     observers: Vec<&'a mut dyn Observer>,
 }
 
 impl<'a> Simulation<'a> {
     /// A run of `scenario` with its own seed, no log and no extra observer.
     pub fn new(scenario: &'a Scenario) -> Self {
-        Self { scenario, seed: scenario.seed, log: None, observers: Vec::new() }
+        Self { scenario, seed: scenario.seed, log: None, live: None, observers: Vec::new() }
     }
 
     /// Seeds every random stream of the run from `seed` (see [`crate::run::seeds`]).
@@ -58,6 +60,14 @@ impl<'a> Simulation<'a> {
         self
     }
 
+    /// Serves a live view of the run on a Foxglove WebSocket server (the log's topics and
+    /// schemas, [`crate::log::live`]), paced at `live.speed` × real time or as fast as it can.
+    /// With [`Simulation::log`] the log is written too.
+    pub fn live(mut self, live: LiveSettings) -> Self {
+        self.live = Some(live);
+        self
+    }
+
     /// Reports every physics step to `observer` too, after the contact check; it may stop
     /// the run (the outcome is then [`Outcome::Interrupted`](crate::Outcome::Interrupted)).
     pub fn observer(mut self, observer: &'a mut dyn Observer) -> Self {
@@ -69,11 +79,16 @@ impl<'a> Simulation<'a> {
     /// not an error: its summary says so. The errors are a log that cannot be created or
     /// written.
     pub fn run(self) -> Result<Summary, SimError> {
-        let Self { scenario, seed, log, mut observers } = self;
-        let mut recorder = match &log {
-            Some(path) => Some(McapRecorder::create(path, scenario.recorder_setup(seed))?),
-            None => None,
+        let Self { scenario, seed, log, live, observers } = self;
+        let mut recorder = match (&log, &live) {
+            (log, Some(live)) => Some(McapRecorder::with_live(log.as_deref(), scenario.recorder_setup(seed), live)?),
+            (Some(path), None) => Some(McapRecorder::create(path, scenario.recorder_setup(seed))?),
+            (None, None) => None,
         };
+        // The pacer goes first, so that the recorder publishes each step on time.
+        let mut pacer = live.and_then(|l| l.speed).map(Pacer::new);
+        let mut observers: Vec<&mut dyn Observer> =
+            pacer.iter_mut().map(|p| p as &mut dyn Observer).chain(observers).collect();
         let mut run = Run::new(scenario, seed);
         run.fly_to_end(&mut recorder.as_mut(), &mut observers);
         if let Some(recorder) = recorder.as_mut() {

@@ -23,14 +23,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 
-use foxglove::Encode;
 use foxglove::schemas::{FrameTransforms, SceneUpdate};
+use foxglove::{Encode, RawChannel};
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
 use slung_control::{Observer, StepRecord};
 
 use crate::error::SimError;
 use crate::log::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
+use crate::log::live::{LiveServer, LiveSettings, publish};
 use crate::log::scene::{SceneSample, nanos, static_scene};
 use crate::log::state::{StateMessage, StateSample, steps_between};
 use crate::log::wire::STATE_SCHEMA_NAME;
@@ -120,8 +121,13 @@ pub struct McapRecorder {
     writer: Option<JoinHandle<Result<(), String>>>,
     /// Set by the writing thread at its first error; the run is stopped at it.
     failed: Arc<AtomicBool>,
-    temp_path: PathBuf,
-    final_path: PathBuf,
+    /// The file being written and its final path; `None` for a live view without a log.
+    paths: Option<(PathBuf, PathBuf)>,
+    /// Records per hand-over: [`BATCH`], or 1 for a live view paced in real time (so that
+    /// the view is not a second behind).
+    batch: usize,
+    /// The live view's port, if there is one.
+    live_port: Option<u16>,
     state_every: u64,
     scene_every: u64,
     cable_length: f64,
@@ -160,32 +166,91 @@ pub fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// The writing thread's side: the MCAP writer and everything encoding needs.
+/// The writing thread's side: where the messages go and everything encoding needs.
 struct LogWriter {
-    writer: mcap::Writer<BufWriter<File>>,
-    state_channel: u16,
+    outputs: Outputs,
+    state_channel: usize,
     state_encoding: LogEncoding,
-    scene_channel: u16,
-    tf_channel: u16,
-    clearance_channel: u16,
+    scene_channel: usize,
+    tf_channel: usize,
+    clearance_channel: usize,
     /// Measures the logged clearances. It never records a minimum, so its clearances are
     /// exact (its bounds only skip obstacles that cannot be the nearest).
     clearances: ClearanceMonitor,
     forest: Arc<Forest>,
     /// Added at the first event, so logs without events have no event channel.
-    event_channel: Option<u16>,
+    event_channel: Option<usize>,
     sequence: u32,
     buffer: Vec<u8>,
     static_scene: Option<SceneUpdate>,
+    /// The static scene, kept for the live view, and when it was last published (s).
+    live_scene: Option<(Vec<u8>, f64)>,
     bodies: BodyGeometry,
     /// Fail after this many messages, as a full disk would (tests only).
     fail_after: Option<u32>,
 }
 
-fn add_encoded_channel<T: Encode>(writer: &mut mcap::Writer<BufWriter<File>>, topic: &str) -> Result<u16, String> {
-    let schema = T::get_schema().ok_or("foxglove schema missing")?;
-    let schema_id = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(|e| e.to_string())?;
-    writer.add_channel(schema_id, topic, &T::get_message_encoding(), &BTreeMap::new()).map_err(|e| e.to_string())
+/// Where the encoded messages go: the MCAP file, the live view's server, or both. Each
+/// channel is registered on both, in the same order, so the file's bytes do not depend on
+/// whether a live view is served.
+struct Outputs {
+    file: Option<mcap::Writer<BufWriter<File>>>,
+    live: Option<LiveServer>,
+    /// Per channel (its index): its MCAP channel id and its live channel.
+    channels: Vec<(Option<u16>, Option<Arc<RawChannel>>)>,
+}
+
+impl Outputs {
+    /// Registers a channel for `topic` with its schema; returns its index.
+    fn add_channel(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema: &[u8],
+        message_encoding: &str,
+    ) -> Result<usize, String> {
+        let e = |e: mcap::McapError| e.to_string();
+        let file_channel = match &mut self.file {
+            Some(writer) => {
+                let id = writer.add_schema(schema_name, schema_encoding, schema).map_err(e)?;
+                Some(writer.add_channel(id, topic, message_encoding, &BTreeMap::new()).map_err(e)?)
+            }
+            None => None,
+        };
+        let live_channel = match &self.live {
+            Some(live) => Some(live.channel(topic, schema_name, schema_encoding, schema, message_encoding)?),
+            None => None,
+        };
+        self.channels.push((file_channel, live_channel));
+        Ok(self.channels.len() - 1)
+    }
+
+    /// A channel for a message type that carries its foxglove schema.
+    fn add_encoded_channel<T: Encode>(&mut self, topic: &str) -> Result<usize, String> {
+        let schema = T::get_schema().ok_or("foxglove schema missing")?;
+        self.add_channel(topic, &schema.name, &schema.encoding, &schema.data, &T::get_message_encoding())
+    }
+
+    /// Writes `message` on `channel` at simulated time `t` (s).
+    fn write(&mut self, channel: usize, sequence: u32, t: f64, message: &[u8]) -> Result<(), String> {
+        let (file_channel, live_channel) = &self.channels[channel];
+        if let Some(live) = live_channel {
+            publish(live, message, nanos(t));
+        }
+        match (&mut self.file, file_channel) {
+            (Some(writer), Some(channel_id)) => {
+                let header = mcap::records::MessageHeader {
+                    channel_id: *channel_id,
+                    sequence,
+                    log_time: nanos(t),
+                    publish_time: nanos(t),
+                };
+                writer.write_to_known_channel(&header, message).map_err(|e| e.to_string())
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
 impl McapRecorder {
@@ -193,15 +258,46 @@ impl McapRecorder {
     /// run) and starts the writing thread, which writes the scenario and the static scene
     /// first (an error there stops the run at its first step, as any write error does).
     pub fn create(path: impl AsRef<Path>, setup: RecorderSetup) -> Result<Self, SimError> {
-        Self::start(path.as_ref(), setup, None)
+        Self::start(Some(path.as_ref()), setup, None, None)
+    }
+
+    /// A recorder that also serves a live view (`docs/log-format.md`, Live view): the same
+    /// topics, schemas and messages as the log, published on a Foxglove WebSocket server at
+    /// `live.address` while the run flies. With `path`, the log is written too. The server is
+    /// listening when this returns ([`McapRecorder::live_port`]); it stops when the recorder is
+    /// finished or dropped. Pace the run with a [`Pacer`](crate::log::live::Pacer) for real
+    /// time ([`Simulation::live`](crate::Simulation::live) does both).
+    pub fn with_live(path: Option<&Path>, setup: RecorderSetup, live: &LiveSettings) -> Result<Self, SimError> {
+        let server = LiveServer::start(live.address)
+            .map_err(|message| SimError::Live { address: live.address.to_string(), message })?;
+        let mut recorder = Self::start(path, setup, None, Some(server))?;
+        if live.speed.is_some() {
+            recorder.batch = 1;
+        }
+        Ok(recorder)
+    }
+
+    /// The port of the live view's server, if this recorder serves one.
+    pub fn live_port(&self) -> Option<u16> {
+        self.live_port
     }
 
     /// [`McapRecorder::create`]; with `fail_after`, the writing thread fails as a full disk
     /// would once that many messages are written (to test the error path).
-    fn start(path: &Path, mut setup: RecorderSetup, fail_after: Option<u32>) -> Result<Self, SimError> {
-        let temp_path = temporary_path(path);
-        let file =
-            File::create(&temp_path).map_err(|source| SimError::CreateLog { path: path.to_path_buf(), source })?;
+    fn start(
+        path: Option<&Path>,
+        mut setup: RecorderSetup,
+        fail_after: Option<u32>,
+        live: Option<LiveServer>,
+    ) -> Result<Self, SimError> {
+        let paths = path.map(|path| (temporary_path(path), path.to_path_buf()));
+        let file = match &paths {
+            Some((temp_path, path)) => {
+                Some(File::create(temp_path).map_err(|source| SimError::CreateLog { path: path.clone(), source })?)
+            }
+            None => None,
+        };
+        let live_port = live.as_ref().map(LiveServer::port);
         let events = setup.events.take();
         let every = |rate: f64| steps_between(rate, setup.physics_dt);
         let (state_every, scene_every) = (every(setup.settings.rate_hz), every(setup.settings.scene_rate_hz));
@@ -212,11 +308,13 @@ impl McapRecorder {
         let flag = Arc::clone(&failed);
         let thread = std::thread::Builder::new()
             .name("slung-log".into())
-            .spawn(move || LogWriter::write_all(file, &setup, fail_after, &records, &give_back, &flag))
+            .spawn(move || LogWriter::write_all(file, live, &setup, fail_after, &records, &give_back, &flag))
             .map_err(|e| {
-                let _ = std::fs::remove_file(&temp_path);
+                if let Some((temp_path, _)) = &paths {
+                    let _ = std::fs::remove_file(temp_path);
+                }
                 SimError::WriteLog {
-                    path: path.to_path_buf(),
+                    path: path.map(Path::to_path_buf).unwrap_or_default(),
                     message: format!("cannot start the log's writing thread: {e}"),
                 }
             })?;
@@ -226,8 +324,9 @@ impl McapRecorder {
             recycled,
             writer: Some(thread),
             failed,
-            temp_path,
-            final_path: path.to_path_buf(),
+            paths,
+            batch: BATCH,
+            live_port,
             state_every,
             scene_every,
             cable_length,
@@ -246,8 +345,8 @@ impl McapRecorder {
         }
         let last = matches!(record, Record::Finish(_));
         self.pending.push(record);
-        if self.pending.len() >= BATCH || last {
-            let empty = self.recycled.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH));
+        if self.pending.len() >= self.batch || last {
+            let empty = self.recycled.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.batch));
             let batch = std::mem::replace(&mut self.pending, empty);
             let sender = self.to_writer.as_ref().ok_or("log already finished")?;
             sender.send(batch).map_err(|_| "the log's writing thread stopped".to_string())?;
@@ -282,21 +381,30 @@ impl McapRecorder {
             self.error = Some(self.join_writer().err().unwrap_or_else(|| "the log could not be written".into()));
         }
         match self.error.take() {
-            Some(message) => Err(SimError::WriteLog { path: self.final_path.clone(), message }),
+            Some(message) => Err(SimError::WriteLog { path: self.final_path(), message }),
             None => Ok(()),
         }
     }
 
-    /// Writes the summary, completes the file and moves it to its final path.
+    /// The log's path (empty for a live view without a log).
+    fn final_path(&self) -> PathBuf {
+        self.paths.as_ref().map(|(_, path)| path.clone()).unwrap_or_default()
+    }
+
+    /// Writes the summary, completes the file and moves it to its final path (and stops the
+    /// live view's server).
     pub fn finish(mut self, summary: &Summary) -> Result<(), SimError> {
         self.take_error()?;
-        let path = self.final_path.clone();
+        let path = self.final_path();
         let fail = |message: String| SimError::WriteLog { path: path.clone(), message };
-        let result =
-            self.send(Record::Finish(summary.to_metadata())).and_then(|()| self.join_writer()).and_then(|()| {
-                std::fs::rename(&self.temp_path, &self.final_path)
-                    .map_err(|e| format!("cannot move it into place: {e}"))
-            });
+        let result = self.send(Record::Finish(summary.to_metadata())).and_then(|()| self.join_writer()).and_then(
+            |()| match &self.paths {
+                Some((temp_path, final_path)) => {
+                    std::fs::rename(temp_path, final_path).map_err(|e| format!("cannot move it into place: {e}"))
+                }
+                None => Ok(()),
+            },
+        );
         self.completed = result.is_ok();
         result.map_err(fail)
     }
@@ -332,15 +440,17 @@ impl LogWriter {
     /// writes each record as it comes. After an error it sets `failed` and drops the rest; it
     /// returns the first error, or the outcome of `Finish`.
     fn write_all(
-        file: File,
+        file: Option<File>,
+        live: Option<LiveServer>,
         setup: &RecorderSetup,
         fail_after: Option<u32>,
         batches: &Receiver<Vec<Record>>,
         give_back: &Sender<Vec<Record>>,
         failed: &AtomicBool,
     ) -> Result<(), String> {
-        let opened = Self::open(file, setup).map(|(writer, channels)| LogWriter {
-            writer,
+        let serves_live = live.is_some();
+        let opened = Self::open(file, live, setup).map(|(outputs, channels)| LogWriter {
+            outputs,
             state_channel: channels[0],
             state_encoding: setup.settings.encoding,
             scene_channel: channels[1],
@@ -352,6 +462,7 @@ impl LogWriter {
             sequence: 0,
             buffer: Vec::with_capacity(4096),
             static_scene: Some(static_scene(&setup.forest, setup.line, setup.start)),
+            live_scene: serves_live.then(|| (Vec::new(), f64::NEG_INFINITY)),
             bodies: setup.bodies,
             fail_after,
         });
@@ -364,9 +475,13 @@ impl LogWriter {
         }
     }
 
-    /// The writer with its schemas, channels (state, scene, tf, clearance), metadata and
-    /// attachment.
-    fn open(file: File, setup: &RecorderSetup) -> Result<(mcap::Writer<BufWriter<File>>, [u16; 4]), String> {
+    /// The outputs with their schemas and channels (state, scene, tf, clearance), and the
+    /// file's metadata and attachment.
+    fn open(
+        file: Option<File>,
+        live: Option<LiveServer>,
+        setup: &RecorderSetup,
+    ) -> Result<(Outputs, [usize; 4]), String> {
         let options = mcap::WriteOptions::new()
             .profile("")
             .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
@@ -379,40 +494,53 @@ impl LogWriter {
                 LogCompression::None => None,
             });
         let e = |e: mcap::McapError| e.to_string();
-        let mut writer = options.create(BufWriter::new(file)).map_err(e)?;
-        let state_channel = match setup.settings.encoding {
-            LogEncoding::Protobuf => {
-                let schema = StateMessage::protobuf_schema();
-                let id = writer.add_schema(STATE_SCHEMA_NAME, "protobuf", &schema).map_err(e)?;
-                writer.add_channel(id, STATE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?
-            }
-            LogEncoding::Json => {
-                let schema = StateMessage::json_schema();
-                let id = writer.add_schema(STATE_SCHEMA_NAME, "jsonschema", schema.as_bytes()).map_err(e)?;
-                writer.add_channel(id, STATE_TOPIC, "json", &BTreeMap::new()).map_err(e)?
-            }
+        let file = match file {
+            Some(file) => Some(options.create(BufWriter::new(file)).map_err(e)?),
+            None => None,
         };
-        let scene_channel = add_encoded_channel::<SceneUpdate>(&mut writer, SCENE_TOPIC)?;
-        let tf_channel = add_encoded_channel::<FrameTransforms>(&mut writer, TF_TOPIC)?;
-        let clearance_schema =
-            writer.add_schema(CLEARANCE_SCHEMA_NAME, "protobuf", &ClearanceMessage::protobuf_schema()).map_err(e)?;
-        let clearance_channel =
-            writer.add_channel(clearance_schema, CLEARANCE_TOPIC, "protobuf", &BTreeMap::new()).map_err(e)?;
-        let mut metadata = BTreeMap::new();
-        metadata.insert("name".to_string(), setup.name.clone());
-        metadata.insert("seed".to_string(), setup.seed.to_string());
-        metadata.insert("toml".to_string(), setup.source.clone());
-        writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).map_err(e)?;
-        writer
-            .attach(&mcap::Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: "scenario.toml".into(),
-                media_type: "application/toml".into(),
-                data: std::borrow::Cow::Borrowed(setup.source.as_bytes()),
-            })
-            .map_err(e)?;
-        Ok((writer, [state_channel, scene_channel, tf_channel, clearance_channel]))
+        let mut outputs = Outputs { file, live, channels: Vec::new() };
+        let state_channel = match setup.settings.encoding {
+            LogEncoding::Protobuf => outputs.add_channel(
+                STATE_TOPIC,
+                STATE_SCHEMA_NAME,
+                "protobuf",
+                &StateMessage::protobuf_schema(),
+                "protobuf",
+            )?,
+            LogEncoding::Json => outputs.add_channel(
+                STATE_TOPIC,
+                STATE_SCHEMA_NAME,
+                "jsonschema",
+                StateMessage::json_schema().as_bytes(),
+                "json",
+            )?,
+        };
+        let scene_channel = outputs.add_encoded_channel::<SceneUpdate>(SCENE_TOPIC)?;
+        let tf_channel = outputs.add_encoded_channel::<FrameTransforms>(TF_TOPIC)?;
+        let clearance_channel = outputs.add_channel(
+            CLEARANCE_TOPIC,
+            CLEARANCE_SCHEMA_NAME,
+            "protobuf",
+            &ClearanceMessage::protobuf_schema(),
+            "protobuf",
+        )?;
+        if let Some(writer) = &mut outputs.file {
+            let mut metadata = BTreeMap::new();
+            metadata.insert("name".to_string(), setup.name.clone());
+            metadata.insert("seed".to_string(), setup.seed.to_string());
+            metadata.insert("toml".to_string(), setup.source.clone());
+            writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).map_err(e)?;
+            writer
+                .attach(&mcap::Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name: "scenario.toml".into(),
+                    media_type: "application/toml".into(),
+                    data: std::borrow::Cow::Borrowed(setup.source.as_bytes()),
+                })
+                .map_err(e)?;
+        }
+        Ok((outputs, [state_channel, scene_channel, tf_channel, clearance_channel]))
     }
 
     /// Writes each record as it comes (see [`LogWriter::write_all`]).
@@ -449,7 +577,9 @@ impl LogWriter {
 
     /// Writes the summary, completes the file and flushes it to disk.
     fn finish(self, metadata: BTreeMap<String, String>) -> Result<(), String> {
-        let mut writer = self.writer;
+        let Some(mut writer) = self.outputs.file else {
+            return Ok(());
+        };
         let e = |e: mcap::McapError| e.to_string();
         writer.write_metadata(&mcap::records::Metadata { name: "summary".into(), metadata }).map_err(e)?;
         writer.finish().map_err(e)?;
@@ -459,18 +589,12 @@ impl LogWriter {
         file.sync_all().map_err(|e| e.to_string())
     }
 
-    fn write(&mut self, channel_id: u16, t: f64) -> Result<(), String> {
+    fn write(&mut self, channel: usize, t: f64) -> Result<(), String> {
         self.sequence += 1;
         if self.fail_after.is_some_and(|n| self.sequence > n) {
             return Err("No space left on device (os error 28)".into());
         }
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence: self.sequence,
-            log_time: nanos(t),
-            publish_time: nanos(t),
-        };
-        self.writer.write_to_known_channel(&header, &self.buffer).map_err(|e| e.to_string())
+        self.outputs.write(channel, self.sequence, t, &self.buffer)
     }
 
     /// Writes one state sample.
@@ -488,12 +612,9 @@ impl LogWriter {
         let channel = match self.event_channel {
             Some(channel) => channel,
             None => {
-                let writer = &mut self.writer;
-                let e = |e: mcap::McapError| e.to_string();
-                let schema = writer
-                    .add_schema("slung.Event", "jsonschema", EventMessage::json_schema().as_bytes())
-                    .map_err(e)?;
-                let channel = writer.add_channel(schema, EVENT_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
+                let schema = EventMessage::json_schema();
+                let channel =
+                    self.outputs.add_channel(EVENT_TOPIC, "slung.Event", "jsonschema", schema.as_bytes(), "json")?;
                 self.event_channel = Some(channel);
                 channel
             }
@@ -521,6 +642,17 @@ impl LogWriter {
             self.buffer.clear();
             scene.encode(&mut self.buffer).map_err(|e| e.to_string())?;
             self.write(self.scene_channel, s.time)?;
+            if let Some((kept, published)) = &mut self.live_scene {
+                (*kept, *published) = (self.buffer.clone(), s.time);
+            }
+        } else if let Some((kept, published)) = &mut self.live_scene
+            && s.time - *published >= 1.0
+        {
+            // Live only: a client that connected since sees the trunks too.
+            if let Some(live) = &self.outputs.channels[self.scene_channel].1 {
+                publish(live, kept, nanos(s.time));
+            }
+            *published = s.time;
         }
         self.buffer.clear();
         s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
@@ -554,7 +686,9 @@ impl Drop for McapRecorder {
             if self.writer.is_some() {
                 let _ = self.join_writer();
             }
-            let _ = std::fs::remove_file(&self.temp_path);
+            if let Some((temp_path, _)) = &self.paths {
+                let _ = std::fs::remove_file(temp_path);
+            }
         }
     }
 }
@@ -572,7 +706,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("full.mcap");
         // 500 messages: about 4 s of the 20.7 s mission at 100 Hz state and 20 Hz scene.
-        let mut recorder = McapRecorder::start(&path, scenario.recorder_setup(0), Some(500)).unwrap();
+        let mut recorder = McapRecorder::start(Some(&path), scenario.recorder_setup(0), Some(500), None).unwrap();
         let summary = scenario.simulation().observer(&mut recorder).run().unwrap();
         assert_eq!(summary.reason.as_deref(), Some("the log could not be written"));
         // Stopped within the records already queued (64 batches of 32) of the failure.
