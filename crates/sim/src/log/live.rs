@@ -4,9 +4,11 @@
 //!
 //! The recorder's writing thread encodes each message once and hands it to the MCAP file, the
 //! server, or both ([`McapRecorder::with_live`](crate::log::recorder::McapRecorder::with_live)),
-//! so the live view shows exactly what the log holds. Messages carry the simulation time, as
-//! in the log. The static scene (the trunks) is published again every second of simulated
-//! time, so a client that connects during the run sees the forest too.
+//! so the live view shows what the log holds. Messages carry the simulation time, as in the
+//! log. Each topic goes out at most at twice its logged rate in wall-clock time: a run paced in
+//! real time shows every message, one flown faster shows a sample of them in real time (the
+//! file keeps them all), so the view costs a fast run little. The static scene (the trunks) is
+//! published again every second, so a client that connects during the run sees the forest.
 //!
 //! ```no_run
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -17,7 +19,7 @@
 //! // Open ws://127.0.0.1:8765 in Foxglove (Open connection → Foxglove WebSocket).
 //! let live = LiveSettings { address: "127.0.0.1:8765".parse()?, speed: Some(1.0) };
 //! let summary = scenario.simulation().live(live).run()?;
-//! assert!(summary.final_distance_to_target < 0.1);
+//! assert_eq!(summary.outcome, slung_sim::Outcome::Delivered);
 //! # Ok(()) }
 //! ```
 

@@ -22,6 +22,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use foxglove::schemas::{FrameTransforms, SceneUpdate};
 use foxglove::{Encode, RawChannel};
@@ -183,8 +184,8 @@ struct LogWriter {
     sequence: u32,
     buffer: Vec<u8>,
     static_scene: Option<SceneUpdate>,
-    /// The static scene, kept for the live view, and when it was last published (s).
-    live_scene: Option<(Vec<u8>, f64)>,
+    /// The static scene, kept for the live view, and when it was last published (wall clock).
+    live_scene: Option<(Vec<u8>, Instant)>,
     bodies: BodyGeometry,
     /// Fail after this many messages, as a full disk would (tests only).
     fail_after: Option<u32>,
@@ -196,8 +197,19 @@ struct LogWriter {
 struct Outputs {
     file: Option<mcap::Writer<BufWriter<File>>>,
     live: Option<LiveServer>,
-    /// Per channel (its index): its MCAP channel id and its live channel.
-    channels: Vec<(Option<u16>, Option<Arc<RawChannel>>)>,
+    /// Per channel, by its index.
+    channels: Vec<OutputChannel>,
+}
+
+/// One channel's place in each output.
+struct OutputChannel {
+    file: Option<u16>,
+    live: Option<Arc<RawChannel>>,
+    /// Live messages go out no more often than this, wall-clock: a run flown faster than real
+    /// time is shown at the log's rates in real time (every message stays in the file), so
+    /// the view costs the run little however fast it flies.
+    live_period: Duration,
+    live_last: Option<Instant>,
 }
 
 impl Outputs {
@@ -222,8 +234,19 @@ impl Outputs {
             Some(live) => Some(live.channel(topic, schema_name, schema_encoding, schema, message_encoding)?),
             None => None,
         };
-        self.channels.push((file_channel, live_channel));
+        self.channels.push(OutputChannel {
+            file: file_channel,
+            live: live_channel,
+            live_period: Duration::ZERO,
+            live_last: None,
+        });
         Ok(self.channels.len() - 1)
+    }
+
+    /// Live messages on `channel` at most twice per `period` of wall-clock time (twice: so
+    /// that a run paced in real time loses none to the scheduler's jitter).
+    fn throttle_live(&mut self, channel: usize, period: f64) {
+        self.channels[channel].live_period = Duration::from_secs_f64(0.5 * period);
     }
 
     /// A channel for a message type that carries its foxglove schema.
@@ -234,18 +257,18 @@ impl Outputs {
 
     /// Writes `message` on `channel` at simulated time `t` (s).
     fn write(&mut self, channel: usize, sequence: u32, t: f64, message: &[u8]) -> Result<(), String> {
-        let (file_channel, live_channel) = &self.channels[channel];
-        if let Some(live) = live_channel {
-            publish(live, message, nanos(t));
+        let out = &mut self.channels[channel];
+        if let Some(live) = &out.live {
+            let now = Instant::now();
+            if out.live_last.is_none_or(|last| now.duration_since(last) >= out.live_period) {
+                publish(live, message, nanos(t));
+                out.live_last = Some(now);
+            }
         }
-        match (&mut self.file, file_channel) {
+        match (&mut self.file, out.file) {
             (Some(writer), Some(channel_id)) => {
-                let header = mcap::records::MessageHeader {
-                    channel_id: *channel_id,
-                    sequence,
-                    log_time: nanos(t),
-                    publish_time: nanos(t),
-                };
+                let header =
+                    mcap::records::MessageHeader { channel_id, sequence, log_time: nanos(t), publish_time: nanos(t) };
                 writer.write_to_known_channel(&header, message).map_err(|e| e.to_string())
             }
             _ => Ok(()),
@@ -462,7 +485,7 @@ impl LogWriter {
             sequence: 0,
             buffer: Vec::with_capacity(4096),
             static_scene: Some(static_scene(&setup.forest, setup.line, setup.start)),
-            live_scene: serves_live.then(|| (Vec::new(), f64::NEG_INFINITY)),
+            live_scene: serves_live.then(|| (Vec::new(), Instant::now())),
             bodies: setup.bodies,
             fail_after,
         });
@@ -524,6 +547,10 @@ impl LogWriter {
             &ClearanceMessage::protobuf_schema(),
             "protobuf",
         )?;
+        outputs.throttle_live(state_channel, 1.0 / setup.settings.rate_hz);
+        for channel in [scene_channel, tf_channel, clearance_channel] {
+            outputs.throttle_live(channel, 1.0 / setup.settings.scene_rate_hz);
+        }
         if let Some(writer) = &mut outputs.file {
             let mut metadata = BTreeMap::new();
             metadata.insert("name".to_string(), setup.name.clone());
@@ -643,16 +670,16 @@ impl LogWriter {
             scene.encode(&mut self.buffer).map_err(|e| e.to_string())?;
             self.write(self.scene_channel, s.time)?;
             if let Some((kept, published)) = &mut self.live_scene {
-                (*kept, *published) = (self.buffer.clone(), s.time);
+                (*kept, *published) = (self.buffer.clone(), Instant::now());
             }
         } else if let Some((kept, published)) = &mut self.live_scene
-            && s.time - *published >= 1.0
+            && published.elapsed() >= Duration::from_secs(1)
         {
             // Live only: a client that connected since sees the trunks too.
-            if let Some(live) = &self.outputs.channels[self.scene_channel].1 {
+            if let Some(live) = &self.outputs.channels[self.scene_channel].live {
                 publish(live, kept, nanos(s.time));
             }
-            *published = s.time;
+            *published = Instant::now();
         }
         self.buffer.clear();
         s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
