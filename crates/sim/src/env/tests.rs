@@ -1,0 +1,257 @@
+//! The environments' tests: reproducibility, the physics of each action interface, the
+//! rewards' ranking of outcomes, an episode as the run of its scenario.
+
+use super::*;
+
+fn rollout(env: &mut EnvCore, seed: u64, steps: usize) -> Vec<(Vec<f32>, f64)> {
+    env.reset(Some(seed)).unwrap();
+    (0..steps)
+        .map_while(|k| {
+            let a = [slung_math::sin(k as f64 * 0.37), slung_math::cos(k as f64 * 0.11) * 0.5, 0.1];
+            env.step(&a).ok().map(|r| (r.observation, r.reward))
+        })
+        .collect()
+}
+
+#[test]
+fn episodes_are_reproducible_per_seed_and_differ_between_seeds() {
+    let mut env = EnvCore::new(EnvConfig::forest()).unwrap();
+    let a = rollout(&mut env, 5, 200);
+    assert_eq!(a, rollout(&mut env, 5, 200));
+    assert_ne!(a, rollout(&mut env, 6, 200));
+    // Unseeded resets go on from the last seed: the same sequence of forests again.
+    env.reset(Some(9)).unwrap();
+    let first: Vec<usize> = (0..3)
+        .map(|_| {
+            env.reset(None).unwrap();
+            env.forest().len()
+        })
+        .collect();
+    env.reset(Some(9)).unwrap();
+    let again: Vec<usize> = (0..3)
+        .map(|_| {
+            env.reset(None).unwrap();
+            env.forest().len()
+        })
+        .collect();
+    assert_eq!(first, again);
+}
+
+#[test]
+fn the_controller_realises_the_commanded_acceleration() {
+    // No trunks: full forward action (3 m/s²). Once the attitude has tilted (a few tenths
+    // of a second), the vehicle accelerates at the command exactly, load or no load.
+    let mut config = EnvConfig::forest();
+    config.density_per_ha = 0.0;
+    let mut env = EnvCore::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut speed_at = Vec::new();
+    for _ in 0..45 {
+        env.step(&[1.0, 0.0, 0.0]).unwrap();
+        speed_at.push(env.state().velocity);
+    }
+    // From 0.5 s (step 15) to 1.5 s (step 45): 1 s at 3 m/s². Measured 2.934 m/s: 2.2% is
+    // lost to the 30 Hz hold of the rotor forces while the swinging load's pull changes
+    // (the cancellation is exact at the ticks only). Asserted to 3%.
+    let gained = speed_at[44].x - speed_at[14].x;
+    assert!((gained - 3.0).abs() < 0.09, "gained {gained} m/s in 1 s");
+    // No sideways speed; the vertical drifts a little (0.054 m/s measured) with nothing to
+    // hold the height but the policy: the command is an acceleration, not a position.
+    let v = speed_at[44];
+    assert!(v.y.abs() < 1e-9 && v.z.abs() < 0.08, "sideways or vertical speed: {v}");
+}
+
+#[test]
+fn a_finished_episode_refuses_steps_and_bad_settings_are_named() {
+    let mut config = EnvConfig::hover();
+    config.time_limit_s = 0.1;
+    let mut env = EnvCore::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut last = env.step(&[0.0; 3]).unwrap();
+    while !last.truncated {
+        assert!(!last.terminated);
+        last = env.step(&[0.0; 3]).unwrap();
+    }
+    assert_eq!(env.step(&[0.0; 3]).unwrap_err(), EnvError::Finished);
+    assert!(env.step(&[f64::NAN, 0.0, 0.0]).is_err());
+    let mut config = EnvConfig::forest();
+    assert_eq!(config.set("lenght", 3.0).unwrap_err().to_string(), "`lenght`: unknown setting");
+    config.set("cruise_height", 0.4).unwrap();
+    assert!(EnvCore::new(config).err().unwrap().to_string().contains("cruise_height"));
+}
+
+/// A forest that cannot be grown is an error naming the density and how many trunks
+/// fitted, never an empty forest (issue #24).
+#[test]
+fn a_forest_too_dense_to_grow_is_an_error_not_an_empty_forest() {
+    let mut config = EnvConfig::forest();
+    config.set("density_per_ha", 20_000.0).unwrap();
+    let message = EnvCore::new(config).err().unwrap().to_string();
+    assert!(message.contains("forest.density_per_ha"), "{message}");
+    assert!(message.contains("20000 trunks/ha") && message.contains("fitted"), "{message}");
+}
+
+/// An episode is a `slung run` of the task's scenario: flown by the scenario's controller,
+/// it ends as the run does, in the same state to the bit and with the same summary. Forest
+/// episodes collide with a trunk (no avoidance) at the same step; a hover episode runs the
+/// whole duration and is truncated where the run completes.
+#[test]
+fn an_episode_is_the_run_of_its_scenario_to_the_bit() {
+    let mut dense = EnvConfig::forest();
+    dense.set("density_per_ha", 1000.0).unwrap();
+    dense.set("time_limit_s", 30.0).unwrap();
+    let mut hover = EnvConfig::hover();
+    hover.set("time_limit_s", 8.0).unwrap();
+    for (mut config, seed, collides) in [(dense, 3, true), (hover, 4, false)] {
+        config.set_name("action", "scenario").unwrap();
+        let mut env = EnvCore::new(config).unwrap();
+        env.reset(Some(seed)).unwrap();
+        let mut last = env.step(&[]).unwrap();
+        while !(last.terminated || last.truncated) {
+            last = env.step(&[]).unwrap();
+        }
+        assert_eq!(last.info.collided, collides, "{:?} {:?}", last.info, env.summary().reason);
+        assert_eq!(last.truncated, !collides);
+        let summary = env.scenario().simulation().seed(env.seed()).run().unwrap();
+        assert_eq!(summary, env.summary());
+        // `Simulation::run` is this run flown to its end.
+        let mut run = Run::new(env.scenario(), env.seed());
+        run.fly_to_end(&mut (), &mut ());
+        let (episode, run) = (env.state(), run.stepper().plant().state());
+        assert_eq!(episode.position.map(f64::to_bits), run.position.map(f64::to_bits));
+        assert_eq!(episode.cable_direction.map(f64::to_bits), run.cable_direction.map(f64::to_bits));
+        assert_eq!(episode.world_from_body.coords.map(f64::to_bits), run.world_from_body.coords.map(f64::to_bits));
+    }
+}
+
+/// An episode's return and how it ended, flown by `policy` from the observation-free
+/// state.
+fn episode(env: &mut EnvCore, seed: u64, policy: &dyn Fn(&EnvCore) -> Vec<f64>) -> (f64, StepInfo) {
+    env.reset(Some(seed)).unwrap();
+    let mut total = 0.0;
+    loop {
+        let action = policy(env);
+        let step = env.step(&action).unwrap();
+        total += step.reward;
+        if step.terminated || step.truncated {
+            return (total, step.info);
+        }
+    }
+}
+
+/// Flies straight along the line at the task's speed and stops at the target, holding the
+/// line and the height with a PD law, blind to the trunks.
+fn fly_straight(env: &EnvCore) -> Vec<f64> {
+    let (s, c) = (env.state(), env.config());
+    let (kp, kd) = (2.0, 2.5);
+    let to_go = env.line().1.x - s.position.x;
+    let ax = 2.0 * (c.forward_speed.min(0.5 * to_go) - s.velocity.x);
+    let ay = -kp * s.position.y - kd * s.velocity.y;
+    let az = -kp * (s.position.z - c.cruise_height) - kd * s.velocity.z;
+    vec![ax / c.max_horizontal_acceleration, ay / c.max_horizontal_acceleration, az / c.max_vertical_acceleration]
+}
+
+/// The rewards rank outcomes as a user does (issue #27), on scripted policies over seeded
+/// 400/ha forests: every delivered episode (the scenario's PFL with the anticipating
+/// field) above every one that crashes (flying straight, blind), and staying in place
+/// (the zero action) above crashing too. The bounds of the module doc hold for each.
+#[test]
+fn rewards_rank_delivery_above_safety_above_crashing() {
+    let seeds = 0..8;
+    let mut delivering = EnvConfig::forest();
+    delivering.set_name("action", "scenario").unwrap();
+    delivering.set_name("avoidance", "anticipating").unwrap();
+    let mut delivering = EnvCore::new(delivering).unwrap();
+    let mut env = EnvCore::new(EnvConfig::forest()).unwrap();
+    let (mut delivered, mut crashed, mut safe) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in seeds.clone() {
+        let (total, info) = episode(&mut delivering, seed, &|_| Vec::new());
+        if info.delivered {
+            delivered.push(total);
+        }
+        let (total, info) = episode(&mut env, seed, &fly_straight);
+        if info.collided || info.out_of_bounds {
+            crashed.push(total);
+        } else if info.delivered {
+            delivered.push(total);
+        }
+        let (total, info) = episode(&mut env, seed, &|_| vec![0.0; 3]);
+        assert!(!(info.collided || info.out_of_bounds || info.diverged), "zero action, seed {seed}: {info:?}");
+        safe.push(total);
+    }
+    println!("delivered {delivered:?}\ncrashed {crashed:?}\nsafe {safe:?}");
+    // Not vacuous: most forests are delivered by the field, and half are crashed into blind.
+    assert!(delivered.len() >= 8 && crashed.len() >= 3, "{} delivered, {} crashed", delivered.len(), crashed.len());
+    let worst = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let best = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    assert!(worst(&delivered) > best(&crashed) && worst(&safe) > best(&crashed));
+    assert!(worst(&delivered) >= 163.0 && best(&crashed) <= -86.0 && worst(&safe) >= -35.0);
+}
+
+/// Hover: holding the point scores above crashing into the ground, whatever the swing.
+#[test]
+fn hover_rewards_holding_above_crashing() {
+    let mut env = EnvCore::new(EnvConfig::hover()).unwrap();
+    for seed in 0..3 {
+        let (held, info) = episode(&mut env, seed, &|_| vec![0.0; 3]);
+        assert!(!info.collided, "{info:?}");
+        let (dropped, info) = episode(&mut env, seed, &|_| vec![0.0, 0.0, -1.0]);
+        assert!(info.collided, "{info:?}");
+        assert!(held >= -15.0 && dropped <= -100.0 && held > dropped, "held {held}, dropped {dropped}");
+    }
+}
+
+/// Each action interface hovers, near enough, on the zero action: after 2 s the vehicle is
+/// within 0.3 m of its start and the episode still runs.
+#[test]
+fn every_interface_hovers_on_the_zero_action() {
+    for (name, interface) in ActionInterface::NAMES {
+        let mut config = EnvConfig::hover();
+        config.initial_swing_deg = 0.0;
+        config.set_name("action", name).unwrap();
+        let mut env = EnvCore::new(config).unwrap();
+        env.reset(Some(0)).unwrap();
+        let start = env.state().position;
+        for _ in 0..60 {
+            let step = env.step(&vec![0.0; interface.size()]).unwrap();
+            assert!(!step.terminated, "{name}: {:?}", step.info);
+        }
+        let moved = (env.state().position - start).norm();
+        assert!(moved < 0.3, "{name}: moved {moved} m");
+    }
+}
+
+/// Rotor forces: all four at hovering force × 1.5 lift vehicle and hanging load together
+/// at g/2 (total thrust 1.5 (m + m_c) g against the weight (m + m_c) g).
+#[test]
+fn full_rotor_forces_climb_at_half_g() {
+    let mut config = EnvConfig::hover();
+    config.initial_swing_deg = 0.0;
+    config.set_name("action", "rotor_forces").unwrap();
+    let mut env = EnvCore::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    for _ in 0..15 {
+        env.step(&[1.0; 4]).unwrap();
+    }
+    let g = env.scenario().params().gravity;
+    let climb = env.state().velocity.z;
+    assert!((climb - 0.5 * g * 0.5).abs() < 1e-6, "climbing at {climb} m/s after 0.5 s");
+}
+
+/// Attitude: a roll setpoint of 10° (0.4 of 25°) is reached by the onboard loop, and the
+/// tilted thrust pushes the vehicle towards −y (a positive roll tilts body z to −y).
+#[test]
+fn the_attitude_interface_flies_through_the_onboard_loop() {
+    let mut config = EnvConfig::hover();
+    config.initial_swing_deg = 0.0;
+    config.set_name("action", "attitude").unwrap();
+    assert!(config.scenario_toml().contains("[controller.attitude_loop]"));
+    let mut env = EnvCore::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    for _ in 0..15 {
+        env.step(&[0.0, 0.4, 0.0, 0.0]).unwrap();
+    }
+    let roll = env.state().euler_angles().x.to_degrees();
+    assert!((roll - 10.0).abs() < 0.5, "roll {roll}°");
+    assert!(env.state().velocity.y < -0.3, "{}", env.state().velocity);
+}
