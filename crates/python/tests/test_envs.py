@@ -23,8 +23,13 @@ def test_the_gymnasium_checker_passes(env_id, colours):
         check_env(env.unwrapped)
     frame = env.unwrapped.render()
     assert frame.shape == (256, 256, 3) and frame.dtype == np.uint8
-    # Background, vehicle, load; in the forest also trunks, the line and the target.
-    assert len(np.unique(frame.reshape(-1, 3), axis=0)) >= colours, "the top view draws what it shows"
+    # Background, vehicle, load; in the forest also the line and the trunks within the 12 m
+    # window around the start (a forest has none there about one time in four: look at a few).
+    seen = []
+    for seed in range(8):
+        env.unwrapped.reset(seed=seed)
+        seen.append(len(np.unique(env.unwrapped.render().reshape(-1, 3), axis=0)))
+    assert max(seen) >= colours, f"the top view draws what it shows: {seen} colours"
 
 
 INTERFACES = [("acceleration", 3), ("attitude", 4), ("rotor_forces", 4), ("scenario", 0)]
