@@ -12,6 +12,10 @@
 //!   J Ω̇ = τ − Ω × J Ω,      q̇ = ½ q ⊗ (0, Ω)                    (attitude)
 //! ```
 //!
+//! Once the load is let go ([`State::released`]) T = 0: vehicle and load are two free
+//! bodies, each under its own forces, located as the slack cable locates them (the load at
+//! distance l + e along n), which is exact for any distance other than zero.
+//!
 //! These are the Euler–Lagrange equations of the paper's eqs. 1–10 (Lagrangian eq. 2 with a
 //! point-mass load, J_c = 0) written in Cartesian form with the constraint force solved in
 //! closed form: no mass matrix is inverted at run time. The attachment at the centre of mass
@@ -204,7 +208,7 @@ impl SlungLoadModel {
             + 0.5 * m_c * state.load_velocity(l).norm_squared();
         let stretch = state.cable_extension.max(0.0);
         let elastic = match p.load.cable {
-            CableModel::Elastic { stiffness, .. } => 0.5 * stiffness * stretch * stretch,
+            CableModel::Elastic { stiffness, .. } if !state.load_released => 0.5 * stiffness * stretch * stretch,
             _ => 0.0,
         };
         kinetic + g * (m * state.position.z + m_c * state.load_position(l).z) + elastic
@@ -350,6 +354,10 @@ impl Dynamics for SlungLoadModel {
     #[inline]
     fn derivative(&self, state: &State, input: &Actuation) -> StateDerivative {
         let (on_vehicle, on_load) = self.forces_from_outside(state, input);
+        if state.load_released {
+            // Two free bodies: the slack cable's equations with no tension are exact for them.
+            return self.free(state, input, on_vehicle, on_load, 0.0);
+        }
         match self.params.load.cable {
             CableModel::Rigid => self.taut(state, input, on_vehicle, on_load),
             CableModel::Hybrid => {
@@ -378,7 +386,7 @@ impl Dynamics for SlungLoadModel {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
-        if self.params.load.cable == CableModel::Hybrid {
+        if self.params.load.cable == CableModel::Hybrid && !state.load_released {
             self.hybrid_step(integrator, state, input, start, dt, 0)
         } else {
             Ok(Stepped {
@@ -397,7 +405,7 @@ impl Dynamics for SlungLoadModel {
         start: &StateDerivative,
         dt: f64,
     ) -> Result<(Option<CableJerk>, Option<f64>), DynamicsError> {
-        if self.params.load.cable == CableModel::Hybrid {
+        if self.params.load.cable == CableModel::Hybrid && !state.load_released {
             Ok(self.hybrid_step(integrator, state, input, start, dt, 0)?.write_state(state))
         } else {
             integrator.step_in_place(|s| self.derivative(s, input), state, start, dt)?;

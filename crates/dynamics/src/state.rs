@@ -30,6 +30,11 @@ pub struct State {
     /// Time derivative of `cable_extension`, m/s.
     #[serde(default)]
     pub cable_extension_rate: f64,
+    /// Whether the load has been let go ([`State::released`]): no cable joins the bodies any
+    /// more, and `cable_direction` and `cable_extension` only locate the free-flying load from
+    /// the vehicle.
+    #[serde(default)]
+    pub load_released: bool,
 }
 
 /// The paper's two load angles (eq. 5): ξ_c = ξ − l Λ with
@@ -63,7 +68,15 @@ impl State {
             cable_direction_rate: Vector3::zeros(),
             cable_extension: 0.0,
             cable_extension_rate: 0.0,
+            load_released: false,
         }
+    }
+
+    /// The same state with the load let go: bodies, positions and velocities unchanged (the
+    /// release is no impulse), from now on two free bodies.
+    pub fn released(mut self) -> Self {
+        self.load_released = true;
+        self
     }
 
     /// The same state with the load displaced to `angles` and the cable at rest relative
@@ -91,6 +104,11 @@ impl State {
     /// Whether the cable is slack (the load closer to the vehicle than the cable length).
     pub fn cable_slack(&self) -> bool {
         self.cable_extension < 0.0
+    }
+
+    /// Whether a cable joins vehicle and load and is taut: carried, not slack.
+    pub fn cable_pulls_load(&self) -> bool {
+        !self.load_released && !self.cable_slack()
     }
 
     /// Whether the state is on the rigid cable's taut manifold: e = ė = 0 exactly.
