@@ -130,6 +130,8 @@ pub struct ClearanceMonitor {
     ground_is_modelled: bool,
     /// Set by a step at which every nearby obstacle was skipped.
     quiet: Option<Quiet>,
+    /// Whether a cable joins vehicle and load (not once the load is let go).
+    cable: bool,
 }
 
 impl ClearanceMonitor {
@@ -145,7 +147,14 @@ impl ClearanceMonitor {
             near_reach: f64::NEG_INFINITY,
             ground_is_modelled: false,
             quiet: None,
+            cable: true,
         }
+    }
+
+    /// From now on no cable joins vehicle and load (the load has been let go): the cable is
+    /// no longer measured, and what the bodies pass between is no contact.
+    pub fn drop_cable(&mut self) {
+        self.cable = false;
     }
 
     /// The same monitor for a run whose model has a ground contact: bodies may rest on the
@@ -214,15 +223,17 @@ impl ClearanceMonitor {
             let vehicle_bound = vehicle_gap - g.vehicle_radius;
             let cable_bound = vehicle_gap - spread;
             let load_bound = cable_bound - g.load_radius;
+            // Without a cable its floor is no condition (+∞ of margin).
+            let cable_margin = if self.cable { cable_bound - floor.cable } else { f64::INFINITY };
             if vehicle_bound >= floor.vehicle
                 && load_bound >= floor.load
-                && cable_bound >= floor.cable
+                && cable_margin >= 0.0
                 && vehicle_bound.min(load_bound) > 0.0
             {
                 margin = margin
                     .min(vehicle_bound - floor.vehicle)
                     .min(load_bound - floor.load)
-                    .min(cable_bound - floor.cable)
+                    .min(cable_margin)
                     .min(vehicle_bound.min(load_bound));
                 continue;
             }
@@ -245,9 +256,13 @@ impl ClearanceMonitor {
             let l = exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
                 forest.distance_to_sphere(i, load, g.load_radius)
             });
-            let c = exact_or_bound(segment_gap, floor.cable.min(now.cable), &|| {
-                forest.distance_to_segment(i, vehicle, load)
-            });
+            let c = if self.cable {
+                exact_or_bound(segment_gap, floor.cable.min(now.cable), &|| {
+                    forest.distance_to_segment(i, vehicle, load)
+                })
+            } else {
+                f64::INFINITY
+            };
             now.vehicle = now.vehicle.min(v);
             now.load = now.load.min(l);
             now.cable = now.cable.min(c);

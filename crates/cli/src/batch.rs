@@ -25,7 +25,8 @@ pub const CSV_HEADER: &str = "run,seed,group,outcome,error,time_to_target_s,forw
 min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,swing_settled_5deg_s,swing_settled_2deg_s,\
 peak_tilt_deg,rotor_saturation_s,final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
 set_down_distance_to_target,contact_time_s,contact_body,contact_with,swing_at_contact_deg,mean_forward_speed,planner_blocked_replans,\
-planner_slowest_rate,parameters";
+planner_slowest_rate,release_s,vehicle_height_excursion_m,vehicle_settle_s,detection_delay_s,landing_error_m,landing_speed_mps,\
+parameters";
 
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
@@ -37,6 +38,7 @@ pub fn csv_line(row: &Row) -> String {
     let s = row.summary.as_ref();
     let cable = s.and_then(|s| s.cable.as_ref());
     let contact = s.and_then(|s| s.first_contact);
+    let release = s.and_then(|s| s.release.as_ref());
     let parameters: Vec<String> = row.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
     [
         row.run.to_string(),
@@ -78,6 +80,13 @@ pub fn csv_line(row: &Row) -> String {
         // The lattice planner: empty for runs flown without it.
         o(s.and_then(|s| s.planner).map(|p| p.blocked_replans as f64)),
         o(s.and_then(|s| s.planner).map(|p| p.slowest_rate)),
+        // The release: empty for runs that carry their load throughout.
+        o(release.and_then(|r| r.time_s)),
+        o(release.and_then(|r| r.vehicle_height_excursion_m)),
+        o(release.and_then(|r| r.vehicle_settle_s)),
+        o(release.and_then(|r| r.detection_delay_s)),
+        o(release.and_then(|r| r.landing_error_m)),
+        o(release.and_then(|r| r.landing_speed_mps)),
         csv_field(&parameters.join(";")),
     ]
     .join(",")
@@ -97,6 +106,10 @@ pub struct Aggregate {
     clearance_cable: Vec<f64>,
     peak_swing: Vec<f64>,
     speed_loss: Vec<f64>,
+    #[serde(default)]
+    landing_error: Vec<f64>,
+    #[serde(default)]
+    height_excursion: Vec<f64>,
 }
 
 /// The `p`-th percentile of `values`, interpolated between the closest ranks (`None` when
@@ -125,6 +138,10 @@ impl Aggregate {
             self.clearance_cable.extend(s.min_clearance_cable);
             self.peak_swing.push(s.peak_swing_deg);
             self.speed_loss.extend(s.forward_speed_loss);
+            if let Some(r) = &s.release {
+                self.landing_error.extend(r.landing_error_m);
+                self.height_excursion.extend(r.vehicle_height_excursion_m);
+            }
         }
     }
 
@@ -169,12 +186,17 @@ impl Aggregate {
         let outcomes: Vec<String> = self.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
         let _ = writeln!(out, "  outcomes       {}", outcomes.join(", "));
         let _ = writeln!(out, "  {:<28} {:>9} {:>9} {:>9}", "", "p5", "p50", "p95");
-        let rows: [(&str, &[f64], f64); 4] = [
+        let mut rows: Vec<(&str, &[f64], f64)> = vec![
             ("time to target (s)", &self.time_to_target, 1.0),
             ("min clearance vehicle (m)", &self.clearance, 1.0),
             ("peak swing (deg)", &self.peak_swing, 1.0),
             ("forward speed loss (%)", &self.speed_loss, 100.0),
         ];
+        // The release's rows only for batches that release.
+        if !self.height_excursion.is_empty() {
+            rows.push(("landing error (m)", &self.landing_error, 1.0));
+            rows.push(("height excursion (m)", &self.height_excursion, 1.0));
+        }
         for (name, values, scale) in rows {
             let cell = |p| percentile(values, p).map_or("—".to_string(), |v| format!("{:.3}", v * scale));
             let _ = writeln!(out, "  {:<28} {:>9} {:>9} {:>9}", name, cell(5.0), cell(50.0), cell(95.0));

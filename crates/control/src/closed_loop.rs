@@ -14,6 +14,7 @@ use slung_dynamics::{
     State, StateDerivative, VehicleParams, Wind, WindParams,
 };
 
+use crate::release::{Notice, Release, ReleaseProgress};
 use crate::{
     AttitudeLoop, AttitudeSetpoint, ControlError, ControlOutput, Controller, Reference, ReferenceSample, Sensor,
 };
@@ -136,6 +137,10 @@ pub struct StepRecord<'a> {
     /// When the cable went slack during the step that led to this state (hybrid cable only),
     /// s after the step start, located to 1e-9 of the step.
     pub slack_onset: Option<f64>,
+    /// Whether the load was let go at the start of this step.
+    pub released: bool,
+    /// Whether the controller learnt at this step (a control tick) that the load is gone.
+    pub release_noticed: bool,
 }
 
 /// Watches a run step by step (logging, metrics, collision checks) and may stop it.
@@ -275,6 +280,8 @@ pub struct ClosedLoop<M: Dynamics = SlungLoadModel> {
     wind_seed: u64,
     /// The onboard attitude loop, if the outer controller emits thrust and attitude only.
     attitude_loop: Option<OnboardLoop>,
+    /// When the load is let go, if it is.
+    release: Option<Release>,
 }
 
 /// An attitude loop as flown: its law, how many physics steps apart it runs, and the inertia
@@ -314,6 +321,7 @@ impl<M: Dynamics> ClosedLoop<M> {
             wind: WindParams::default(),
             wind_seed: 0,
             attitude_loop: None,
+            release: None,
             model,
             integrator: Integrator::Rk4,
             timing,
@@ -369,6 +377,21 @@ impl<M: Dynamics> ClosedLoop<M> {
         }
         self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every: every as u64, inertia });
         Ok(self)
+    }
+
+    /// The same loop with the load let go as `release` says. Fails on detector settings out
+    /// of range.
+    pub fn with_release(mut self, release: Release) -> Result<Self, ControlError> {
+        if let Notice::Detected(params) = &release.notice {
+            params.validate()?;
+        }
+        self.release = Some(release);
+        Ok(self)
+    }
+
+    /// When the load is let go, if it is.
+    pub fn release(&self) -> Option<&Release> {
+        self.release.as_ref()
     }
 
     /// The plant model the loop integrates.
@@ -440,11 +463,15 @@ pub struct Stepper<L: Borrow<ClosedLoop<M>>, M: Dynamics = SlungLoadModel> {
     next_tick: u64,
     ticks: u64,
     attitude_updates: u64,
+    release: ReleaseProgress,
 }
 
 impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Stepper<L, M> {
     fn new(closed_loop: L, initial: State) -> Self {
+        let cl = closed_loop.borrow();
+        let release = ReleaseProgress::new(cl.release.as_ref(), cl.timing.control_period);
         Self {
+            release,
             plant: Plant::new(closed_loop, initial),
             control: ControlOutput::default(),
             setpoint: AttitudeSetpoint::default(),
@@ -501,12 +528,21 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Stepper<L, M> {
             sensor.record(time, &plant.state);
         }
         let control_tick = step == self.next_tick;
-        if control_tick {
+        let measured = control_tick.then(|| match sensor.as_deref_mut() {
+            Some(sensor) => sensor.measure(time, &plant.state),
+            None => plant.state,
+        });
+        if let Some(measured) = &measured {
+            self.release.at_tick(step, time, measured, timing.physics_dt);
+        }
+        // Let go at the start of the step, before anything acts on it: the release is exact.
+        let released = self.release.release_now(step);
+        if released {
+            plant.state = plant.state.released();
+        }
+        let mut release_noticed = false;
+        if let Some(measured) = measured {
             let state = &plant.state;
-            let measured = match sensor.as_deref_mut() {
-                Some(sensor) => sensor.measure(time, state),
-                None => *state,
-            };
             self.reference = match guidance.as_deref_mut() {
                 Some(guidance) => guidance.guide(time, *reference, &measured, &state.position),
                 None => reference.sample(time),
@@ -514,7 +550,12 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Stepper<L, M> {
             self.field_force = field.map_or(Vector2::zeros(), |f| {
                 f.force(&measured.position, &measured.velocity, &heading(&self.reference), &state.position)
             });
+            release_noticed = self.release.notice(time, &measured);
+            if release_noticed {
+                controller.release_load();
+            }
             self.control = controller.command(time, &measured, &self.reference, &self.field_force);
+            self.release.commanded(self.control.rotor_forces.0.sum(), &measured);
             self.setpoint = AttitudeSetpoint {
                 thrust: self.control.desired_force_world.norm(),
                 attitude: self.control.desired_attitude,
@@ -547,6 +588,8 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Stepper<L, M> {
             control_tick,
             jerk: plant.jerk,
             slack_onset: plant.slack_onset,
+            released,
+            release_noticed,
         };
         if let Some(observer) = observer.as_deref_mut()
             && let ControlFlow::Break(reason) = observer.observe(&record)

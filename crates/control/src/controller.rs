@@ -32,6 +32,10 @@ pub trait Controller {
         reference: &ReferenceSample,
         external_force_xy: &Vector2<f64>,
     ) -> ControlOutput;
+
+    /// The load has been let go (told at the release, or noticed): from the next command on,
+    /// fly without it. A controller that models no load ignores it (the default).
+    fn release_load(&mut self) {}
 }
 
 /// A boxed controller flies as the one inside (a scenario's controller chosen at run time).
@@ -44,5 +48,9 @@ impl<T: Controller + ?Sized> Controller for Box<T> {
         external_force_xy: &Vector2<f64>,
     ) -> ControlOutput {
         (**self).command(t, measured, reference, external_force_xy)
+    }
+
+    fn release_load(&mut self) {
+        (**self).release_load();
     }
 }

@@ -55,6 +55,8 @@ pub struct GeometricController {
     pub gains: GeometricGains,
     params: SystemParams,
     allocation: RotorAllocation,
+    /// False once the controller knows the load is gone ([`Controller::release_load`]).
+    carrying: bool,
 }
 
 impl GeometricController {
@@ -62,7 +64,7 @@ impl GeometricController {
     /// vehicle whose rotors cannot be allocated.
     pub fn try_new(params: SystemParams, gains: GeometricGains) -> Result<Self, crate::ControlError> {
         let allocation = RotorAllocation::try_new(&params.vehicle)?;
-        Ok(Self { gains, params, allocation })
+        Ok(Self { gains, params, allocation, carrying: true })
     }
 }
 
@@ -80,7 +82,8 @@ impl Controller for GeometricController {
     ) -> ControlOutput {
         let p = &self.params;
         let g = &self.gains;
-        let mass = p.total_mass();
+        let load_mass = if self.carrying { p.load.mass } else { 0.0 };
+        let mass = p.vehicle.mass + load_mass;
         let e_x = measured.position - reference.position;
         let e_v = measured.velocity - reference.velocity;
         let force = -g.position * e_x - g.velocity * e_v
@@ -110,8 +113,12 @@ impl Controller for GeometricController {
             rotor_forces,
             desired_force_world: force,
             desired_attitude: Vector3::new(roll, pitch, yaw),
-            estimated_cable_force: Vector3::new(0.0, 0.0, -p.load.mass * p.gravity),
+            estimated_cable_force: Vector3::new(0.0, 0.0, -load_mass * p.gravity),
             saturated,
         }
+    }
+
+    fn release_load(&mut self) {
+        self.carrying = false;
     }
 }

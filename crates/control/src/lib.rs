@@ -11,6 +11,9 @@
 //!   behind the [`Controller`] trait;
 //! - [`Mission`] and [`Hover`] behind the [`Reference`] trait;
 //! - [`Sensor`] (ideal, or seeded noise and latency, or GPS + IMU navigation errors);
+//! - [`Release`]: letting the load go, at a time, over the target or as an air drop aimed
+//!   from the measured state ([`DropAim`]), the controller told or noticing it itself
+//!   ([`LoadLossDetector`]);
 //! - [`ClosedLoop`], which steps plant and controller at their own rates and reports every
 //!   step to an [`Observer`]; an optional [`ForceField`] (the avoidance field) feeds the
 //!   controller's external-force input.
@@ -40,6 +43,7 @@ mod geometric;
 mod open_loop;
 mod pfl;
 mod reference;
+mod release;
 mod sensor;
 
 pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
@@ -55,4 +59,5 @@ pub use pfl::{LoadCompensation, PflController, PflGains, PflVariant, TanhGains, 
 pub use reference::{
     Hover, Mission, MissionParams, MissionPhase, MissionStart, Reference, ReferenceSample, wrap_angle,
 };
+pub use release::{DetectorParams, DropAim, LoadLossDetector, Notice, Release, ReleaseTrigger};
 pub use sensor::{NavigationErrors, Sensor, SensorParams};

@@ -192,6 +192,8 @@ pub struct PflController {
     pub gains: PflGains,
     params: SystemParams,
     allocation: RotorAllocation,
+    /// False once the controller knows the load is gone ([`Controller::release_load`]).
+    carrying: bool,
 }
 
 impl PflController {
@@ -200,7 +202,12 @@ impl PflController {
     pub fn try_new(params: SystemParams, gains: PflGains) -> Result<Self, crate::ControlError> {
         gains.validate()?;
         let allocation = RotorAllocation::try_new(&params.vehicle)?;
-        Ok(Self { gains, params, allocation })
+        Ok(Self { gains, params, allocation, carrying: true })
+    }
+
+    /// Whether the controller flies with the load (false once told it is gone).
+    pub fn carrying(&self) -> bool {
+        self.carrying
     }
 
     /// The desired world force f_d and the estimated cable force, for a commanded
@@ -209,6 +216,9 @@ impl PflController {
         let p = &self.params;
         let (m, m_c, l, g) = (p.vehicle.mass, p.load.mass, p.load.cable_length, p.gravity);
         let specific = acceleration + Vector3::new(0.0, 0.0, g);
+        if !self.carrying {
+            return (m * specific, Vector3::zeros());
+        }
         match self.gains.load_compensation {
             // A slack cable pulls nothing (the hybrid and elastic cables of slung-dynamics).
             LoadCompensation::Full if measured.cable_slack() => (m * specific, Vector3::zeros()),
@@ -314,7 +324,7 @@ impl Controller for PflController {
             reference.acceleration.z + gains.z.law(position_error.z, velocity_error.z),
         );
         let slung = gains.variant == PflVariant::Slung;
-        if slung && gains.swing_feedback && !measured.cable_slack() {
+        if slung && gains.swing_feedback && self.carrying && !measured.cable_slack() {
             // The load's horizontal offset from the vehicle and its rate: l n_xy, l ṅ_xy.
             let l = p.load.cable_length;
             let (offset, offset_rate) = (l * measured.cable_direction.xy(), l * measured.cable_direction_rate.xy());
@@ -355,6 +365,10 @@ impl Controller for PflController {
             estimated_cable_force,
             saturated,
         }
+    }
+
+    fn release_load(&mut self) {
+        self.carrying = false;
     }
 }
 

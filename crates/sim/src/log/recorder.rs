@@ -450,6 +450,7 @@ impl McapRecorder {
                 vehicle: s.position,
                 attitude: s.world_from_body,
                 load,
+                cable: !s.load_released,
                 reference: r.reference.position,
                 repulsive: *r.field_force,
             }))?;

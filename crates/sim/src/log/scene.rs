@@ -48,6 +48,8 @@ pub(crate) struct SceneSample {
     pub attitude: UnitQuaternion<f64>,
     /// Load position (world), m.
     pub load: Vector3<f64>,
+    /// Whether a cable joins them (not once the load is let go).
+    pub cable: bool,
     /// Reference position (world), m.
     pub reference: Vector3<f64>,
     /// Repulsive force, N (world x–y).
@@ -99,13 +101,17 @@ impl SceneSample {
                     color: color(0.1, 0.8, 0.2, 0.8),
                 },
             ],
-            lines: vec![LinePrimitive {
-                r#type: 0,
-                thickness: 0.01,
-                points: vec![point(&self.vehicle), point(&self.load)],
-                color: color(0.2, 0.2, 0.2, 1.0),
-                ..LinePrimitive::default()
-            }],
+            lines: if self.cable {
+                vec![LinePrimitive {
+                    r#type: 0,
+                    thickness: 0.01,
+                    points: vec![point(&self.vehicle), point(&self.load)],
+                    color: color(0.2, 0.2, 0.2, 1.0),
+                    ..LinePrimitive::default()
+                }]
+            } else {
+                Vec::new()
+            },
             arrows,
             ..SceneEntity::default()
         };

@@ -54,6 +54,9 @@ impl ContactStop {
 impl Observer for ContactStop {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
         let s = r.state;
+        if r.released {
+            self.monitor.drop_cable();
+        }
         let load = s.load_position(self.cable_length);
         if let Some(contact) = self.monitor.update(&self.forest, r.time, &s.position, &load) {
             self.contact = Some(contact);

@@ -1,5 +1,6 @@
-//! Discrete events of a slack-capable cable and of the ground: the cable going slack, its
-//! jerk taut, the load and the vehicle leaving or touching the ground. [`EventDetector`]
+//! Discrete events of a slack-capable cable, of the ground and of a release: the cable going
+//! slack, its jerk taut, the load and the vehicle leaving or touching the ground, the load let
+//! go and the controller learning it. [`EventDetector`]
 //! finds them step by step; [`CableEvents`] is the observer that sums them up for the
 //! summary, and the MCAP recorder logs them.
 
@@ -28,6 +29,10 @@ pub enum EventKind {
     VehicleLiftOff,
     /// The vehicle touched the ground.
     VehicleTouchDown,
+    /// The load was let go.
+    Release,
+    /// The controller learnt that the load is gone (told, or noticing it).
+    ReleaseNoticed,
 }
 
 impl EventKind {
@@ -41,6 +46,8 @@ impl EventKind {
             Self::LoadTouchDown => "load_touch_down",
             Self::VehicleLiftOff => "vehicle_lift_off",
             Self::VehicleTouchDown => "vehicle_touch_down",
+            Self::Release => "release",
+            Self::ReleaseNoticed => "release_noticed",
         }
     }
 }
@@ -62,7 +69,7 @@ pub struct EventMessage {
 impl EventMessage {
     /// JSON Schema of the message.
     pub fn json_schema() -> &'static str {
-        "{\"title\":\"slung.Event\",\"description\":\"Cable and ground events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"load_lift_off\",\"load_touch_down\",\"vehicle_lift_off\",\"vehicle_touch_down\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
+        "{\"title\":\"slung.Event\",\"description\":\"Cable, ground and release events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"load_lift_off\",\"load_touch_down\",\"vehicle_lift_off\",\"vehicle_touch_down\",\"release\",\"release_noticed\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
     }
 
     fn at(t: f64, event: EventKind) -> Self {
@@ -120,8 +127,9 @@ impl EventDetector {
 
     /// The events that step `r` brought (the load at `load`, world m), in time order.
     pub fn update(&mut self, r: &StepRecord<'_>, load: &Vector3<f64>) -> Vec<EventMessage> {
+        // A released load has no cable to go slack or taut.
         let now = Contacts {
-            slack: r.state.cable_slack(),
+            slack: r.state.cable_slack() && !r.state.load_released,
             load_on_ground: self.ground.as_ref().is_some_and(|g| load.z <= g.load_clearance),
             vehicle_on_ground: self.ground.as_ref().is_some_and(|g| r.state.position.z <= g.vehicle_clearance),
             load_z: load.z,
@@ -140,6 +148,13 @@ impl EventDetector {
             slack_time.map_or(t, |s| t.min(s))
         };
         let mut events = Vec::new();
+        // Both at the start of the step, where they happen.
+        if r.released {
+            events.push(EventMessage::at(r.time, EventKind::Release));
+        }
+        if r.release_noticed {
+            events.push(EventMessage::at(r.time, EventKind::ReleaseNoticed));
+        }
         if let Some(j) = r.jerk {
             events.push(EventMessage {
                 t: step_start + j.time_in_step,
@@ -167,7 +182,7 @@ impl EventDetector {
                 events.push(EventMessage::at(t, EventKind::Slack));
             } else if now.slack && !was.slack {
                 events.push(EventMessage::at(r.time, EventKind::Slack));
-            } else if !now.slack && was.slack && r.jerk.is_none() {
+            } else if !now.slack && was.slack && r.jerk.is_none() && !r.state.load_released {
                 events.push(EventMessage::at(r.time, EventKind::Taut));
             }
         }
@@ -242,7 +257,12 @@ impl Observer for CableEvents {
                 }
                 EventKind::LoadTouchDown => s.set_down_s = Some(event.t),
                 EventKind::Slack => s.slack_events += 1,
-                EventKind::Jerk | EventKind::Taut | EventKind::VehicleLiftOff | EventKind::VehicleTouchDown => {}
+                EventKind::Jerk
+                | EventKind::Taut
+                | EventKind::VehicleLiftOff
+                | EventKind::VehicleTouchDown
+                | EventKind::Release
+                | EventKind::ReleaseNoticed => {}
             }
         }
         if r.state.cable_slack() {

@@ -10,6 +10,7 @@ use crate::run::events::CableEvents;
 use crate::run::field::{FieldAdapter, PlannerGuidance};
 use crate::run::metrics::{Line, MissionMetrics};
 use crate::run::outcome::{Delivery, LoopEnd, judge};
+use crate::run::release::ReleaseMetrics;
 use crate::run::seeds::{Stream, stream_seed};
 use crate::run::summary::{Ending, Summary};
 use crate::scenario::{ReferenceSpec, Scenario};
@@ -30,6 +31,7 @@ pub struct Run<C: Controller = Box<dyn Controller + Send + Sync>> {
     sensor: Sensor,
     metrics: MissionMetrics,
     events: Option<CableEvents>,
+    release: Option<ReleaseMetrics>,
     contact: ContactStop,
     stepper: Stepper<ClosedLoop>,
     end: Option<Result<RunEnd, LoopError>>,
@@ -77,6 +79,9 @@ impl<C: Controller> Run<C> {
                 scenario.initial.position,
             ),
             events: scenario.has_cable_events().then(|| CableEvents::new(cable_length, params.ground, physics_dt)),
+            release: scenario
+                .release()
+                .map(|r| ReleaseMetrics::new(cable_length, scenario.bodies.load_radius, r.target, r.informed)),
             contact: ContactStop::new(forest.clone(), scenario.bodies, params.ground, cable_length),
             stepper: closed_loop.into_stepper(scenario.initial),
             end: None,
@@ -143,10 +148,12 @@ impl<C: Controller> Run<C> {
         if self.end.is_some() {
             return true;
         }
-        let Self { controller, reference, field, planner, sensor, metrics, events, contact, stepper, end, .. } = self;
+        let Self {
+            controller, reference, field, planner, sensor, metrics, events, release, contact, stepper, end, ..
+        } = self;
         // The order of the observers is the order of their work at each step: metrics and events
         // count the step, the log records it, then a contact may stop the run.
-        let mut watch = ((metrics, events), (log, (contact, observers)));
+        let mut watch = (((metrics, events), release), (log, (contact, observers)));
         let mut parts = FlightParts {
             controller,
             reference: reference.as_reference(),
@@ -193,7 +200,17 @@ impl<C: Controller> Run<C> {
                 (LoopEnd::Stopped { contact: false }, Some("still in flight".into()), state.position)
             }
         };
+        let final_state = match &self.end {
+            Some(Ok(RunEnd::Completed { state } | RunEnd::Stopped { state, .. })) => Some(*state),
+            _ => None,
+        };
         let delivery = match (metrics.line(), &self.events) {
+            (_, Some(events)) if let Some(release) = scenario.release() => Delivery::LoadReleased {
+                target: release.target,
+                load_xy: events.load_xy(),
+                load_on_ground: events.load_on_ground(),
+                load_speed: final_state.map_or(f64::INFINITY, |s| s.load_velocity(params.load.cable_length).norm()),
+            },
             (Some(line), Some(events)) if params.ground.is_some() && scenario.lands() => Delivery::LoadSetDown {
                 target: line.target.xy(),
                 load_xy: events.load_xy(),
@@ -207,6 +224,7 @@ impl<C: Controller> Run<C> {
         let ending = Ending { outcome, reason, final_position };
         let mut summary = Summary::new(scenario, self.seed, ending, metrics, self.events.as_ref(), &self.contact);
         summary.planner = self.planner.as_ref().map(PlannerGuidance::summary);
+        summary.release = self.release.as_ref().map(ReleaseMetrics::summary);
         summary
     }
 }

@@ -237,8 +237,9 @@ impl Observer for MissionMetrics {
         }
         self.last_time = r.time;
         self.last_position = s.position;
-        // A slack cable does not swing the load: its angle says where the load lies.
-        if !s.cable_slack() {
+        // A slack cable does not swing the load, nor does a released one: its angle says
+        // where the load lies.
+        if s.cable_pulls_load() {
             let swing = s.swing_angle();
             self.peak_swing = self.peak_swing.max(swing);
             for (since, threshold) in self.settled_since.iter_mut().zip(SETTLING_THRESHOLDS_DEG) {

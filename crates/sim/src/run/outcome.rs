@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
-    /// The vehicle reached the target and stopped there with no contact.
+    /// The vehicle reached the target and stopped there with no contact (a released load:
+    /// the load came to rest on the ground at the target).
     Delivered,
     /// A run without a target ran its full duration with no contact.
     Completed,
@@ -83,6 +84,17 @@ pub enum Delivery {
         /// Whether it rested on the ground then.
         load_on_ground: bool,
     },
+    /// A released load: at rest on the ground at `target` (x, y, m), wherever the vehicle is.
+    LoadReleased {
+        /// The target, horizontally, m.
+        target: Vector2<f64>,
+        /// Where the load was at the end, horizontally, m.
+        load_xy: Vector2<f64>,
+        /// Whether it was on the ground then.
+        load_on_ground: bool,
+        /// Its speed then, m/s.
+        load_speed: f64,
+    },
 }
 
 impl Delivery {
@@ -100,6 +112,10 @@ impl Delivery {
             Delivery::Vehicle { end } => (position - end).norm() <= arrival_tolerance,
             Delivery::LoadSetDown { target, load_xy, load_on_ground } => {
                 load_on_ground && (load_xy - target).norm() <= arrival_tolerance
+            }
+            // Delivered by the load alone: the vehicle may fly on (an air drop in passing).
+            Delivery::LoadReleased { target, load_xy, load_on_ground, load_speed } => {
+                return load_on_ground && (load_xy - target).norm() <= arrival_tolerance && load_speed <= arrival_speed;
             }
         };
         at_target && speed <= arrival_speed
@@ -148,6 +164,17 @@ mod tests {
         assert_eq!(judge(at(0.0, 0.0), set_down(Vector2::new(1.65, 0.0), true), 0.1, 0.1), Outcome::Delivered);
         assert_eq!(judge(at(0.0, 0.0), set_down(Vector2::new(1.65, 0.0), false), 0.1, 0.1), Outcome::TimedOut);
         assert_eq!(judge(at(0.0, 0.0), set_down(Vector2::new(1.8, 0.0), true), 0.1, 0.1), Outcome::TimedOut);
+        // A released load: at rest on the ground at the target, the vehicle flying on.
+        let released = |dx: f64, on_ground, load_speed| Delivery::LoadReleased {
+            target: Vector2::new(1.6, 0.0),
+            load_xy: Vector2::new(1.6 + dx, 0.0),
+            load_on_ground: on_ground,
+            load_speed,
+        };
+        assert_eq!(judge(at(3.0, 1.0), released(0.09, true, 0.0), 0.1, 0.1), Outcome::Delivered);
+        assert_eq!(judge(at(3.0, 1.0), released(0.11, true, 0.0), 0.1, 0.1), Outcome::TimedOut);
+        assert_eq!(judge(at(3.0, 1.0), released(0.0, false, 0.0), 0.1, 0.1), Outcome::TimedOut);
+        assert_eq!(judge(at(3.0, 1.0), released(0.0, true, 0.2), 0.1, 0.1), Outcome::TimedOut);
     }
 
     #[test]

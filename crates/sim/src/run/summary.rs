@@ -11,6 +11,7 @@ use crate::run::contact::ContactStop;
 use crate::run::events::{CableEvents, CableSummary};
 use crate::run::metrics::MissionMetrics;
 use crate::run::outcome::Outcome;
+use crate::run::release::ReleaseSummary;
 use crate::scenario::Scenario;
 
 /// How a run ended, as the summary reports it.
@@ -92,6 +93,9 @@ pub struct Summary {
     /// What the lattice planner did, for runs flown with it (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<PlannerSummary>,
+    /// What the release did, for runs that let the load go (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release: Option<ReleaseSummary>,
 }
 
 /// What the lattice planner did over a run (`avoidance.kind = "lattice_planner"`).
@@ -160,6 +164,7 @@ impl Summary {
             swing_at_contact_deg: contact.swing_at_contact().map(f64::to_degrees),
             cable: events.map(|e| e.summary(line.map(|l| l.target.xy()))),
             planner: None,
+            release: None,
         }
     }
 
@@ -213,6 +218,15 @@ impl Summary {
             rows.push(("load lift-off", opt(c.lift_off_s, "s", 1.0, 3)));
             rows.push(("load set-down", opt(c.set_down_s, "s", 1.0, 3)));
             rows.push(("set-down distance to target", opt(c.set_down_distance_to_target, "m", 1.0, 3)));
+        }
+        if let Some(r) = &self.release {
+            rows.push(("release", opt(r.time_s, "s", 1.0, 3)));
+            rows.push(("vehicle height excursion", opt(r.vehicle_height_excursion_m, "m", 1.0, 4)));
+            rows.push(("vehicle settled within 2 cm after", opt(r.vehicle_settle_s, "s", 1.0, 3)));
+            rows.push(("loss detected after", opt(r.detection_delay_s, "s", 1.0, 3)));
+            rows.push(("load touchdown", opt(r.touchdown_s, "s", 1.0, 3)));
+            rows.push(("landing error", opt(r.landing_error_m, "m", 1.0, 3)));
+            rows.push(("landing speed", opt(r.landing_speed_mps, "m/s", 1.0, 2)));
         }
         if let Some(p) = &self.planner {
             rows.push(("planner replans / blocked", format!("{} / {}", p.replans, p.blocked_replans)));

@@ -4,6 +4,7 @@
 //! and key, and dotted-key [`overrides`].
 
 pub mod overrides;
+pub mod release;
 pub mod schema;
 mod validate;
 
@@ -14,6 +15,7 @@ use slung_control::{
 };
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
+use crate::scenario::release::ReleaseSpec;
 use crate::scenario::schema::{LogSettings, SuccessCriteria};
 
 /// What the vehicle is asked to do.
@@ -81,6 +83,7 @@ pub struct Scenario {
     pub(crate) success: SuccessCriteria,
     pub(crate) wind: WindParams,
     pub(crate) lidar: Option<LidarParams>,
+    pub(crate) release: Option<ReleaseSpec>,
     pub(crate) source: String,
 }
 
@@ -193,6 +196,11 @@ impl Scenario {
     /// The LIDAR, when the field sees only the trunks it detects.
     pub fn lidar(&self) -> Option<&LidarParams> {
         self.lidar.as_ref()
+    }
+
+    /// The load's release, if the scenario lets it go.
+    pub fn release(&self) -> Option<&ReleaseSpec> {
+        self.release.as_ref()
     }
 
     /// The TOML text it came from (embedded in logs).

@@ -155,6 +155,8 @@ pub struct ControllerModel {
     pub cable_length: Option<f64>,
     /// Diagonal of the inertia J the controller uses (body x, y, z), kg·m².
     pub inertia_diagonal: Option<[f64; 3]>,
+    /// The load's drag area C_d A the controller uses (an air drop's aim), m².
+    pub load_drag_area: Option<f64>,
 }
 
 impl Default for RawController {
@@ -169,6 +171,50 @@ impl Default for RawController {
             attitude_loop: None,
         }
     }
+}
+
+/// When the load is let go (`[release] when`): a name, or a time.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(untagged)]
+pub(crate) enum RawReleaseWhen {
+    /// `"at_target"`, `"air_drop"` or `"over_target"`.
+    Named(String),
+    /// `{ time_s = T }`.
+    At(RawReleaseTime),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawReleaseTime {
+    pub(crate) time_s: f64,
+}
+
+/// `[release]`: the load let go during the run.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRelease {
+    pub(crate) when: RawReleaseWhen,
+    #[serde(default = "yes")]
+    pub(crate) informed: bool,
+    pub(crate) detect: Option<bool>,
+    #[serde(default = "half")]
+    pub(crate) detection_threshold: f64,
+    #[serde(default = "tenth")]
+    pub(crate) detection_window_s: f64,
+    #[serde(default)]
+    pub(crate) wind_known: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+fn tenth() -> f64 {
+    0.1
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -286,4 +332,5 @@ pub(crate) struct RawScenario {
     #[serde(default)]
     pub(crate) success: SuccessCriteria,
     pub(crate) lidar: Option<LidarParams>,
+    pub(crate) release: Option<RawRelease>,
 }

@@ -17,6 +17,7 @@ use slung_dynamics::{
 
 use crate::error::ScenarioError;
 use crate::location::{path_at, span_of};
+use crate::scenario::release::{ReleaseContext, ReleaseWhen, overflown};
 use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
 
@@ -76,7 +77,7 @@ pub(crate) struct Problem {
     pub(crate) message: String,
 }
 
-fn problem(key: impl Into<String>, message: impl Into<String>) -> Problem {
+pub(crate) fn problem(key: impl Into<String>, message: impl Into<String>) -> Problem {
     Problem { key: key.into(), message: message.into() }
 }
 
@@ -117,6 +118,12 @@ impl ControllerModel {
         }
         if let Some(l) = self.cable_length {
             believed.load.cable_length = positive("controller.model.cable_length", l)?;
+        }
+        if let Some(area) = self.load_drag_area {
+            if !(area.is_finite() && area >= 0.0) {
+                return Err(problem("controller.model.load_drag_area", "must be finite and >= 0 m²"));
+            }
+            believed.drag.load_drag_area = area;
         }
         if let Some(j) = self.inertia_diagonal {
             for v in j {
@@ -170,11 +177,13 @@ impl RawScenario {
         let initial_xy = self.mission.as_ref().map(|m| m.start).unwrap_or_else(Vector2::zeros);
         let initial = self.initial_state(&params, initial_xy)?;
         let start_yaw = self.initial.attitude_deg[2].to_radians();
+        let release_when = self.release.as_ref().map(|r| r.when()).transpose()?;
         let reference = match (&self.mission, &self.hover) {
             (Some(_), Some(_)) => return Err(problem("hover", "give either [mission] or [hover], not both")),
             (Some(m), None) => {
                 finite("mission", &[m.start.x, m.start.y, m.target.x, m.target.y, m.cruise_height])?;
-                let mission = Mission::try_new(m.clone(), MissionStart { height: initial.position.z, yaw: start_yaw })
+                let flown = if release_when.is_some_and(ReleaseWhen::in_passing) { overflown(m) } else { m.clone() };
+                let mission = Mission::try_new(flown, MissionStart { height: initial.position.z, yaw: start_yaw })
                     .map_err(|e| library("mission", e.key(), e))?;
                 ReferenceSpec::Mission(mission)
             }
@@ -200,6 +209,14 @@ impl RawScenario {
             }
             (None, ReferenceSpec::Mission(m)) => m.end_time() + 2.0,
             (None, ReferenceSpec::Hover(_)) => return Err(problem("duration_s", "required without a [mission]")),
+        };
+        // Released over the target once the hold is over, the load needs time to fall and the
+        // vehicle to settle (2 s is the target; 5 s leaves room).
+        let duration = match (self.duration_s, release_when, &reference) {
+            (None, Some(ReleaseWhen::AtTarget), ReferenceSpec::Mission(m)) => {
+                duration.max(m.arrival_time() + m.params().hold_s + 5.0)
+            }
+            _ => duration,
         };
         let timing = Timing { physics_dt, control_period: 1.0 / rate, duration };
         // The plant's loop, built once: it checks the timing and the rotor geometry.
@@ -262,6 +279,31 @@ impl RawScenario {
                 ControllerSpec::OpenLoop(controller)
             }
         };
+        let release = match &self.release {
+            Some(raw) => {
+                let context = ReleaseContext {
+                    plant: &params,
+                    believed: &believed,
+                    mission: match (&reference, &self.mission) {
+                        (ReferenceSpec::Mission(flown), Some(written)) => Some((flown, written.target)),
+                        _ => None,
+                    },
+                    physics_dt,
+                    duration,
+                    wind: &self.environment.wind,
+                    success: &self.success,
+                    load_radius: self.bodies.load_radius,
+                };
+                Some(crate::scenario::release::build(raw, &context)?)
+            }
+            None => None,
+        };
+        let (release, closed_loop) = match release {
+            Some((spec, release)) => {
+                (Some(spec), closed_loop.with_release(release).map_err(|e| library("release", e.key(), e))?)
+            }
+            None => (None, closed_loop),
+        };
         self.avoidance.validate().map_err(|e| library("avoidance", e.key(), e))?;
         self.sensor.validate().map_err(|e| library("sensor", e.key(), e))?;
         let b = &self.bodies;
@@ -320,6 +362,7 @@ impl RawScenario {
             success: self.success,
             wind,
             lidar: self.lidar,
+            release,
             source: source.to_string(),
         })
     }
@@ -590,7 +633,11 @@ impl RawScenario {
         if self.avoidance.kind != FieldKind::None || !forest.is_empty() {
             if let ReferenceSpec::Mission(m) = reference {
                 inside(m.params().start, "mission.start", "start")?;
-                inside(m.params().target, "mission.target", "target")?;
+                if let Some(written) = &self.mission {
+                    inside(written.target, "mission.target", "target")?;
+                }
+                // An air drop's line runs on past the target to where the vehicle stops.
+                inside(m.params().target, "mission.target", "end of the line flown past the target")?;
             }
             let key = if self.initial.position.is_some() { "initial.position" } else { "mission.start" };
             inside(initial.position.xy(), key, "initial position")?;

@@ -1,0 +1,419 @@
+//! Letting the load go: when ([`ReleaseTrigger`]), and how the controller learns that it has
+//! ([`Notice`]): told at the release, or noticing it itself from the force the cable no
+//! longer pulls with ([`LoadLossDetector`]).
+//!
+//! **The air drop.** Released in passing, the load keeps the velocity it had and falls under
+//! gravity and its drag, F = −½ ρ C_dA |v − w| (v − w), in the mean wind w the vehicle knows
+//! (none if it does not). At each control tick [`DropAim`] predicts, from the measured state,
+//! where a load let go now would touch the ground (an RK4 fall at 2 ms, the touchdown
+//! interpolated within its last step). It assumes that until the release the load keeps its
+//! present velocity, so that a release τ s later lands v τ further on; the release is the
+//! physics step at which that landing point reaches the target along the direction of travel.
+//! The vehicle flies its line through the target at cruise speed, so that assumption holds to
+//! the swing of the load.
+//!
+//! **Noticing the loss.** With the cable's pull T n on the vehicle, m ξ̈ = f b₃ − m g e₃ + T n.
+//! Over a window of control ticks the detector estimates the force the vehicle feels besides
+//! its thrust and weight, F̂ = m (Δξ̇/Δt + g e₃) − mean(f b₃), from the measured velocity and
+//! the thrust it commanded, and compares its vertical part with the load's weight:
+//! s = −F̂_z / (m_c g), about 1 while the load hangs and 0 once it is gone. The load is
+//! noticed lost at the first tick with s below the threshold, once the detector has felt it
+//! (s above the threshold at an earlier tick: a load resting on the ground at the start is
+//! not a loss).
+
+use std::collections::VecDeque;
+
+use nalgebra::{Vector2, Vector3};
+use slung_dynamics::{State, drag_force};
+
+use crate::ControlError;
+
+/// When the load is let go.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ReleaseTrigger {
+    /// At this physics step (at its start).
+    AtStep(u64),
+    /// At the first control tick from `after_s` (s) on with the measured vehicle within
+    /// `tolerance` (m) of `position` (world, m): over the target, once the hold is over.
+    Hovering {
+        /// Earliest time, s.
+        after_s: f64,
+        /// Where the vehicle must be, m.
+        position: Vector3<f64>,
+        /// How close, m.
+        tolerance: f64,
+    },
+    /// In passing, where the load is predicted to land on the target.
+    InPassing(DropAim),
+}
+
+/// How the controller learns that the load is gone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Notice {
+    /// Told at the release: it flies its next command without the load.
+    Told,
+    /// It must notice the loss from its own measurements.
+    Detected(DetectorParams),
+    /// It never learns (for comparison): it goes on compensating a load that is not there.
+    Never,
+}
+
+/// A release: its trigger and how the controller learns of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Release {
+    /// When the load is let go.
+    pub trigger: ReleaseTrigger,
+    /// How the controller learns it.
+    pub notice: Notice,
+}
+
+/// Settings of the load-loss detector (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectorParams {
+    /// The vehicle mass the controller believes, kg.
+    pub vehicle_mass: f64,
+    /// The load mass the controller believes, kg.
+    pub load_mass: f64,
+    /// Gravity, m/s².
+    pub gravity: f64,
+    /// The load's share of its weight below which it is taken as gone.
+    pub threshold: f64,
+    /// The span of control ticks over which the force is estimated, s (rounded to whole
+    /// ticks, at least one).
+    pub window_s: f64,
+}
+
+impl DetectorParams {
+    /// Checks the threshold in (0, 1), the window and the masses positive.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if !(self.threshold > 0.0 && self.threshold < 1.0) {
+            return Err(ControlError::InvalidSetting {
+                name: "release.detection_threshold",
+                value: self.threshold,
+                reason: "must lie strictly between 0 and 1 (a share of the load's weight)",
+            });
+        }
+        if !(self.window_s.is_finite() && self.window_s > 0.0) {
+            return Err(ControlError::InvalidSetting {
+                name: "release.detection_window_s",
+                value: self.window_s,
+                reason: "must be finite and > 0 s",
+            });
+        }
+        for (name, value) in [("load.mass", self.load_mass), ("vehicle.mass", self.vehicle_mass)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ControlError::InvalidParameter { name, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the vehicle knows of the load's fall for an air drop (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DropAim {
+    /// Where the load is to land, world x–y, m.
+    pub target: Vector2<f64>,
+    /// Height of the load's centre when it touches the ground (its radius), m.
+    pub touchdown_height: f64,
+    /// The cable length the controller believes, m (it locates the load from the measured
+    /// cable direction).
+    pub cable_length: f64,
+    /// The load mass the controller believes, kg.
+    pub load_mass: f64,
+    /// The load's drag area C_d A the controller believes, m².
+    pub drag_area: f64,
+    /// Air density, kg/m³.
+    pub air_density: f64,
+    /// The mean wind the vehicle knows, world, m/s (zero if it knows none).
+    pub wind: Vector3<f64>,
+    /// Gravity, m/s².
+    pub gravity: f64,
+    /// Whether to lead the target by the fall (`true`, the air drop) or release with the load
+    /// straight above it (`false`, for comparison).
+    pub lead: bool,
+}
+
+/// The prediction's integration step, s.
+const FALL_STEP: f64 = 2e-3;
+
+/// No fall lasts longer than this, s (a drop from 1 km in still air takes 14 s).
+const LONGEST_FALL: f64 = 30.0;
+
+/// Below this horizontal speed the vehicle is not passing anything, m/s.
+const PASSING_SPEED: f64 = 0.05;
+
+impl DropAim {
+    /// Where a load at `position` (world, m) moving at `velocity` (m/s), let go now, touches
+    /// the ground (x–y, m), and how long it falls (s); `None` if it is on the ground already
+    /// or does not come down within [`LONGEST_FALL`].
+    pub fn landing(&self, position: &Vector3<f64>, velocity: &Vector3<f64>) -> Option<(Vector2<f64>, f64)> {
+        if position.z <= self.touchdown_height {
+            return None;
+        }
+        let acceleration = |v: &Vector3<f64>| {
+            let drag = if self.drag_area > 0.0 {
+                drag_force(self.drag_area, self.air_density, &(v - self.wind)) / self.load_mass
+            } else {
+                Vector3::zeros()
+            };
+            drag - Vector3::new(0.0, 0.0, self.gravity)
+        };
+        let (mut p, mut v, mut t) = (*position, *velocity, 0.0);
+        let h = FALL_STEP;
+        while t < LONGEST_FALL {
+            // RK4 on (p, v): ṗ = v, v̇ = a(v).
+            let k1 = acceleration(&v);
+            let k2 = acceleration(&(v + k1 * (0.5 * h)));
+            let k3 = acceleration(&(v + k2 * (0.5 * h)));
+            let k4 = acceleration(&(v + k3 * h));
+            let next_p = p + (v * 6.0 + (k1 + k2 + k3) * h) * (h / 6.0);
+            let next_v = v + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+            if next_p.z <= self.touchdown_height {
+                // Within the step, the touchdown of the motion at constant acceleration k1
+                // (exact without drag): ½ a τ² + v_z τ + (z − z_t) = 0, the root in (0, h].
+                let (a, b, c) = (0.5 * k1.z, v.z, p.z - self.touchdown_height);
+                let tau =
+                    if a.abs() < 1e-12 { -c / b } else { (-b - (b * b - 4.0 * a * c).max(0.0).sqrt()) / (2.0 * a) };
+                let tau = tau.clamp(0.0, h);
+                let at = p + v * tau + k1 * (0.5 * tau * tau);
+                return Some((at.xy(), t + tau));
+            }
+            (p, v, t) = (next_p, next_v, t + h);
+        }
+        None
+    }
+
+    /// How long from now (s) the release should come for the load of the `measured` state to
+    /// land on the target, if the vehicle is passing it; negative if that moment has passed.
+    pub fn release_in(&self, measured: &State) -> Option<f64> {
+        let position = measured.load_position(self.cable_length);
+        let velocity = measured.load_velocity(self.cable_length);
+        let speed = velocity.xy().norm();
+        if speed < PASSING_SPEED {
+            return None;
+        }
+        let landing = if self.lead { self.landing(&position, &velocity)?.0 } else { position.xy() };
+        Some((self.target - landing).dot(&velocity.xy()) / (speed * speed))
+    }
+}
+
+/// Estimates the force the load pulls the vehicle with, from measured velocities and
+/// commanded thrusts, and says when it has gone (module docs).
+#[derive(Debug, Clone)]
+pub struct LoadLossDetector {
+    params: DetectorParams,
+    /// Ticks the window spans.
+    ticks: usize,
+    /// (time, measured velocity, thrust commanded at that tick in the world frame), newest last.
+    history: VecDeque<(f64, Vector3<f64>, Vector3<f64>)>,
+    felt: bool,
+    last_share: Option<f64>,
+}
+
+impl LoadLossDetector {
+    /// A detector with `params`, for a controller ticking every `control_period` s.
+    pub fn new(params: DetectorParams, control_period: f64) -> Self {
+        let ticks = ((params.window_s / control_period).round() as usize).max(1);
+        Self { params, ticks, history: VecDeque::with_capacity(ticks + 1), felt: false, last_share: None }
+    }
+
+    /// The load's share of its weight in the force the vehicle felt over the window ending
+    /// at this tick (`time`, s; the `measured` state), if the window is full.
+    pub fn share(&mut self, time: f64, measured: &State) -> Option<f64> {
+        self.history.push_back((time, measured.velocity, Vector3::zeros()));
+        if self.history.len() > self.ticks + 1 {
+            self.history.pop_front();
+        }
+        if self.history.len() < self.ticks + 1 {
+            return None;
+        }
+        let p = &self.params;
+        let (t0, v0, _) = self.history[0];
+        let span = time - t0;
+        let thrust = self.history.iter().take(self.ticks).map(|(_, _, f)| f).sum::<Vector3<f64>>() / self.ticks as f64;
+        let felt = p.vehicle_mass * ((measured.velocity.z - v0.z) / span + p.gravity) - thrust.z;
+        self.last_share = Some(-felt / (p.load_mass * p.gravity));
+        self.last_share
+    }
+
+    /// The share found at the latest full window, if any.
+    pub fn last_share(&self) -> Option<f64> {
+        self.last_share
+    }
+
+    /// Whether the load has gone by this tick (`time`, s; the `measured` state): its share
+    /// is under the threshold after it had been felt above it.
+    pub fn lost(&mut self, time: f64, measured: &State) -> bool {
+        let Some(share) = self.share(time, measured) else { return false };
+        if share >= self.params.threshold {
+            self.felt = true;
+            false
+        } else {
+            self.felt
+        }
+    }
+
+    /// Records the thrust (N) commanded at this tick along the measured body axis, held until
+    /// the next.
+    pub fn commanded(&mut self, thrust: f64, measured: &State) {
+        if let Some(last) = self.history.back_mut() {
+            last.2 = thrust * measured.body_z();
+        }
+    }
+}
+
+/// How many control periods late an air drop may still be made: the predicted moment moves
+/// by a period per tick, plus its noise.
+const LATE_TICKS: f64 = 3.0;
+
+/// A release in progress over a run: what the closed loop keeps between steps.
+#[derive(Debug, Clone)]
+pub(crate) struct ReleaseProgress {
+    release: Option<Release>,
+    detector: Option<LoadLossDetector>,
+    /// The physics step the release is set for, once it is.
+    scheduled: Option<u64>,
+    /// Whether the load has been let go.
+    released: bool,
+    /// Whether the controller knows.
+    noticed: bool,
+    control_period: f64,
+}
+
+impl ReleaseProgress {
+    /// The progress of `release` (none: the load is carried throughout) for a controller
+    /// ticking every `control_period` s.
+    pub(crate) fn new(release: Option<&Release>, control_period: f64) -> Self {
+        let detector = match release.map(|r| r.notice) {
+            Some(Notice::Detected(params)) => Some(LoadLossDetector::new(params, control_period)),
+            _ => None,
+        };
+        let scheduled = match release.map(|r| &r.trigger) {
+            Some(ReleaseTrigger::AtStep(step)) => Some(*step),
+            _ => None,
+        };
+        Self { release: release.cloned(), detector, scheduled, released: false, noticed: false, control_period }
+    }
+
+    /// At a control tick (`step`, `time` s, the `measured` state, physics step `dt` s): sets
+    /// the release step when its trigger fires.
+    pub(crate) fn at_tick(&mut self, step: u64, time: f64, measured: &State, dt: f64) {
+        if self.scheduled.is_some() {
+            return;
+        }
+        let period = self.control_period;
+        self.scheduled = match self.release.as_ref().map(|r| &r.trigger) {
+            Some(ReleaseTrigger::Hovering { after_s, position, tolerance }) => {
+                (time >= *after_s && (measured.position - position).norm() <= *tolerance).then_some(step)
+            }
+            // A moment just missed is taken now (a noisy prediction may jump past a whole
+            // tick); one long past is no drop.
+            Some(ReleaseTrigger::InPassing(aim)) => aim
+                .release_in(measured)
+                .filter(|&wait| wait < period && wait > -LATE_TICKS * period)
+                .map(|wait| step + (wait.max(0.0) / dt).round() as u64),
+            Some(ReleaseTrigger::AtStep(_)) | None => None,
+        };
+    }
+
+    /// Whether the load is let go at the start of `step` (once).
+    pub(crate) fn release_now(&mut self, step: u64) -> bool {
+        let now = !self.released && self.scheduled == Some(step);
+        self.released |= now;
+        now
+    }
+
+    /// At a control tick: whether the controller learns now that the load is gone (once).
+    pub(crate) fn notice(&mut self, time: f64, measured: &State) -> bool {
+        if self.noticed {
+            return false;
+        }
+        let now = match self.release.as_ref().map(|r| r.notice) {
+            Some(Notice::Told) => self.released,
+            Some(Notice::Detected(_)) => self.detector.as_mut().is_some_and(|d| d.lost(time, measured)),
+            Some(Notice::Never) | None => false,
+        };
+        self.noticed = now;
+        now
+    }
+
+    /// At a control tick, after the command: the thrust commanded (N), for the detector.
+    pub(crate) fn commanded(&mut self, thrust: f64, measured: &State) {
+        if let Some(detector) = self.detector.as_mut() {
+            detector.commanded(thrust, measured);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn aim(drag_area: f64, lead: bool) -> DropAim {
+        DropAim {
+            target: Vector2::new(2.0, 0.0),
+            touchdown_height: 0.03,
+            cable_length: 0.873,
+            load_mass: 0.05,
+            drag_area,
+            air_density: 1.225,
+            wind: Vector3::zeros(),
+            gravity: 9.81,
+            lead,
+        }
+    }
+
+    /// Without drag the fall is the parabola: t = √(2 h / g), x = v t.
+    #[test]
+    fn the_predicted_landing_of_a_drag_free_load_is_the_parabola() {
+        let (position, velocity) = (Vector3::new(0.0, 0.0, 0.63), Vector3::new(1.0, 0.2, 0.0));
+        let (landing, fall) = aim(0.0, true).landing(&position, &velocity).unwrap();
+        let expected = (2.0 * (0.63 - 0.03) / 9.81_f64).sqrt();
+        assert_relative_eq!(fall, expected, epsilon = 1e-9);
+        assert_relative_eq!(landing, Vector2::new(expected, 0.2 * expected), epsilon = 1e-9);
+        // Drag shortens the throw; a tail wind the vehicle knows lengthens it again.
+        let dragged = aim(0.02, true).landing(&position, &velocity).unwrap().0;
+        assert!(dragged.x < expected - 1e-3, "{dragged}");
+        let windy = DropAim { wind: Vector3::new(3.0, 0.0, 0.0), ..aim(0.02, true) };
+        assert!(windy.landing(&position, &velocity).unwrap().0.x > expected + 1e-3);
+    }
+
+    #[test]
+    fn the_release_leads_the_target_by_the_throw() {
+        let mut state = State::hover(Vector3::new(0.0, 0.0, 1.5));
+        state.velocity = Vector3::new(1.0, 0.0, 0.0);
+        let fall = (2.0 * (1.5 - 0.873 - 0.03) / 9.81_f64).sqrt();
+        assert_relative_eq!(aim(0.0, true).release_in(&state).unwrap(), 2.0 - fall, epsilon = 1e-9);
+        assert_relative_eq!(aim(0.0, false).release_in(&state).unwrap(), 2.0, epsilon = 1e-12);
+        state.velocity = Vector3::new(0.01, 0.0, 0.2);
+        assert_eq!(aim(0.0, true).release_in(&state), None);
+    }
+
+    /// The share is the load's weight over its weight while it hangs in hover, and none once
+    /// the vehicle accelerates up at m_c g / m under the same thrust.
+    #[test]
+    fn the_detector_feels_the_load_and_its_loss() {
+        let (m, m_c, g) = (0.38, 0.05, 9.81);
+        let params = DetectorParams { vehicle_mass: m, load_mass: m_c, gravity: g, threshold: 0.5, window_s: 0.1 };
+        let period = 1.0 / 30.0;
+        let mut detector = LoadLossDetector::new(params, period);
+        let mut state = State::hover(Vector3::new(0.0, 0.0, 1.5));
+        let thrust = (m + m_c) * g;
+        for k in 0..4 {
+            assert!(!detector.lost(f64::from(k) * period, &state));
+            detector.commanded(thrust, &state);
+        }
+        assert!(detector.felt);
+        // Released at tick 3: one tick later a third of the window has felt the loss (share
+        // 2/3, still above half), two ticks later two thirds, three ticks later all of it.
+        for (k, share) in [(4, 2.0 / 3.0), (5, 1.0 / 3.0), (6, 0.0)] {
+            state.velocity.z += m_c * g / m * period;
+            let lost = detector.lost(f64::from(k) * period, &state);
+            detector.commanded(thrust, &state);
+            assert_relative_eq!(detector.last_share().unwrap(), share, epsilon = 1e-9);
+            assert_eq!(lost, k >= 5, "tick {k}");
+        }
+    }
+}

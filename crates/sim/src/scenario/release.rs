@@ -1,0 +1,219 @@
+//! `[release]`: the load let go during the run. The file's table is checked here and turned
+//! into the closed loop's [`Release`] (its trigger and how the controller learns of it) and
+//! the [`ReleaseSpec`] the summary and the outcome rules read.
+//!
+//! An air drop (`"air_drop"`, or `"over_target"` for comparison) is made in passing: the
+//! vehicle's line runs on through the target at cruise speed for one second and only then
+//! slows to a stop ([`overflown`]), so that the load is let go at full speed.
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+use slung_control::{DetectorParams, DropAim, Mission, MissionParams, Notice, Release, ReleaseTrigger};
+use slung_dynamics::{SystemParams, WindParams};
+
+use crate::scenario::schema::{RawRelease, RawReleaseWhen, SuccessCriteria};
+use crate::scenario::validate::{Problem, problem};
+
+/// When the load is let go.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReleaseWhen {
+    /// Hovering over the target, once the mission's hold is over.
+    AtTarget,
+    /// At this time, s.
+    AtTime(f64),
+    /// In passing, where the load is predicted to land on the target.
+    AirDrop,
+    /// In passing, with the load straight above the target (no lead: for comparison).
+    OverTarget,
+}
+
+impl ReleaseWhen {
+    /// Whether the release is made in passing (the vehicle flies on through the target).
+    pub fn in_passing(self) -> bool {
+        matches!(self, Self::AirDrop | Self::OverTarget)
+    }
+}
+
+/// The release as the summary and the outcome rules see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReleaseSpec {
+    /// When.
+    pub when: ReleaseWhen,
+    /// Whether the controller is told at the release (else it must notice).
+    pub informed: bool,
+    /// Where the load is to come to rest, x–y, m: the mission's target.
+    pub target: Vector2<f64>,
+}
+
+/// Time the vehicle's line runs on past the target at cruise speed in an air drop, s.
+pub const OVERFLY_S: f64 = 1.0;
+
+/// The mission `params` with its line run on through the target: one second at the forward
+/// speed and the distance the smoothstep needs to slow down from it (V T / 2 with
+/// T = 1.5 V / a).
+pub fn overflown(params: &MissionParams) -> MissionParams {
+    let v = params.forward_speed;
+    let ramp_distance = 0.75 * v * v / params.forward_acceleration;
+    let line = params.target - params.start;
+    let direction = line / line.norm().max(1e-12);
+    MissionParams { target: params.target + direction * (v * OVERFLY_S + ramp_distance), ..params.clone() }
+}
+
+impl RawRelease {
+    /// What `when` asks for.
+    pub(crate) fn when(&self) -> Result<ReleaseWhen, Problem> {
+        match &self.when {
+            RawReleaseWhen::Named(name) => match name.as_str() {
+                "at_target" => Ok(ReleaseWhen::AtTarget),
+                "air_drop" => Ok(ReleaseWhen::AirDrop),
+                "over_target" => Ok(ReleaseWhen::OverTarget),
+                other => Err(problem(
+                    "release.when",
+                    format!(
+                        "unknown release `{other}` (known: \"at_target\", \"air_drop\", \"over_target\", {{ time_s = T }})"
+                    ),
+                )),
+            },
+            RawReleaseWhen::At(at) => Ok(ReleaseWhen::AtTime(at.time_s)),
+        }
+    }
+}
+
+/// What the release needs from the rest of the scenario.
+pub(crate) struct ReleaseContext<'a> {
+    pub(crate) plant: &'a SystemParams,
+    pub(crate) believed: &'a SystemParams,
+    /// The mission as flown (for an air drop, overflown) and the target as written.
+    pub(crate) mission: Option<(&'a Mission, Vector2<f64>)>,
+    pub(crate) physics_dt: f64,
+    pub(crate) duration: f64,
+    pub(crate) wind: &'a WindParams,
+    pub(crate) success: &'a SuccessCriteria,
+    /// The load's radius: its centre's height when it touches the ground, m.
+    pub(crate) load_radius: f64,
+}
+
+/// The release of `raw`, checked against the scenario.
+pub(crate) fn build(raw: &RawRelease, context: &ReleaseContext<'_>) -> Result<(ReleaseSpec, Release), Problem> {
+    let when = raw.when()?;
+    if context.plant.ground.is_none() {
+        return Err(problem("release", "a released load falls to the ground: the scenario needs a [ground]"));
+    }
+    let notice = match (raw.informed, raw.detect) {
+        (true, Some(_)) => {
+            return Err(problem(
+                "release.detect",
+                "only an uninformed controller (release.informed = false) detects the loss",
+            ));
+        }
+        (true, None) => Notice::Told,
+        (false, Some(false)) => Notice::Never,
+        (false, Some(true) | None) => Notice::Detected(DetectorParams {
+            vehicle_mass: context.believed.vehicle.mass,
+            load_mass: context.believed.load.mass,
+            gravity: context.believed.gravity,
+            threshold: raw.detection_threshold,
+            window_s: raw.detection_window_s,
+        }),
+    };
+    if raw.informed && (raw.detection_threshold != 0.5 || raw.detection_window_s != 0.1) {
+        let key =
+            if raw.detection_threshold != 0.5 { "release.detection_threshold" } else { "release.detection_window_s" };
+        return Err(problem(key, "only an uninformed controller (release.informed = false) detects the loss"));
+    }
+    if let Notice::Detected(params) = &notice {
+        params.validate().map_err(|e| problem(e.key().unwrap_or("release"), e.to_string()))?;
+    }
+    if raw.wind_known && !when.in_passing() {
+        return Err(problem("release.wind_known", "only an air drop aims with the wind"));
+    }
+    let mission = context.mission;
+    let trigger = match when {
+        ReleaseWhen::AtTime(t) => {
+            let dt = context.physics_dt;
+            let steps = t / dt;
+            if !(t.is_finite() && t >= 0.0 && t < context.duration) {
+                return Err(problem(
+                    "release.when.time_s",
+                    format!("must lie in [0, {}) s, the run's duration", context.duration),
+                ));
+            }
+            if (steps - steps.round()).abs() > 1e-6 {
+                return Err(problem(
+                    "release.when.time_s",
+                    format!(
+                        "{t} s is not a whole number of physics steps (physics.dt = {dt} s): the release is at a step"
+                    ),
+                ));
+            }
+            ReleaseTrigger::AtStep(steps.round() as u64)
+        }
+        ReleaseWhen::AtTarget => {
+            let (mission, target) =
+                mission.ok_or_else(|| problem("release.when", "\"at_target\" needs a [mission]"))?;
+            let p = mission.params();
+            ReleaseTrigger::Hovering {
+                after_s: mission.arrival_time() + p.hold_s,
+                position: Vector3::new(target.x, target.y, p.cruise_height),
+                tolerance: context.success.arrival_tolerance,
+            }
+        }
+        ReleaseWhen::AirDrop | ReleaseWhen::OverTarget => {
+            let (_, target) = mission.ok_or_else(|| problem("release.when", "an air drop needs a [mission]"))?;
+            let b = context.believed;
+            ReleaseTrigger::InPassing(DropAim {
+                target,
+                touchdown_height: context.load_radius,
+                cable_length: b.load.cable_length,
+                load_mass: b.load.mass,
+                drag_area: b.drag.load_drag_area,
+                air_density: b.drag.air_density,
+                wind: if raw.wind_known { context.wind.mean } else { Vector3::zeros() },
+                gravity: b.gravity,
+                lead: when == ReleaseWhen::AirDrop,
+            })
+        }
+    };
+    let target = mission.map_or_else(Vector2::zeros, |(_, target)| target);
+    Ok((ReleaseSpec { when, informed: raw.informed, target }, Release { trigger, notice }))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Scenario;
+
+    const BASE: &str = "name = \"r\"\n[mission]\nstart = [-1.6, 0.0]\ntarget = [1.6, 0.0]\n\
+                        [initial]\nposition = [-1.6, 0.0, 1.1]\n";
+
+    fn error(text: &str) -> crate::ScenarioError {
+        Scenario::from_toml_named(text, "r.toml").expect_err("invalid")
+    }
+
+    #[test]
+    fn a_release_is_checked_against_the_scenario_with_located_errors() {
+        let e = error(&format!("{BASE}[release]\nwhen = \"at_target\"\n"));
+        assert_eq!(e.key.as_deref(), Some("release"), "{e}");
+        assert!(e.message.contains("[ground]"), "{e}");
+        let grounded = format!("{BASE}[ground]\n");
+        let e = error(&format!("{grounded}[release]\nwhen = \"at_once\"\n"));
+        assert_eq!((e.key.as_deref(), e.location.map(|l| l.line)), (Some("release.when"), Some(9)), "{e}");
+        let e = error(&format!("{grounded}[release]\nwhen = {{ time_s = 2.0005 }}\n"));
+        assert_eq!(e.key.as_deref(), Some("release.when.time_s"), "{e}");
+        assert!(e.message.contains("whole number of physics steps"), "{e}");
+        let e = error(&format!("{grounded}[release]\nwhen = {{ time_s = 500.0 }}\n"));
+        assert!(e.message.contains("duration"), "{e}");
+        let e = error(&format!("{grounded}[release]\nwhen = \"at_target\"\ndetect = false\n"));
+        assert_eq!(e.key.as_deref(), Some("release.detect"), "{e}");
+        let e =
+            error(&format!("{grounded}[release]\nwhen = \"at_target\"\ninformed = false\ndetection_threshold = 1.5\n"));
+        assert_eq!(e.key.as_deref(), Some("release.detection_threshold"), "{e}");
+        let e = error(&format!("{grounded}[release]\nwhen = \"at_target\"\nwind_known = true\n"));
+        assert_eq!(e.key.as_deref(), Some("release.wind_known"), "{e}");
+        let scenario = Scenario::from_toml(&format!("{grounded}[release]\nwhen = \"air_drop\"\n")).unwrap();
+        // The vehicle flies on through the target: 1 s at 0.3 m/s and 0.225 m to stop.
+        let m = scenario.mission().unwrap();
+        approx::assert_relative_eq!(m.params().target.x, 1.6 + 0.3 + 0.225, epsilon = 1e-12);
+        assert_eq!(scenario.release().unwrap().target, nalgebra::Vector2::new(1.6, 0.0));
+    }
+}
