@@ -11,6 +11,8 @@
 //! - `planner`: the lattice planner's dense-forest study and its targets, on a LIDAR map, on
 //!   the paper's experiments;
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
+//! - `release`: delivery by release: at hover told or noticing, the air drop, their log and
+//!   the committed spreads;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
 //! - `corrupt_logs`: corrupt, truncated and bit-flipped logs refused by every reader;
 //! - `embedding`: a crate that depends on `slung` alone gets no command-line crate;
@@ -42,6 +44,8 @@ mod ladder;
 mod planner;
 #[path = "e2e/plots.rs"]
 mod plots;
+#[path = "e2e/release.rs"]
+mod release;
 #[path = "e2e/scenarios.rs"]
 mod scenarios;
 #[path = "e2e/trust.rs"]

@@ -114,3 +114,31 @@ pub fn spawn_long_run(dir: &Path) -> std::process::Child {
         .spawn()
         .expect("slung starts")
 }
+
+/// Splits a CSV line on the commas outside double quotes (the batch's own quoting).
+pub fn csv_fields(line: &str) -> Vec<String> {
+    let (mut out, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    out.push(field);
+    out
+}
+
+/// The committed rows of a study's results (`studies/results/NAME` or any directory under the
+/// root holding a runs.csv), each as column → value.
+pub fn committed_rows_of(results: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(root().join(results).join("runs.csv")).unwrap();
+    let mut lines = text.lines();
+    let header = csv_fields(lines.next().unwrap());
+    lines.map(|line| header.iter().cloned().zip(csv_fields(line)).collect()).collect()
+}

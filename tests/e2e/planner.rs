@@ -7,36 +7,14 @@ use std::collections::BTreeMap;
 use slung::Outcome;
 use slung::sim::Batch;
 
-use crate::common::{fly, load_edited, replace, root};
+use crate::common::{committed_rows_of, fly, load_edited, replace, root};
 
 const SPEC: &str = "studies/forest-planner.toml";
 const RESULTS: &str = "studies/results/forest-planner";
 
-/// Splits a CSV line on the commas outside double quotes (the batch's own quoting).
-fn fields(line: &str) -> Vec<String> {
-    let (mut out, mut field, mut quoted) = (Vec::new(), String::new(), false);
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                field.push('"');
-                chars.next();
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(std::mem::take(&mut field)),
-            c => field.push(c),
-        }
-    }
-    out.push(field);
-    out
-}
-
 /// The committed rows, each as column → value.
 fn committed_rows() -> Vec<BTreeMap<String, String>> {
-    let text = std::fs::read_to_string(root().join(RESULTS).join("runs.csv")).unwrap();
-    let mut lines = text.lines();
-    let header = fields(lines.next().unwrap());
-    lines.map(|line| header.iter().cloned().zip(fields(line)).collect()).collect()
+    committed_rows_of(RESULTS)
 }
 
 /// The aggregate tables' percentile.

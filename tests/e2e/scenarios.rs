@@ -30,7 +30,9 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 }
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
-const PEAK_TILT_DEG: [(&str, f64); 8] = [
+const PEAK_TILT_DEG: [(&str, f64); 12] = [
+    ("air-drop", 3.77),
+    ("forest-air-drop", 3.75),
     ("forest-wind", 9.523),
     ("forest", 9.490),
     ("ground-take-off-set-down", 10.252),
@@ -39,6 +41,8 @@ const PEAK_TILT_DEG: [(&str, f64); 8] = [
     ("paper-exp3", 4.117),
     ("paper-fig2", 3.841),
     ("paper-load-stabilisation", 13.469),
+    ("release-detected", 1.724),
+    ("release-hover", 1.724),
 ];
 
 #[test]

@@ -1,0 +1,211 @@
+//! Issue #26, delivery by release: the shipped release scenarios against their targets, the
+//! release's events and scene in the log, the exact instant of a timed release, and the
+//! committed spreads of the air drop and of the forest air drop.
+
+use std::collections::BTreeMap;
+
+use slung::sim::Batch;
+use slung::sim::log::recorder::EVENT_TOPIC;
+use slung::sim::run::events::{EventKind, EventMessage};
+use slung::sim::run::release::ReleaseSummary;
+use slung::{Outcome, Summary};
+
+use crate::common::{committed_rows_of, fly, load, load_edited, messages_on, root, run_logged, states_of};
+
+fn release_of(summary: &Summary) -> ReleaseSummary {
+    assert_eq!(summary.outcome, Outcome::Delivered, "{}: {:?}", summary.scenario, summary.reason);
+    summary.release.expect("a release block")
+}
+
+/// Told at the release, the controller drops the load from its model at the same tick: the
+/// vehicle does not move (measured excursion 0.03 mm; target 5 cm, asserted at 1 mm so that a
+/// controller that kept compensating, 20 cm off, fails), and the load lands 1.3 cm from the
+/// target (the residual swing of the hold), at 3.36 m/s after a 0.62 m fall (√(2 g h) = 3.49).
+#[test]
+fn an_informed_release_at_hover_leaves_the_vehicle_where_it_was() {
+    let r = release_of(&fly(&load("release-hover")));
+    let excursion = r.vehicle_height_excursion_m.unwrap();
+    assert!(excursion < 1e-3, "excursion {excursion} m");
+    assert_eq!(r.vehicle_settle_s, Some(0.0));
+    assert_eq!(r.detection_delay_s, None);
+    let (error, speed) = (r.landing_error_m.unwrap(), r.landing_speed_mps.unwrap());
+    assert!((error - 0.013).abs() < 0.003, "landing error {error} m");
+    assert!((speed - 3.36).abs() < 0.05, "landing speed {speed} m/s");
+    // The fall from the release to the touchdown: h = 1.5 − 0.873 − 0.05 m, t = √(2h/g).
+    let fall = r.touchdown_s.unwrap() - r.time_s.unwrap();
+    let expected = (2.0 * (1.5 - 0.873 - 0.05) / 9.81_f64).sqrt();
+    assert!((fall - expected).abs() < 0.01, "fall {fall} s, free fall {expected} s");
+}
+
+/// Uninformed, the controller notices the loss when the force it feels from the load falls
+/// under half its weight: measured 0.067 s (two ticks) and 13 mm of climb (targets 0.15 s and
+/// 15 cm). The same release never noticed leaves the vehicle 0.20 m up, the offset at which
+/// its height law balances the load it still compensates.
+#[test]
+fn an_uninformed_release_is_noticed_within_two_ticks_and_one_never_noticed_is_not_settled() {
+    let r = release_of(&fly(&load("release-detected")));
+    // Two ticks: 67 physics steps, as the 30 Hz ticks fall on whole steps.
+    let delay = r.detection_delay_s.unwrap();
+    assert!((delay - 0.067).abs() < 1e-9, "detected after {delay} s");
+    let excursion = r.vehicle_height_excursion_m.unwrap();
+    assert!((excursion - 0.013).abs() < 0.002, "excursion {excursion} m");
+    let never = load("release-detected").with_overrides([("release.detect", toml::Value::Boolean(false))]).unwrap();
+    let r = release_of(&fly(&never));
+    assert_eq!(r.detection_delay_s, None);
+    assert_eq!(r.vehicle_settle_s, None, "never back within 2 cm");
+    let offset = r.vehicle_height_excursion_m.unwrap();
+    // Still adding the tension m_c (a + g) it believes in, the controller asks for
+    // (m + m_c)(a + g) = m g at rest: a = −g m_c / (m + m_c), which its height law
+    // 3 tanh(2 e) gives at e = atanh(x) / 2, x = g m_c / (3 (m + m_c)).
+    let (m, m_c) = (0.38, 0.05);
+    let x = 9.81 * m_c / (3.0 * (m + m_c));
+    let balance = 0.25 * slung::math::ln((1.0 + x) / (1.0 - x));
+    assert!((offset - balance).abs() < 0.01 * balance, "offset {offset} m, balance {balance} m");
+}
+
+/// The air drop at 1 m/s from 1.5 m, no noise: the load lands 1 mm from the target (target
+/// 0.1 m); let go straight above it, it lands 0.32 m on, the throw of its fall at 1 m/s.
+#[test]
+fn an_air_drop_lands_on_the_target_and_a_drop_from_straight_above_overshoots_by_the_throw() {
+    let r = release_of(&fly(&load("air-drop")));
+    assert!(r.landing_error_m.unwrap() < 0.005, "{:?}", r.landing_error_m);
+    let above = load("air-drop").with_overrides([("release.when", toml::Value::from("over_target"))]).unwrap();
+    let summary = fly(&above);
+    assert_eq!(summary.outcome, Outcome::TimedOut);
+    let error = summary.release.unwrap().landing_error_m.unwrap();
+    let throw = (2.0 * (1.5 - 0.873 - 0.05) / 9.81_f64).sqrt();
+    assert!((error - throw).abs() < 0.05, "landing error {error} m, throw {throw} m");
+}
+
+/// The log holds the release and the touchdown as events, the falling load in the state, and
+/// the scene draws no cable once the load is let go.
+#[test]
+fn the_log_shows_the_release_the_fall_and_the_touchdown() {
+    let (summary, bytes) = run_logged(&load("release-hover"));
+    let r = release_of(&summary);
+    let events: Vec<EventMessage> = messages_on(&bytes, EVENT_TOPIC);
+    let kinds: Vec<EventKind> = events.iter().map(|e| e.event).collect();
+    let release = events.iter().find(|e| e.event == EventKind::Release).expect("a release event");
+    assert_eq!(release.t, r.time_s.unwrap());
+    assert!(kinds.contains(&EventKind::ReleaseNoticed), "{kinds:?}");
+    let touchdown = events.iter().find(|e| e.event == EventKind::LoadTouchDown).expect("a touchdown");
+    assert!((touchdown.t - r.touchdown_s.unwrap()).abs() <= 1e-3);
+    let states = states_of(&bytes);
+    let last = states.last().unwrap();
+    assert!(last.load_z < 0.051 && (last.z - 1.5).abs() < 1e-3, "load at {} m, vehicle at {} m", last.load_z, last.z);
+    let mut cables = BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap().map(Result::unwrap) {
+        if message.channel.topic == "/slung/scene" {
+            let scene = <foxglove::schemas::SceneUpdate as prost::Message>::decode(message.data.as_ref()).unwrap();
+            for entity in scene.entities.iter().filter(|e| e.id == "vehicle") {
+                cables.insert(message.log_time, entity.lines.len());
+            }
+        }
+    }
+    let release_ns = (release.t * 1e9).round() as u64;
+    assert!(cables.range(..release_ns).all(|(_, &n)| n == 1) && cables.range(release_ns..).all(|(_, &n)| n == 0));
+    assert!(cables.range(release_ns..).count() > 10);
+}
+
+/// A timed release is at its physics step, wherever the vehicle is: here mid-line at
+/// 0.3 m/s. The load then flies the parabola from where it was and as fast as it went (its
+/// drag is nil): it lands where that parabola meets the ground, to the millimetre.
+#[test]
+fn a_timed_release_happens_at_its_step_and_the_load_flies_on_from_there() {
+    let scenario = load_edited("release-hover", |t| t.replace("when = \"at_target\"", "when = { time_s = 10.25 }"));
+    let (summary, bytes) = run_logged(&scenario);
+    assert_eq!(summary.outcome, Outcome::TimedOut);
+    let r = summary.release.unwrap();
+    assert_eq!(r.time_s, Some(10.25));
+    let states = states_of(&bytes);
+    let k = states.iter().position(|s| s.t == 10.25).expect("a sample at the release");
+    let (at, next) = (&states[k], &states[k + 1]);
+    // The load's velocity at the release from the next sample, exact on a parabola.
+    let (dt, g) = (next.t - at.t, 9.81);
+    let (vx, vy) = ((next.load_x - at.load_x) / dt, (next.load_y - at.load_y) / dt);
+    let vz = (next.load_z - at.load_z) / dt + 0.5 * g * dt;
+    let height = at.load_z - 0.05;
+    let fall = (vz + (vz * vz + 2.0 * g * height).sqrt()) / g;
+    let landing = nalgebra::Vector2::new(at.load_x + vx * fall, at.load_y + vy * fall);
+    let expected = (landing - nalgebra::Vector2::new(1.6, 0.0)).norm();
+    let error = r.landing_error_m.unwrap();
+    assert!((error - expected).abs() < 2e-3, "landing error {error} m, parabola {expected} m");
+}
+
+fn committed(study: &str) -> Vec<BTreeMap<String, String>> {
+    committed_rows_of(&format!("studies/results/{study}"))
+}
+
+fn column(rows: &[&BTreeMap<String, String>], name: &str) -> Vec<f64> {
+    rows.iter().filter_map(|r| r[name].parse().ok()).collect()
+}
+
+fn percentile(values: &[f64], p: f64) -> f64 {
+    slung_cli::batch::percentile(values, p).unwrap()
+}
+
+/// The study's first `n` runs of each point re-flown: the committed rows exactly.
+fn reflies(study: &str, n: usize) {
+    let batch = Batch::load(&root().join("studies").join(format!("{study}.toml"))).unwrap();
+    let text = std::fs::read_to_string(root().join("studies/results").join(study).join("runs.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    let per_point = batch.spec.runs_per_point;
+    for point in 0..batch.len() / per_point {
+        for replicate in 0..n {
+            let index = point * per_point + replicate;
+            assert_eq!(slung_cli::batch::csv_line(&batch.run_one(index, None)), rows[index], "{study} run {index}");
+        }
+    }
+}
+
+/// 100 seeded air drops with motion-capture noise and gusts (studies/air-drop.toml): aimed,
+/// every load delivered and the landing error's 95th percentile 0.073 m (target 0.3 m); let go
+/// straight above the target, none delivered, 0.33 m. The docs' table is this one.
+#[test]
+fn the_air_drop_spread_meets_its_targets_and_is_the_docs_table() {
+    let rows = committed("air-drop");
+    let mut table = String::from(
+        "| release | runs | delivered | landing error p50 / p95 / max (m) | vehicle height excursion p95 (m) |\n|---|---|---|---|---|\n",
+    );
+    let mut p95 = Vec::new();
+    for (point, name) in [
+        ("air drop, aimed", "aimed (`air_drop`)"),
+        ("released straight above the target", "straight above the target (`over_target`)"),
+    ] {
+        let of: Vec<&BTreeMap<String, String>> =
+            rows.iter().filter(|r| r["parameters"] == format!("point=\"{point}\"")).collect();
+        let errors = column(&of, "landing_error_m");
+        let delivered = of.iter().filter(|r| r["outcome"] == "delivered").count();
+        let max = errors.iter().cloned().fold(0.0, f64::max);
+        table.push_str(&format!(
+            "| {name} | {} | {delivered} | {:.3} / {:.3} / {max:.3} | {:.3} |\n",
+            of.len(),
+            percentile(&errors, 50.0),
+            percentile(&errors, 95.0),
+            percentile(&column(&of, "vehicle_height_excursion_m"), 95.0),
+        ));
+        p95.push((delivered, percentile(&errors, 95.0)));
+    }
+    assert_eq!(p95[0].0, 100);
+    assert!(p95[0].1 <= 0.3 && p95[1].1 > 0.3, "{p95:?}");
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    assert!(docs.contains(&table), "docs/reproduction.md should hold this table:\n{table}");
+    reflies("air-drop", 2);
+}
+
+/// 100 seeded forests at 400 per hectare, the load dropped past the trees without stopping
+/// (studies/forest-air-drop.toml): all delivered (target 95%), landing error p95 6 mm
+/// (target 0.3 m).
+#[test]
+fn the_forest_air_drop_delivers_at_least_95_percent() {
+    let rows = committed("forest-air-drop");
+    let all: Vec<&BTreeMap<String, String>> = rows.iter().collect();
+    let delivered = all.iter().filter(|r| r["outcome"] == "delivered").count();
+    let errors = column(&all, "landing_error_m");
+    let (p50, p95) = (percentile(&errors, 50.0), percentile(&errors, 95.0));
+    assert!(all.len() == 100 && delivered >= 95 && p95 <= 0.3, "{delivered} delivered, p95 {p95} m");
+    let line = format!("| forest air drop, lattice planner | {} | {delivered} | {p50:.3} / {p95:.3} |", all.len());
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    assert!(docs.contains(&line), "docs/reproduction.md should hold this row:\n{line}");
+    reflies("forest-air-drop", 2);
+}
