@@ -31,6 +31,14 @@ done
 # Slack cable and ground: take-off speed and cable on the floor-to-floor delivery.
 $slung batch studies/ground-cable.toml -o out/ground-cable -q || true
 echo "## ground-cable (cable metrics in out/ground-cable/runs.csv)"; cat out/ground-cable/aggregate.md; echo
+# Delivery by release: at hover (told, noticing, never), and the committed air-drop spreads.
+$slung batch studies/release-notice.toml -o out/release-notice -q || true
+echo "## release-notice (release columns in out/release-notice/runs.csv)"; cat out/release-notice/aggregate.txt; echo
+for study in air-drop forest-air-drop; do
+  $slung batch studies/$study.toml -o studies/results/$study -q || true
+  rm -f studies/results/$study/runs.jsonl studies/results/$study/aggregate.txt  # not committed
+  echo "## $study (tests/e2e/release.rs computes the docs' table from runs.csv)"; cat studies/results/$study/aggregate.md; echo
+done
 # The motor-lag case whose cable went slack, now with the hybrid cable.
 { sed 's/^\[load\]/[vehicle]\nmotor_time_constant_s = 0.08\n\n[load]/' scenarios/paper-exp3.toml; printf '\n[cable]\nmodel = "hybrid"\n'; } > out/exp3-lag80-hybrid.toml
 echo "## exp3, 80 ms motor lag, hybrid cable"; $slung run out/exp3-lag80-hybrid.toml || true

@@ -209,3 +209,33 @@ fn the_forest_air_drop_delivers_at_least_95_percent() {
     assert!(docs.contains(&line), "docs/reproduction.md should hold this row:\n{line}");
     reflies("forest-air-drop", 2);
 }
+
+/// The release at hover, told, noticing and never noticing, for PFL and the geometric
+/// baseline (studies/release-notice.toml, flown here in full: six deterministic runs): the
+/// docs' table is this one.
+#[test]
+fn the_release_at_hover_table_is_the_docs_table() {
+    let batch = Batch::load(&root().join("studies/release-notice.toml")).unwrap();
+    let mut table = String::from(
+        "| controller | learns of the release | vehicle height excursion (m) | back within 2 cm after (s) | noticed after (s) | landing error (m) |\n|---|---|---|---|---|---|\n",
+    );
+    let cell = |v: Option<f64>, digits: usize| v.map_or("—".to_string(), |v| format!("{v:.digits$}"));
+    for index in 0..batch.len() {
+        let row = batch.run_one(index, None);
+        let r = release_of(row.summary.as_ref().unwrap());
+        let controller = match row.parameters["controller.kind"].as_str() {
+            Some("pfl") => "PFL",
+            _ => "geometric baseline",
+        };
+        table.push_str(&format!(
+            "| {controller} | {} | {} | {} | {} | {} |\n",
+            row.parameters["point"].as_str().unwrap(),
+            cell(r.vehicle_height_excursion_m, 3),
+            cell(r.vehicle_settle_s, 2),
+            cell(r.detection_delay_s, 3),
+            cell(r.landing_error_m, 3),
+        ));
+    }
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    assert!(docs.contains(&table), "docs/reproduction.md should hold this table:\n{table}");
+}

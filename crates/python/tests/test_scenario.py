@@ -157,3 +157,19 @@ def test_the_lattice_planner_flies_from_python_and_reports_what_it_did():
     with pytest.raises(slung.ScenarioError) as error:
         base.with_overrides({"avoidance.planner.speed_factors": [0.5, 0.4, 0.3, 0.0]})
     assert error.value.key == "avoidance.planner.speed_factors"
+
+
+def test_a_release_is_in_the_summary_and_the_load_falls_in_the_state(tmp_path, slung_cli):
+    path = SCENARIOS / "air-drop.toml"
+    run = slung.Scenario.from_path(path).run()
+    release = run.summary["release"]
+    assert run.outcome == "delivered"
+    assert release["landing_error_m"] < 0.005
+    assert release["detection_delay_s"] is None
+    # The load falls from the release to the floor (its centre one radius up) and rests there.
+    after = run.state["t"] >= release["time_s"]
+    assert run.state["load_z"][after][0] > 0.6
+    assert run.state["load_z"][-1] == pytest.approx(0.05, abs=1e-3)
+    assert [e for e in run.events if e["event"] == "release"][0]["t"] == release["time_s"]
+    subprocess.run([slung_cli, "run", str(path), "-q", "--summary", str(tmp_path / "s.json")], check=True)
+    assert json.loads((tmp_path / "s.json").read_text())["release"] == release

@@ -75,7 +75,7 @@ impl RawRelease {
                     ),
                 )),
             },
-            RawReleaseWhen::At(at) => Ok(ReleaseWhen::AtTime(at.time_s)),
+            RawReleaseWhen::At(t) => Ok(ReleaseWhen::AtTime(*t)),
         }
     }
 }

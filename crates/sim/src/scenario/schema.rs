@@ -175,18 +175,39 @@ impl Default for RawController {
 
 /// When the load is let go (`[release] when`): a name, or a time.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(untagged)]
+#[serde(try_from = "toml::Value", into = "toml::Value")]
 pub(crate) enum RawReleaseWhen {
     /// `"at_target"`, `"air_drop"` or `"over_target"`.
     Named(String),
-    /// `{ time_s = T }`.
-    At(RawReleaseTime),
+    /// `{ time_s = T }`, s.
+    At(f64),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawReleaseTime {
-    pub(crate) time_s: f64,
+const RELEASE_WHEN: &str = "expected \"at_target\", \"air_drop\", \"over_target\" or { time_s = T } (s)";
+
+impl TryFrom<toml::Value> for RawReleaseWhen {
+    type Error = String;
+
+    fn try_from(value: toml::Value) -> Result<Self, String> {
+        match value {
+            toml::Value::String(name) => Ok(Self::Named(name)),
+            toml::Value::Table(table) if table.len() == 1 => match table.get("time_s") {
+                Some(toml::Value::Float(t)) => Ok(Self::At(*t)),
+                Some(toml::Value::Integer(t)) => Ok(Self::At(*t as f64)),
+                _ => Err(RELEASE_WHEN.into()),
+            },
+            _ => Err(RELEASE_WHEN.into()),
+        }
+    }
+}
+
+impl From<RawReleaseWhen> for toml::Value {
+    fn from(when: RawReleaseWhen) -> Self {
+        match when {
+            RawReleaseWhen::Named(name) => toml::Value::String(name),
+            RawReleaseWhen::At(t) => toml::Value::Table(toml::Table::from_iter([("time_s".into(), t.into())])),
+        }
+    }
 }
 
 /// `[release]`: the load let go during the run.
