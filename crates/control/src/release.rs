@@ -146,7 +146,7 @@ const PASSING_SPEED: f64 = 0.05;
 impl DropAim {
     /// Where a load at `position` (world, m) moving at `velocity` (m/s), let go now, touches
     /// the ground (x–y, m), and how long it falls (s); `None` if it is on the ground already
-    /// or does not come down within [`LONGEST_FALL`].
+    /// or does not come down within 30 s.
     pub fn landing(&self, position: &Vector3<f64>, velocity: &Vector3<f64>) -> Option<(Vector2<f64>, f64)> {
         if position.z <= self.touchdown_height {
             return None;
