@@ -76,8 +76,10 @@ fn golden_hash(name: &str) -> u64 {
 /// that debug and release builds compute the same bits. CI runs it once more with the
 /// platform's transcendental functions made to abort (`.ci/no-platform-math.c`): these runs
 /// touch no platform libm, so their bits are those of every platform.
-const GOLDEN: [(&str, u64); 8] = [
+const GOLDEN: [(&str, u64); 12] = [
+    ("air-drop", 0xf71193dad53ec8de),
     ("forest", 0x70133531cbc82ef4),
+    ("forest-air-drop", 0xfc6e951296682744),
     ("forest-wind", 0xace75ad17193d90e),
     ("ground-take-off-set-down", 0x28d6fd466b712e04),
     ("paper-exp1", 0xde50230477c74d7c),
@@ -85,6 +87,8 @@ const GOLDEN: [(&str, u64); 8] = [
     ("paper-exp3", 0x2b9cdc1ada6ecf7a),
     ("paper-fig2", 0x5a9a40b274f3c8c2),
     ("paper-load-stabilisation", 0x1d329202ff57c2a7),
+    ("release-detected", 0xb5df902d781e3770),
+    ("release-hover", 0xda95c4f3b8282c12),
 ];
 
 #[test]
