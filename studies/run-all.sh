@@ -14,7 +14,7 @@ echo "## ablation-ladder"; cat studies/results/ablation-ladder/aggregate.md; ech
 $slung batch studies/forest-planner.toml -o studies/results/forest-planner -q || true
 rm -f studies/results/forest-planner/runs.jsonl studies/results/forest-planner/aggregate.txt  # not committed
 echo "## forest-planner"; cat studies/results/forest-planner/aggregate.md; echo
-for study in forest-planner-2ms forest-planner-tuning forest-planner-robustness attitude-loop forest-attitude-loop model-mismatch-forest model-mismatch-stabilisation forest-fields forest-compensation forest-geometric forest-gusts forest-motor-lag motor-lag forest-lidar \
+for study in forest-planner-2ms forest-planner-tuning forest-planner-robustness attitude-loop forest-attitude-loop model-mismatch-forest model-mismatch-stabilisation forest-fields forest-compensation forest-geometric forest-load-geometric forest-gusts forest-motor-lag motor-lag forest-lidar \
   forest-navigation forest-navigation-lidar; do
   $slung batch studies/$study.toml -o out/$study -q || true   # collisions are results, not errors
   echo "## $study"; cat out/$study/aggregate.md; echo

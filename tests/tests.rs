@@ -8,6 +8,7 @@
 //! - `cable`: the slack cable and the ground: lift-off, set-down, events, taut runs unchanged;
 //! - `bad_input`: the corpus of broken scenarios in `tests/bad/` and bad output paths;
 //! - `export`: CSV equals what was logged;
+//! - `load_geometric`: the field's standard load controller beside PFL and the SE(3) baseline;
 //! - `planner`: the lattice planner's dense-forest study and its targets, on a LIDAR map, on
 //!   the paper's experiments;
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
@@ -40,6 +41,8 @@ mod embedding;
 mod export;
 #[path = "e2e/ladder.rs"]
 mod ladder;
+#[path = "e2e/load_geometric.rs"]
+mod load_geometric;
 #[path = "e2e/planner.rs"]
 mod planner;
 #[path = "e2e/plots.rs"]

@@ -72,6 +72,33 @@ fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
 }
 
+/// The SE(3) attitude law for a desired thrust `force` (world, N) at the reference's heading:
+/// R_d from b₃d = force/|force| and ψ_d, τ = −k_R e_R − k_Ω e_Ω + Ω × J Ω with gains `k_r`
+/// (N·m/rad) and `k_omega` (N·m·s/rad) for a vehicle of `inertia` (body, kg·m²). Returns the
+/// torque (body, N·m) and R_d's roll, pitch, yaw (rad).
+pub(crate) fn attitude_torque(
+    force: &Vector3<f64>,
+    reference: &ReferenceSample,
+    measured: &State,
+    k_r: f64,
+    k_omega: f64,
+    inertia: &Matrix3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let b3 = force.normalize();
+    let heading = Vector3::new(slung_math::cos(reference.yaw), slung_math::sin(reference.yaw), 0.0);
+    let b2 = b3.cross(&heading).normalize();
+    let b1 = b2.cross(&b3);
+    let desired = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
+    let r = measured.world_from_body.to_rotation_matrix();
+    let e_r = 0.5 * vee(&(desired.matrix().transpose() * r.matrix() - r.matrix().transpose() * desired.matrix()));
+    let omega = measured.angular_velocity_body;
+    let omega_desired = Vector3::new(0.0, 0.0, reference.yaw_rate);
+    let e_omega = omega - r.matrix().transpose() * desired.matrix() * omega_desired;
+    let torque = -k_r * e_r - k_omega * e_omega + omega.cross(&(inertia * omega));
+    let (roll, pitch, yaw) = slung_math::rotation::euler_angles_of_matrix(&desired);
+    (torque, Vector3::new(roll, pitch, yaw))
+}
+
 impl Controller for GeometricController {
     fn command(
         &mut self,
@@ -94,25 +121,14 @@ impl Controller for GeometricController {
             };
         // Tilt limit, as for the PFL controller, so the comparison is fair.
         let force = crate::pfl::limit_tilt(force, g.max_tilt_deg.to_radians());
-        let b3 = force.normalize();
-        let heading = Vector3::new(slung_math::cos(reference.yaw), slung_math::sin(reference.yaw), 0.0);
-        let b2 = b3.cross(&heading).normalize();
-        let b1 = b2.cross(&b3);
-        let desired = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
-        let r = measured.world_from_body.to_rotation_matrix();
-        let e_r = 0.5 * vee(&(desired.matrix().transpose() * r.matrix() - r.matrix().transpose() * desired.matrix()));
-        let omega = measured.angular_velocity_body;
-        let omega_desired = Vector3::new(0.0, 0.0, reference.yaw_rate);
-        let e_omega = omega - r.matrix().transpose() * desired.matrix() * omega_desired;
-        let j = &p.vehicle.inertia;
-        let torque = -g.attitude * e_r - g.angular_rate * e_omega + omega.cross(&(j * omega));
+        let (torque, desired_attitude) =
+            attitude_torque(&force, reference, measured, g.attitude, g.angular_rate, &p.vehicle.inertia);
         let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
         let (rotor_forces, saturated) = unclipped.saturated(p.vehicle.rotor_force_max);
-        let (roll, pitch, yaw) = slung_math::rotation::euler_angles_of_matrix(&desired);
         ControlOutput {
             rotor_forces,
             desired_force_world: force,
-            desired_attitude: Vector3::new(roll, pitch, yaw),
+            desired_attitude,
             estimated_cable_force: Vector3::new(0.0, 0.0, -load_mass * p.gravity),
             saturated,
         }

@@ -7,7 +7,8 @@
 //! Units are SI (m, s, kg, N, rad; gains in the units of the law they belong to); the world
 //! frame is z up. Main types:
 //! - [`PflController`] with [`PflGains`] (the paper's controller), [`GeometricController`]
-//!   (a geometric SE(3) baseline), [`OpenLoopController`] (a replayed schedule), all
+//!   (a geometric SE(3) baseline), [`LoadGeometricController`] (geometric control of the load
+//!   through the cable, Sreenath–Lee–Kumar), [`OpenLoopController`] (a replayed schedule), all
 //!   behind the [`Controller`] trait;
 //! - [`Mission`] and [`Hover`] behind the [`Reference`] trait;
 //! - [`Sensor`] (ideal, or seeded noise and latency, or GPS + IMU navigation errors);
@@ -40,6 +41,7 @@ mod closed_loop;
 mod controller;
 mod error;
 mod geometric;
+mod load_geometric;
 mod open_loop;
 mod pfl;
 mod reference;
@@ -54,6 +56,7 @@ pub use closed_loop::{
 pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;
 pub use geometric::{GeometricController, GeometricGains};
+pub use load_geometric::{LoadGeometricController, LoadGeometricGains};
 pub use open_loop::{OpenLoopCommand, OpenLoopController, ScheduleEntry};
 pub use pfl::{LoadCompensation, PflController, PflGains, PflVariant, TanhGains, euler_matrix, saturated_acceleration};
 pub use reference::{

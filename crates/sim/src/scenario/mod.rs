@@ -10,8 +10,8 @@ mod validate;
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
 use slung_control::{
-    ClosedLoop, Controller, GeometricController, Hover, Mission, OpenLoopController, PflController, Reference,
-    SensorParams, Timing,
+    ClosedLoop, Controller, GeometricController, Hover, LoadGeometricController, Mission, OpenLoopController,
+    PflController, Reference, SensorParams, Timing,
 };
 use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
@@ -45,6 +45,8 @@ pub enum ControllerSpec {
     Pfl(PflController),
     /// The geometric SE(3) baseline.
     Geometric(GeometricController),
+    /// Geometric control of the load through the cable direction.
+    LoadGeometric(LoadGeometricController),
     /// A replayed schedule of rotor commands.
     OpenLoop(OpenLoopController),
 }
@@ -55,6 +57,7 @@ impl ControllerSpec {
         match self {
             Self::Pfl(c) => Box::new(c.clone()),
             Self::Geometric(c) => Box::new(c.clone()),
+            Self::LoadGeometric(c) => Box::new(c.clone()),
             Self::OpenLoop(c) => Box::new(c.clone()),
         }
     }

@@ -4,7 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 use slung_avoidance::{BodyGeometry, FieldParams, ForestSpec, LidarParams, Obstacle};
-use slung_control::{AttitudeLoop, GeometricGains, MissionParams, PflGains, ScheduleEntry, SensorParams};
+use slung_control::{
+    AttitudeLoop, GeometricGains, LoadGeometricGains, MissionParams, PflGains, ScheduleEntry, SensorParams,
+};
 use slung_dynamics::{CABLE_LENGTH_L1, GroundParams, Integrator, WindParams};
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -126,6 +128,8 @@ pub enum ControllerKind {
     Pfl,
     /// The geometric SE(3) baseline.
     Geometric,
+    /// Geometric control of the load through the cable direction (Sreenath, Lee & Kumar).
+    LoadGeometric,
     /// A replayed schedule of commands.
     OpenLoop,
 }
@@ -137,6 +141,7 @@ pub(crate) struct RawController {
     pub(crate) rate_hz: f64,
     pub(crate) pfl: PflGains,
     pub(crate) geometric: GeometricGains,
+    pub(crate) load_geometric: LoadGeometricGains,
     pub(crate) schedule: Vec<ScheduleEntry>,
     pub(crate) model: ControllerModel,
     pub(crate) attitude_loop: Option<AttitudeLoop>,
@@ -166,6 +171,7 @@ impl Default for RawController {
             rate_hz: 30.0,
             pfl: PflGains::default(),
             geometric: GeometricGains::default(),
+            load_geometric: LoadGeometricGains::default(),
             schedule: Vec::new(),
             model: ControllerModel::default(),
             attitude_loop: None,

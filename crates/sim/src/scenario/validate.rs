@@ -8,7 +8,8 @@ use std::path::Path;
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{FieldKind, Forest};
 use slung_control::{
-    ClosedLoop, GeometricController, Hover, Mission, MissionStart, OpenLoopController, PflController, Timing,
+    ClosedLoop, GeometricController, Hover, LoadGeometricController, Mission, MissionStart, OpenLoopController,
+    PflController, Timing,
 };
 use slung_dynamics::{
     CableModel, DragParams, GroundParams, Integrator, LoadAngles, SlungLoadModel, State, SystemParams, VehicleParams,
@@ -261,6 +262,10 @@ impl RawScenario {
                         .map_err(|e| library("controller.geometric", e.key(), e))?,
                 )
             }
+            ControllerKind::LoadGeometric => ControllerSpec::LoadGeometric(
+                LoadGeometricController::try_new(believed.clone(), self.controller.load_geometric)
+                    .map_err(|e| library("controller.load_geometric", e.key(), e))?,
+            ),
             ControllerKind::OpenLoop => {
                 if self.controller.schedule.is_empty() {
                     return Err(problem(
