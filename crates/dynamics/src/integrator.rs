@@ -1,15 +1,44 @@
-//! Time integrators, as strategies chosen by value (never by flags).
+//! Time integrators, as strategies chosen by value (never by flags), over any
+//! [`Integrable`] state: a vehicle and its load ([`State`]) or a team ([`crate::TeamState`]).
 //!
-//! Every method integrates the state as a point of ℝ²¹ (position, velocity, quaternion,
-//! body rates, cable direction and rate, cable extension and rate) and then projects it back onto the constraint
-//! manifold ([`State::projected`]), which keeps |q| = 1, |n| = 1 and n·ṅ = 0 at round-off
-//! level. The input is held constant over a step (zero-order hold).
+//! Every method integrates the state as a point of ℝⁿ (for [`State`], ℝ²¹: position,
+//! velocity, quaternion, body rates, cable direction and rate, cable extension and rate) and
+//! then projects it back onto the constraint manifold ([`Integrable::projected`]), which keeps
+//! unit quaternions, unit cable directions and rates orthogonal to them at round-off level.
+//! The input is held constant over a step (zero-order hold).
 
 use nalgebra::Quaternion;
 use serde::{Deserialize, Serialize};
 
 use crate::error::DynamicsError;
 use crate::state::{State, StateDerivative};
+
+/// A state the integrators can step: a point of ℝⁿ with a manifold to project back on.
+pub trait Integrable: Clone {
+    /// Its time derivative.
+    type Derivative: Clone;
+
+    /// `self + h Σ wᵢ kᵢ` over `terms` (wᵢ, kᵢ), without projection.
+    fn advanced(&self, terms: &[(f64, &Self::Derivative)], h: f64) -> Self;
+
+    /// The same state back on its constraint manifold.
+    fn projected(self) -> Self;
+
+    /// The first part of the state that is not finite, by name.
+    fn first_non_finite(&self) -> Option<&'static str>;
+
+    /// Largest component-wise difference from `other`, scaled by the tolerances (≤ 1:
+    /// within them), for step-size control.
+    fn error_norm(&self, other: &Self, tol: &DormandPrinceTolerances) -> f64;
+}
+
+/// The largest |xᵢ − yᵢ| / (absolute + relative max(|xᵢ|, |yᵢ|)) over `x` and `y`, and `worst`.
+pub fn scaled_difference(worst: f64, x: &[f64], y: &[f64], tol: &DormandPrinceTolerances) -> f64 {
+    x.iter().zip(y).fold(worst, |worst, (xi, yi)| {
+        let scale = tol.absolute + tol.relative * xi.abs().max(yi.abs());
+        worst.max((xi - yi).abs() / scale)
+    })
+}
 
 /// Error tolerances of the adaptive Dormand–Prince method.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -42,28 +71,60 @@ pub enum Integrator {
     DormandPrince(DormandPrinceTolerances),
 }
 
-/// `state + h Σ wᵢ kᵢ`, without projection.
-fn advance(state: &State, terms: &[(f64, &StateDerivative)], h: f64) -> State {
-    let mut next = *state;
-    let mut q = state.world_from_body.into_inner().coords;
-    for (weight, k) in terms {
-        let c = weight * h;
-        next.position += c * k.velocity;
-        next.velocity += c * k.acceleration;
-        q += c * k.attitude_rate.coords;
-        next.angular_velocity_body += c * k.angular_acceleration_body;
-        next.cable_direction += c * k.cable_direction_rate;
-        next.cable_direction_rate += c * k.cable_direction_acceleration;
-        next.cable_extension += c * k.cable_extension_rate;
-        next.cable_extension_rate += c * k.cable_extension_acceleration;
+impl Integrable for State {
+    type Derivative = StateDerivative;
+
+    fn advanced(&self, terms: &[(f64, &StateDerivative)], h: f64) -> State {
+        let mut next = *self;
+        let mut q = self.world_from_body.into_inner().coords;
+        for (weight, k) in terms {
+            let c = weight * h;
+            next.position += c * k.velocity;
+            next.velocity += c * k.acceleration;
+            q += c * k.attitude_rate.coords;
+            next.angular_velocity_body += c * k.angular_acceleration_body;
+            next.cable_direction += c * k.cable_direction_rate;
+            next.cable_direction_rate += c * k.cable_direction_acceleration;
+            next.cable_extension += c * k.cable_extension_rate;
+            next.cable_extension_rate += c * k.cable_extension_acceleration;
+        }
+        // Renormalised by `projected`; the unchecked wrap only holds the raw 4-vector meanwhile.
+        next.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
+        next
     }
-    // Renormalised by `projected`; the unchecked wrap only holds the raw 4-vector meanwhile.
-    next.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
-    next
+
+    fn projected(self) -> Self {
+        State::projected(self)
+    }
+
+    fn first_non_finite(&self) -> Option<&'static str> {
+        State::first_non_finite(self)
+    }
+
+    fn error_norm(&self, b: &State, tol: &DormandPrinceTolerances) -> f64 {
+        let a = self;
+        let mut worst = scaled_difference(0.0, a.position.as_slice(), b.position.as_slice(), tol);
+        worst = scaled_difference(worst, a.velocity.as_slice(), b.velocity.as_slice(), tol);
+        worst = scaled_difference(worst, a.world_from_body.coords.as_slice(), b.world_from_body.coords.as_slice(), tol);
+        worst = scaled_difference(worst, a.angular_velocity_body.as_slice(), b.angular_velocity_body.as_slice(), tol);
+        worst = scaled_difference(worst, a.cable_direction.as_slice(), b.cable_direction.as_slice(), tol);
+        worst = scaled_difference(worst, a.cable_direction_rate.as_slice(), b.cable_direction_rate.as_slice(), tol);
+        scaled_difference(
+            worst,
+            &[a.cable_extension, a.cable_extension_rate],
+            &[b.cable_extension, b.cable_extension_rate],
+            tol,
+        )
+    }
+}
+
+/// `state + h Σ wᵢ kᵢ`, without projection.
+fn advance<S: Integrable>(state: &S, terms: &[(f64, &S::Derivative)], h: f64) -> S {
+    state.advanced(terms, h)
 }
 
 /// A non-finite part of a stepped state is an error of the step (of length `dt`).
-fn check(state: &State, dt: f64) -> Result<(), DynamicsError> {
+fn check<S: Integrable>(state: &S, dt: f64) -> Result<(), DynamicsError> {
     match state.first_non_finite() {
         Some(quantity) => Err(DynamicsError::NonFinite { quantity, dt }),
         None => Ok(()),
@@ -74,12 +135,12 @@ impl Integrator {
     /// Advances `state` by `dt` seconds along `derivative`, the system's time derivative at a
     /// state (its input held constant over the step). A model is stepped through
     /// [`Dynamics::step`](crate::Dynamics::step), which also handles its discrete events.
-    pub fn step(
+    pub fn step<S: Integrable>(
         &self,
-        derivative: impl Fn(&State) -> StateDerivative,
-        state: &State,
+        derivative: impl Fn(&S) -> S::Derivative,
+        state: &S,
         dt: f64,
-    ) -> Result<State, DynamicsError> {
+    ) -> Result<S, DynamicsError> {
         let start = derivative(state);
         self.step_from(derivative, state, &start, dt)
     }
@@ -87,25 +148,25 @@ impl Integrator {
     /// [`Integrator::step`] given `start`, the derivative at `state` (which a caller that
     /// needed it anyway has): every method's first stage is that derivative, so it is not
     /// evaluated again. The result is the same to the bit.
-    pub fn step_from(
+    pub fn step_from<S: Integrable>(
         &self,
-        derivative: impl Fn(&State) -> StateDerivative,
-        state: &State,
-        start: &StateDerivative,
+        derivative: impl Fn(&S) -> S::Derivative,
+        state: &S,
+        start: &S::Derivative,
         dt: f64,
-    ) -> Result<State, DynamicsError> {
-        let mut next = *state;
+    ) -> Result<S, DynamicsError> {
+        let mut next = state.clone();
         self.step_in_place(derivative, &mut next, start, dt)?;
         Ok(next)
     }
 
     /// [`Integrator::step_from`] that overwrites `state` with the stepped state (left as it
     /// was on an error): the same values, without moving a state out through a `Result`.
-    pub fn step_in_place(
+    pub fn step_in_place<S: Integrable>(
         &self,
-        derivative: impl Fn(&State) -> StateDerivative,
-        state: &mut State,
-        start: &StateDerivative,
+        derivative: impl Fn(&S) -> S::Derivative,
+        state: &mut S,
+        start: &S::Derivative,
         dt: f64,
     ) -> Result<(), DynamicsError> {
         let f = &derivative;
@@ -124,39 +185,20 @@ impl Integrator {
     }
 }
 
-fn rk4(f: &impl Fn(&State) -> StateDerivative, state: &State, k1: &StateDerivative, dt: f64) -> State {
+fn rk4<S: Integrable>(f: &impl Fn(&S) -> S::Derivative, state: &S, k1: &S::Derivative, dt: f64) -> S {
     let k2 = f(&advance(state, &[(0.5, k1)], dt));
     let k3 = f(&advance(state, &[(0.5, &k2)], dt));
     let k4 = f(&advance(state, &[(1.0, &k3)], dt));
     advance(state, &[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt).projected()
 }
 
-/// Largest scaled difference between two states, for step-size control.
-fn error_norm(a: &State, b: &State, tol: &DormandPrinceTolerances) -> f64 {
-    let mut worst: f64 = 0.0;
-    let mut visit = |x: &[f64], y: &[f64]| {
-        for (xi, yi) in x.iter().zip(y) {
-            let scale = tol.absolute + tol.relative * xi.abs().max(yi.abs());
-            worst = worst.max((xi - yi).abs() / scale);
-        }
-    };
-    visit(a.position.as_slice(), b.position.as_slice());
-    visit(a.velocity.as_slice(), b.velocity.as_slice());
-    visit(a.world_from_body.coords.as_slice(), b.world_from_body.coords.as_slice());
-    visit(a.angular_velocity_body.as_slice(), b.angular_velocity_body.as_slice());
-    visit(a.cable_direction.as_slice(), b.cable_direction.as_slice());
-    visit(a.cable_direction_rate.as_slice(), b.cable_direction_rate.as_slice());
-    visit(&[a.cable_extension, a.cable_extension_rate], &[b.cable_extension, b.cable_extension_rate]);
-    worst
-}
-
-fn dormand_prince(
-    f: &impl Fn(&State) -> StateDerivative,
-    state: &State,
-    start: &StateDerivative,
+fn dormand_prince<S: Integrable>(
+    f: &impl Fn(&S) -> S::Derivative,
+    state: &S,
+    start: &S::Derivative,
     dt: f64,
     tol: &DormandPrinceTolerances,
-) -> Result<State, DynamicsError> {
+) -> Result<S, DynamicsError> {
     // Butcher tableau of Dormand & Prince (1980).
     const A21: f64 = 1.0 / 5.0;
     const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
@@ -169,9 +211,9 @@ fn dormand_prince(
     let min_step = dt * 1e-9;
     let mut t = 0.0;
     let mut h = dt;
-    let mut y = *state;
+    let mut y = state.clone();
     // The first stage at y: the caller's derivative until the first accepted sub-step moves y.
-    let mut k1 = *start;
+    let mut k1 = start.clone();
     while t < dt {
         h = h.min(dt - t);
         let k2 = f(&advance(&y, &[(A21, &k1)], h));
@@ -182,7 +224,7 @@ fn dormand_prince(
         let fifth = advance(&y, &[(B[0], &k1), (B[2], &k3), (B[3], &k4), (B[4], &k5), (B[5], &k6)], h);
         let k7 = f(&fifth);
         let fourth = advance(&y, &[(E[0], &k1), (E[2], &k3), (E[3], &k4), (E[4], &k5), (E[5], &k6), (E[6], &k7)], h);
-        let err = error_norm(&fifth, &fourth, tol);
+        let err = fifth.error_norm(&fourth, tol);
         if !err.is_finite() {
             return Err(DynamicsError::NonFinite { quantity: "dormand-prince error estimate", dt: h });
         }

@@ -16,6 +16,8 @@
 //! - [`SlungLoadModel`]: the equations of motion, a pure function of state and [`Actuation`].
 //! - [`RotorAllocation`]: the X-frame map between rotor forces and thrust + body torques.
 //! - [`Integrator`]: fixed-step Euler / Heun / RK4 and adaptive Dormand–Prince 5(4).
+//! - [`TeamModel`]: several vehicles carrying one load, each on its own rigid cable
+//!   ([`TeamParams`], [`TeamState`]), the paper's future work.
 //! - Beyond the paper, all off by default: drag and wind ([`DragParams`], [`Wind`]), a cable
 //!   that can go slack ([`CableModel`]) and a ground to rest on ([`GroundParams`]).
 //!
@@ -43,12 +45,14 @@ mod model;
 mod params;
 mod rotors;
 mod state;
+mod team;
 
 pub use aero::{DragParams, Wind, WindParams, drag_force};
 pub use contact::{CableJerk, CableModel, GroundParams, Stepped, jerk_taut};
 pub use error::DynamicsError;
-pub use integrator::{DormandPrinceTolerances, Integrator};
+pub use integrator::{DormandPrinceTolerances, Integrable, Integrator};
 pub use model::{Actuation, AirVelocity, Dynamics, ExternalForces, Outputs, SlungLoadModel, StateDerivative};
 pub use params::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, LoadParams, SystemParams, VehicleParams};
 pub use rotors::{MotorLag, RotorAllocation, RotorForces};
 pub use state::{LoadAngles, State};
+pub use team::{Member, MemberDerivative, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState};

@@ -1,0 +1,368 @@
+//! Several vehicles carrying one load: N quadrotors, each attached at its centre of mass by
+//! its own rigid, massless cable to one point-mass load (the paper's future work; Lee,
+//! Sreenath & Kumar, CDC 2013, for the geometry).
+//!
+//! Coordinates: the load's position x_L and velocity, and for each vehicle i its attitude R_i,
+//! body rates Ω_i and the unit direction q_i from the vehicle to the load with its rate; the
+//! vehicle is at x_i = x_L − l_i q_i. With T_i the tension of cable i:
+//!
+//! ```text
+//!   m_i ẍ_i = f_i R_i e₃ + F_i − m_i g e₃ + T_i q_i
+//!   m_L ẍ_L =              F_L − m_L g e₃ − Σ_j T_j q_j
+//!   q_i·q̈_i = −|q̇_i|²  ⇔  Σ_j (q_i·q_j / m_L) T_j + T_i / m_i = q_i·(a_L − a_i) + l_i |q̇_i|²
+//!   q̈_i = (ẍ_L − ẍ_i) / l_i,      J_i Ω̇_i = τ_i − Ω_i × J_i Ω_i,      q̇ = ½ q ⊗ (0, Ω)
+//! ```
+//!
+//! with a_i = (f_i R_i e₃ + F_i)/m_i − g e₃ and a_L = F_L/m_L − g e₃, the accelerations without
+//! the cables. The tensions' matrix is 1/m_i on the diagonal plus the Gram matrix of the q_i
+//! over m_L: symmetric positive definite, solved by Cholesky. Every cable is rigid here: a
+//! negative tension means the cable would have to push ([`TeamDerivative::slackest`]).
+//! For one vehicle these are [`crate::SlungLoadModel`]'s equations (a test holds them to
+//! 10⁻¹² of each other).
+
+use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
+
+use crate::error::DynamicsError;
+use crate::integrator::{DormandPrinceTolerances, Integrable, Integrator, scaled_difference};
+use crate::params::VehicleParams;
+
+/// Parameters of a team: its vehicles, their cables and the load.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamParams {
+    /// The vehicles, in order.
+    pub vehicles: Vec<VehicleParams>,
+    /// Each vehicle's cable length l_i, m.
+    pub cable_lengths: Vec<f64>,
+    /// Load mass m_L, kg.
+    pub load_mass: f64,
+    /// Gravity g, m/s² (along −z).
+    pub gravity: f64,
+}
+
+/// One vehicle of a team and its cable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Member {
+    /// Attitude: `v_world = world_from_body * v_body`.
+    pub world_from_body: UnitQuaternion<f64>,
+    /// Body rates Ω in the body frame, rad/s.
+    pub angular_velocity_body: Vector3<f64>,
+    /// Unit vector from the vehicle to the load, q_i.
+    pub cable_direction: Vector3<f64>,
+    /// Its time derivative, 1/s (orthogonal to it).
+    pub cable_direction_rate: Vector3<f64>,
+}
+
+/// The state of a team, world frame (z up).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamState {
+    /// Load position x_L, m.
+    pub load_position: Vector3<f64>,
+    /// Load velocity, m/s.
+    pub load_velocity: Vector3<f64>,
+    /// The vehicles and their cables, in the order of [`TeamParams::vehicles`].
+    pub members: Vec<Member>,
+}
+
+impl TeamState {
+    /// Vehicle `i`'s position x_L − l_i q_i, m, on a cable of `cable_length` m.
+    pub fn vehicle_position(&self, i: usize, cable_length: f64) -> Vector3<f64> {
+        self.load_position - cable_length * self.members[i].cable_direction
+    }
+
+    /// Vehicle `i`'s velocity ẋ_L − l_i q̇_i, m/s.
+    pub fn vehicle_velocity(&self, i: usize, cable_length: f64) -> Vector3<f64> {
+        self.load_velocity - cable_length * self.members[i].cable_direction_rate
+    }
+
+    /// The same state back on the constraint manifold: unit quaternions, unit cable
+    /// directions, rates orthogonal to them.
+    pub fn projected(mut self) -> Self {
+        for m in &mut self.members {
+            m.world_from_body = UnitQuaternion::new_normalize(m.world_from_body.into_inner());
+            m.cable_direction = m.cable_direction.normalize();
+            let n = m.cable_direction;
+            m.cable_direction_rate -= n.dot(&m.cable_direction_rate) * n;
+        }
+        self
+    }
+}
+
+/// What acts on a team during a step (held over it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamInput {
+    /// Each vehicle's collective thrust along its body z, N.
+    pub thrusts: Vec<f64>,
+    /// Each vehicle's body torque, N·m.
+    pub torques_body: Vec<Vector3<f64>>,
+    /// Forces from outside on each vehicle, world, N.
+    pub on_vehicles: Vec<Vector3<f64>>,
+    /// Force from outside on the load, world, N.
+    pub on_load: Vector3<f64>,
+}
+
+impl TeamInput {
+    /// No thrust, torque or outside force on any of `n` vehicles.
+    pub fn none(n: usize) -> Self {
+        Self {
+            thrusts: vec![0.0; n],
+            torques_body: vec![Vector3::zeros(); n],
+            on_vehicles: vec![Vector3::zeros(); n],
+            on_load: Vector3::zeros(),
+        }
+    }
+}
+
+/// The time derivative of one member's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MemberDerivative {
+    /// q̇ of the attitude quaternion.
+    pub attitude_rate: Quaternion<f64>,
+    /// Ω̇, rad/s².
+    pub angular_acceleration_body: Vector3<f64>,
+    /// q̇_i, 1/s.
+    pub cable_direction_rate: Vector3<f64>,
+    /// q̈_i, 1/s².
+    pub cable_direction_acceleration: Vector3<f64>,
+}
+
+/// The time derivative of a [`TeamState`], with the cable tensions it implies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamDerivative {
+    /// ẋ_L, m/s.
+    pub load_velocity: Vector3<f64>,
+    /// ẍ_L, m/s².
+    pub load_acceleration: Vector3<f64>,
+    /// Each member's.
+    pub members: Vec<MemberDerivative>,
+    /// Each cable's tension T_i, N.
+    pub tensions: Vec<f64>,
+}
+
+impl TeamDerivative {
+    /// The cable with the lowest tension and that tension, N (negative: it would push).
+    pub fn slackest(&self) -> Option<(usize, f64)> {
+        self.tensions.iter().copied().enumerate().min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+}
+
+/// The equations of motion of a team (module docs), a pure function of state and input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamModel {
+    params: TeamParams,
+    inertia_inverses: Vec<Matrix3<f64>>,
+}
+
+impl TeamModel {
+    /// The model of `params`. Fails on no vehicle, a cable count that does not match, or a
+    /// vehicle, cable or load that is not physical.
+    pub fn try_new(params: TeamParams) -> Result<Self, DynamicsError> {
+        if params.vehicles.is_empty() {
+            return Err(DynamicsError::InvalidParameter {
+                name: "vehicles",
+                value: 0.0,
+                reason: "a team needs at least one vehicle",
+            });
+        }
+        if params.cable_lengths.len() != params.vehicles.len() {
+            return Err(DynamicsError::InvalidParameter {
+                name: "vehicles.cable_length",
+                value: params.cable_lengths.len() as f64,
+                reason: "one cable length per vehicle",
+            });
+        }
+        for (name, value) in [("load.mass", params.load_mass), ("gravity", params.gravity)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(DynamicsError::InvalidParameter { name, value, reason: "must be finite and > 0" });
+            }
+        }
+        let mut inertia_inverses = Vec::with_capacity(params.vehicles.len());
+        for (vehicle, &l) in params.vehicles.iter().zip(&params.cable_lengths) {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(DynamicsError::InvalidParameter {
+                    name: "vehicles.cable_length",
+                    value: l,
+                    reason: "must be finite and > 0 m",
+                });
+            }
+            if !(vehicle.mass.is_finite() && vehicle.mass > 0.0) {
+                return Err(DynamicsError::InvalidParameter {
+                    name: "vehicles.mass",
+                    value: vehicle.mass,
+                    reason: "must be finite and > 0 kg",
+                });
+            }
+            let inverse = vehicle.inertia.try_inverse().ok_or(DynamicsError::InvalidParameter {
+                name: "vehicles.inertia_diagonal",
+                value: 0.0,
+                reason: "the inertia must be invertible",
+            })?;
+            inertia_inverses.push(inverse);
+        }
+        Ok(Self { params, inertia_inverses })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &TeamParams {
+        &self.params
+    }
+
+    /// The derivative of `state` under `input`, with the tensions.
+    pub fn derivative(&self, state: &TeamState, input: &TeamInput) -> TeamDerivative {
+        let p = &self.params;
+        let n = p.vehicles.len();
+        let gravity = Vector3::new(0.0, 0.0, -p.gravity);
+        let free_load = input.on_load / p.load_mass + gravity;
+        let free: Vec<Vector3<f64>> = (0..n)
+            .map(|i| {
+                let m = &state.members[i];
+                let thrust = input.thrusts[i] * (m.world_from_body * Vector3::z());
+                (thrust + input.on_vehicles[i]) / p.vehicles[i].mass + gravity
+            })
+            .collect();
+        let matrix = DMatrix::from_fn(n, n, |i, j| {
+            let gram = state.members[i].cable_direction.dot(&state.members[j].cable_direction) / p.load_mass;
+            if i == j { gram + 1.0 / p.vehicles[i].mass } else { gram }
+        });
+        let rhs = DVector::from_fn(n, |i, _| {
+            let m = &state.members[i];
+            m.cable_direction.dot(&(free_load - free[i])) + p.cable_lengths[i] * m.cable_direction_rate.norm_squared()
+        });
+        // Symmetric positive definite for unit q_i: Cholesky always succeeds; LU only guards
+        // a state that has left the manifold.
+        let tensions = match matrix.clone().cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => matrix.lu().solve(&rhs).unwrap_or_else(|| DVector::from_element(n, f64::NAN)),
+        };
+        let pull: Vector3<f64> = (0..n).map(|j| tensions[j] * state.members[j].cable_direction).sum();
+        let load_acceleration = free_load - pull / p.load_mass;
+        let members = (0..n)
+            .map(|i| {
+                let m = &state.members[i];
+                let vehicle_acceleration = free[i] + tensions[i] * m.cable_direction / p.vehicles[i].mass;
+                let w = m.angular_velocity_body;
+                let j = &p.vehicles[i].inertia;
+                MemberDerivative {
+                    attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
+                    angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
+                    cable_direction_rate: m.cable_direction_rate,
+                    cable_direction_acceleration: (load_acceleration - vehicle_acceleration) / p.cable_lengths[i],
+                }
+            })
+            .collect();
+        TeamDerivative {
+            load_velocity: state.load_velocity,
+            load_acceleration,
+            members,
+            tensions: tensions.iter().copied().collect(),
+        }
+    }
+
+    /// One step of `integrator` of `dt` s under `input` held over it (projected back onto the
+    /// manifold). Fails on a non-finite result.
+    pub fn step(
+        &self,
+        integrator: &Integrator,
+        state: &TeamState,
+        input: &TeamInput,
+        dt: f64,
+    ) -> Result<TeamState, DynamicsError> {
+        integrator.step(|s| self.derivative(s, input), state, dt)
+    }
+
+    /// Kinetic plus gravitational potential energy of the team (zero at z = 0), J.
+    pub fn mechanical_energy(&self, state: &TeamState) -> f64 {
+        let p = &self.params;
+        let mut energy =
+            0.5 * p.load_mass * state.load_velocity.norm_squared() + p.load_mass * p.gravity * state.load_position.z;
+        for (i, (vehicle, &l)) in p.vehicles.iter().zip(&p.cable_lengths).enumerate() {
+            let w = state.members[i].angular_velocity_body;
+            energy += 0.5 * vehicle.mass * state.vehicle_velocity(i, l).norm_squared()
+                + 0.5 * w.dot(&(vehicle.inertia * w))
+                + vehicle.mass * p.gravity * state.vehicle_position(i, l).z;
+        }
+        energy
+    }
+
+    /// Power of thrusts, torques and outside forces, W (rigid cables do no work).
+    pub fn input_power(&self, state: &TeamState, input: &TeamInput) -> f64 {
+        let p = &self.params;
+        let mut power = input.on_load.dot(&state.load_velocity);
+        for (i, &l) in p.cable_lengths.iter().enumerate() {
+            let m = &state.members[i];
+            let v = state.vehicle_velocity(i, l);
+            power += input.thrusts[i] * (m.world_from_body * Vector3::z()).dot(&v)
+                + input.on_vehicles[i].dot(&v)
+                + input.torques_body[i].dot(&m.angular_velocity_body);
+        }
+        power
+    }
+
+    /// Total linear momentum, kg·m/s.
+    pub fn momentum(&self, state: &TeamState) -> Vector3<f64> {
+        let p = &self.params;
+        let vehicles: Vector3<f64> =
+            (0..p.vehicles.len()).map(|i| p.vehicles[i].mass * state.vehicle_velocity(i, p.cable_lengths[i])).sum();
+        vehicles + p.load_mass * state.load_velocity
+    }
+}
+
+impl Integrable for TeamState {
+    type Derivative = TeamDerivative;
+
+    fn advanced(&self, terms: &[(f64, &TeamDerivative)], h: f64) -> TeamState {
+        let mut next = self.clone();
+        for (weight, k) in terms {
+            let c = weight * h;
+            next.load_position += c * k.load_velocity;
+            next.load_velocity += c * k.load_acceleration;
+            for (m, d) in next.members.iter_mut().zip(&k.members) {
+                // Renormalised by `projected`; the unchecked wrap only holds the raw 4-vector.
+                let q = m.world_from_body.into_inner().coords + c * d.attitude_rate.coords;
+                m.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
+                m.angular_velocity_body += c * d.angular_acceleration_body;
+                m.cable_direction += c * d.cable_direction_rate;
+                m.cable_direction_rate += c * d.cable_direction_acceleration;
+            }
+        }
+        next
+    }
+
+    fn projected(self) -> Self {
+        TeamState::projected(self)
+    }
+
+    fn first_non_finite(&self) -> Option<&'static str> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(self.load_position.as_slice()) {
+            return Some("load position");
+        }
+        if !finite(self.load_velocity.as_slice()) {
+            return Some("load velocity");
+        }
+        self.members.iter().find_map(|m| {
+            if !finite(m.world_from_body.coords.as_slice()) {
+                Some("attitude")
+            } else if !finite(m.angular_velocity_body.as_slice()) {
+                Some("body rates")
+            } else if !(finite(m.cable_direction.as_slice()) && finite(m.cable_direction_rate.as_slice())) {
+                Some("cable direction")
+            } else {
+                None
+            }
+        })
+    }
+
+    fn error_norm(&self, b: &TeamState, tol: &DormandPrinceTolerances) -> f64 {
+        let mut worst = scaled_difference(0.0, self.load_position.as_slice(), b.load_position.as_slice(), tol);
+        worst = scaled_difference(worst, self.load_velocity.as_slice(), b.load_velocity.as_slice(), tol);
+        for (x, y) in self.members.iter().zip(&b.members) {
+            worst =
+                scaled_difference(worst, x.world_from_body.coords.as_slice(), y.world_from_body.coords.as_slice(), tol);
+            worst =
+                scaled_difference(worst, x.angular_velocity_body.as_slice(), y.angular_velocity_body.as_slice(), tol);
+            worst = scaled_difference(worst, x.cable_direction.as_slice(), y.cable_direction.as_slice(), tol);
+            worst = scaled_difference(worst, x.cable_direction_rate.as_slice(), y.cable_direction_rate.as_slice(), tol);
+        }
+        worst
+    }
+}

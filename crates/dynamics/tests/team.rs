@@ -1,0 +1,203 @@
+//! Several vehicles, one load (issue #25): the team model against an independent formulation
+//! (one vehicle: the single-vehicle model), a static equilibrium with a closed-form tension,
+//! energy against the work of the thrusts, momentum in free fall, the cables' constraint and
+//! the convergence order.
+
+use approx::assert_relative_eq;
+use nalgebra::{UnitQuaternion, Vector3};
+use slung_dynamics::{
+    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, Dynamics, ExternalForces, Integrator, LoadAngles, Member,
+    SlungLoadModel, State, SystemParams, TeamInput, TeamModel, TeamParams, TeamState, VehicleParams,
+};
+
+fn team(lengths: &[f64]) -> TeamModel {
+    TeamModel::try_new(TeamParams {
+        vehicles: vec![VehicleParams::ardrone(); lengths.len()],
+        cable_lengths: lengths.to_vec(),
+        load_mass: 0.1,
+        gravity: 9.81,
+    })
+    .unwrap()
+}
+
+fn member(direction: Vector3<f64>, rate: Vector3<f64>, attitude: UnitQuaternion<f64>) -> Member {
+    Member {
+        world_from_body: attitude,
+        angular_velocity_body: Vector3::new(0.2, -0.1, 0.05),
+        cable_direction: direction.normalize(),
+        cable_direction_rate: rate,
+    }
+}
+
+/// Three vehicles spread around the load, cables swinging, attitudes tilted.
+fn three() -> (TeamModel, TeamState, TeamInput) {
+    let model = team(&[0.5, 0.6, 0.7]);
+    let tilt = |r: f64, p: f64| slung_math::rotation::from_euler_angles(r, p, 0.3);
+    let state = TeamState {
+        load_position: Vector3::new(0.0, 0.0, 1.0),
+        load_velocity: Vector3::new(0.3, -0.1, 0.05),
+        members: vec![
+            member(Vector3::new(0.4, 0.0, -1.0), Vector3::new(0.0, 0.3, 0.0), tilt(0.05, -0.1)),
+            member(Vector3::new(-0.2, 0.35, -1.0), Vector3::new(0.2, 0.1, 0.0), tilt(-0.08, 0.06)),
+            member(Vector3::new(-0.2, -0.35, -1.0), Vector3::new(-0.1, 0.0, 0.1), tilt(0.02, 0.09)),
+        ],
+    }
+    .projected();
+    let mut input = TeamInput::none(3);
+    input.thrusts = vec![4.6, 4.2, 4.4];
+    input.torques_body = vec![Vector3::new(1e-3, 0.0, -2e-4), Vector3::new(0.0, 5e-4, 0.0), Vector3::zeros()];
+    (model, state, input)
+}
+
+/// One vehicle: the team's equations (tensions from a linear system in the load's
+/// coordinates) and the single-vehicle model's (the tension in closed form, in the vehicle's
+/// coordinates) agree on tension and accelerations for any state and input.
+#[test]
+fn a_team_of_one_is_the_single_vehicle_model() {
+    let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+    let single = SlungLoadModel::new(params.clone());
+    let model = TeamModel::try_new(TeamParams {
+        vehicles: vec![params.vehicle.clone()],
+        cable_lengths: vec![CABLE_LENGTH_L1],
+        load_mass: params.load.mass,
+        gravity: params.gravity,
+    })
+    .unwrap();
+    let mut state = State::hover(Vector3::new(0.3, -0.2, 1.5)).with_load_angles(LoadAngles { theta: 0.4, phi: -0.3 });
+    state.velocity = Vector3::new(0.5, 0.1, -0.2);
+    state.cable_direction_rate = Vector3::new(0.3, 1.2, -0.5);
+    state.world_from_body = slung_math::rotation::from_euler_angles(0.1, 0.3, -0.2);
+    state.angular_velocity_body = Vector3::new(0.4, -0.3, 0.2);
+    let state = state.projected();
+    let input = Actuation {
+        thrust: 5.0,
+        torque_body: Vector3::new(0.01, -0.005, 0.002),
+        external: ExternalForces { on_vehicle: Vector3::new(0.2, 0.0, 0.1), on_load: Vector3::new(0.0, -0.1, 0.05) },
+        ..Actuation::default()
+    };
+    let l = CABLE_LENGTH_L1;
+    let as_team = TeamState {
+        load_position: state.load_position(l),
+        load_velocity: state.load_velocity(l),
+        members: vec![Member {
+            world_from_body: state.world_from_body,
+            angular_velocity_body: state.angular_velocity_body,
+            cable_direction: state.cable_direction,
+            cable_direction_rate: state.cable_direction_rate,
+        }],
+    };
+    let team_input = TeamInput {
+        thrusts: vec![input.thrust],
+        torques_body: vec![input.torque_body],
+        on_vehicles: vec![input.external.on_vehicle],
+        on_load: input.external.on_load,
+    };
+    let d = single.derivative(&state, &input);
+    let t = model.derivative(&as_team, &team_input);
+    assert_relative_eq!(t.tensions[0], d.cable_tension, epsilon = 1e-12);
+    assert_relative_eq!(t.load_acceleration, d.acceleration + l * d.cable_direction_acceleration, epsilon = 1e-12);
+    assert_relative_eq!(t.members[0].cable_direction_acceleration, d.cable_direction_acceleration, epsilon = 1e-12);
+    assert_relative_eq!(t.members[0].angular_acceleration_body, d.angular_acceleration_body, epsilon = 1e-12);
+    assert_relative_eq!(model.mechanical_energy(&as_team), single.mechanical_energy(&state), epsilon = 1e-12);
+}
+
+/// Two vehicles holding the load still between them, each cable at α from the vertical: each
+/// tension is m_L g / (2 cos α), and thrusts f_i R_i e₃ = m_i g e₃ − T_i q_i hold everything
+/// at rest.
+#[test]
+fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
+    let model = team(&[CABLE_LENGTH_L2, CABLE_LENGTH_L2]);
+    let (m, m_l, g) = (VehicleParams::ardrone().mass, 0.1, 9.81);
+    let alpha: f64 = 0.5;
+    let (s, c) = slung_math::sin_cos(alpha);
+    let directions = [Vector3::new(s, 0.0, -c), Vector3::new(-s, 0.0, -c)];
+    let tension = m_l * g / (2.0 * c);
+    let mut input = TeamInput::none(2);
+    let members = directions.map(|q| {
+        let thrust = m * g * Vector3::z() - tension * q;
+        let attitude = slung_math::rotation::rotation_between(&Vector3::z(), &thrust).unwrap();
+        Member {
+            world_from_body: attitude,
+            angular_velocity_body: Vector3::zeros(),
+            cable_direction: q,
+            cable_direction_rate: Vector3::zeros(),
+        }
+    });
+    for (i, q) in directions.iter().enumerate() {
+        input.thrusts[i] = (m * g * Vector3::z() - tension * q).norm();
+    }
+    let state = TeamState {
+        load_position: Vector3::new(0.0, 0.0, 1.0),
+        load_velocity: Vector3::zeros(),
+        members: members.to_vec(),
+    };
+    let d = model.derivative(&state, &input);
+    for t in &d.tensions {
+        assert_relative_eq!(*t, tension, epsilon = 1e-12);
+    }
+    assert_relative_eq!(d.load_acceleration, Vector3::zeros(), epsilon = 1e-12);
+    for member in &d.members {
+        assert_relative_eq!(member.cable_direction_acceleration, Vector3::zeros(), epsilon = 1e-12);
+    }
+}
+
+fn fly(model: &TeamModel, mut state: TeamState, input: &TeamInput, seconds: f64, dt: f64) -> TeamState {
+    for _ in 0..(seconds / dt).round() as usize {
+        state = model.step(&Integrator::Rk4, &state, input, dt).unwrap();
+    }
+    state
+}
+
+/// Under constant thrusts and torques the mechanical energy grows by the work they do (the
+/// rigid cables do none): the trapezoid of the input power over 1 ms steps, to 10⁻⁶ J over 1 s.
+#[test]
+fn the_energy_of_a_team_grows_by_the_work_of_its_thrusts() {
+    let (model, mut state, input) = three();
+    let (dt, steps) = (1e-3, 1000);
+    let mut work = 0.0;
+    let energy0 = model.mechanical_energy(&state);
+    for _ in 0..steps {
+        let before = model.input_power(&state, &input);
+        state = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
+        work += 0.5 * dt * (before + model.input_power(&state, &input));
+    }
+    let gained = model.mechanical_energy(&state) - energy0;
+    assert!(gained.abs() > 0.5, "a test that moves: {gained} J");
+    assert_relative_eq!(gained, work, epsilon = 1e-6);
+    assert!(model.derivative(&state, &input).slackest().unwrap().1 > 0.0, "every cable stayed taut");
+}
+
+/// With no thrust the team falls freely: the total momentum changes at the total weight
+/// exactly, whatever the cables do between the bodies, and the cables keep their lengths.
+#[test]
+fn a_falling_team_keeps_its_momentum_less_the_weight_and_its_cables_their_lengths() {
+    let (model, state, _) = three();
+    let none = TeamInput::none(3);
+    let total = model.params().load_mass + 3.0 * VehicleParams::ardrone().mass;
+    let p0 = model.momentum(&state);
+    let t = 0.5;
+    let after = fly(&model, state, &none, t, 1e-3);
+    assert_relative_eq!(model.momentum(&after), p0 - Vector3::z() * total * 9.81 * t, epsilon = 1e-9);
+    for (i, m) in after.members.iter().enumerate() {
+        let l = model.params().cable_lengths[i];
+        assert_relative_eq!((after.load_position - after.vehicle_position(i, l)).norm(), l, epsilon = 1e-14);
+        assert!(m.cable_direction.dot(&m.cable_direction_rate).abs() < 1e-14);
+    }
+}
+
+/// RK4 is fourth order on the team: halving the step divides the error at 0.5 s by about 16;
+/// and the adaptive Dormand–Prince steps it to within its tolerance of the same reference.
+#[test]
+fn the_team_converges_at_fourth_order() {
+    let (model, state, input) = three();
+    let reference = fly(&model, state.clone(), &input, 0.5, 1.25e-4);
+    let error = |dt: f64| (fly(&model, state.clone(), &input, 0.5, dt).load_position - reference.load_position).norm();
+    let (coarse, fine) = (error(4e-3), error(2e-3));
+    let order = slung_math::ln(coarse / fine) / slung_math::ln(2.0);
+    assert!((order - 4.0).abs() < 0.3, "order {order} ({coarse:e} → {fine:e})");
+    let mut adaptive = state;
+    for _ in 0..50 {
+        adaptive = model.step(&Integrator::DormandPrince(Default::default()), &adaptive, &input, 1e-2).unwrap();
+    }
+    assert!((adaptive.load_position - reference.load_position).norm() < 1e-9);
+}
