@@ -1,11 +1,13 @@
 //! One RK4 step of the coupled model, and 10 s simulated at 1 kHz; one step of the hybrid
-//! cable while slack and one with a located jerk.
+//! cable while slack and one with a located jerk; one RK4 step of a team of one and of three
+//! (issue #25's target: three vehicles within 3.5× one).
 //! Run: `cargo bench -p slung-dynamics --bench step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use slung_dynamics::{
-    Actuation, CABLE_LENGTH_L2, CableModel, Dynamics, Integrator, LoadAngles, SlungLoadModel, State, SystemParams,
+    Actuation, CABLE_LENGTH_L2, CableModel, Dynamics, Integrator, LoadAngles, Member, SlungLoadModel, State,
+    SystemParams, TeamInput, TeamModel, TeamParams, TeamState, VehicleParams,
 };
 use std::hint::black_box;
 
@@ -51,5 +53,44 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// A team of `n` vehicles spread evenly around the load, cables 30° from the vertical, each
+/// thrust holding its share.
+fn team(n: usize) -> (TeamModel, TeamState, TeamInput) {
+    let model = TeamModel::try_new(TeamParams {
+        vehicles: vec![VehicleParams::ardrone(); n],
+        cable_lengths: vec![CABLE_LENGTH_L2; n],
+        load_mass: 0.1,
+        gravity: 9.81,
+    })
+    .unwrap();
+    let tilt = if n == 1 { 0.0 } else { 0.5 };
+    let members = (0..n)
+        .map(|i| {
+            let (s, c) = slung_math::sin_cos(std::f64::consts::TAU * i as f64 / n as f64);
+            let (st, ct) = slung_math::sin_cos(tilt);
+            Member {
+                world_from_body: slung_math::rotation::from_euler_angles(0.05, -0.03, 0.1),
+                angular_velocity_body: Vector3::new(0.2, -0.1, 0.05),
+                cable_direction: Vector3::new(-st * c, -st * s, -ct),
+                cable_direction_rate: Vector3::new(0.1 * s, -0.1 * c, 0.0),
+            }
+        })
+        .collect();
+    let state = TeamState { load_position: Vector3::new(0.0, 0.0, 1.0), load_velocity: Vector3::zeros(), members }
+        .projected();
+    let mut input = TeamInput::none(n);
+    input.thrusts = vec![(VehicleParams::ardrone().mass + 0.1 / n as f64) * 9.81; n];
+    (model, state, input)
+}
+
+fn bench_team(c: &mut Criterion) {
+    for n in [1, 3] {
+        let (model, state, input) = team(n);
+        c.bench_function(&format!("team_of_{n}_rk4_step"), |b| {
+            b.iter(|| model.step(&Integrator::Rk4, black_box(&state), black_box(&input), 1e-3))
+        });
+    }
+}
+
+criterion_group!(benches, bench, bench_team);
 criterion_main!(benches);
