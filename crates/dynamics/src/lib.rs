@@ -55,4 +55,6 @@ pub use model::{Actuation, AirVelocity, Dynamics, ExternalForces, Outputs, Slung
 pub use params::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, LoadParams, SystemParams, VehicleParams};
 pub use rotors::{MotorLag, RotorAllocation, RotorForces};
 pub use state::{LoadAngles, State};
-pub use team::{Member, MemberDerivative, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState};
+pub use team::{
+    MAX_TEAM, Member, MemberDerivative, PerVehicle, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState,
+};

@@ -15,16 +15,24 @@
 //!
 //! with a_i = (f_i R_i e₃ + F_i)/m_i − g e₃ and a_L = F_L/m_L − g e₃, the accelerations without
 //! the cables. The tensions' matrix is 1/m_i on the diagonal plus the Gram matrix of the q_i
-//! over m_L: symmetric positive definite, solved by Cholesky. Every cable is rigid here: a
+//! over m_L: symmetric positive definite, solved by Cholesky. A team has at most
+//! [`MAX_TEAM`] vehicles, held on the stack: the equations allocate nothing. Every cable is rigid here: a
 //! negative tension means the cable would have to push ([`TeamDerivative::slackest`]).
 //! For one vehicle these are [`crate::SlungLoadModel`]'s equations (a test holds them to
 //! 10⁻¹² of each other).
 
-use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, UnitQuaternion, Vector3};
+use arrayvec::ArrayVec;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use crate::error::DynamicsError;
 use crate::integrator::{DormandPrinceTolerances, Integrable, Integrator, scaled_difference};
 use crate::params::VehicleParams;
+
+/// The most vehicles a team may have (the field's benchmarks fly three to eight).
+pub const MAX_TEAM: usize = 8;
+
+/// Per-vehicle values of a team, on the stack.
+pub type PerVehicle<T> = ArrayVec<T, MAX_TEAM>;
 
 /// Parameters of a team: its vehicles, their cables and the load.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,7 +68,17 @@ pub struct TeamState {
     /// Load velocity, m/s.
     pub load_velocity: Vector3<f64>,
     /// The vehicles and their cables, in the order of [`TeamParams::vehicles`].
-    pub members: Vec<Member>,
+    pub members: PerVehicle<Member>,
+}
+
+impl Member {
+    /// The body z axis R e₃ in the world frame: the thrust's direction (as [`crate::State::body_z`]).
+    pub fn body_z(&self) -> Vector3<f64> {
+        let q = self.world_from_body.coords;
+        let (i, j, k, w) = (q.x, q.y, q.z, q.w);
+        let (tx, ty) = (j * 2.0, -i * 2.0);
+        Vector3::new(tx * w - k * ty, ty * w + k * tx, (i * ty - j * tx) + 1.0)
+    }
 }
 
 impl TeamState {
@@ -133,9 +151,9 @@ pub struct TeamDerivative {
     /// ẍ_L, m/s².
     pub load_acceleration: Vector3<f64>,
     /// Each member's.
-    pub members: Vec<MemberDerivative>,
+    pub members: PerVehicle<MemberDerivative>,
     /// Each cable's tension T_i, N.
-    pub tensions: Vec<f64>,
+    pub tensions: PerVehicle<f64>,
 }
 
 impl TeamDerivative {
@@ -153,9 +171,16 @@ pub struct TeamModel {
 }
 
 impl TeamModel {
-    /// The model of `params`. Fails on no vehicle, a cable count that does not match, or a
-    /// vehicle, cable or load that is not physical.
+    /// The model of `params`. Fails on no vehicle or more than [`MAX_TEAM`], a cable count
+    /// that does not match, or a vehicle, cable or load that is not physical.
     pub fn try_new(params: TeamParams) -> Result<Self, DynamicsError> {
+        if params.vehicles.len() > MAX_TEAM {
+            return Err(DynamicsError::InvalidParameter {
+                name: "vehicles",
+                value: params.vehicles.len() as f64,
+                reason: "a team has at most 8 vehicles",
+            });
+        }
         if params.vehicles.is_empty() {
             return Err(DynamicsError::InvalidParameter {
                 name: "vehicles",
@@ -212,27 +237,25 @@ impl TeamModel {
         let n = p.vehicles.len();
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
         let free_load = input.on_load / p.load_mass + gravity;
-        let free: Vec<Vector3<f64>> = (0..n)
+        let free: PerVehicle<Vector3<f64>> = (0..n)
             .map(|i| {
                 let m = &state.members[i];
-                let thrust = input.thrusts[i] * (m.world_from_body * Vector3::z());
-                (thrust + input.on_vehicles[i]) / p.vehicles[i].mass + gravity
+                (input.thrusts[i] * m.body_z() + input.on_vehicles[i]) / p.vehicles[i].mass + gravity
             })
             .collect();
-        let matrix = DMatrix::from_fn(n, n, |i, j| {
-            let gram = state.members[i].cable_direction.dot(&state.members[j].cable_direction) / p.load_mass;
-            if i == j { gram + 1.0 / p.vehicles[i].mass } else { gram }
-        });
-        let rhs = DVector::from_fn(n, |i, _| {
-            let m = &state.members[i];
-            m.cable_direction.dot(&(free_load - free[i])) + p.cable_lengths[i] * m.cable_direction_rate.norm_squared()
-        });
-        // Symmetric positive definite for unit q_i: Cholesky always succeeds; LU only guards
-        // a state that has left the manifold.
-        let tensions = match matrix.clone().cholesky() {
-            Some(c) => c.solve(&rhs),
-            None => matrix.lu().solve(&rhs).unwrap_or_else(|| DVector::from_element(n, f64::NAN)),
-        };
+        let mut matrix = [[0.0; MAX_TEAM]; MAX_TEAM];
+        let mut tensions: PerVehicle<f64> = (0..n)
+            .map(|i| {
+                let m = &state.members[i];
+                for (j, other) in state.members[..=i].iter().enumerate() {
+                    let gram = m.cable_direction.dot(&other.cable_direction) / p.load_mass;
+                    matrix[i][j] = if i == j { gram + 1.0 / p.vehicles[i].mass } else { gram };
+                }
+                m.cable_direction.dot(&(free_load - free[i]))
+                    + p.cable_lengths[i] * m.cable_direction_rate.norm_squared()
+            })
+            .collect();
+        solve_positive_definite(&mut matrix, &mut tensions);
         let pull: Vector3<f64> = (0..n).map(|j| tensions[j] * state.members[j].cable_direction).sum();
         let load_acceleration = free_load - pull / p.load_mass;
         let members = (0..n)
@@ -249,12 +272,7 @@ impl TeamModel {
                 }
             })
             .collect();
-        TeamDerivative {
-            load_velocity: state.load_velocity,
-            load_acceleration,
-            members,
-            tensions: tensions.iter().copied().collect(),
-        }
+        TeamDerivative { load_velocity: state.load_velocity, load_acceleration, members, tensions }
     }
 
     /// One step of `integrator` of `dt` s under `input` held over it (projected back onto the
@@ -290,7 +308,7 @@ impl TeamModel {
         for (i, &l) in p.cable_lengths.iter().enumerate() {
             let m = &state.members[i];
             let v = state.vehicle_velocity(i, l);
-            power += input.thrusts[i] * (m.world_from_body * Vector3::z()).dot(&v)
+            power += input.thrusts[i] * m.body_z().dot(&v)
                 + input.on_vehicles[i].dot(&v)
                 + input.torques_body[i].dot(&m.angular_velocity_body);
         }
@@ -303,6 +321,27 @@ impl TeamModel {
         let vehicles: Vector3<f64> =
             (0..p.vehicles.len()).map(|i| p.vehicles[i].mass * state.vehicle_velocity(i, p.cable_lengths[i])).sum();
         vehicles + p.load_mass * state.load_velocity
+    }
+}
+
+/// Solves A x = b in place for the symmetric positive-definite A whose lower triangle is in
+/// `matrix` (the first `b.len()` rows), by Cholesky, A = L Lᵀ: `b` becomes x. A pivot that
+/// is not positive (a state off its manifold) gives NaN, which the step reports.
+fn solve_positive_definite(matrix: &mut [[f64; MAX_TEAM]; MAX_TEAM], b: &mut [f64]) {
+    let n = b.len();
+    for j in 0..n {
+        let pivot = matrix[j][j] - (0..j).map(|k| matrix[j][k] * matrix[j][k]).sum::<f64>();
+        let pivot = if pivot > 0.0 { pivot.sqrt() } else { f64::NAN };
+        matrix[j][j] = pivot;
+        for i in j + 1..n {
+            matrix[i][j] = (matrix[i][j] - (0..j).map(|k| matrix[i][k] * matrix[j][k]).sum::<f64>()) / pivot;
+        }
+    }
+    for i in 0..n {
+        b[i] = (b[i] - (0..i).map(|k| matrix[i][k] * b[k]).sum::<f64>()) / matrix[i][i];
+    }
+    for i in (0..n).rev() {
+        b[i] = (b[i] - (i + 1..n).map(|k| matrix[k][i] * b[k]).sum::<f64>()) / matrix[i][i];
     }
 }
 

@@ -36,11 +36,13 @@ fn three() -> (TeamModel, TeamState, TeamInput) {
     let state = TeamState {
         load_position: Vector3::new(0.0, 0.0, 1.0),
         load_velocity: Vector3::new(0.3, -0.1, 0.05),
-        members: vec![
+        members: [
             member(Vector3::new(0.4, 0.0, -1.0), Vector3::new(0.0, 0.3, 0.0), tilt(0.05, -0.1)),
             member(Vector3::new(-0.2, 0.35, -1.0), Vector3::new(0.2, 0.1, 0.0), tilt(-0.08, 0.06)),
             member(Vector3::new(-0.2, -0.35, -1.0), Vector3::new(-0.1, 0.0, 0.1), tilt(0.02, 0.09)),
-        ],
+        ]
+        .into_iter()
+        .collect(),
     }
     .projected();
     let mut input = TeamInput::none(3);
@@ -79,12 +81,14 @@ fn a_team_of_one_is_the_single_vehicle_model() {
     let as_team = TeamState {
         load_position: state.load_position(l),
         load_velocity: state.load_velocity(l),
-        members: vec![Member {
+        members: [Member {
             world_from_body: state.world_from_body,
             angular_velocity_body: state.angular_velocity_body,
             cable_direction: state.cable_direction,
             cable_direction_rate: state.cable_direction_rate,
-        }],
+        }]
+        .into_iter()
+        .collect(),
     };
     let team_input = TeamInput {
         thrusts: vec![input.thrust],
@@ -129,7 +133,7 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
     let state = TeamState {
         load_position: Vector3::new(0.0, 0.0, 1.0),
         load_velocity: Vector3::zeros(),
-        members: members.to_vec(),
+        members: members.into_iter().collect(),
     };
     let d = model.derivative(&state, &input);
     for t in &d.tensions {
@@ -183,6 +187,19 @@ fn a_falling_team_keeps_its_momentum_less_the_weight_and_its_cables_their_length
         assert_relative_eq!((after.load_position - after.vehicle_position(i, l)).norm(), l, epsilon = 1e-14);
         assert!(m.cable_direction.dot(&m.cable_direction_rate).abs() < 1e-14);
     }
+}
+
+/// More vehicles than [`slung_dynamics::MAX_TEAM`] is a parameter error, not a panic.
+#[test]
+fn a_team_of_nine_is_refused() {
+    let params = TeamParams {
+        vehicles: vec![VehicleParams::ardrone(); 9],
+        cable_lengths: vec![0.5; 9],
+        load_mass: 0.1,
+        gravity: 9.81,
+    };
+    let error = TeamModel::try_new(params).unwrap_err();
+    assert_eq!(error.key(), Some("vehicles"));
 }
 
 /// RK4 is fourth order on the team: halving the step divides the error at 0.5 s by about 16;
