@@ -34,7 +34,7 @@ echo "## ground-cable (cable metrics in out/ground-cable/runs.csv)"; cat out/gro
 # Delivery by release: at hover (told, noticing, never), and the committed air-drop spreads.
 $slung batch studies/release-notice.toml -o out/release-notice -q || true
 echo "## release-notice (release columns in out/release-notice/runs.csv)"; cat out/release-notice/aggregate.txt; echo
-for study in air-drop forest-air-drop; do
+for study in air-drop forest-air-drop release-detection; do
   $slung batch studies/$study.toml -o studies/results/$study -q || true
   rm -f studies/results/$study/runs.jsonl studies/results/$study/aggregate.txt  # not committed
   echo "## $study (tests/e2e/release.rs computes the docs' table from runs.csv)"; cat studies/results/$study/aggregate.md; echo

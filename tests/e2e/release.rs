@@ -37,18 +37,18 @@ fn an_informed_release_at_hover_leaves_the_vehicle_where_it_was() {
     assert!((fall - expected).abs() < 0.01, "fall {fall} s, free fall {expected} s");
 }
 
-/// Uninformed, the controller notices the loss when the force it feels from the load falls
-/// under half its weight: measured 0.067 s (two ticks) and 13 mm of climb (targets 0.15 s and
-/// 15 cm). The same release never noticed leaves the vehicle 0.20 m up, the offset at which
-/// its height law balances the load it still compensates.
+/// Uninformed, the controller notices the loss when the force it feels from the load has
+/// been under half its weight for two ticks: measured 0.100 s (three ticks) and 19 mm of
+/// climb (targets 0.15 s and 15 cm). The same release never noticed leaves the vehicle 0.20 m
+/// up, the offset at which its height law balances the load it still compensates.
 #[test]
 fn an_uninformed_release_is_noticed_within_two_ticks_and_one_never_noticed_is_not_settled() {
     let r = release_of(&fly(&load("release-detected")));
-    // Two ticks: 67 physics steps, as the 30 Hz ticks fall on whole steps.
+    // Three ticks: 100 physics steps.
     let delay = r.detection_delay_s.unwrap();
-    assert!((delay - 0.067).abs() < 1e-9, "detected after {delay} s");
+    assert!((delay - 0.100).abs() < 1e-9, "detected after {delay} s");
     let excursion = r.vehicle_height_excursion_m.unwrap();
-    assert!((excursion - 0.013).abs() < 0.002, "excursion {excursion} m");
+    assert!((excursion - 0.019).abs() < 0.002, "excursion {excursion} m");
     let never = load("release-detected").with_overrides([("release.detect", toml::Value::Boolean(false))]).unwrap();
     let r = release_of(&fly(&never));
     assert_eq!(r.detection_delay_s, None);
@@ -238,4 +238,36 @@ fn the_release_at_hover_table_is_the_docs_table() {
     }
     let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
     assert!(docs.contains(&table), "docs/reproduction.md should hold this table:\n{table}");
+}
+
+/// The detector under motion-capture noise (1 cm, 2 cm/s) and an 80 ms motor lag, 100 seeded
+/// runs per window (studies/release-detection.toml, committed): the docs' table is this one,
+/// and the 0.3 s window notices every loss it is given, none early.
+#[test]
+fn the_detectors_window_trades_false_alarms_for_delay_and_is_the_docs_table() {
+    let rows = committed("release-detection");
+    let mut table = String::from(
+        "| window (s) | runs | released (no false alarm before) | delivered | noticed after p50 / max (s) | vehicle height excursion p95 (m) |\n|---|---|---|---|---|---|\n",
+    );
+    let mut longest = None;
+    for window in ["0.1", "0.2", "0.3"] {
+        let of: Vec<&BTreeMap<String, String>> =
+            rows.iter().filter(|r| r["parameters"].contains(&format!("release.detection_window_s={window}"))).collect();
+        let released = of.iter().filter(|r| !r["release_s"].is_empty()).count();
+        let delivered = of.iter().filter(|r| r["outcome"] == "delivered").count();
+        let delays = column(&of, "detection_delay_s");
+        let max = delays.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        table.push_str(&format!(
+            "| {window} | {} | {released} | {delivered} | {:.3} / {max:.3} | {:.3} |\n",
+            of.len(),
+            percentile(&delays, 50.0),
+            percentile(&column(&of, "vehicle_height_excursion_m"), 95.0),
+        ));
+        longest = Some((released, delays.iter().all(|d| *d > 0.0)));
+    }
+    let (released, none_early) = longest.unwrap();
+    assert!(released >= 95 && none_early, "{released} released");
+    let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
+    assert!(docs.contains(&table), "docs/reproduction.md should hold this table:\n{table}");
+    reflies("release-detection", 2);
 }

@@ -15,9 +15,11 @@
 //! **Noticing the loss.** With the cable's pull T n on the vehicle, m ξ̈ = f b₃ − m g e₃ + T n.
 //! Over a window of control ticks the detector estimates the force the vehicle feels besides
 //! its thrust and weight, F̂ = m (Δξ̇/Δt + g e₃) − mean(f b₃), from the measured velocity and
-//! the thrust it commanded, and compares its vertical part with the load's weight:
-//! s = −F̂_z / (m_c g), about 1 while the load hangs and 0 once it is gone. The load is
-//! noticed lost at the first tick with s below the threshold, once the detector has felt it
+//! the thrust the motors give for what it commanded (through the first-order lag it believes
+//! they have: a lagging thrust would otherwise read as a lost load in the take-off's climb),
+//! and compares its vertical part with the load's weight: s = −F̂_z / (m_c g), about 1 while
+//! the load hangs and 0 once it is gone. The load is noticed lost at the second tick in a row
+//! with s below the threshold (one noisy window is no loss), once the detector has felt it
 //! (s above the threshold at an earlier tick: a load resting on the ground at the start is
 //! not a loss).
 
@@ -81,6 +83,8 @@ pub struct DetectorParams {
     /// The span of control ticks over which the force is estimated, s (rounded to whole
     /// ticks, at least one).
     pub window_s: f64,
+    /// The motors' time constant the controller believes, s (0: thrust follows at once).
+    pub motor_time_constant: f64,
 }
 
 impl DetectorParams {
@@ -98,6 +102,12 @@ impl DetectorParams {
                 name: "release.detection_window_s",
                 value: self.window_s,
                 reason: "must be finite and > 0 s",
+            });
+        }
+        if !(self.motor_time_constant.is_finite() && self.motor_time_constant >= 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "vehicle.motor_time_constant_s",
+                value: self.motor_time_constant,
             });
         }
         for (name, value) in [("load.mass", self.load_mass), ("vehicle.mass", self.vehicle_mass)] {
@@ -205,17 +215,32 @@ pub struct LoadLossDetector {
     params: DetectorParams,
     /// Ticks the window spans.
     ticks: usize,
-    /// (time, measured velocity, thrust commanded at that tick in the world frame), newest last.
+    /// (time, measured velocity, mean thrust over the period from that tick, world frame),
+    /// newest last.
     history: VecDeque<(f64, Vector3<f64>, Vector3<f64>)>,
     felt: bool,
+    /// Ticks in a row with the share under the threshold.
+    below: u8,
     last_share: Option<f64>,
+    /// The thrust magnitude the motors give now, as the detector models them, N.
+    motors: Option<f64>,
+    control_period: f64,
 }
 
 impl LoadLossDetector {
     /// A detector with `params`, for a controller ticking every `control_period` s.
     pub fn new(params: DetectorParams, control_period: f64) -> Self {
         let ticks = ((params.window_s / control_period).round() as usize).max(1);
-        Self { params, ticks, history: VecDeque::with_capacity(ticks + 1), felt: false, last_share: None }
+        Self {
+            params,
+            ticks,
+            history: VecDeque::with_capacity(ticks + 1),
+            felt: false,
+            below: 0,
+            last_share: None,
+            motors: None,
+            control_period,
+        }
     }
 
     /// The load's share of its weight in the force the vehicle felt over the window ending
@@ -243,22 +268,36 @@ impl LoadLossDetector {
     }
 
     /// Whether the load has gone by this tick (`time`, s; the `measured` state): its share
-    /// is under the threshold after it had been felt above it.
+    /// is under the threshold for the second tick in a row, after it had been felt above it.
     pub fn lost(&mut self, time: f64, measured: &State) -> bool {
         let Some(share) = self.share(time, measured) else { return false };
         if share >= self.params.threshold {
             self.felt = true;
+            self.below = 0;
             false
         } else {
-            self.felt
+            self.below = self.below.saturating_add(1);
+            self.felt && self.below >= 2
         }
     }
 
-    /// Records the thrust (N) commanded at this tick along the measured body axis, held until
-    /// the next.
+    /// Records the thrust (N) commanded at this tick, held until the next: the mean thrust the
+    /// motors give over the period, along the measured body axis.
     pub fn commanded(&mut self, thrust: f64, measured: &State) {
+        let tau = self.params.motor_time_constant;
+        let period = self.control_period;
+        // The first command sets the motors (the closed loop starts them trimmed).
+        let now = self.motors.unwrap_or(thrust);
+        let (mean, next) = if tau > 0.0 {
+            // f(t) = c + (f₀ − c) e^{−t/τ}: its mean over the period and its value at the end.
+            let decay = slung_math::exp(-period / tau);
+            (thrust + (now - thrust) * (tau / period) * (1.0 - decay), thrust + (now - thrust) * decay)
+        } else {
+            (thrust, thrust)
+        };
+        self.motors = Some(next);
         if let Some(last) = self.history.back_mut() {
-            last.2 = thrust * measured.body_z();
+            last.2 = mean * measured.body_z();
         }
     }
 }
@@ -396,7 +435,14 @@ mod tests {
     #[test]
     fn the_detector_feels_the_load_and_its_loss() {
         let (m, m_c, g) = (0.38, 0.05, 9.81);
-        let params = DetectorParams { vehicle_mass: m, load_mass: m_c, gravity: g, threshold: 0.5, window_s: 0.1 };
+        let params = DetectorParams {
+            vehicle_mass: m,
+            load_mass: m_c,
+            gravity: g,
+            threshold: 0.5,
+            window_s: 0.1,
+            motor_time_constant: 0.0,
+        };
         let period = 1.0 / 30.0;
         let mut detector = LoadLossDetector::new(params, period);
         let mut state = State::hover(Vector3::new(0.0, 0.0, 1.5));
@@ -407,13 +453,40 @@ mod tests {
         }
         assert!(detector.felt);
         // Released at tick 3: one tick later a third of the window has felt the loss (share
-        // 2/3, still above half), two ticks later two thirds, three ticks later all of it.
+        // 2/3, still above half), two ticks later two thirds (under half), three ticks later
+        // all of it: the second tick in a row under half.
         for (k, share) in [(4, 2.0 / 3.0), (5, 1.0 / 3.0), (6, 0.0)] {
             state.velocity.z += m_c * g / m * period;
             let lost = detector.lost(f64::from(k) * period, &state);
             detector.commanded(thrust, &state);
             assert_relative_eq!(detector.last_share().unwrap(), share, epsilon = 1e-9);
-            assert_eq!(lost, k >= 5, "tick {k}");
+            assert_eq!(lost, k >= 6, "tick {k}");
         }
+    }
+
+    /// Motors that lag: a step in the commanded thrust reaches the vehicle through
+    /// f(t) = c + (f₀ − c) e^{−t/τ}; the detector's mean over the period is that curve's.
+    #[test]
+    fn the_detector_models_the_motors_lag() {
+        let params = DetectorParams {
+            vehicle_mass: 0.38,
+            load_mass: 0.05,
+            gravity: 9.81,
+            threshold: 0.5,
+            window_s: 0.1,
+            motor_time_constant: 0.05,
+        };
+        let period = 0.04;
+        let mut detector = LoadLossDetector::new(params, period);
+        let state = State::hover(Vector3::new(0.0, 0.0, 1.5));
+        detector.share(0.0, &state);
+        detector.commanded(4.0, &state);
+        detector.share(period, &state);
+        detector.commanded(5.0, &state);
+        // The mean of 5 − e^{−t/τ} over [0, T]: 5 − (τ/T)(1 − e^{−T/τ}).
+        let decay = slung_math::exp(-period / 0.05);
+        let mean = 5.0 - (0.05 / period) * (1.0 - decay);
+        assert_relative_eq!(detector.history.back().unwrap().2.z, mean, epsilon = 1e-12);
+        assert_relative_eq!(detector.motors.unwrap(), 5.0 - decay, epsilon = 1e-12);
     }
 }

@@ -115,6 +115,7 @@ pub(crate) fn build(raw: &RawRelease, context: &ReleaseContext<'_>) -> Result<(R
             gravity: context.believed.gravity,
             threshold: raw.detection_threshold,
             window_s: raw.detection_window_s,
+            motor_time_constant: context.believed.vehicle.motor_time_constant,
         }),
     };
     if raw.informed && (raw.detection_threshold != 0.5 || raw.detection_window_s != 0.1) {
