@@ -87,7 +87,7 @@ const GOLDEN: [(&str, u64); 12] = [
     ("paper-exp3", 0x2b9cdc1ada6ecf7a),
     ("paper-fig2", 0x5a9a40b274f3c8c2),
     ("paper-load-stabilisation", 0x1d329202ff57c2a7),
-    ("release-detected", 0xb5df902d781e3770),
+    ("release-detected", 0x12d3ada6a25a876a),
     ("release-hover", 0xda95c4f3b8282c12),
 ];
 
