@@ -68,6 +68,37 @@ impl GeometricController {
     }
 }
 
+/// What the SE(3) position law tracks: a body of `mass` (kg) at `position` (m) moving at
+/// `velocity` (m/s), world frame; the vehicle for the baseline, the load for load-geometric.
+pub(crate) struct Tracked {
+    pub(crate) position: Vector3<f64>,
+    pub(crate) velocity: Vector3<f64>,
+    pub(crate) mass: f64,
+}
+
+impl Tracked {
+    /// −k_x e_x − k_v e_v + M (ẍ_d + g e₃) + M a_ext (N, world), with gains `k_x` (N/m) and
+    /// `k_v` (N·s/m), gravity `gravity` (m/s²) and the external force realised as the
+    /// saturated acceleration a_ext (at most `external_max`, m/s²) of `external_force_xy` (N).
+    pub(crate) fn force(
+        &self,
+        reference: &ReferenceSample,
+        k_x: f64,
+        k_v: f64,
+        gravity: f64,
+        external_force_xy: &Vector2<f64>,
+        external_max: f64,
+    ) -> Vector3<f64> {
+        let mass = self.mass;
+        let e_x = self.position - reference.position;
+        let e_v = self.velocity - reference.velocity;
+        let a = crate::pfl::saturated_acceleration(external_force_xy, mass, external_max);
+        -k_x * e_x - k_v * e_v
+            + mass * (reference.acceleration + Vector3::new(0.0, 0.0, gravity))
+            + Vector3::new(mass * a.x, mass * a.y, 0.0)
+    }
+}
+
 fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
 }
@@ -111,14 +142,9 @@ impl Controller for GeometricController {
         let g = &self.gains;
         let load_mass = if self.carrying { p.load.mass } else { 0.0 };
         let mass = p.vehicle.mass + load_mass;
-        let e_x = measured.position - reference.position;
-        let e_v = measured.velocity - reference.velocity;
-        let force = -g.position * e_x - g.velocity * e_v
-            + mass * (reference.acceleration + Vector3::new(0.0, 0.0, p.gravity))
-            + {
-                let a = crate::pfl::saturated_acceleration(external_force_xy, mass, g.external_acceleration_max);
-                Vector3::new(mass * a.x, mass * a.y, 0.0)
-            };
+        let tracked = Tracked { position: measured.position, velocity: measured.velocity, mass };
+        let force =
+            tracked.force(reference, g.position, g.velocity, p.gravity, external_force_xy, g.external_acceleration_max);
         // Tilt limit, as for the PFL controller, so the comparison is fair.
         let force = crate::pfl::limit_tilt(force, g.max_tilt_deg.to_radians());
         let (torque, desired_attitude) =

@@ -26,8 +26,8 @@ use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{RotorAllocation, State, SystemParams};
 
-use crate::geometric::attitude_torque;
-use crate::pfl::{limit_tilt, saturated_acceleration};
+use crate::geometric::{Tracked, attitude_torque};
+use crate::pfl::limit_tilt;
 use crate::{ControlError, ControlOutput, Controller, ReferenceSample};
 
 /// Gains of the load-geometric controller.
@@ -146,28 +146,21 @@ impl LoadGeometricController {
         let g = &self.gains;
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let (m_q, m_l, l) = (p.vehicle.mass, p.load.mass, p.load.cable_length);
-        let carrying = self.carrying && !measured.cable_slack();
-        let mass = if carrying { m_q + m_l } else { m_q };
-        let external = saturated_acceleration(external_force_xy, mass, g.external_acceleration_max);
-        let external = mass * Vector3::new(external.x, external.y, 0.0);
-        if !carrying {
+        let force_on = |tracked: Tracked, reference: &ReferenceSample| {
+            let (k_x, k_v, a_max) = (g.position, g.velocity, g.external_acceleration_max);
+            tracked.force(reference, k_x, k_v, p.gravity, external_force_xy, a_max)
+        };
+        if !self.carrying || measured.cable_slack() {
             // The vehicle alone, on its own reference.
-            let e_x = measured.position - reference.position;
-            let e_v = measured.velocity - reference.velocity;
-            let force = -g.position * e_x - g.velocity * e_v + mass * (reference.acceleration + gravity) + external;
-            return (force, Vector3::zeros());
+            let vehicle = Tracked { position: measured.position, velocity: measured.velocity, mass: m_q };
+            return (force_on(vehicle, reference), Vector3::zeros());
         }
         let q = measured.cable_direction;
         let q_rate = measured.cable_direction_rate;
-        let load = measured.position + l * q;
-        let load_velocity = measured.velocity + l * q_rate;
-        let load_reference = reference.position - l * Vector3::z();
-        let e_x = load - load_reference;
-        let e_v = load_velocity - reference.velocity;
-        let a = -g.position * e_x - g.velocity * e_v
-            + mass * (reference.acceleration + gravity)
-            + external
-            + m_q * l * q_rate.norm_squared() * q;
+        let load =
+            Tracked { position: measured.position + l * q, velocity: measured.velocity + l * q_rate, mass: m_q + m_l };
+        let load_reference = ReferenceSample { position: reference.position - l * Vector3::z(), ..*reference };
+        let a = force_on(load, &load_reference) + m_q * l * q_rate.norm_squared() * q;
         let norm = a.norm();
         let q_c = if norm > 1e-9 { -a / norm } else { -Vector3::z() };
         let e_q = q.cross(&q.cross(&q_c));

@@ -94,38 +94,42 @@ pub(crate) struct ReleaseContext<'a> {
     pub(crate) load_radius: f64,
 }
 
-/// The release of `raw`, checked against the scenario.
-pub(crate) fn build(raw: &RawRelease, context: &ReleaseContext<'_>) -> Result<(ReleaseSpec, Release), Problem> {
-    let when = raw.when()?;
+/// The detector's defaults (`docs/scenario.md`): half the load's weight, over 0.1 s.
+const DETECTION_THRESHOLD: f64 = 0.5;
+const DETECTION_WINDOW_S: f64 = 0.1;
+
+/// The release of `raw` (`when` as [`RawRelease::when`] read it), checked against the
+/// scenario. The detector's ranges are checked by the closed loop that takes the release.
+pub(crate) fn build(
+    raw: &RawRelease,
+    when: ReleaseWhen,
+    context: &ReleaseContext<'_>,
+) -> Result<(ReleaseSpec, Release), Problem> {
     if context.plant.ground.is_none() {
         return Err(problem("release", "a released load falls to the ground: the scenario needs a [ground]"));
     }
-    let notice = match (raw.informed, raw.detect) {
-        (true, Some(_)) => {
-            return Err(problem(
-                "release.detect",
-                "only an uninformed controller (release.informed = false) detects the loss",
-            ));
+    if raw.informed {
+        let given = [
+            ("release.detect", raw.detect.is_some()),
+            ("release.detection_threshold", raw.detection_threshold.is_some()),
+            ("release.detection_window_s", raw.detection_window_s.is_some()),
+        ];
+        if let Some((key, _)) = given.iter().find(|(_, given)| *given) {
+            return Err(problem(*key, "only an uninformed controller (release.informed = false) detects the loss"));
         }
-        (true, None) => Notice::Told,
+    }
+    let notice = match (raw.informed, raw.detect) {
+        (true, _) => Notice::Told,
         (false, Some(false)) => Notice::Never,
         (false, Some(true) | None) => Notice::Detected(DetectorParams {
             vehicle_mass: context.believed.vehicle.mass,
             load_mass: context.believed.load.mass,
             gravity: context.believed.gravity,
-            threshold: raw.detection_threshold,
-            window_s: raw.detection_window_s,
+            threshold: raw.detection_threshold.unwrap_or(DETECTION_THRESHOLD),
+            window_s: raw.detection_window_s.unwrap_or(DETECTION_WINDOW_S),
             motor_time_constant: context.believed.vehicle.motor_time_constant,
         }),
     };
-    if raw.informed && (raw.detection_threshold != 0.5 || raw.detection_window_s != 0.1) {
-        let key =
-            if raw.detection_threshold != 0.5 { "release.detection_threshold" } else { "release.detection_window_s" };
-        return Err(problem(key, "only an uninformed controller (release.informed = false) detects the loss"));
-    }
-    if let Notice::Detected(params) = &notice {
-        params.validate().map_err(|e| problem(e.key().unwrap_or("release"), e.to_string()))?;
-    }
     if raw.wind_known && !when.in_passing() {
         return Err(problem("release.wind_known", "only an air drop aims with the wind"));
     }

@@ -224,24 +224,14 @@ pub(crate) struct RawRelease {
     #[serde(default = "yes")]
     pub(crate) informed: bool,
     pub(crate) detect: Option<bool>,
-    #[serde(default = "half")]
-    pub(crate) detection_threshold: f64,
-    #[serde(default = "tenth")]
-    pub(crate) detection_window_s: f64,
+    pub(crate) detection_threshold: Option<f64>,
+    pub(crate) detection_window_s: Option<f64>,
     #[serde(default)]
     pub(crate) wind_known: bool,
 }
 
 fn yes() -> bool {
     true
-}
-
-fn half() -> f64 {
-    0.5
-}
-
-fn tenth() -> f64 {
-    0.1
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

@@ -284,8 +284,8 @@ impl RawScenario {
                 ControllerSpec::OpenLoop(controller)
             }
         };
-        let release = match &self.release {
-            Some(raw) => {
+        let release = match (&self.release, release_when) {
+            (Some(raw), Some(when)) => {
                 let context = ReleaseContext {
                     plant: &params,
                     believed: &believed,
@@ -299,9 +299,9 @@ impl RawScenario {
                     success: &self.success,
                     load_radius: self.bodies.load_radius,
                 };
-                Some(crate::scenario::release::build(raw, &context)?)
+                Some(crate::scenario::release::build(raw, when, &context)?)
             }
-            None => None,
+            _ => None,
         };
         let (release, closed_loop) = match release {
             Some((spec, release)) => {
