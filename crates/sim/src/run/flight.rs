@@ -205,12 +205,14 @@ impl<C: Controller> Run<C> {
             _ => None,
         };
         let delivery = match (metrics.line(), &self.events) {
-            (_, Some(events)) if let Some(release) = scenario.release() => Delivery::LoadReleased {
-                target: release.target,
-                load_xy: events.load_xy(),
-                load_on_ground: events.load_on_ground(),
-                load_speed: final_state.map_or(f64::INFINITY, |s| s.load_velocity(params.load.cable_length).norm()),
-            },
+            (_, Some(events)) if let Some(target) = scenario.release().and_then(|r| r.target) => {
+                Delivery::LoadReleased {
+                    target,
+                    load_xy: events.load_xy(),
+                    load_on_ground: events.load_on_ground(),
+                    load_speed: final_state.map_or(f64::INFINITY, |s| s.load_velocity(params.load.cable_length).norm()),
+                }
+            }
             (Some(line), Some(events)) if params.ground.is_some() && scenario.lands() => Delivery::LoadSetDown {
                 target: line.target.xy(),
                 load_xy: events.load_xy(),

@@ -38,7 +38,7 @@ pub struct ReleaseMetrics {
     cable_length: f64,
     /// The load's centre height when it touches the ground, m.
     touchdown_height: f64,
-    target: Vector2<f64>,
+    target: Option<Vector2<f64>>,
     informed: bool,
     released_at: Option<f64>,
     noticed_at: Option<f64>,
@@ -52,10 +52,10 @@ pub struct ReleaseMetrics {
 }
 
 impl ReleaseMetrics {
-    /// Metrics of a release to `target` (x–y, m) of a load `cable_length` m below the vehicle
+    /// Metrics of a release to `target` (x–y, m; none: no landing error) of a load `cable_length` m below the vehicle
     /// whose centre is `touchdown_height` m up when it touches the ground; `informed` says
     /// whether the controller is told (then no detection delay is reported).
-    pub fn new(cable_length: f64, touchdown_height: f64, target: Vector2<f64>, informed: bool) -> Self {
+    pub fn new(cable_length: f64, touchdown_height: f64, target: Option<Vector2<f64>>, informed: bool) -> Self {
         Self {
             cable_length,
             touchdown_height,
@@ -89,7 +89,7 @@ impl ReleaseMetrics {
                 self.noticed_at.zip(released).map(|(noticed, t0)| noticed - t0)
             },
             touchdown_s: self.touchdown.map(|(t, _, _)| t),
-            landing_error_m: self.touchdown.map(|(_, xy, _)| (xy - self.target).norm()),
+            landing_error_m: self.touchdown.zip(self.target).map(|((_, xy, _), target)| (xy - target).norm()),
             landing_speed_mps: self.touchdown.map(|(_, _, speed)| speed),
         }
     }

@@ -42,8 +42,9 @@ pub struct ReleaseSpec {
     pub when: ReleaseWhen,
     /// Whether the controller is told at the release (else it must notice).
     pub informed: bool,
-    /// Where the load is to come to rest, x–y, m: the mission's target.
-    pub target: Vector2<f64>,
+    /// Where the load is to come to rest, x–y, m: the mission's target (none for a hover:
+    /// a timed release with nowhere to deliver).
+    pub target: Option<Vector2<f64>>,
 }
 
 /// Time the vehicle's line runs on past the target at cruise speed in an air drop, s.
@@ -180,7 +181,7 @@ pub(crate) fn build(
             })
         }
     };
-    let target = mission.map_or_else(Vector2::zeros, |(_, target)| target);
+    let target = mission.map(|(_, target)| target);
     Ok((ReleaseSpec { when, informed: raw.informed, target }, Release { trigger, notice }))
 }
 
@@ -219,6 +220,19 @@ mod tests {
         // The vehicle flies on through the target: 1 s at 0.3 m/s and 0.225 m to stop.
         let m = scenario.mission().unwrap();
         approx::assert_relative_eq!(m.params().target.x, 1.6 + 0.3 + 0.225, epsilon = 1e-12);
-        assert_eq!(scenario.release().unwrap().target, nalgebra::Vector2::new(1.6, 0.0));
+        assert_eq!(scenario.release().unwrap().target, Some(nalgebra::Vector2::new(1.6, 0.0)));
+    }
+
+    /// A hover has nowhere to deliver: a timed release there completes the run, with no
+    /// landing error (it was once judged against the origin).
+    #[test]
+    fn a_timed_release_in_a_hover_completes_with_no_landing_error() {
+        let text = "name = \"h\"\nduration_s = 4.0\n[hover]\nposition = [0.3, 0.0, 1.5]\n[ground]\n\
+                    [release]\nwhen = { time_s = 1.0 }\n";
+        let summary = Scenario::from_toml(text).unwrap().simulation().run().unwrap();
+        assert_eq!(summary.outcome, crate::Outcome::Completed, "{:?}", summary.reason);
+        let release = summary.release.unwrap();
+        assert_eq!((release.time_s, release.landing_error_m), (Some(1.0), None));
+        assert!(release.touchdown_s.is_some());
     }
 }
