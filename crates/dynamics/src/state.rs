@@ -196,10 +196,7 @@ impl State {
     /// needed at every evaluation of the model.
     #[inline]
     pub fn body_z(&self) -> Vector3<f64> {
-        let q = self.world_from_body.coords;
-        let (i, j, k, w) = (q.x, q.y, q.z, q.w);
-        let (tx, ty) = (j * 2.0, -i * 2.0);
-        Vector3::new(tx * w - k * ty, ty * w + k * tx, (i * ty - j * tx) + 1.0)
+        body_z(&self.world_from_body)
     }
 
     /// Name of the first non-finite part of the state, if any.
@@ -270,6 +267,15 @@ pub struct StateDerivative {
     pub cable_extension_acceleration: f64,
     /// Cable tension T, N (negative means the rigid-cable model no longer holds).
     pub cable_tension: f64,
+}
+
+/// R e₃ for `world_from_body` (see [`State::body_z`]): shared with a team's members.
+#[inline]
+pub(crate) fn body_z(world_from_body: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let q = world_from_body.coords;
+    let (i, j, k, w) = (q.x, q.y, q.z, q.w);
+    let (tx, ty) = (j * 2.0, -i * 2.0);
+    Vector3::new(tx * w - k * ty, ty * w + k * tx, (i * ty - j * tx) + 1.0)
 }
 
 #[cfg(test)]

@@ -74,10 +74,7 @@ pub struct TeamState {
 impl Member {
     /// The body z axis R e₃ in the world frame: the thrust's direction (as [`crate::State::body_z`]).
     pub fn body_z(&self) -> Vector3<f64> {
-        let q = self.world_from_body.coords;
-        let (i, j, k, w) = (q.x, q.y, q.z, q.w);
-        let (tx, ty) = (j * 2.0, -i * 2.0);
-        Vector3::new(tx * w - k * ty, ty * w + k * tx, (i * ty - j * tx) + 1.0)
+        crate::state::body_z(&self.world_from_body)
     }
 }
 
