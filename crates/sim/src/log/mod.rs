@@ -5,6 +5,7 @@
 //! analysis ([`trace`]).
 
 pub mod clearance;
+mod handover;
 pub mod live;
 pub mod reading;
 pub mod recorder;

@@ -20,8 +20,6 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, Sender, SyncSender};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use foxglove::schemas::{FrameTransforms, SceneUpdate};
@@ -32,6 +30,7 @@ use slung_control::{Observer, StepRecord};
 
 use crate::error::SimError;
 use crate::log::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
+use crate::log::handover::Handover;
 use crate::log::live::{LiveServer, LiveSettings, publish};
 use crate::log::scene::{SceneSample, nanos, static_scene};
 use crate::log::state::{StateMessage, StateSample, steps_between};
@@ -110,17 +109,13 @@ impl Scenario {
 /// in the order things were sampled, so the file's bytes are the same as if one thread did
 /// both (and the run does not wait on compression). The thread sleeps until a batch is handed
 /// over; batches are large, so the run wakes it rarely (a wake-up is a system call, and on a
-/// virtual machine an interrupt to the other processor).
+/// virtual machine an interrupt to the other processor). At the end the run writes what is
+/// left and the file's end itself ([`crate::log::handover`]).
 pub struct McapRecorder {
-    to_writer: Option<SyncSender<Vec<Record>>>,
+    handover: Arc<Handover<Record, WriterSlot>>,
     /// Records not yet handed over: they go in batches of [`BATCH`].
     pending: Vec<Record>,
-    /// Emptied batches the writing thread hands back, to be filled again: after the first few,
-    /// the run allocates nothing for its log (a buffer freed by the other thread would take
-    /// the allocator's lock that the run's own allocations need).
-    recycled: Receiver<Vec<Record>>,
-    writer: Option<JoinHandle<Result<(), String>>>,
-    /// Set by the writing thread at its first error; the run is stopped at it.
+    /// Set at the writer's first error; the run is stopped at it.
     failed: Arc<AtomicBool>,
     /// The file being written and its final path; `None` for a live view without a log.
     paths: Option<(PathBuf, PathBuf)>,
@@ -148,8 +143,26 @@ enum Record {
     Event(EventMessage),
     /// A clearance message, then (first time only) the static scene, the scene and `/tf`.
     Scene(SceneSample),
-    /// The summary metadata: complete the file and flush it to disk.
-    Finish(BTreeMap<String, String>),
+}
+
+/// The log's writer, as the side holding it finds it.
+enum WriterSlot {
+    /// Not opened yet: the writing thread opens it first thing, unless the run gets to it
+    /// first (a run that ends at once).
+    Unopened(Box<Opening>),
+    Open(Box<LogWriter>),
+    /// Its first error: nothing more is written.
+    Failed(String),
+    /// Finished, or closed unfinished.
+    Closed,
+}
+
+/// What opening the log needs.
+struct Opening {
+    file: Option<File>,
+    live: Option<LiveServer>,
+    setup: RecorderSetup,
+    fail_after: Option<u32>,
 }
 
 /// Records handed to the writing thread at a time: about one hand-over, and so one wake-up
@@ -326,12 +339,18 @@ impl McapRecorder {
         let (state_every, scene_every) = (every(setup.settings.rate_hz), every(setup.settings.scene_rate_hz));
         let cable_length = setup.cable_length;
         let failed = Arc::new(AtomicBool::new(false));
-        let (to_writer, records) = std::sync::mpsc::sync_channel(QUEUE);
-        let (give_back, recycled) = std::sync::mpsc::channel();
-        let flag = Arc::clone(&failed);
-        let thread = std::thread::Builder::new()
+        let opening = Opening { file, live, setup, fail_after };
+        let handover = Arc::new(Handover::new(WriterSlot::Unopened(Box::new(opening)), QUEUE));
+        let (shared, flag) = (Arc::clone(&handover), Arc::clone(&failed));
+        // Not joined: it ends by itself once the hand-over is closed (see `finish`).
+        std::thread::Builder::new()
             .name("slung-log".into())
-            .spawn(move || LogWriter::write_all(file, live, &setup, fail_after, &records, &give_back, &flag))
+            .spawn(move || {
+                if let Some(mut slot) = shared.writer() {
+                    slot.open(&flag);
+                }
+                shared.serve(|slot, batch| slot.write(batch.drain(..), &flag));
+            })
             .map_err(|e| {
                 if let Some((temp_path, _)) = &paths {
                     let _ = std::fs::remove_file(temp_path);
@@ -342,10 +361,8 @@ impl McapRecorder {
                 }
             })?;
         Ok(Self {
-            to_writer: Some(to_writer),
+            handover,
             pending: Vec::with_capacity(BATCH),
-            recycled,
-            writer: Some(thread),
             failed,
             paths,
             batch: BATCH,
@@ -363,26 +380,22 @@ impl McapRecorder {
     /// if the thread has stopped.
     fn send(&mut self, record: Record) -> Result<(), String> {
         if self.failed.load(Ordering::Relaxed) {
-            // The writing thread's own message (it ends once it has failed).
-            return Err(self.join_writer().err().unwrap_or_else(|| "the log could not be written".into()));
+            return Err(self.writer_error());
         }
-        let last = matches!(record, Record::Finish(_));
         self.pending.push(record);
-        if self.pending.len() >= self.batch || last {
-            let empty = self.recycled.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.batch));
-            let batch = std::mem::replace(&mut self.pending, empty);
-            let sender = self.to_writer.as_ref().ok_or("log already finished")?;
-            sender.send(batch).map_err(|_| "the log's writing thread stopped".to_string())?;
+        if self.pending.len() >= self.batch {
+            let batch = std::mem::take(&mut self.pending);
+            self.pending = self.handover.hand_over(batch).unwrap_or_else(|| Vec::with_capacity(self.batch));
         }
         Ok(())
     }
 
-    /// Stops the writing thread and returns what it reported (its first error, if any).
-    fn join_writer(&mut self) -> Result<(), String> {
-        self.to_writer = None;
-        match self.writer.take() {
-            Some(thread) => thread.join().unwrap_or_else(|_| Err("the log's writing thread panicked".into())),
-            None => Err("log already finished".into()),
+    /// The writer's first error (once the writing thread has finished its batch).
+    fn writer_error(&self) -> String {
+        match self.handover.writer().as_deref() {
+            Some(WriterSlot::Failed(message)) => message.clone(),
+            Some(_) => "the log could not be written".into(),
+            None => "the log's writing thread panicked".into(),
         }
     }
 
@@ -400,8 +413,7 @@ impl McapRecorder {
     /// removed when dropped).
     pub fn take_error(&mut self) -> Result<(), SimError> {
         if self.error.is_none() && self.failed.load(Ordering::Relaxed) {
-            // The writing thread's own message.
-            self.error = Some(self.join_writer().err().unwrap_or_else(|| "the log could not be written".into()));
+            self.error = Some(self.writer_error());
         }
         match self.error.take() {
             Some(message) => Err(SimError::WriteLog { path: self.final_path(), message }),
@@ -420,16 +432,31 @@ impl McapRecorder {
         self.take_error()?;
         let path = self.final_path();
         let fail = |message: String| SimError::WriteLog { path: path.clone(), message };
-        let result = self.send(Record::Finish(summary.to_metadata())).and_then(|()| self.join_writer()).and_then(
-            |()| match &self.paths {
-                Some((temp_path, final_path)) => {
-                    std::fs::rename(temp_path, final_path).map_err(|e| format!("cannot move it into place: {e}"))
-                }
-                None => Ok(()),
-            },
-        );
+        let result = self.write_rest_and_finish(summary.to_metadata()).and_then(|()| match &self.paths {
+            Some((temp_path, final_path)) => {
+                std::fs::rename(temp_path, final_path).map_err(|e| format!("cannot move it into place: {e}"))
+            }
+            None => Ok(()),
+        });
         self.completed = result.is_ok();
         result.map_err(fail)
+    }
+
+    /// Closes the hand-over and, on this thread, writes the batches the writing thread had not
+    /// taken, the records not yet handed over, the summary and the file's end.
+    fn write_rest_and_finish(&mut self, metadata: BTreeMap<String, String>) -> Result<(), String> {
+        let (slot, rest) = self.handover.close();
+        let mut slot = slot.ok_or("the log's writing thread panicked")?;
+        slot.open(&self.failed);
+        for mut batch in rest {
+            slot.write(batch.drain(..), &self.failed);
+        }
+        slot.write(self.pending.drain(..), &self.failed);
+        match std::mem::replace(&mut *slot, WriterSlot::Closed) {
+            WriterSlot::Open(log) => log.finish(metadata),
+            WriterSlot::Failed(message) => Err(message),
+            WriterSlot::Unopened(_) | WriterSlot::Closed => Err("log already finished".into()),
+        }
     }
 
     fn record(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
@@ -459,21 +486,57 @@ impl McapRecorder {
     }
 }
 
+impl WriterSlot {
+    /// Opens the log (header, schemas, channels, the scenario) if it is not open yet; an
+    /// error there is the writer's first.
+    fn open(&mut self, failed: &AtomicBool) {
+        if !matches!(self, WriterSlot::Unopened(_)) {
+            return;
+        }
+        let WriterSlot::Unopened(opening) = std::mem::replace(self, WriterSlot::Closed) else { return };
+        let Opening { file, live, setup, fail_after } = *opening;
+        *self = match LogWriter::open(file, live, &setup, fail_after) {
+            Ok(log) => WriterSlot::Open(Box::new(log)),
+            Err(message) => {
+                failed.store(true, Ordering::Relaxed);
+                WriterSlot::Failed(message)
+            }
+        };
+    }
+
+    /// Writes `records` in order; at the first error it sets `failed` and drops the rest.
+    fn write(&mut self, records: impl Iterator<Item = Record>, failed: &AtomicBool) {
+        self.open(failed);
+        let WriterSlot::Open(log) = self else { return };
+        let mut result = Ok(());
+        for record in records {
+            result = match record {
+                Record::Sample(sample) => log.state(&sample.message()),
+                Record::State(message) => log.state(&message),
+                Record::Event(message) => log.event(&message),
+                Record::Scene(sample) => log.scene(&sample),
+            };
+            if result.is_err() {
+                break;
+            }
+        }
+        if let Err(message) = result {
+            failed.store(true, Ordering::Relaxed);
+            *self = WriterSlot::Failed(message);
+        }
+    }
+}
+
 impl LogWriter {
-    /// The writing thread: opens the log (header, schemas, channels, the scenario), then
-    /// writes each record as it comes. After an error it sets `failed` and drops the rest; it
-    /// returns the first error, or the outcome of `Finish`.
-    fn write_all(
+    /// Opens the log: header, schemas, channels, the scenario.
+    fn open(
         file: Option<File>,
         live: Option<LiveServer>,
         setup: &RecorderSetup,
         fail_after: Option<u32>,
-        batches: &Receiver<Vec<Record>>,
-        give_back: &Sender<Vec<Record>>,
-        failed: &AtomicBool,
-    ) -> Result<(), String> {
+    ) -> Result<Self, String> {
         let serves_live = live.is_some();
-        let opened = Self::open(file, live, setup).map(|(outputs, channels)| LogWriter {
+        Self::open_outputs(file, live, setup).map(|(outputs, channels)| LogWriter {
             outputs,
             state_channel: channels[0],
             state_encoding: setup.settings.encoding,
@@ -489,19 +552,12 @@ impl LogWriter {
             live_scene: serves_live.then(|| (Vec::new(), Instant::now())),
             bodies: setup.bodies,
             fail_after,
-        });
-        match opened {
-            Ok(log) => log.run(batches, give_back, failed),
-            Err(e) => {
-                failed.store(true, Ordering::Relaxed);
-                Err(e)
-            }
-        }
+        })
     }
 
     /// The outputs with their schemas and channels (state, scene, tf, clearance), and the
     /// file's metadata and attachment.
-    fn open(
+    fn open_outputs(
         file: Option<File>,
         live: Option<LiveServer>,
         setup: &RecorderSetup,
@@ -569,38 +625,6 @@ impl LogWriter {
                 .map_err(e)?;
         }
         Ok((outputs, [state_channel, scene_channel, tf_channel, clearance_channel]))
-    }
-
-    /// Writes each record as it comes (see [`LogWriter::write_all`]).
-    fn run(
-        mut self,
-        batches: &Receiver<Vec<Record>>,
-        give_back: &Sender<Vec<Record>>,
-        failed: &AtomicBool,
-    ) -> Result<(), String> {
-        let mut error = None;
-        // Blocks until a batch comes; ends when the recorder is dropped unfinished.
-        while let Ok(mut batch) = batches.recv() {
-            for record in batch.drain(..) {
-                let result = match record {
-                    Record::Sample(sample) => self.state(&sample.message()),
-                    Record::State(message) => self.state(&message),
-                    Record::Event(message) => self.event(&message),
-                    Record::Scene(sample) => self.scene(&sample),
-                    Record::Finish(metadata) => return error.map_or_else(|| self.finish(metadata), Err),
-                };
-                if let Err(e) = result
-                    && error.is_none()
-                {
-                    error = Some(e);
-                    failed.store(true, Ordering::Relaxed);
-                }
-            }
-            // The run may have stopped listening; the batch is then simply dropped.
-            let _ = give_back.send(batch);
-        }
-        // The recorder was dropped unfinished: it removes the file.
-        error.map_or(Ok(()), Err)
     }
 
     /// Writes the summary, completes the file and flushes it to disk.
@@ -711,8 +735,10 @@ impl Drop for McapRecorder {
         // Unfinished (an error before or in `finish`): stop the writing thread and leave
         // nothing half-written behind.
         if !self.completed {
-            if self.writer.is_some() {
-                let _ = self.join_writer();
+            // Closes the file (and stops the live view) before it is removed; whatever was
+            // still queued is dropped.
+            if let (Some(mut slot), _) = self.handover.close() {
+                *slot = WriterSlot::Closed;
             }
             if let Some((temp_path, _)) = &self.paths {
                 let _ = std::fs::remove_file(temp_path);
