@@ -107,6 +107,12 @@ impl Timing {
     pub fn steps(&self) -> u64 {
         (self.duration / self.physics_dt).round() as u64
     }
+
+    /// The physics step of control tick `tick` (from 0): computed from the count, so a
+    /// period that is not a whole number of steps does not drift.
+    pub fn control_step(&self, tick: u64) -> u64 {
+        (tick as f64 * (self.control_period / self.physics_dt)).round() as u64
+    }
 }
 
 /// Everything known at one physics step, handed to the observer.
@@ -562,8 +568,7 @@ impl<L: Borrow<ClosedLoop<M>>, M: Dynamics> Stepper<L, M> {
                 yaw_rate: self.reference.yaw_rate,
             };
             self.ticks += 1;
-            // Tick times computed from the count, so non-integer ratios do not drift.
-            self.next_tick = (self.ticks as f64 * (timing.control_period / timing.physics_dt)).round() as u64;
+            self.next_tick = timing.control_step(self.ticks);
         }
         if let Some(every) = attitude_every {
             // At its own rate only: the outer controller's new setpoint waits for the next
@@ -851,4 +856,18 @@ pub enum LoopError {
     /// The integrator failed otherwise.
     #[error(transparent)]
     Dynamics(slung_dynamics::DynamicsError),
+    /// A rigid cable of a team would have to push (its tension is negative).
+    #[error(
+        "diverged at t = {time:.4} s (step {step}): cable {cable}'s tension = {tension:e} N (negative: the cable would go slack)"
+    )]
+    CableSlack {
+        /// The cable's index, in the team's order.
+        cable: usize,
+        /// Its tension, N.
+        tension: f64,
+        /// Simulation time, s.
+        time: f64,
+        /// Physics step index.
+        step: u64,
+    },
 }

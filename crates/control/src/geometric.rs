@@ -9,7 +9,7 @@
 //! τ = −k_R e_R − k_Ω e_Ω + Ω × J Ω
 //! ```
 
-use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{RotorAllocation, State, SystemParams};
 
@@ -110,7 +110,8 @@ fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
 pub(crate) fn attitude_torque(
     force: &Vector3<f64>,
     reference: &ReferenceSample,
-    measured: &State,
+    world_from_body: &UnitQuaternion<f64>,
+    angular_velocity_body: &Vector3<f64>,
     k_r: f64,
     k_omega: f64,
     inertia: &Matrix3<f64>,
@@ -120,9 +121,9 @@ pub(crate) fn attitude_torque(
     let b2 = b3.cross(&heading).normalize();
     let b1 = b2.cross(&b3);
     let desired = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
-    let r = measured.world_from_body.to_rotation_matrix();
+    let r = world_from_body.to_rotation_matrix();
     let e_r = 0.5 * vee(&(desired.matrix().transpose() * r.matrix() - r.matrix().transpose() * desired.matrix()));
-    let omega = measured.angular_velocity_body;
+    let omega = *angular_velocity_body;
     let omega_desired = Vector3::new(0.0, 0.0, reference.yaw_rate);
     let e_omega = omega - r.matrix().transpose() * desired.matrix() * omega_desired;
     let torque = -k_r * e_r - k_omega * e_omega + omega.cross(&(inertia * omega));
@@ -147,8 +148,15 @@ impl Controller for GeometricController {
             tracked.force(reference, g.position, g.velocity, p.gravity, external_force_xy, g.external_acceleration_max);
         // Tilt limit, as for the PFL controller, so the comparison is fair.
         let force = crate::pfl::limit_tilt(force, g.max_tilt_deg.to_radians());
-        let (torque, desired_attitude) =
-            attitude_torque(&force, reference, measured, g.attitude, g.angular_rate, &p.vehicle.inertia);
+        let (torque, desired_attitude) = attitude_torque(
+            &force,
+            reference,
+            &measured.world_from_body,
+            &measured.angular_velocity_body,
+            g.attitude,
+            g.angular_rate,
+            &p.vehicle.inertia,
+        );
         let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
         let (rotor_forces, saturated) = unclipped.saturated(p.vehicle.rotor_force_max);
         ControlOutput {

@@ -15,6 +15,8 @@
 //! - [`Release`]: letting the load go, at a time, over the target or as an air drop aimed
 //!   from the measured state ([`DropAim`]), the controller told or noticing it itself
 //!   ([`LoadLossDetector`]);
+//! - [`TeamLoop`] and [`TeamLoadGeometric`]: several vehicles carrying one load, the load
+//!   tracked through the cables held in a [`TeamFormation`] (Lee, Sreenath & Kumar);
 //! - [`ClosedLoop`], which steps plant and controller at their own rates and reports every
 //!   step to an [`Observer`]; an optional [`ForceField`] (the avoidance field) feeds the
 //!   controller's external-force input.
@@ -47,6 +49,7 @@ mod pfl;
 mod reference;
 mod release;
 mod sensor;
+mod team;
 
 pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
 pub use closed_loop::{
@@ -64,3 +67,6 @@ pub use reference::{
 };
 pub use release::{DetectorParams, DropAim, LoadLossDetector, Notice, Release, ReleaseTrigger};
 pub use sensor::{NavigationErrors, Sensor, SensorParams};
+pub use team::{
+    TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamObserver, TeamRunEnd, TeamStepRecord,
+};

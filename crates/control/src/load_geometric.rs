@@ -84,7 +84,7 @@ impl LoadGeometricGains {
         (w * w * ml, 2.0 * zeta * w * ml)
     }
 
-    fn validate(&self) -> Result<(), ControlError> {
+    pub(crate) fn validate(&self) -> Result<(), ControlError> {
         let gains = [
             ("controller.load_geometric.position", self.position),
             ("controller.load_geometric.velocity", self.velocity),
@@ -185,8 +185,15 @@ impl Controller for LoadGeometricController {
         let g = &self.gains;
         let (force, estimated_cable_force) = self.desired_force(measured, reference, external_force_xy);
         let force = limit_tilt(force, g.max_tilt_deg.to_radians());
-        let (torque, desired_attitude) =
-            attitude_torque(&force, reference, measured, g.attitude, g.angular_rate, &p.vehicle.inertia);
+        let (torque, desired_attitude) = attitude_torque(
+            &force,
+            reference,
+            &measured.world_from_body,
+            &measured.angular_velocity_body,
+            g.attitude,
+            g.angular_rate,
+            &p.vehicle.inertia,
+        );
         let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
         let (rotor_forces, saturated) = unclipped.saturated(p.vehicle.rotor_force_max);
         ControlOutput { rotor_forces, desired_force_world: force, desired_attitude, estimated_cable_force, saturated }

@@ -240,36 +240,42 @@ impl TeamModel {
                 (input.thrusts[i] * m.body_z() + input.on_vehicles[i]) / p.vehicles[i].mass + gravity
             })
             .collect();
+        // Filled in place: a team's derivative is most of a kilobyte (room for MAX_TEAM), and
+        // moving it between locals cost the loop more than its arithmetic.
+        let mut out = TeamDerivative {
+            load_velocity: state.load_velocity,
+            load_acceleration: Vector3::zeros(),
+            members: PerVehicle::new(),
+            tensions: PerVehicle::new(),
+        };
         let mut matrix = [[0.0; MAX_TEAM]; MAX_TEAM];
-        let mut tensions: PerVehicle<f64> = (0..n)
-            .map(|i| {
-                let m = &state.members[i];
-                for (j, other) in state.members[..=i].iter().enumerate() {
-                    let gram = m.cable_direction.dot(&other.cable_direction) / p.load_mass;
-                    matrix[i][j] = if i == j { gram + 1.0 / p.vehicles[i].mass } else { gram };
-                }
+        for i in 0..n {
+            let m = &state.members[i];
+            for (j, other) in state.members[..=i].iter().enumerate() {
+                let gram = m.cable_direction.dot(&other.cable_direction) / p.load_mass;
+                matrix[i][j] = if i == j { gram + 1.0 / p.vehicles[i].mass } else { gram };
+            }
+            out.tensions.push(
                 m.cable_direction.dot(&(free_load - free[i]))
-                    + p.cable_lengths[i] * m.cable_direction_rate.norm_squared()
-            })
-            .collect();
-        solve_positive_definite(&mut matrix, &mut tensions);
-        let pull: Vector3<f64> = (0..n).map(|j| tensions[j] * state.members[j].cable_direction).sum();
-        let load_acceleration = free_load - pull / p.load_mass;
-        let members = (0..n)
-            .map(|i| {
-                let m = &state.members[i];
-                let vehicle_acceleration = free[i] + tensions[i] * m.cable_direction / p.vehicles[i].mass;
-                let w = m.angular_velocity_body;
-                let j = &p.vehicles[i].inertia;
-                MemberDerivative {
-                    attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
-                    angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
-                    cable_direction_rate: m.cable_direction_rate,
-                    cable_direction_acceleration: (load_acceleration - vehicle_acceleration) / p.cable_lengths[i],
-                }
-            })
-            .collect();
-        TeamDerivative { load_velocity: state.load_velocity, load_acceleration, members, tensions }
+                    + p.cable_lengths[i] * m.cable_direction_rate.norm_squared(),
+            );
+        }
+        solve_positive_definite(&mut matrix, &mut out.tensions);
+        let pull: Vector3<f64> = (0..n).map(|j| out.tensions[j] * state.members[j].cable_direction).sum();
+        out.load_acceleration = free_load - pull / p.load_mass;
+        for i in 0..n {
+            let m = &state.members[i];
+            let vehicle_acceleration = free[i] + out.tensions[i] * m.cable_direction / p.vehicles[i].mass;
+            let w = m.angular_velocity_body;
+            let j = &p.vehicles[i].inertia;
+            out.members.push(MemberDerivative {
+                attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
+                angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
+                cable_direction_rate: m.cable_direction_rate,
+                cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) / p.cable_lengths[i],
+            });
+        }
+        out
     }
 
     /// One step of `integrator` of `dt` s under `input` held over it (projected back onto the
@@ -282,6 +288,20 @@ impl TeamModel {
         dt: f64,
     ) -> Result<TeamState, DynamicsError> {
         integrator.step(|s| self.derivative(s, input), state, dt)
+    }
+
+    /// [`TeamModel::step`] in place, given `start`, the derivative at `state` (which a loop that
+    /// checks the tensions has): the same result to the bit, one derivative fewer. `state` is
+    /// left as it was on an error.
+    pub fn step_in_place(
+        &self,
+        integrator: &Integrator,
+        state: &mut TeamState,
+        input: &TeamInput,
+        start: &TeamDerivative,
+        dt: f64,
+    ) -> Result<(), DynamicsError> {
+        integrator.step_in_place(|s| self.derivative(s, input), state, start, dt)
     }
 
     /// Kinetic plus gravitational potential energy of the team (zero at z = 0), J.

@@ -1,0 +1,410 @@
+//! Several vehicles carrying one load: the team's closed loop and the load-geometric team
+//! controller, after Lee, Sreenath & Kumar, "Geometric control of cooperating multiple
+//! quadrotor UAVs with a suspended payload" (CDC 2013), for a point-mass load.
+//!
+//! The controller tracks the load's reference. With M = m_L + Σ m_i the team's mass, the
+//! load's commanded acceleration and the force the cables are to exert on it are
+//!
+//! ```text
+//! a_c = ẍ_Ld − (k_x e_x + k_v e_v) / M            (e_x = x_L − x_Ld, the same gains as N = 1)
+//! F_L = m_L (a_c + g e₃)
+//! μ_i = F_L / N + (|F_L| / N) tan θ ĥ_i            (cable i's pull on the load, Σ μ_i = F_L)
+//! ```
+//!
+//! (k_x, k_v act on the whole team, as the single-vehicle law's act on vehicle and load: a team
+//! flown as stiffly per kilogram scales them by the ratio of the masses), where ĥ_i is vehicle
+//! i's formation direction (its azimuth's horizontal unit vector less the
+//! team's mean, across F_L): the formation term, an internal force Σ = 0 that holds each cable
+//! at the spread angle θ from F_L, so the vehicles stay apart. Each vehicle carries its own
+//! weight and acceleration, pulls its cable with its share of μ_i, and steers the cable to
+//! q_ci = −μ_i/|μ_i| with the single-vehicle law's cable loop (`crate::load_geometric`):
+//!
+//! ```text
+//! F_i = m_i (a_c + g e₃) + (μ_i·q_i + m_i l_i |q̇_i|²) q_i + k_q e_q + k_ω q̇_i,   e_q = q_i × (q_i × q_ci)
+//! ```
+//!
+//! tilt-limited, with the SE(3) attitude law on F_i's direction. With every cable at q_ci,
+//! F_i = m_i (a_c + g e₃) + μ_i and Σ_i F_i = M (a_c + g e₃): the team carries itself and the
+//! load, and a hover in formation is an exact equilibrium (each tension m_L g / (N cos θ)).
+//!
+//! The loop ([`TeamLoop`]) steps the [`TeamModel`] at the physics rate and the controller at
+//! the control rate, holding each vehicle's rotor forces (saturated at the rotors' limit)
+//! between ticks. A negative tension stops the run naming the cable ([`LoopError::CableSlack`]).
+//! The team flies ideal sensing, no motor lag, no onboard attitude loop and still air.
+
+use std::ops::ControlFlow;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use slung_dynamics::{
+    Integrator, PerVehicle, RotorAllocation, RotorForces, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState,
+};
+
+use crate::ControlError;
+use crate::closed_loop::{Divergence, LoopError, Timing};
+use crate::geometric::attitude_torque;
+use crate::load_geometric::LoadGeometricGains;
+use crate::pfl::limit_tilt;
+use crate::reference::{Reference, ReferenceSample};
+
+/// Where each vehicle flies around the load: the cable's spread angle θ from the load force
+/// and each vehicle's azimuth (world frame, from +x towards +y).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamFormation {
+    /// Spread angle θ of every cable from the load force (from the vertical in a hover), rad.
+    pub spread: f64,
+    /// Each vehicle's azimuth, rad, in the team's order.
+    pub azimuths: Vec<f64>,
+}
+
+impl TeamFormation {
+    /// `n` vehicles evenly spaced in azimuth from `first_azimuth` (rad), each cable `spread`
+    /// (rad) from the vertical in a hover.
+    pub fn even(n: usize, spread: f64, first_azimuth: f64) -> Self {
+        let step = std::f64::consts::TAU / n.max(1) as f64;
+        Self { spread, azimuths: (0..n).map(|i| first_azimuth + step * i as f64).collect() }
+    }
+
+    /// The team's state hanging at rest in this formation with the load at `load_position`:
+    /// each cable at the spread angle, each vehicle tilted so that its thrust holds its own
+    /// weight and its cable's pull, heading +x (the equilibrium of [`TeamLoadGeometric`]).
+    pub fn hover_state(&self, params: &TeamParams, load_position: Vector3<f64>) -> TeamState {
+        let n = self.azimuths.len().max(1) as f64;
+        let (sin, cos) = slung_math::sin_cos(self.spread);
+        let tension = params.load_mass * params.gravity / (n * cos);
+        let members = self
+            .azimuths
+            .iter()
+            .zip(&params.vehicles)
+            .map(|(&azimuth, vehicle)| {
+                let (s, c) = slung_math::sin_cos(azimuth);
+                // From the vehicle (out at this azimuth, above) down to the load.
+                let cable_direction = Vector3::new(-sin * c, -sin * s, -cos);
+                let thrust = Vector3::new(0.0, 0.0, vehicle.mass * params.gravity) - tension * cable_direction;
+                slung_dynamics::Member {
+                    world_from_body: level_heading_x(&thrust),
+                    angular_velocity_body: Vector3::zeros(),
+                    cable_direction,
+                    cable_direction_rate: Vector3::zeros(),
+                }
+            })
+            .collect();
+        TeamState { load_position, load_velocity: Vector3::zeros(), members }
+    }
+}
+
+/// The attitude whose body z is along `thrust` and whose body x is in the plane of world x
+/// and body z (yaw 0).
+fn level_heading_x(thrust: &Vector3<f64>) -> nalgebra::UnitQuaternion<f64> {
+    let b3 = thrust.normalize();
+    let b2 = b3.cross(&Vector3::x()).normalize();
+    let b1 = b2.cross(&b3);
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[b1, b2, b3]));
+    nalgebra::UnitQuaternion::from_rotation_matrix(&rotation)
+}
+
+/// Rotor forces for each vehicle, held until the next control tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamCommand {
+    /// Each vehicle's rotor forces, N (before the rotors' limit).
+    pub rotor_forces: PerVehicle<RotorForces>,
+    /// Each vehicle's desired force F_i, world, N.
+    pub desired_forces: PerVehicle<Vector3<f64>>,
+}
+
+/// A controller of a whole team (one law for all the vehicles: it sees every vehicle's state).
+pub trait TeamController {
+    /// The command at time `t` (s) for the `measured` team and the load's `reference`.
+    fn command(&mut self, t: f64, measured: &TeamState, reference: &ReferenceSample) -> TeamCommand;
+}
+
+/// The load-geometric team controller (module docs).
+#[derive(Debug, Clone)]
+pub struct TeamLoadGeometric {
+    /// Gains, shared by every vehicle; the cable gains scale with each vehicle's m_i l_i.
+    pub gains: LoadGeometricGains,
+    /// The formation the cables are held in.
+    pub formation: TeamFormation,
+    params: TeamParams,
+    allocations: Vec<RotorAllocation>,
+    /// ĥ_i before the projection across F_L: azimuth directions less their mean.
+    spread_directions: PerVehicle<Vector3<f64>>,
+}
+
+impl TeamLoadGeometric {
+    /// A controller for the team `params` (its model of the plant) holding `formation`. Fails
+    /// on gains out of range, a formation that does not name every vehicle once or spreads the
+    /// cables by 60° or more, or rotors that cannot be allocated.
+    pub fn try_new(
+        params: TeamParams,
+        gains: LoadGeometricGains,
+        formation: TeamFormation,
+    ) -> Result<Self, ControlError> {
+        gains.validate()?;
+        let n = params.vehicles.len();
+        if formation.azimuths.len() != n || n > slung_dynamics::MAX_TEAM {
+            return Err(ControlError::InvalidParameter {
+                name: "controller.formation.azimuths (one per vehicle)",
+                value: formation.azimuths.len() as f64,
+            });
+        }
+        if !(formation.spread >= 0.0 && formation.spread < 60f64.to_radians()) {
+            return Err(ControlError::InvalidParameter {
+                name: "controller.formation.spread_deg",
+                value: formation.spread.to_degrees(),
+            });
+        }
+        let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
+        let directions: Vec<Vector3<f64>> = formation
+            .azimuths
+            .iter()
+            .map(|&a| {
+                let (s, c) = slung_math::sin_cos(a);
+                Vector3::new(c, s, 0.0)
+            })
+            .collect();
+        let mean = directions.iter().sum::<Vector3<f64>>() / n.max(1) as f64;
+        let spread_directions = directions.iter().map(|d| d - mean).collect();
+        Ok(Self { gains, formation, params, allocations, spread_directions })
+    }
+
+    /// Each cable's desired pull on the load μ_i (world, N) and the load's commanded
+    /// acceleration a_c (m/s²), for the `measured` team.
+    pub fn cable_pulls(
+        &self,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+    ) -> (PerVehicle<Vector3<f64>>, Vector3<f64>) {
+        let p = &self.params;
+        let g = &self.gains;
+        let n = p.vehicles.len() as f64;
+        let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
+        let e_x = measured.load_position - reference.position;
+        let e_v = measured.load_velocity - reference.velocity;
+        let a_c = reference.acceleration - (g.position * e_x + g.velocity * e_v) / total_mass;
+        let gravity = Vector3::new(0.0, 0.0, p.gravity);
+        let load_force = p.load_mass * (a_c + gravity);
+        let norm = load_force.norm();
+        let along = if norm > 1e-9 { load_force / norm } else { Vector3::z() };
+        let tan = slung_math::tan(self.formation.spread);
+        let pulls = self
+            .spread_directions
+            .iter()
+            .map(|h| {
+                let across = h - h.dot(&along) * along;
+                load_force / n + (norm / n) * tan * across
+            })
+            .collect();
+        (pulls, a_c)
+    }
+}
+
+impl TeamController for TeamLoadGeometric {
+    fn command(&mut self, _t: f64, measured: &TeamState, reference: &ReferenceSample) -> TeamCommand {
+        let p = &self.params;
+        let g = &self.gains;
+        let (pulls, a_c) = self.cable_pulls(measured, reference);
+        let gravity = Vector3::new(0.0, 0.0, p.gravity);
+        let mut command = TeamCommand { rotor_forces: PerVehicle::new(), desired_forces: PerVehicle::new() };
+        for (i, member) in measured.members.iter().enumerate() {
+            let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
+            let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
+            let mu = pulls[i];
+            let mu_norm = mu.norm();
+            let q_c = if mu_norm > 1e-9 { -mu / mu_norm } else { -Vector3::z() };
+            let e_q = q.cross(&q.cross(&q_c));
+            let (k_q, k_omega) = g.cable_gains(vehicle.mass, l);
+            // q̇_c = 0, as for one vehicle (`crate::load_geometric`).
+            let pull = mu.dot(&q) + vehicle.mass * l * q_rate.norm_squared();
+            let force = vehicle.mass * (a_c + gravity) + pull * q + k_q * e_q + k_omega * q_rate;
+            let force = limit_tilt(force, g.max_tilt_deg.to_radians());
+            let (torque, _) = attitude_torque(
+                &force,
+                reference,
+                &member.world_from_body,
+                &member.angular_velocity_body,
+                g.attitude,
+                g.angular_rate,
+                &vehicle.inertia,
+            );
+            let rotor_forces = self.allocations[i].pseudo_inverse_forces(&force, &torque, &member.world_from_body);
+            command.rotor_forces.push(rotor_forces);
+            command.desired_forces.push(force);
+        }
+        command
+    }
+}
+
+/// One physics step of a team's run, as an observer sees it (the state at the step's start).
+#[derive(Debug, Clone, Copy)]
+pub struct TeamStepRecord<'a> {
+    /// Physics step index.
+    pub step: u64,
+    /// Simulation time, s.
+    pub time: f64,
+    /// True state.
+    pub state: &'a TeamState,
+    /// The model's derivative now, with every cable's tension.
+    pub derivative: &'a TeamDerivative,
+    /// The load's reference now.
+    pub reference: &'a ReferenceSample,
+    /// Each vehicle's rotor forces applied (after the rotors' limit), N.
+    pub applied: &'a [RotorForces],
+    /// Whether any of a vehicle's rotors was clipped at its limit, per vehicle.
+    pub saturated: &'a [bool],
+}
+
+/// Sees every physics step of a team's run; may stop it.
+pub trait TeamObserver {
+    /// Called once per physics step, before it is taken.
+    fn observe(&mut self, record: &TeamStepRecord<'_>) -> ControlFlow<String>;
+}
+
+impl TeamObserver for () {
+    fn observe(&mut self, _: &TeamStepRecord<'_>) -> ControlFlow<String> {
+        ControlFlow::Continue(())
+    }
+}
+
+impl<F: FnMut(&TeamStepRecord<'_>) -> ControlFlow<String>> TeamObserver for F {
+    fn observe(&mut self, record: &TeamStepRecord<'_>) -> ControlFlow<String> {
+        self(record)
+    }
+}
+
+/// How a team's run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TeamRunEnd {
+    /// The full duration was simulated.
+    Completed {
+        /// Final state.
+        state: TeamState,
+    },
+    /// The observer stopped the run.
+    Stopped {
+        /// Time of the stop, s.
+        time: f64,
+        /// The observer's reason.
+        reason: String,
+        /// State at the stop.
+        state: TeamState,
+    },
+}
+
+/// A team's closed loop: its model, rotors, integrator and rates (module docs).
+#[derive(Debug, Clone)]
+pub struct TeamLoop {
+    model: TeamModel,
+    timing: Timing,
+    integrator: Integrator,
+    allocations: Vec<RotorAllocation>,
+}
+
+impl TeamLoop {
+    /// The loop for `model` at `timing`'s rates, integrated with RK4. Fails on rates that do
+    /// not divide each other or rotors that cannot be allocated.
+    pub fn try_new(model: TeamModel, timing: Timing) -> Result<Self, ControlError> {
+        timing.validate()?;
+        let allocations =
+            model.params().vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { model, timing, integrator: Integrator::Rk4, allocations })
+    }
+
+    /// The same loop with another integrator.
+    pub fn with_integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        self
+    }
+
+    /// The team's model.
+    pub fn model(&self) -> &TeamModel {
+        &self.model
+    }
+
+    /// The loop's rates and duration.
+    pub fn timing(&self) -> &Timing {
+        &self.timing
+    }
+
+    /// Flies `controller` tracking the load's `reference` from `initial` for the timing's
+    /// duration, reporting every step to `observer`.
+    pub fn run(
+        &self,
+        initial: TeamState,
+        controller: &mut dyn TeamController,
+        reference: &dyn Reference,
+        observer: &mut dyn TeamObserver,
+    ) -> Result<TeamRunEnd, LoopError> {
+        let params = self.model.params();
+        let n = params.vehicles.len();
+        let dt = self.timing.physics_dt;
+        let mut state = initial.projected();
+        let mut input = TeamInput::none(n);
+        let mut applied = vec![RotorForces::default(); n];
+        let mut saturated = vec![false; n];
+        let mut reference_now = reference.sample(0.0);
+        let mut ticks = 0;
+        for step in 0..self.timing.steps() {
+            let time = step as f64 * dt;
+            if step == self.timing.control_step(ticks) {
+                ticks += 1;
+                reference_now = reference.sample(time);
+                let command = controller.command(time, &state, &reference_now);
+                for (i, forces) in command.rotor_forces.iter().enumerate() {
+                    let (forces, clipped) = forces.saturated(params.vehicles[i].rotor_force_max);
+                    let (thrust, torque) = self.allocations[i].wrench(&forces);
+                    (applied[i], saturated[i], input.thrusts[i], input.torques_body[i]) =
+                        (forces, clipped, thrust, torque);
+                }
+            }
+            let derivative = self.model.derivative(&state, &input);
+            check_team(&state, &derivative, time, step)?;
+            let record = TeamStepRecord {
+                step,
+                time,
+                state: &state,
+                derivative: &derivative,
+                reference: &reference_now,
+                applied: &applied,
+                saturated: &saturated,
+            };
+            if let ControlFlow::Break(reason) = observer.observe(&record) {
+                return Ok(TeamRunEnd::Stopped { time, reason, state });
+            }
+            self.model.step_in_place(&self.integrator, &mut state, &input, &derivative, dt).map_err(|e| match e {
+                slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
+                    LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
+                }
+                other => LoopError::Dynamics(other),
+            })?;
+        }
+        Ok(TeamRunEnd::Completed { state })
+    }
+}
+
+/// The bounds of the single vehicle's check, per member, and every cable pulling.
+fn check_team(state: &TeamState, derivative: &TeamDerivative, time: f64, step: u64) -> Result<(), LoopError> {
+    let fail = |quantity, value| Err(LoopError::Diverged(Divergence { quantity, value, time, step }));
+    let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+    if !(finite(&state.load_position) && finite(&state.load_velocity)) {
+        return fail("load state", f64::NAN);
+    }
+    if state.load_velocity.norm_squared() > 1e6 {
+        return fail("load speed", state.load_velocity.norm());
+    }
+    for member in &state.members {
+        if !finite(&member.angular_velocity_body) || !finite(&member.cable_direction_rate) {
+            return fail("vehicle state", f64::NAN);
+        }
+        if member.angular_velocity_body.norm_squared() > 1e6 {
+            return fail("angular speed", member.angular_velocity_body.norm());
+        }
+    }
+    if let Some((cable, tension)) = derivative.slackest()
+        && (tension < 0.0 || tension.is_nan())
+    {
+        return Err(LoopError::CableSlack { cable, tension, time, step });
+    }
+    Ok(())
+}

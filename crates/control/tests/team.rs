@@ -1,0 +1,162 @@
+//! Several vehicles, one load (issue #25): the team's closed loop and the load-geometric team
+//! controller. A hover in formation is an exact equilibrium with closed-form tensions and
+//! spacing; the load is brought to its reference from a displaced start with the vehicles kept
+//! apart; a cable that would push stops the run naming it.
+
+use std::ops::ControlFlow;
+
+use approx::assert_relative_eq;
+use nalgebra::Vector3;
+use slung_control::{
+    Hover, LoadGeometricGains, LoopError, Mission, MissionParams, MissionStart, Reference, ReferenceSample,
+    TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamRunEnd, TeamStepRecord, Timing,
+};
+use slung_dynamics::{RotorForces, TeamModel, TeamParams, TeamState, VehicleParams};
+
+const LOAD_MASS: f64 = 0.3;
+const CABLE: f64 = 0.5;
+const SPREAD_DEG: f64 = 40.0;
+
+fn params(n: usize) -> TeamParams {
+    TeamParams {
+        vehicles: vec![VehicleParams::ardrone(); n],
+        cable_lengths: vec![CABLE; n],
+        load_mass: LOAD_MASS,
+        gravity: 9.81,
+    }
+}
+
+fn formation(n: usize) -> TeamFormation {
+    TeamFormation::even(n, SPREAD_DEG.to_radians(), 0.0)
+}
+
+/// The single vehicle's gains, the load's position and velocity gains scaled by the team's
+/// mass over one AR.Drone with a 0.1 kg load's: the same stiffness per kilogram.
+fn gains(n: usize) -> LoadGeometricGains {
+    let single = LoadGeometricGains::default();
+    let ratio = (n as f64 * VehicleParams::ardrone().mass + LOAD_MASS) / (VehicleParams::ardrone().mass + 0.1);
+    LoadGeometricGains { position: single.position * ratio, velocity: single.velocity * ratio, ..single }
+}
+
+fn controller(n: usize) -> TeamLoadGeometric {
+    TeamLoadGeometric::try_new(params(n), gains(n), formation(n)).unwrap()
+}
+
+fn team_loop(n: usize, duration: f64) -> TeamLoop {
+    TeamLoop::try_new(TeamModel::try_new(params(n)).unwrap(), Timing { duration, ..Timing::default() }).unwrap()
+}
+
+fn vehicle_positions(state: &TeamState) -> Vec<Vector3<f64>> {
+    (0..state.members.len()).map(|i| state.vehicle_position(i, CABLE)).collect()
+}
+
+fn closest_pair(state: &TeamState) -> f64 {
+    let p = vehicle_positions(state);
+    let mut closest = f64::INFINITY;
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            closest = closest.min((p[i] - p[j]).norm());
+        }
+    }
+    closest
+}
+
+/// Hanging in formation over the reference, at rest, the team stays put: the tensions are
+/// m_L g / (N cos θ), the vehicles √3 l sin θ apart (three) or 2 l sin θ (two).
+#[test]
+fn a_team_hovering_in_formation_holds_the_closed_form_tensions_and_spacing() {
+    for n in [2, 3] {
+        let load = Vector3::new(0.0, 0.0, 1.0);
+        let start = formation(n).hover_state(&params(n), load);
+        let hover = Hover { position: load, yaw: 0.0 };
+        let mut tensions = Vec::new();
+        let mut observe = |r: &TeamStepRecord<'_>| {
+            tensions = r.derivative.tensions.to_vec();
+            ControlFlow::Continue(())
+        };
+        let end = team_loop(n, 3.0).run(start, &mut controller(n), &hover, &mut observe).unwrap();
+        let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+        assert!((state.load_position - load).norm() < 1e-6, "{n}: load drifted {:?}", state.load_position - load);
+        let theta = SPREAD_DEG.to_radians();
+        for t in &tensions {
+            assert_relative_eq!(*t, LOAD_MASS * 9.81 / (n as f64 * slung_math::cos(theta)), max_relative = 1e-6);
+        }
+        let spacing = if n == 2 { 2.0 } else { 3f64.sqrt() } * CABLE * slung_math::sin(theta);
+        assert_relative_eq!(closest_pair(&state), spacing, max_relative = 1e-6);
+    }
+}
+
+/// From 0.67 m off its reference, the team brings the load to the reference within 0.1 mm in
+/// 12 s, tilting under 20°, its vehicles never closer than 0.54 m to one another (0.557 m in
+/// formation).
+#[test]
+fn a_displaced_team_brings_the_load_home_and_keeps_its_vehicles_apart() {
+    let n = 3;
+    let reference = Vector3::new(0.0, 0.0, 1.2);
+    let start = formation(n).hover_state(&params(n), reference + Vector3::new(0.6, -0.3, 0.0));
+    let hover = Hover { position: reference, yaw: 0.0 };
+    let mut closest = f64::INFINITY;
+    let mut peak_tilt: f64 = 0.0;
+    let mut observe = |r: &TeamStepRecord<'_>| {
+        closest = closest.min(closest_pair(r.state));
+        for m in &r.state.members {
+            peak_tilt = peak_tilt.max(slung_math::acos(m.body_z().z).to_degrees());
+        }
+        ControlFlow::Continue(())
+    };
+    let end = team_loop(n, 12.0).run(start, &mut controller(n), &hover, &mut observe).unwrap();
+    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    let error = (state.load_position - reference).norm();
+    assert!(error < 1e-4, "load error {error} m");
+    assert!(closest > 0.54, "vehicles came within {closest} m");
+    assert!(peak_tilt < 20.0, "peak tilt {peak_tilt}°");
+}
+
+/// Along the paper's constant-speed line (its reference as the load's), three vehicles keep
+/// the load within 3 cm of its reference and end within 1 mm of the goal.
+#[test]
+fn a_team_carries_the_load_along_the_mission_line() {
+    let n = 3;
+    let mission = Mission::try_new(MissionParams::default(), MissionStart { height: 0.9, yaw: 0.0 }).unwrap();
+    let first = mission.sample(0.0);
+    let start = formation(n).hover_state(&params(n), first.position);
+    let mut worst: f64 = 0.0;
+    let mut observe = |r: &TeamStepRecord<'_>| {
+        worst = worst.max((r.state.load_position - r.reference.position).norm());
+        ControlFlow::Continue(())
+    };
+    let end = team_loop(n, mission.end_time()).run(start, &mut controller(n), &mission, &mut observe).unwrap();
+    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    let goal = mission.sample(mission.end_time()).position;
+    assert!((state.load_position - goal).norm() < 1e-3, "{:?}", state.load_position - goal);
+    assert!(worst < 0.03, "worst tracking error {worst} m");
+}
+
+/// A vehicle flipped over and thrusting drives itself into its cable: the rigid cable would
+/// have to push, and the run stops at once naming that cable.
+#[test]
+fn a_cable_that_would_push_stops_the_run_naming_it() {
+    struct Flipped;
+    impl TeamController for Flipped {
+        fn command(&mut self, _: f64, measured: &TeamState, _: &ReferenceSample) -> TeamCommand {
+            TeamCommand {
+                rotor_forces: measured.members.iter().map(|_| RotorForces([2.0; 4].into())).collect(),
+                desired_forces: measured.members.iter().map(|_| Vector3::zeros()).collect(),
+            }
+        }
+    }
+    let mut start = formation(3).hover_state(&params(3), Vector3::new(0.0, 0.0, 1.0));
+    start.members[1].world_from_body = slung_math::rotation::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+    let hover = Hover { position: Vector3::zeros(), yaw: 0.0 };
+    let error = team_loop(3, 1.0).run(start, &mut Flipped, &hover, &mut ()).unwrap_err();
+    assert!(matches!(error, LoopError::CableSlack { cable: 1, step: 0, .. }), "{error:?}");
+    assert!(error.to_string().contains("cable 1"), "{error}");
+}
+
+/// A formation must name every vehicle once and keep its cables under 60° of spread.
+#[test]
+fn a_formation_that_does_not_fit_the_team_is_refused() {
+    let gains = gains(3);
+    assert!(TeamLoadGeometric::try_new(params(3), gains, formation(2)).is_err());
+    assert!(TeamLoadGeometric::try_new(params(3), gains, TeamFormation::even(3, 1.2, 0.0)).is_err());
+}
