@@ -82,7 +82,8 @@ impl Clearances {
         }
     }
 
-    fn min(&self, other: &Self) -> Self {
+    /// Each clearance the smaller of the two.
+    pub fn min(&self, other: &Self) -> Self {
         Self {
             vehicle: self.vehicle.min(other.vehicle),
             load: self.load.min(other.load),

@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
     let team_loop = TeamLoop::try_new(TeamModel::try_new(team.clone()).unwrap(), timing).unwrap();
     let mut controller = TeamLoadGeometric::try_new(team, LoadGeometricGains::default(), formation).unwrap();
     c.bench_function("closed_loop_1s_team_of_3", |b| {
-        b.iter(|| team_loop.run(black_box(start.clone()), &mut controller, &hover, &mut ()).unwrap())
+        b.iter(|| team_loop.run(black_box(start.clone()), &mut controller, &hover, None, &mut ()).unwrap())
     });
 }
 

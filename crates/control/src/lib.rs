@@ -68,5 +68,6 @@ pub use reference::{
 pub use release::{DetectorParams, DropAim, LoadLossDetector, Notice, Release, ReleaseTrigger};
 pub use sensor::{NavigationErrors, Sensor, SensorParams};
 pub use team::{
-    TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamObserver, TeamRunEnd, TeamStepRecord,
+    TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamObserver, TeamOpenLoop, TeamRunEnd,
+    TeamStepRecord,
 };

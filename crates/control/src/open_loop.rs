@@ -98,13 +98,18 @@ impl OpenLoopController {
         }
         Ok(Self { entries, rotor_force_max: vehicle.rotor_force_max })
     }
+
+    /// The rotor forces the schedule asks for at time `t` (s), before the rotors' limit: zero
+    /// before its first entry.
+    pub fn forces_at(&self, t: f64) -> RotorForces {
+        let index = self.entries.partition_point(|(start, _)| *start <= t);
+        if index == 0 { RotorForces::default() } else { self.entries[index - 1].1 }
+    }
 }
 
 impl Controller for OpenLoopController {
     fn command(&mut self, t: f64, _: &State, _: &ReferenceSample, _: &Vector2<f64>) -> ControlOutput {
-        let index = self.entries.partition_point(|(start, _)| *start <= t);
-        let wanted = if index == 0 { RotorForces::default() } else { self.entries[index - 1].1 };
-        let (rotor_forces, saturated) = wanted.saturated(self.rotor_force_max);
+        let (rotor_forces, saturated) = self.forces_at(t).saturated(self.rotor_force_max);
         ControlOutput { rotor_forces, saturated, ..ControlOutput::default() }
     }
 }

@@ -34,17 +34,19 @@
 
 use std::ops::ControlFlow;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{
     Integrator, PerVehicle, RotorAllocation, RotorForces, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState,
 };
 
 use crate::ControlError;
+use crate::closed_loop::ForceField;
 use crate::closed_loop::{Divergence, LoopError, Timing};
 use crate::geometric::attitude_torque;
 use crate::load_geometric::LoadGeometricGains;
-use crate::pfl::limit_tilt;
+use crate::open_loop::OpenLoopController;
+use crate::pfl::{limit_tilt, saturated_acceleration};
 use crate::reference::{Reference, ReferenceSample};
 
 /// Where each vehicle flies around the load: the cable's spread angle θ from the load force
@@ -115,8 +117,15 @@ pub struct TeamCommand {
 
 /// A controller of a whole team (one law for all the vehicles: it sees every vehicle's state).
 pub trait TeamController {
-    /// The command at time `t` (s) for the `measured` team and the load's `reference`.
-    fn command(&mut self, t: f64, measured: &TeamState, reference: &ReferenceSample) -> TeamCommand;
+    /// The command at time `t` (s) for the `measured` team and the load's `reference`, with
+    /// `external_force_xy` (world, N) the avoidance field's push on the team.
+    fn command(
+        &mut self,
+        t: f64,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> TeamCommand;
 }
 
 /// The load-geometric team controller (module docs).
@@ -170,11 +179,12 @@ impl TeamLoadGeometric {
     }
 
     /// Each cable's desired pull on the load μ_i (world, N) and the load's commanded
-    /// acceleration a_c (m/s²), for the `measured` team.
+    /// acceleration a_c (m/s²), for the `measured` team pushed by `external_force_xy` (N).
     pub fn cable_pulls(
         &self,
         measured: &TeamState,
         reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
     ) -> (PerVehicle<Vector3<f64>>, Vector3<f64>) {
         let p = &self.params;
         let g = &self.gains;
@@ -182,7 +192,10 @@ impl TeamLoadGeometric {
         let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
         let e_x = measured.load_position - reference.position;
         let e_v = measured.load_velocity - reference.velocity;
-        let a_c = reference.acceleration - (g.position * e_x + g.velocity * e_v) / total_mass;
+        // The field's push, as for one vehicle: a saturated acceleration of the whole team.
+        let a_field = saturated_acceleration(external_force_xy, total_mass, g.external_acceleration_max);
+        let a_c = reference.acceleration - (g.position * e_x + g.velocity * e_v) / total_mass
+            + Vector3::new(a_field.x, a_field.y, 0.0);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let load_force = p.load_mass * (a_c + gravity);
         let norm = load_force.norm();
@@ -201,10 +214,16 @@ impl TeamLoadGeometric {
 }
 
 impl TeamController for TeamLoadGeometric {
-    fn command(&mut self, _t: f64, measured: &TeamState, reference: &ReferenceSample) -> TeamCommand {
+    fn command(
+        &mut self,
+        _t: f64,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> TeamCommand {
         let p = &self.params;
         let g = &self.gains;
-        let (pulls, a_c) = self.cable_pulls(measured, reference);
+        let (pulls, a_c) = self.cable_pulls(measured, reference, external_force_xy);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let mut command = TeamCommand { rotor_forces: PerVehicle::new(), desired_forces: PerVehicle::new() };
         for (i, member) in measured.members.iter().enumerate() {
@@ -236,6 +255,22 @@ impl TeamController for TeamLoadGeometric {
     }
 }
 
+/// Each vehicle its own open-loop schedule (how the team's model is checked against others).
+#[derive(Debug, Clone)]
+pub struct TeamOpenLoop {
+    /// One schedule per vehicle, in the team's order.
+    pub schedules: Vec<OpenLoopController>,
+}
+
+impl TeamController for TeamOpenLoop {
+    fn command(&mut self, t: f64, _: &TeamState, _: &ReferenceSample, _: &Vector2<f64>) -> TeamCommand {
+        TeamCommand {
+            rotor_forces: self.schedules.iter().map(|s| s.forces_at(t)).collect(),
+            desired_forces: self.schedules.iter().map(|_| Vector3::zeros()).collect(),
+        }
+    }
+}
+
 /// One physics step of a team's run, as an observer sees it (the state at the step's start).
 #[derive(Debug, Clone, Copy)]
 pub struct TeamStepRecord<'a> {
@@ -253,6 +288,8 @@ pub struct TeamStepRecord<'a> {
     pub applied: &'a [RotorForces],
     /// Whether any of a vehicle's rotors was clipped at its limit, per vehicle.
     pub saturated: &'a [bool],
+    /// The avoidance field's push on the team at the last control tick, world, N.
+    pub field_force: &'a Vector2<f64>,
 }
 
 /// Sees every physics step of a team's run; may stop it.
@@ -328,12 +365,16 @@ impl TeamLoop {
     }
 
     /// Flies `controller` tracking the load's `reference` from `initial` for the timing's
-    /// duration, reporting every step to `observer`.
+    /// duration, reporting every step to `observer`. With a `field`, the team is pushed at each
+    /// control tick by the strongest push the load or a vehicle feels of it (at its position
+    /// and velocity, facing the reference's heading): the formation goes around an obstacle
+    /// as one.
     pub fn run(
         &self,
         initial: TeamState,
         controller: &mut dyn TeamController,
         reference: &dyn Reference,
+        field: Option<&dyn ForceField>,
         observer: &mut dyn TeamObserver,
     ) -> Result<TeamRunEnd, LoopError> {
         let params = self.model.params();
@@ -344,13 +385,32 @@ impl TeamLoop {
         let mut applied = vec![RotorForces::default(); n];
         let mut saturated = vec![false; n];
         let mut reference_now = reference.sample(0.0);
+        let mut field_force = Vector2::zeros();
         let mut ticks = 0;
         for step in 0..self.timing.steps() {
             let time = step as f64 * dt;
             if step == self.timing.control_step(ticks) {
                 ticks += 1;
                 reference_now = reference.sample(time);
-                let command = controller.command(time, &state, &reference_now);
+                if let Some(field) = field {
+                    let (s, c) = slung_math::sin_cos(reference_now.yaw);
+                    let heading = Vector2::new(c, s);
+                    // The strongest push any part of the team feels (load or vehicle): a sum
+                    // would cancel for a formation symmetric about an obstacle, and the load
+                    // alone would let the vehicles behind it turn back onto an obstacle it
+                    // has passed.
+                    let load = &state.load_position;
+                    field_force = field.force(load, &state.load_velocity, &heading, load);
+                    for i in 0..n {
+                        let l = params.cable_lengths[i];
+                        let (x, v) = (state.vehicle_position(i, l), state.vehicle_velocity(i, l));
+                        let push = field.force(&x, &v, &heading, &x);
+                        if push.norm_squared() > field_force.norm_squared() {
+                            field_force = push;
+                        }
+                    }
+                }
+                let command = controller.command(time, &state, &reference_now, &field_force);
                 for (i, forces) in command.rotor_forces.iter().enumerate() {
                     let (forces, clipped) = forces.saturated(params.vehicles[i].rotor_force_max);
                     let (thrust, torque) = self.allocations[i].wrench(&forces);
@@ -368,6 +428,7 @@ impl TeamLoop {
                 reference: &reference_now,
                 applied: &applied,
                 saturated: &saturated,
+                field_force: &field_force,
             };
             if let ControlFlow::Break(reason) = observer.observe(&record) {
                 return Ok(TeamRunEnd::Stopped { time, reason, state });

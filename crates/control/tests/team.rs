@@ -6,7 +6,7 @@
 use std::ops::ControlFlow;
 
 use approx::assert_relative_eq;
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use slung_control::{
     Hover, LoadGeometricGains, LoopError, Mission, MissionParams, MissionStart, Reference, ReferenceSample,
     TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamRunEnd, TeamStepRecord, Timing,
@@ -74,7 +74,7 @@ fn a_team_hovering_in_formation_holds_the_closed_form_tensions_and_spacing() {
             tensions = r.derivative.tensions.to_vec();
             ControlFlow::Continue(())
         };
-        let end = team_loop(n, 3.0).run(start, &mut controller(n), &hover, &mut observe).unwrap();
+        let end = team_loop(n, 3.0).run(start, &mut controller(n), &hover, None, &mut observe).unwrap();
         let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
         assert!((state.load_position - load).norm() < 1e-6, "{n}: load drifted {:?}", state.load_position - load);
         let theta = SPREAD_DEG.to_radians();
@@ -104,7 +104,7 @@ fn a_displaced_team_brings_the_load_home_and_keeps_its_vehicles_apart() {
         }
         ControlFlow::Continue(())
     };
-    let end = team_loop(n, 12.0).run(start, &mut controller(n), &hover, &mut observe).unwrap();
+    let end = team_loop(n, 12.0).run(start, &mut controller(n), &hover, None, &mut observe).unwrap();
     let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
     let error = (state.load_position - reference).norm();
     assert!(error < 1e-4, "load error {error} m");
@@ -125,7 +125,7 @@ fn a_team_carries_the_load_along_the_mission_line() {
         worst = worst.max((r.state.load_position - r.reference.position).norm());
         ControlFlow::Continue(())
     };
-    let end = team_loop(n, mission.end_time()).run(start, &mut controller(n), &mission, &mut observe).unwrap();
+    let end = team_loop(n, mission.end_time()).run(start, &mut controller(n), &mission, None, &mut observe).unwrap();
     let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
     let goal = mission.sample(mission.end_time()).position;
     assert!((state.load_position - goal).norm() < 1e-3, "{:?}", state.load_position - goal);
@@ -138,7 +138,7 @@ fn a_team_carries_the_load_along_the_mission_line() {
 fn a_cable_that_would_push_stops_the_run_naming_it() {
     struct Flipped;
     impl TeamController for Flipped {
-        fn command(&mut self, _: f64, measured: &TeamState, _: &ReferenceSample) -> TeamCommand {
+        fn command(&mut self, _: f64, measured: &TeamState, _: &ReferenceSample, _: &Vector2<f64>) -> TeamCommand {
             TeamCommand {
                 rotor_forces: measured.members.iter().map(|_| RotorForces([2.0; 4].into())).collect(),
                 desired_forces: measured.members.iter().map(|_| Vector3::zeros()).collect(),
@@ -148,7 +148,7 @@ fn a_cable_that_would_push_stops_the_run_naming_it() {
     let mut start = formation(3).hover_state(&params(3), Vector3::new(0.0, 0.0, 1.0));
     start.members[1].world_from_body = slung_math::rotation::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
     let hover = Hover { position: Vector3::zeros(), yaw: 0.0 };
-    let error = team_loop(3, 1.0).run(start, &mut Flipped, &hover, &mut ()).unwrap_err();
+    let error = team_loop(3, 1.0).run(start, &mut Flipped, &hover, None, &mut ()).unwrap_err();
     assert!(matches!(error, LoopError::CableSlack { cable: 1, step: 0, .. }), "{error:?}");
     assert!(error.to_string().contains("cable 1"), "{error}");
 }
