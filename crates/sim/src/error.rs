@@ -71,4 +71,12 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
+    /// Asked of a team's run, which does not do it yet: nothing was run.
+    #[error("scenario `{scenario}` flies a team of vehicles, whose runs have no {what} yet")]
+    NotForTeam {
+        /// The scenario's name.
+        scenario: String,
+        /// What was asked.
+        what: &'static str,
+    },
 }

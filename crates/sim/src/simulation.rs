@@ -15,7 +15,7 @@
 
 use std::path::PathBuf;
 
-use slung_control::Observer;
+use slung_control::{Observer, TeamObserver};
 
 use crate::error::SimError;
 use crate::log::live::{LiveSettings, Pacer};
@@ -39,12 +39,13 @@ pub struct Simulation<'a> {
     log: Option<PathBuf>,
     live: Option<LiveSettings>,
     observers: Vec<&'a mut dyn Observer>,
+    team_observers: Vec<&'a mut dyn TeamObserver>,
 }
 
 impl<'a> Simulation<'a> {
     /// A run of `scenario` with its own seed, no log and no extra observer.
     pub fn new(scenario: &'a Scenario) -> Self {
-        Self { scenario, seed: scenario.seed, log: None, live: None, observers: Vec::new() }
+        Self { scenario, seed: scenario.seed, log: None, live: None, observers: Vec::new(), team_observers: Vec::new() }
     }
 
     /// Seeds every random stream of the run from `seed` (see [`crate::run::seeds`]).
@@ -75,11 +76,34 @@ impl<'a> Simulation<'a> {
         self
     }
 
+    /// Reports every physics step of a team's run to `observer` too, after the contact check
+    /// (a single vehicle's run does not call it); it may stop the run (the outcome is then
+    /// [`Outcome::Interrupted`](crate::Outcome::Interrupted)).
+    pub fn team_observer(mut self, observer: &'a mut dyn TeamObserver) -> Self {
+        self.team_observers.push(observer);
+        self
+    }
+
     /// Flies the run and returns its summary. A run that collides, times out or diverges is
     /// not an error: its summary says so. The errors are a log that cannot be created or
     /// written.
     pub fn run(self) -> Result<Summary, SimError> {
-        let Self { scenario, seed, log, live, observers } = self;
+        let Self { scenario, seed, log, live, observers, mut team_observers } = self;
+        if let Some(team) = scenario.team() {
+            let refused = if log.is_some() {
+                Some("MCAP log")
+            } else if live.is_some() {
+                Some("live view")
+            } else if !observers.is_empty() {
+                Some("single-vehicle observers")
+            } else {
+                None
+            };
+            if let Some(what) = refused {
+                return Err(SimError::NotForTeam { scenario: scenario.name.clone(), what });
+            }
+            return Ok(crate::run::team::fly(scenario, team, seed, &mut team_observers));
+        }
         let mut recorder = match (&log, &live) {
             (log, Some(live)) => Some(McapRecorder::with_live(log.as_deref(), scenario.recorder_setup(seed), live)?),
             (Some(path), None) => Some(McapRecorder::create(path, scenario.recorder_setup(seed))?),

@@ -12,6 +12,7 @@ use crate::run::events::{CableEvents, CableSummary};
 use crate::run::metrics::MissionMetrics;
 use crate::run::outcome::Outcome;
 use crate::run::release::ReleaseSummary;
+use crate::run::team::TeamSummary;
 use crate::scenario::Scenario;
 
 /// How a run ended, as the summary reports it.
@@ -96,6 +97,11 @@ pub struct Summary {
     /// What the release did, for runs that let the load go (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub release: Option<ReleaseSummary>,
+    /// Each vehicle and cable of a team, for runs of several vehicles (absent otherwise). The
+    /// fields above then speak of the load (its swing below the vehicles' centroid, its
+    /// distance to the target) and of the worst vehicle (tilt, saturation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub team: Option<TeamSummary>,
 }
 
 /// What the lattice planner did over a run (`avoidance.kind = "lattice_planner"`).
@@ -165,6 +171,7 @@ impl Summary {
             cable: events.map(|e| e.summary(line.map(|l| l.target.xy()))),
             planner: None,
             release: None,
+            team: None,
         }
     }
 
@@ -231,6 +238,23 @@ impl Summary {
         if let Some(p) = &self.planner {
             rows.push(("planner replans / blocked", format!("{} / {}", p.replans, p.blocked_replans)));
             rows.push(("planner slowest rate", format!("{:.3}", p.slowest_rate)));
+        }
+        let mut rows: Vec<(String, String)> = rows.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        if let Some(t) = &self.team {
+            rows.push((
+                "closest vehicles".into(),
+                format!("{:.3} m (`{}`, `{}`)", t.min_vehicle_distance_m, t.closest_pair[0], t.closest_pair[1]),
+            ));
+            rows.push(("peak load tracking error".into(), format!("{:.4} m", t.peak_load_tracking_error_m)));
+            for v in &t.vehicles {
+                rows.push((
+                    format!("`{}` tilt / saturation / tension", v.name),
+                    format!(
+                        "{:.2}° / {:.3} s / {:.3}–{:.3} N",
+                        v.peak_tilt_deg, v.rotor_saturation_s, v.min_tension_n, v.max_tension_n
+                    ),
+                ));
+            }
         }
         let width = rows.iter().map(|(k, _)| k.chars().count()).max().unwrap_or(0);
         let mut out = String::new();

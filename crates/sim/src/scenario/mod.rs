@@ -6,6 +6,7 @@
 pub mod overrides;
 pub mod release;
 pub mod schema;
+pub mod team;
 mod validate;
 
 use slung_avoidance::{BodyGeometry, FieldParams, Forest, LidarParams, Obstacle};
@@ -17,6 +18,7 @@ use slung_dynamics::{Integrator, State, SystemParams, WindParams};
 
 use crate::scenario::release::ReleaseSpec;
 use crate::scenario::schema::{LogSettings, SuccessCriteria};
+use crate::scenario::team::TeamSpec;
 
 /// What the vehicle is asked to do.
 #[derive(Debug, Clone)]
@@ -87,6 +89,9 @@ pub struct Scenario {
     pub(crate) wind: WindParams,
     pub(crate) lidar: Option<LidarParams>,
     pub(crate) release: Option<ReleaseSpec>,
+    /// Several vehicles carrying the load (`[[vehicles]]`); the single-vehicle parts above then
+    /// describe the team's first vehicle alone with the load, as its shared tables were checked.
+    pub(crate) team: Option<std::sync::Arc<TeamSpec>>,
     pub(crate) source: String,
 }
 
@@ -204,6 +209,12 @@ impl Scenario {
     /// The load's release, if the scenario lets it go.
     pub fn release(&self) -> Option<&ReleaseSpec> {
         self.release.as_ref()
+    }
+
+    /// The team, for a scenario of several vehicles (`[[vehicles]]`): a run then flies it, and
+    /// the single-vehicle accessors describe its first vehicle alone with the load.
+    pub fn team(&self) -> Option<&TeamSpec> {
+        self.team.as_deref()
     }
 
     /// The TOML text it came from (embedded in logs).

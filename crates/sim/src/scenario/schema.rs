@@ -27,14 +27,89 @@ pub(crate) struct RawVehicle {
 #[serde(deny_unknown_fields, default)]
 pub(crate) struct RawLoad {
     pub(crate) mass: f64,
-    pub(crate) cable_length: f64,
+    /// `None` when not written: the paper's l1 for one vehicle; a team's cables are each
+    /// vehicle's own.
+    pub(crate) cable_length: Option<f64>,
     pub(crate) drag_area: f64,
 }
 
 impl Default for RawLoad {
     fn default() -> Self {
-        Self { mass: 0.050, cable_length: CABLE_LENGTH_L1, drag_area: 0.0 }
+        Self { mass: 0.050, cable_length: None, drag_area: 0.0 }
     }
+}
+
+impl RawLoad {
+    /// The single vehicle's cable length, m.
+    pub(crate) fn cable_length(&self) -> f64 {
+        self.cable_length.unwrap_or(CABLE_LENGTH_L1)
+    }
+}
+
+/// One vehicle of a team (`[[vehicles]]`): any `[vehicle]` key, its cable and its start.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTeamVehicle {
+    pub(crate) name: String,
+    pub(crate) cable_length: f64,
+    pub(crate) preset: Option<String>,
+    pub(crate) mass: Option<f64>,
+    pub(crate) inertia_diagonal: Option<[f64; 3]>,
+    pub(crate) arm_length: Option<f64>,
+    pub(crate) yaw_moment_per_thrust: Option<f64>,
+    pub(crate) thrust_coefficient: Option<f64>,
+    pub(crate) rotor_force_max: Option<f64>,
+    pub(crate) motor_time_constant_s: Option<f64>,
+    pub(crate) drag_area: Option<f64>,
+    pub(crate) initial: RawTeamVehicleInitial,
+    pub(crate) controller: Option<RawTeamVehicleController>,
+}
+
+impl RawTeamVehicle {
+    /// Its `[vehicle]` keys, as a single vehicle's.
+    pub(crate) fn vehicle(&self) -> RawVehicle {
+        RawVehicle {
+            preset: self.preset.clone(),
+            mass: self.mass,
+            inertia_diagonal: self.inertia_diagonal,
+            arm_length: self.arm_length,
+            yaw_moment_per_thrust: self.yaw_moment_per_thrust,
+            thrust_coefficient: self.thrust_coefficient,
+            rotor_force_max: self.rotor_force_max,
+            motor_time_constant_s: self.motor_time_constant_s,
+            drag_area: self.drag_area,
+        }
+    }
+}
+
+/// `[vehicles.initial]`: where a team's vehicle starts (its cable from there to the load).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTeamVehicleInitial {
+    pub(crate) position: [f64; 3],
+    #[serde(default)]
+    pub(crate) velocity: [f64; 3],
+    #[serde(default)]
+    pub(crate) attitude_deg: [f64; 3],
+    #[serde(default)]
+    pub(crate) body_rates: [f64; 3],
+}
+
+/// `[vehicles.controller]`: a team's vehicle flying its own schedule.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTeamVehicleController {
+    pub(crate) kind: ControllerKind,
+    #[serde(default)]
+    pub(crate) schedule: Vec<ScheduleEntry>,
+}
+
+/// `[controller.formation]`: how a team holds its cables (each key defaults to the team's
+/// initial geometry).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawFormation {
+    pub(crate) spread_deg: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -99,6 +174,8 @@ impl Default for RawGround {
 pub(crate) struct RawInitial {
     pub(crate) position: Option<[f64; 3]>,
     pub(crate) load_position: Option<[f64; 3]>,
+    /// A team's load only (a single vehicle's load moves with its cable).
+    pub(crate) load_velocity: Option<[f64; 3]>,
     #[serde(default)]
     pub(crate) velocity: [f64; 3],
     #[serde(default)]
@@ -145,6 +222,7 @@ pub(crate) struct RawController {
     pub(crate) schedule: Vec<ScheduleEntry>,
     pub(crate) model: ControllerModel,
     pub(crate) attitude_loop: Option<AttitudeLoop>,
+    pub(crate) formation: Option<RawFormation>,
 }
 
 /// What the controller believes about the plant, where it differs from the simulated one
@@ -175,6 +253,7 @@ impl Default for RawController {
             schedule: Vec::new(),
             model: ControllerModel::default(),
             attitude_loop: None,
+            formation: None,
         }
     }
 }
@@ -318,8 +397,9 @@ pub(crate) struct RawScenario {
     #[serde(default)]
     pub(crate) seed: u64,
     pub(crate) duration_s: Option<f64>,
+    pub(crate) vehicle: Option<RawVehicle>,
     #[serde(default)]
-    pub(crate) vehicle: RawVehicle,
+    pub(crate) vehicles: Vec<RawTeamVehicle>,
     #[serde(default)]
     pub(crate) load: RawLoad,
     #[serde(default)]

@@ -19,7 +19,7 @@ use slung_dynamics::{
 use crate::error::ScenarioError;
 use crate::location::{path_at, span_of};
 use crate::scenario::release::{ReleaseContext, ReleaseWhen, overflown};
-use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario};
+use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario, RawVehicle};
 use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
 
 impl Scenario {
@@ -150,8 +150,58 @@ fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display
     problem(key.map_or(table, scenario_key), message)
 }
 
+/// A vehicle's parameters from its `table`'s keys (`vehicle`, or a team's `vehicles[i]`): the
+/// preset, then each key given.
+pub(crate) fn vehicle_params(v: &RawVehicle, table: &str) -> Result<VehicleParams, Problem> {
+    let mut vehicle = match v.preset.as_deref() {
+        None | Some("ardrone2") => VehicleParams::ardrone(),
+        Some(other) => {
+            return Err(problem(format!("{table}.preset"), format!("unknown preset `{other}` (known: ardrone2)")));
+        }
+    };
+    let overrides: [Option<(f64, &mut f64)>; 6] = [
+        v.mass.map(|x| (x, &mut vehicle.mass)),
+        v.arm_length.map(|x| (x, &mut vehicle.arm_length)),
+        v.yaw_moment_per_thrust.map(|x| (x, &mut vehicle.yaw_moment_per_thrust)),
+        v.thrust_coefficient.map(|x| (x, &mut vehicle.thrust_coefficient)),
+        v.rotor_force_max.map(|x| (x, &mut vehicle.rotor_force_max)),
+        v.motor_time_constant_s.map(|x| (x, &mut vehicle.motor_time_constant)),
+    ];
+    for (value, field) in overrides.into_iter().flatten() {
+        *field = value;
+    }
+    if let Some(d) = v.inertia_diagonal {
+        finite(&format!("{table}.inertia_diagonal"), &d)?;
+        vehicle.inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(d));
+    }
+    Ok(vehicle)
+}
+
 impl RawScenario {
     pub(crate) fn validate(self, source: &str) -> Result<Scenario, Problem> {
+        if !self.vehicles.is_empty() {
+            let (team, single) = self.team_parts()?;
+            // The single view's start is the first vehicle's, and its cable the first's.
+            let mut scenario = single.validate(source).map_err(|mut p| {
+                p.key = match p.key.as_str() {
+                    "initial.position" => "vehicles[0].initial.position".into(),
+                    "load.cable_length" => "vehicles[0].cable_length".into(),
+                    _ => p.key,
+                };
+                p
+            })?;
+            team.check_start(&scenario.forest, &scenario.bodies)?;
+            let team = team.build(
+                self.controller.load_geometric,
+                self.duration_s,
+                scenario.timing,
+                scenario.integrator(),
+                &scenario.reference,
+            )?;
+            scenario.timing = *team.team_loop.timing();
+            scenario.team = Some(std::sync::Arc::new(team));
+            return Ok(scenario);
+        }
         let params = self.system_params()?;
         let physics_dt = self.physics.dt;
         if !(physics_dt.is_finite() && physics_dt > 0.0) {
@@ -368,13 +418,15 @@ impl RawScenario {
             wind,
             lidar: self.lidar,
             release,
+            team: None,
             source: source.to_string(),
         })
     }
 
     fn wind(&self) -> Result<WindParams, Problem> {
         let w = &self.environment.wind;
-        if !w.is_calm() && self.vehicle.drag_area.unwrap_or(0.0) == 0.0 && self.load.drag_area == 0.0 {
+        let vehicle_drag = self.vehicle.as_ref().and_then(|v| v.drag_area).unwrap_or(0.0);
+        if !w.is_calm() && vehicle_drag == 0.0 && self.load.drag_area == 0.0 {
             // Air acts on vehicle and load through their drag alone: with both areas zero the
             // wind would change nothing, and the run would fly as in still air.
             return Err(problem(
@@ -406,30 +458,8 @@ impl RawScenario {
     }
 
     fn system_params(&self) -> Result<SystemParams, Problem> {
-        let v = &self.vehicle;
-        let mut vehicle = match v.preset.as_deref() {
-            None | Some("ardrone2") => VehicleParams::ardrone(),
-            Some(other) => {
-                return Err(problem("vehicle.preset", format!("unknown preset `{other}` (known: ardrone2)")));
-            }
-        };
-        let overrides: [(&str, Option<f64>, &mut f64); 6] = [
-            ("vehicle.mass", v.mass, &mut vehicle.mass),
-            ("vehicle.arm_length", v.arm_length, &mut vehicle.arm_length),
-            ("vehicle.yaw_moment_per_thrust", v.yaw_moment_per_thrust, &mut vehicle.yaw_moment_per_thrust),
-            ("vehicle.thrust_coefficient", v.thrust_coefficient, &mut vehicle.thrust_coefficient),
-            ("vehicle.rotor_force_max", v.rotor_force_max, &mut vehicle.rotor_force_max),
-            ("vehicle.motor_time_constant_s", v.motor_time_constant_s, &mut vehicle.motor_time_constant),
-        ];
-        for (_, value, field) in overrides {
-            if let Some(value) = value {
-                *field = value;
-            }
-        }
-        if let Some(d) = v.inertia_diagonal {
-            finite("vehicle.inertia_diagonal", &d)?;
-            vehicle.inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(d));
-        }
+        let v = self.vehicle.clone().unwrap_or_default();
+        let vehicle = vehicle_params(&v, "vehicle")?;
         let c = &self.cable;
         let cable = match c.model {
             RawCableModel::Rigid | RawCableModel::Hybrid => {
@@ -457,7 +487,7 @@ impl RawScenario {
         });
         let params = SystemParams {
             vehicle,
-            load: slung_dynamics::LoadParams { mass: self.load.mass, cable_length: self.load.cable_length, cable },
+            load: slung_dynamics::LoadParams { mass: self.load.mass, cable_length: self.load.cable_length(), cable },
             gravity: self.environment.gravity,
             drag: DragParams {
                 vehicle_drag_area: v.drag_area.unwrap_or(0.0),

@@ -1,0 +1,452 @@
+//! Several vehicles carrying one load (`[[vehicles]]`): the team's part of a scenario, checked
+//! once. Each vehicle hangs on its own rigid cable from the point-mass load; its initial
+//! position must lie on its cable's sphere around `[initial] load_position` and its velocity
+//! relative to the load across its cable. The mission or hover is the load's reference. The
+//! tables a team shares with a single vehicle (mission, hover, timing, log, success) are
+//! checked by the single vehicle's validation, on the team's first vehicle and its cable.
+
+use std::collections::HashSet;
+
+use nalgebra::Vector3;
+use slung_control::{
+    LoadGeometricGains, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation, TeamLoadGeometric,
+    TeamLoop, TeamOpenLoop, Timing,
+};
+use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamModel, TeamParams, TeamState};
+
+use crate::scenario::ReferenceSpec;
+use crate::scenario::schema::{ControllerKind, RawCableModel, RawInitial, RawScenario, RawTeamVehicle};
+use crate::scenario::validate::{Problem, problem, vehicle_params};
+
+/// How far a vehicle may start off its cable's sphere, m (and its relative velocity along its
+/// cable, m/s): the rigid cable holds it exactly.
+const ON_SPHERE: f64 = 1e-6;
+
+/// A validated team: its vehicles' names, the model's parameters, the start, the controller and
+/// the loop that flies them.
+#[derive(Debug, Clone)]
+pub struct TeamSpec {
+    pub(crate) names: Vec<String>,
+    pub(crate) params: TeamParams,
+    pub(crate) initial: TeamState,
+    pub(crate) controller: TeamControllerSpec,
+    pub(crate) team_loop: TeamLoop,
+    pub(crate) reference: ReferenceSpec,
+}
+
+/// A team's controller, built (each run flies a fresh copy).
+#[derive(Debug, Clone)]
+#[expect(clippy::large_enum_variant, reason = "one per scenario: boxing would buy nothing")]
+pub enum TeamControllerSpec {
+    /// The load tracked through the cables held in a formation.
+    LoadGeometric(TeamLoadGeometric),
+    /// Each vehicle its own open-loop schedule.
+    OpenLoop(TeamOpenLoop),
+}
+
+impl TeamControllerSpec {
+    /// A fresh copy of the controller, boxed.
+    pub fn boxed(&self) -> Box<dyn TeamController + Send> {
+        match self {
+            Self::LoadGeometric(c) => Box::new(c.clone()),
+            Self::OpenLoop(c) => Box::new(c.clone()),
+        }
+    }
+}
+
+impl TeamSpec {
+    /// The vehicles' names, in the team's order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The team's model parameters.
+    pub fn params(&self) -> &TeamParams {
+        &self.params
+    }
+
+    /// The team's state at t = 0.
+    pub fn initial(&self) -> &TeamState {
+        &self.initial
+    }
+
+    /// The controller as built.
+    pub fn controller(&self) -> &TeamControllerSpec {
+        &self.controller
+    }
+
+    /// The team's closed loop (model, integrator, timing).
+    pub fn team_loop(&self) -> &TeamLoop {
+        &self.team_loop
+    }
+
+    /// The load's reference.
+    pub fn reference(&self) -> &ReferenceSpec {
+        &self.reference
+    }
+}
+
+/// What the team's check leaves for the shared tables' check to finish.
+pub(crate) struct TeamParts {
+    names: Vec<String>,
+    params: TeamParams,
+    initial: TeamState,
+    kind: ControllerKind,
+    schedules: Vec<OpenLoopController>,
+    spread: Option<f64>,
+}
+
+fn key(i: usize, rest: &str) -> String {
+    format!("vehicles[{i}].{rest}")
+}
+
+fn finite(key: &str, values: &[f64]) -> Result<(), Problem> {
+    if values.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(problem(key, "must be finite (no NaN or inf)")) }
+}
+
+impl RawScenario {
+    /// The team's own checks, and the single-vehicle view of the scenario (its first vehicle
+    /// and cable) on which the shared tables are checked.
+    pub(crate) fn team_parts(&self) -> Result<(TeamParts, RawScenario), Problem> {
+        self.refuse_single_vehicle_keys()?;
+        let vehicles = &self.vehicles;
+        if vehicles.len() > MAX_TEAM {
+            return Err(problem(key(MAX_TEAM, "name"), format!("a team has at most {MAX_TEAM} vehicles")));
+        }
+        let mut seen = HashSet::new();
+        for (i, v) in vehicles.iter().enumerate() {
+            let valid = !v.name.is_empty() && v.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !valid {
+                return Err(problem(
+                    key(i, "name"),
+                    "a vehicle's name must be non-empty ASCII letters, digits, `_` or `-` (it heads CSV columns)",
+                ));
+            }
+            if !seen.insert(v.name.as_str()) {
+                return Err(problem(key(i, "name"), format!("`{}` names two vehicles", v.name)));
+            }
+        }
+        let load_position = self
+            .initial
+            .load_position
+            .ok_or_else(|| problem("initial", "a team needs initial.load_position (m): its vehicles hang from it"))?;
+        finite("initial.load_position", &load_position)?;
+        let load_velocity = self.initial.load_velocity.unwrap_or_default();
+        finite("initial.load_velocity", &load_velocity)?;
+        let (load_position, load_velocity) = (Vector3::from(load_position), Vector3::from(load_velocity));
+        let mut params = TeamParams {
+            vehicles: Vec::with_capacity(vehicles.len()),
+            cable_lengths: Vec::with_capacity(vehicles.len()),
+            load_mass: self.load.mass,
+            gravity: self.environment.gravity,
+        };
+        let mut members = slung_dynamics::PerVehicle::new();
+        for (i, v) in vehicles.iter().enumerate() {
+            let vehicle = vehicle_params(&v.vehicle(), &format!("vehicles[{i}]"))?;
+            let l = v.cable_length;
+            if !(l.is_finite() && l > 0.0) {
+                return Err(problem(key(i, "cable_length"), "must be finite and > 0 m"));
+            }
+            // The single vehicle's checks of a vehicle's parameters, on this one.
+            SystemParams { vehicle: vehicle.clone(), ..SystemParams::ardrone_paper(l) }.validate().map_err(|e| {
+                let field = e.key().and_then(|k| k.strip_prefix("vehicle.")).unwrap_or("mass");
+                problem(key(i, field), e.to_string())
+            })?;
+            if v.drag_area.is_some_and(|a| a != 0.0) {
+                return Err(problem(key(i, "drag_area"), "a team flies in still air without drag, for now"));
+            }
+            members.push(member(i, v, load_position, load_velocity)?);
+            params.vehicles.push(vehicle);
+            params.cable_lengths.push(l);
+        }
+        TeamModel::try_new(params.clone()).map_err(|e| problem("load.mass", e.to_string()))?;
+        let initial = TeamState { load_position, load_velocity, members };
+        let own: Vec<bool> = vehicles.iter().map(|v| v.controller.is_some()).collect();
+        let (kind, schedules) = if own.iter().any(|&o| o) {
+            if let Some(i) = own.iter().position(|&o| !o) {
+                return Err(problem(
+                    format!("vehicles[{i}]"),
+                    "every vehicle of a team flies its own [vehicles.controller], or none does",
+                ));
+            }
+            let schedules = vehicles
+                .iter()
+                .enumerate()
+                .map(|(i, v)| schedule(i, v, &params.vehicles[i]))
+                .collect::<Result<Vec<_>, _>>()?;
+            (ControllerKind::OpenLoop, schedules)
+        } else {
+            match self.controller.kind {
+                ControllerKind::LoadGeometric => (ControllerKind::LoadGeometric, Vec::new()),
+                ControllerKind::OpenLoop => {
+                    return Err(problem(
+                        "controller.kind",
+                        "a team's open-loop schedules are each vehicle's own: [vehicles.controller] kind = \"open_loop\"",
+                    ));
+                }
+                _ => {
+                    return Err(problem(
+                        "controller.kind",
+                        "a team flies kind = \"load_geometric\" (or each vehicle its own open-loop schedule); \
+                         the PFL team of ref. [27] is not built yet",
+                    ));
+                }
+            }
+        };
+        let spread = match self.controller.formation.and_then(|f| f.spread_deg) {
+            Some(deg) if !(deg.is_finite() && (0.0..60.0).contains(&deg)) => {
+                return Err(problem("controller.formation.spread_deg", "must lie in [0°, 60°)"));
+            }
+            spread => spread.map(f64::to_radians),
+        };
+        let single = self.single_view(&initial, &params)?;
+        Ok((
+            TeamParts {
+                names: vehicles.iter().map(|v| v.name.clone()).collect(),
+                params,
+                initial,
+                kind,
+                schedules,
+                spread,
+            },
+            single,
+        ))
+    }
+
+    /// Keys a team does not use (its vehicles carry their own) and what a team does not fly
+    /// yet: each a located error, never ignored.
+    fn refuse_single_vehicle_keys(&self) -> Result<(), Problem> {
+        let not_for_a_team = |key: &str, why: &str| Err(problem(key, format!("not for a team: {why}")));
+        if self.vehicle.is_some() {
+            return not_for_a_team("vehicle", "each [[vehicles]] entry has its own vehicle keys");
+        }
+        if self.load.cable_length.is_some() {
+            return not_for_a_team("load.cable_length", "each vehicle has its own cable_length");
+        }
+        let i: &RawInitial = &self.initial;
+        let single_start = [
+            ("initial.position", i.position.is_some()),
+            ("initial.velocity", i.velocity != [0.0; 3]),
+            ("initial.attitude_deg", i.attitude_deg != [0.0; 3]),
+            ("initial.body_rates", i.body_rates != [0.0; 3]),
+            ("initial.load_angles_deg", i.load_angles_deg != [0.0; 2]),
+            ("initial.load_angle_rates", i.load_angle_rates != [0.0; 2]),
+        ];
+        if let Some((key, _)) = single_start.iter().find(|(_, given)| *given) {
+            return not_for_a_team(key, "each vehicle starts from its own [vehicles.initial]");
+        }
+        let not_yet = |key: &str| Err(problem(key, "a team does not fly with this yet"));
+        if self.cable.model != RawCableModel::Rigid {
+            return not_yet("cable.model");
+        }
+        if self.ground.is_some() {
+            return not_yet("ground");
+        }
+        if self.release.is_some() {
+            return not_yet("release");
+        }
+        if self.lidar.is_some() {
+            return not_yet("lidar");
+        }
+        if self.avoidance.kind == slung_avoidance::FieldKind::LatticePlanner {
+            return not_yet("avoidance.kind");
+        }
+        if !self.environment.wind.is_calm() {
+            return not_yet("environment.wind");
+        }
+        if self.load.drag_area != 0.0 {
+            return not_yet("load.drag_area");
+        }
+        if !self.sensor.is_ideal() {
+            return not_yet("sensor");
+        }
+        if self.controller.attitude_loop.is_some() {
+            return not_yet("controller.attitude_loop");
+        }
+        if self.controller.model != Default::default() {
+            return not_yet("controller.model");
+        }
+        if !self.controller.schedule.is_empty() {
+            return not_for_a_team("controller.schedule", "each vehicle has its own [[vehicles.controller.schedule]]");
+        }
+        Ok(())
+    }
+
+    /// The scenario as its first vehicle would fly it alone with the load on its cable: the
+    /// tables a team shares with one vehicle are checked on it, by the one validation.
+    fn single_view(&self, initial: &TeamState, params: &TeamParams) -> Result<RawScenario, Problem> {
+        let first = &self.vehicles[0];
+        let mut single = self.clone();
+        single.vehicles = Vec::new();
+        single.vehicle = Some(first.vehicle());
+        single.load.cable_length = Some(params.cable_lengths[0]);
+        single.initial = RawInitial {
+            position: Some(initial.vehicle_position(0, params.cable_lengths[0]).into()),
+            load_position: Some(initial.load_position.into()),
+            ..RawInitial::default()
+        };
+        single.controller.formation = None;
+        match &first.controller {
+            // Open-loop vehicles: the single view flies the first one's schedule (a hover over
+            // its start is then its reference, as for one open-loop vehicle).
+            Some(own) => (single.controller.kind, single.controller.schedule) = (own.kind, own.schedule.clone()),
+            None => single.controller.kind = ControllerKind::LoadGeometric,
+        }
+        Ok(single)
+    }
+}
+
+/// Vehicle `i`'s member of the team: its cable from its initial position to the load.
+fn member(i: usize, v: &RawTeamVehicle, load: Vector3<f64>, load_velocity: Vector3<f64>) -> Result<Member, Problem> {
+    let start = &v.initial;
+    finite(&key(i, "initial.position"), &start.position)?;
+    finite(&key(i, "initial.velocity"), &start.velocity)?;
+    finite(&key(i, "initial.attitude_deg"), &start.attitude_deg)?;
+    finite(&key(i, "initial.body_rates"), &start.body_rates)?;
+    let to_load = load - Vector3::from(start.position);
+    let l = v.cable_length;
+    let distance = to_load.norm();
+    if (distance - l).abs() > ON_SPHERE {
+        return Err(problem(
+            key(i, "initial.position"),
+            format!(
+                "is {distance:.6} m from the load (initial.load_position), not on its {l} m cable: {:+.6} m off",
+                distance - l
+            ),
+        ));
+    }
+    let q = to_load / distance;
+    let relative = load_velocity - Vector3::from(start.velocity);
+    let along = relative.dot(&q);
+    if along.abs() > ON_SPHERE {
+        return Err(problem(
+            key(i, "initial.velocity"),
+            format!(
+                "moves {along:+.6} m/s along its cable relative to the load: a rigid cable's relative velocity \
+                 is across it"
+            ),
+        ));
+    }
+    let [roll, pitch, yaw] = start.attitude_deg.map(f64::to_radians);
+    if pitch.abs() >= std::f64::consts::FRAC_PI_2 {
+        return Err(problem(key(i, "initial.attitude_deg"), "pitch must lie strictly between −90° and 90°"));
+    }
+    Ok(Member {
+        world_from_body: slung_math::rotation::from_euler_angles(roll, pitch, yaw),
+        angular_velocity_body: Vector3::from(start.body_rates),
+        cable_direction: q,
+        cable_direction_rate: (relative - along * q) / l,
+    })
+}
+
+/// Vehicle `i`'s open-loop schedule.
+fn schedule(
+    i: usize,
+    v: &RawTeamVehicle,
+    params: &slung_dynamics::VehicleParams,
+) -> Result<OpenLoopController, Problem> {
+    let Some(controller) = &v.controller else { unreachable!("checked by the caller") };
+    if controller.kind != ControllerKind::OpenLoop {
+        return Err(problem(
+            key(i, "controller.kind"),
+            "a team's vehicle flies its own controller only as kind = \"open_loop\"",
+        ));
+    }
+    if controller.schedule.is_empty() {
+        return Err(problem(
+            key(i, "controller"),
+            "an open-loop vehicle needs [[vehicles.controller.schedule]] entries",
+        ));
+    }
+    OpenLoopController::try_new(params, &controller.schedule).map_err(|e| {
+        let index = match &e {
+            slung_control::ControlError::BadSchedule { index, .. } => *index,
+            _ => 0,
+        };
+        problem(key(i, &format!("controller.schedule[{index}]")), e.to_string())
+    })
+}
+
+impl TeamParts {
+    /// The team, built with what the shared tables' check made: the timing, the integrator,
+    /// the gains, and the reference (the single view's, rebuilt to start at the load).
+    pub(crate) fn build(
+        self,
+        gains: LoadGeometricGains,
+        duration_s: Option<f64>,
+        timing: Timing,
+        integrator: Integrator,
+        reference: &ReferenceSpec,
+    ) -> Result<TeamSpec, Problem> {
+        let reference = match reference {
+            ReferenceSpec::Mission(m) => ReferenceSpec::Mission(
+                Mission::try_new(m.params().clone(), MissionStart { height: self.initial.load_position.z, yaw: 0.0 })
+                    .map_err(|e| problem("mission", e.to_string()))?,
+            ),
+            ReferenceSpec::Hover(h) => ReferenceSpec::Hover(*h),
+        };
+        // Without a duration, the load's mission and 2 s (the single vehicle's rule, on the
+        // load's own take-off).
+        let duration = match (duration_s, &reference) {
+            (None, ReferenceSpec::Mission(m)) => m.end_time() + 2.0,
+            _ => timing.duration,
+        };
+        let model = TeamModel::try_new(self.params.clone()).map_err(|e| problem("load", e.to_string()))?;
+        let team_loop = TeamLoop::try_new(model, Timing { duration, ..timing })
+            .map_err(|e| problem("duration_s", e.to_string()))?
+            .with_integrator(integrator);
+        let controller = match self.kind {
+            ControllerKind::OpenLoop => TeamControllerSpec::OpenLoop(TeamOpenLoop { schedules: self.schedules }),
+            _ => {
+                let formation = self.formation_from_start()?;
+                let formation = TeamFormation { spread: self.spread.unwrap_or(formation.spread), ..formation };
+                TeamControllerSpec::LoadGeometric(
+                    TeamLoadGeometric::try_new(self.params.clone(), gains, formation)
+                        .map_err(|e| problem("controller.load_geometric", e.to_string()))?,
+                )
+            }
+        };
+        Ok(TeamSpec { names: self.names, params: self.params, initial: self.initial, controller, team_loop, reference })
+    }
+
+    /// Every vehicle and the load start clear of the obstacles.
+    pub(crate) fn check_start(
+        &self,
+        forest: &slung_avoidance::Forest,
+        bodies: &slung_avoidance::BodyGeometry,
+    ) -> Result<(), Problem> {
+        let load = self.initial.load_position;
+        if let Some(o) = forest.contains(&load.xy(), bodies.load_radius) {
+            return Err(problem("initial.load_position", format!("is inside obstacle {o} (with bodies.load_radius)")));
+        }
+        for i in 0..self.initial.members.len() {
+            let p = self.initial.vehicle_position(i, self.params.cable_lengths[i]);
+            if let Some(o) = forest.contains(&p.xy(), bodies.vehicle_radius) {
+                return Err(problem(
+                    key(i, "initial.position"),
+                    format!("is inside obstacle {o} (with bodies.vehicle_radius)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The formation the team starts in: each vehicle's azimuth around the load, and the
+    /// cables' mean angle from the vertical.
+    fn formation_from_start(&self) -> Result<TeamFormation, Problem> {
+        let mut azimuths = Vec::with_capacity(self.initial.members.len());
+        let mut spread = 0.0;
+        for (i, m) in self.initial.members.iter().enumerate() {
+            let out = -m.cable_direction;
+            if self.initial.members.len() > 1 && out.xy().norm() < 1e-6 {
+                return Err(problem(
+                    key(i, "initial.position"),
+                    "is straight above the load: the formation's azimuth of this vehicle is undefined",
+                ));
+            }
+            azimuths.push(slung_math::atan2(out.y, out.x));
+            spread += slung_math::acos(out.z.clamp(-1.0, 1.0));
+        }
+        Ok(TeamFormation { spread: spread / azimuths.len() as f64, azimuths })
+    }
+}
