@@ -14,6 +14,8 @@
 //! - `plots`: `plot` and `compare` write SVG and PNG figures;
 //! - `release`: delivery by release: at hover told or noticing, the air drop, their log and
 //!   the committed spreads;
+//! - `team`: several vehicles carrying one load: the shipped teams, an open-loop equilibrium,
+//!   what a team's run refuses;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
 //! - `corrupt_logs`: corrupt, truncated and bit-flipped logs refused by every reader;
 //! - `embedding`: a crate that depends on `slung` alone gets no command-line crate;
@@ -51,5 +53,7 @@ mod plots;
 mod release;
 #[path = "e2e/scenarios.rs"]
 mod scenarios;
+#[path = "e2e/team.rs"]
+mod team;
 #[path = "e2e/trust.rs"]
 mod trust;

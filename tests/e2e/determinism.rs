@@ -91,6 +91,38 @@ const GOLDEN: [(&str, u64); 12] = [
     ("release-hover", 0xda95c4f3b8282c12),
 ];
 
+/// Hash of a shipped team's state every 10 ms (the bits of every coordinate) and of its
+/// summary: a team's run has no log yet.
+fn team_golden_hash(name: &str) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325;
+    let mut observe = |r: &slung::control::TeamStepRecord<'_>| {
+        if r.step.is_multiple_of(10) {
+            let s = r.state;
+            let mut values: Vec<f64> = s.load_position.iter().chain(s.load_velocity.iter()).copied().collect();
+            for m in &s.members {
+                values.extend(m.world_from_body.coords.iter());
+                values.extend(m.angular_velocity_body.iter());
+                values.extend(m.cable_direction.iter().chain(m.cable_direction_rate.iter()));
+            }
+            values.iter().for_each(|v| fnv1a(&mut hash, &v.to_le_bytes()));
+        }
+        std::ops::ControlFlow::Continue(())
+    };
+    let summary = load(name).simulation().team_observer(&mut observe).run().unwrap();
+    fnv1a(&mut hash, serde_json::to_string(&summary).unwrap().as_bytes());
+    hash
+}
+
+/// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
+const TEAM_GOLDEN: [(&str, u64); 2] = [("coop-three-line", 0x3553f90e6687c119), ("coop-two-exp3", 0x3e5b7afcc5d8641a)];
+
+#[test]
+fn shipped_teams_match_their_golden_hashes() {
+    let actual: Vec<(&str, u64)> = TEAM_GOLDEN.iter().map(|(name, _)| (*name, team_golden_hash(name))).collect();
+    let table: String = actual.iter().map(|(n, h)| format!("(\"{n}\", 0x{h:016x}), ")).collect();
+    assert_eq!(actual.to_vec(), TEAM_GOLDEN.to_vec(), "new hashes:\n{table}");
+}
+
 #[test]
 fn shipped_scenarios_match_their_golden_hashes() {
     let actual: Vec<(&str, u64)> = GOLDEN.iter().map(|(name, _)| (*name, golden_hash(name))).collect();

@@ -1,0 +1,106 @@
+//! Several vehicles carrying one load (issue #25), through the scenario file: the shipped
+//! teams delivered with their vehicles apart, a team hanging still on open-loop schedules at
+//! its closed-form equilibrium, the team's summary, and what a team's run does not do yet.
+
+use std::ops::ControlFlow;
+
+use slung::Outcome;
+use slung::control::TeamStepRecord;
+
+use crate::common::{fly, load, scenario_path, slung, temp_dir};
+
+/// The shipped teams as measured (`slung run scenarios/NAME.toml`): delivered without contact,
+/// the vehicles never within 0.55 m of each other (two `bodies.vehicle_radius` are 0.52 m);
+/// the closest distance, the load's peak swing below the vehicles' centroid and the time to
+/// the target within 2%.
+#[test]
+fn the_shipped_teams_deliver_with_their_vehicles_apart() {
+    // (scenario, closest vehicles m, peak swing °, time to target s)
+    let measured = [("coop-two-exp3", 0.581, 5.83, 15.30), ("coop-three-line", 0.606, 2.39, 14.49)];
+    for (name, closest, swing, time) in measured {
+        let s = fly(&load(name));
+        assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
+        let team = s.team.as_ref().expect("a team's summary");
+        assert!(team.min_vehicle_distance_m > 0.55, "{name}: {}", team.min_vehicle_distance_m);
+        let near = |a: f64, b: f64| (a - b).abs() <= 0.02 * b;
+        assert!(near(team.min_vehicle_distance_m, closest), "{name}: closest {}", team.min_vehicle_distance_m);
+        assert!(near(s.peak_swing_deg, swing), "{name}: swing {}", s.peak_swing_deg);
+        assert!(near(s.time_to_target_s.unwrap(), time), "{name}: time {:?}", s.time_to_target_s);
+        assert_eq!(team.vehicles.len(), if name == "coop-two-exp3" { 2 } else { 3 });
+    }
+}
+
+/// Through experiment 3's obstacles the team keeps every vehicle, cable and the load clear, as
+/// measured: vehicle 0.236 m, cable 0.450 m, load 0.558 m (within 5%). Without the field it
+/// flies into the first obstacle.
+#[test]
+fn the_field_takes_two_vehicles_around_experiment_3s_obstacles() {
+    let s = fly(&load("coop-two-exp3"));
+    let near = |a: Option<f64>, b: f64| a.is_some_and(|a| (a - b).abs() <= 0.05 * b);
+    assert!(near(s.min_clearance_vehicle, 0.236), "{:?}", s.min_clearance_vehicle);
+    assert!(near(s.min_clearance_cable, 0.450), "{:?}", s.min_clearance_cable);
+    assert!(near(s.min_clearance_load, 0.558), "{:?}", s.min_clearance_load);
+    let text = std::fs::read_to_string(scenario_path("coop-two-exp3")).unwrap();
+    let blind = slung::Scenario::from_toml(&crate::common::replace(&text, "kind = \"paper\"", "kind = \"none\""));
+    let s = fly(&blind.unwrap());
+    assert_eq!(s.outcome, Outcome::Collided);
+    assert!(s.reason.as_deref().is_some_and(|r| r.contains("obstacle 0")), "{:?}", s.reason);
+}
+
+/// Two vehicles of different masses 30° out on 0.8 m cables, each tilted so that its thrust
+/// holds its weight and its cable's pull T = m_L g / (2 cos 30°), flying open-loop schedules
+/// of that thrust: the load stays within 10⁻⁹ m and both tensions are T to 10⁻⁹. Each vehicle
+/// flies its own schedule: with the other's thrust, the load leaves.
+#[test]
+fn a_team_on_open_loop_schedules_hangs_still_at_its_closed_form_equilibrium() {
+    let (m_l, l, g) = (0.2, 0.8, 9.81);
+    let theta = 30f64.to_radians();
+    let (sin, cos) = slung::math::sin_cos(theta);
+    let tension = m_l * g / (2.0 * cos);
+    let (x, z) = (l * sin, 1.0 + l * cos);
+    let vehicle = |name: &str, m: f64, sign: f64| {
+        // Its weight plus the pull along its cable, towards the load.
+        let (fx, fz) = (sign * tension * sin, m * g + tension * cos);
+        let (thrust, pitch) = ((fx * fx + fz * fz).sqrt(), slung::math::atan2(fx, fz).to_degrees());
+        format!(
+            "[[vehicles]]\nname = \"{name}\"\ncable_length = {l}\nmass = {m}\n[vehicles.initial]\n\
+             position = [{}, 0.0, {z}]\nattitude_deg = [0.0, {pitch}, 0.0]\n[vehicles.controller]\n\
+             kind = \"open_loop\"\n[[vehicles.controller.schedule]]\nstart_s = 0.0\nthrust = {thrust}\n\
+             torque = [0.0, 0.0, 0.0]\n",
+            sign * x
+        )
+    };
+    let text = format!(
+        "name = \"still\"\nduration_s = 2.0\n[load]\nmass = {m_l}\n[initial]\nload_position = [0.0, 0.0, 1.0]\n{}{}",
+        vehicle("front", 0.38, 1.0),
+        vehicle("back", 0.45, -1.0)
+    );
+    let scenario = slung::Scenario::from_toml(&text).unwrap_or_else(|e| panic!("{e}"));
+    let mut drift: f64 = 0.0;
+    let mut observe = |r: &TeamStepRecord<'_>| {
+        drift = drift.max((r.state.load_position - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm());
+        ControlFlow::Continue(())
+    };
+    let s = scenario.simulation().team_observer(&mut observe).run().unwrap();
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.reason);
+    assert!(drift < 1e-9, "the load moved {drift} m");
+    for v in &s.team.unwrap().vehicles {
+        assert!((v.min_tension_n - tension).abs() < 1e-9 * tension, "{}: {}", v.name, v.min_tension_n);
+        assert!((v.max_tension_n - tension).abs() < 1e-9 * tension, "{}: {}", v.name, v.max_tension_n);
+    }
+}
+
+/// A team's run has no MCAP log yet: asking for one is refused before anything runs (exit 2),
+/// not a log of the first vehicle alone.
+#[test]
+fn a_log_of_a_teams_run_is_refused_with_its_reason() {
+    let dir = temp_dir();
+    let path = scenario_path("coop-three-line");
+    let out = slung(dir.path(), &["run", path.to_str().unwrap(), "-o", "team.mcap", "-q"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("flies a team of vehicles") && stderr.contains("MCAP log"), "{stderr}");
+    assert!(!dir.path().join("team.mcap").exists());
+    let run = slung(dir.path(), &["run", path.to_str().unwrap(), "-q"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+}
