@@ -3,7 +3,7 @@
 //!
 //! Every method integrates the state as a point of ℝⁿ (for [`State`], ℝ²¹: position,
 //! velocity, quaternion, body rates, cable direction and rate, cable extension and rate) and
-//! then projects it back onto the constraint manifold ([`Integrable::projected`]), which keeps
+//! then projects it back onto the constraint manifold ([`Integrable::project`]), which keeps
 //! unit quaternions, unit cable directions and rates orthogonal to them at round-off level.
 //! The input is held constant over a step (zero-order hold).
 
@@ -21,8 +21,9 @@ pub trait Integrable: Clone {
     /// `self + h Σ wᵢ kᵢ` over `terms` (wᵢ, kᵢ), without projection.
     fn advanced(&self, terms: &[(f64, &Self::Derivative)], h: f64) -> Self;
 
-    /// The same state back on its constraint manifold.
-    fn projected(self) -> Self;
+    /// Puts the state back on its constraint manifold (in place: a team's state is most of a
+    /// kilobyte, and moving it in and out cost its step more than the projection).
+    fn project(&mut self);
 
     /// The first part of the state that is not finite, by name.
     fn first_non_finite(&self) -> Option<&'static str>;
@@ -93,8 +94,8 @@ impl Integrable for State {
         next
     }
 
-    fn projected(self) -> Self {
-        State::projected(self)
+    fn project(&mut self) {
+        *self = State::projected(*self);
     }
 
     fn first_non_finite(&self) -> Option<&'static str> {
@@ -121,6 +122,12 @@ impl Integrable for State {
 /// `state + h Σ wᵢ kᵢ`, without projection.
 fn advance<S: Integrable>(state: &S, terms: &[(f64, &S::Derivative)], h: f64) -> S {
     state.advanced(terms, h)
+}
+
+/// `state` put back on its manifold.
+fn projected<S: Integrable>(mut state: S) -> S {
+    state.project();
+    state
 }
 
 /// A non-finite part of a stepped state is an error of the step (of length `dt`).
@@ -171,10 +178,10 @@ impl Integrator {
     ) -> Result<(), DynamicsError> {
         let f = &derivative;
         let next = match self {
-            Self::Euler => advance(state, &[(1.0, start)], dt).projected(),
+            Self::Euler => projected(advance(state, &[(1.0, start)], dt)),
             Self::Heun => {
                 let k2 = f(&advance(state, &[(1.0, start)], dt));
-                advance(state, &[(0.5, start), (0.5, &k2)], dt).projected()
+                projected(advance(state, &[(0.5, start), (0.5, &k2)], dt))
             }
             Self::Rk4 => rk4(f, state, start, dt),
             Self::DormandPrince(tol) => dormand_prince(f, state, start, dt, tol)?,
@@ -189,7 +196,7 @@ fn rk4<S: Integrable>(f: &impl Fn(&S) -> S::Derivative, state: &S, k1: &S::Deriv
     let k2 = f(&advance(state, &[(0.5, k1)], dt));
     let k3 = f(&advance(state, &[(0.5, &k2)], dt));
     let k4 = f(&advance(state, &[(1.0, &k3)], dt));
-    advance(state, &[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt).projected()
+    projected(advance(state, &[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt))
 }
 
 fn dormand_prince<S: Integrable>(
@@ -230,7 +237,7 @@ fn dormand_prince<S: Integrable>(
         }
         if err <= 1.0 {
             t += h;
-            y = fifth.projected();
+            y = projected(fifth);
             check(&y, h)?;
             if t < dt {
                 k1 = f(&y);

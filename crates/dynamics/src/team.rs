@@ -92,13 +92,18 @@ impl TeamState {
     /// The same state back on the constraint manifold: unit quaternions, unit cable
     /// directions, rates orthogonal to them.
     pub fn projected(mut self) -> Self {
+        self.project();
+        self
+    }
+
+    /// [`TeamState::projected`] in place.
+    pub fn project(&mut self) {
         for m in &mut self.members {
             m.world_from_body = UnitQuaternion::new_normalize(m.world_from_body.into_inner());
             m.cable_direction = m.cable_direction.normalize();
             let n = m.cable_direction;
             m.cable_direction_rate -= n.dot(&m.cable_direction_rate) * n;
         }
-        self
     }
 }
 
@@ -165,6 +170,11 @@ impl TeamDerivative {
 pub struct TeamModel {
     params: TeamParams,
     inertia_inverses: Vec<Matrix3<f64>>,
+    /// 1/m_i, 1/l_i and 1/m_L: the derivative multiplies by them (a division is several
+    /// multiplications' time).
+    inverse_masses: Vec<f64>,
+    inverse_lengths: Vec<f64>,
+    inverse_load_mass: f64,
 }
 
 impl TeamModel {
@@ -220,7 +230,10 @@ impl TeamModel {
             })?;
             inertia_inverses.push(inverse);
         }
-        Ok(Self { params, inertia_inverses })
+        let inverse_masses = params.vehicles.iter().map(|v| 1.0 / v.mass).collect();
+        let inverse_lengths = params.cable_lengths.iter().map(|l| 1.0 / l).collect();
+        let inverse_load_mass = 1.0 / params.load_mass;
+        Ok(Self { params, inertia_inverses, inverse_masses, inverse_lengths, inverse_load_mass })
     }
 
     /// The parameters.
@@ -233,13 +246,13 @@ impl TeamModel {
         let p = &self.params;
         let n = p.vehicles.len();
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
-        let free_load = input.on_load / p.load_mass + gravity;
-        let free: PerVehicle<Vector3<f64>> = (0..n)
-            .map(|i| {
-                let m = &state.members[i];
-                (input.thrusts[i] * m.body_z() + input.on_vehicles[i]) / p.vehicles[i].mass + gravity
-            })
-            .collect();
+        let (inverse_masses, inverse_lengths) = (&self.inverse_masses, &self.inverse_lengths);
+        let inverse_load_mass = self.inverse_load_mass;
+        let free_load = input.on_load * inverse_load_mass + gravity;
+        let mut free = [Vector3::zeros(); MAX_TEAM];
+        for (i, m) in state.members.iter().enumerate() {
+            free[i] = (input.thrusts[i] * m.body_z() + input.on_vehicles[i]) * inverse_masses[i] + gravity;
+        }
         // Filled in place: a team's derivative is most of a kilobyte (room for MAX_TEAM), and
         // moving it between locals cost the loop more than its arithmetic.
         let mut out = TeamDerivative {
@@ -252,8 +265,8 @@ impl TeamModel {
         for i in 0..n {
             let m = &state.members[i];
             for (j, other) in state.members[..=i].iter().enumerate() {
-                let gram = m.cable_direction.dot(&other.cable_direction) / p.load_mass;
-                matrix[i][j] = if i == j { gram + 1.0 / p.vehicles[i].mass } else { gram };
+                let gram = m.cable_direction.dot(&other.cable_direction) * inverse_load_mass;
+                matrix[i][j] = if i == j { gram + inverse_masses[i] } else { gram };
             }
             out.tensions.push(
                 m.cable_direction.dot(&(free_load - free[i]))
@@ -262,17 +275,17 @@ impl TeamModel {
         }
         solve_positive_definite(&mut matrix, &mut out.tensions);
         let pull: Vector3<f64> = (0..n).map(|j| out.tensions[j] * state.members[j].cable_direction).sum();
-        out.load_acceleration = free_load - pull / p.load_mass;
+        out.load_acceleration = free_load - pull * inverse_load_mass;
         for i in 0..n {
             let m = &state.members[i];
-            let vehicle_acceleration = free[i] + out.tensions[i] * m.cable_direction / p.vehicles[i].mass;
+            let vehicle_acceleration = free[i] + out.tensions[i] * inverse_masses[i] * m.cable_direction;
             let w = m.angular_velocity_body;
             let j = &p.vehicles[i].inertia;
             out.members.push(MemberDerivative {
                 attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
                 angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
                 cable_direction_rate: m.cable_direction_rate,
-                cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) / p.cable_lengths[i],
+                cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) * inverse_lengths[i],
             });
         }
         out
@@ -342,23 +355,27 @@ impl TeamModel {
 }
 
 /// Solves A x = b in place for the symmetric positive-definite A whose lower triangle is in
-/// `matrix` (the first `b.len()` rows), by Cholesky, A = L Lᵀ: `b` becomes x. A pivot that
-/// is not positive (a state off its manifold) gives NaN, which the step reports.
+/// `matrix` (the first `b.len()` rows), by A = L D Lᵀ with L unit lower triangular: `b`
+/// becomes x. One division per row and no square root: the solve is a chain of dependent
+/// operations, and those two are the slow ones. A pivot that is not positive (a state off its
+/// manifold) gives NaN, which the step reports.
 fn solve_positive_definite(matrix: &mut [[f64; MAX_TEAM]; MAX_TEAM], b: &mut [f64]) {
     let n = b.len();
+    let (mut d, mut inverse) = ([0.0; MAX_TEAM], [0.0; MAX_TEAM]);
     for j in 0..n {
-        let pivot = matrix[j][j] - (0..j).map(|k| matrix[j][k] * matrix[j][k]).sum::<f64>();
-        let pivot = if pivot > 0.0 { pivot.sqrt() } else { f64::NAN };
-        matrix[j][j] = pivot;
+        d[j] = matrix[j][j] - (0..j).map(|k| matrix[j][k] * matrix[j][k] * d[k]).sum::<f64>();
+        inverse[j] = if d[j] > 0.0 { 1.0 / d[j] } else { f64::NAN };
         for i in j + 1..n {
-            matrix[i][j] = (matrix[i][j] - (0..j).map(|k| matrix[i][k] * matrix[j][k]).sum::<f64>()) / pivot;
+            let dot = (0..j).map(|k| matrix[i][k] * matrix[j][k] * d[k]).sum::<f64>();
+            matrix[i][j] = (matrix[i][j] - dot) * inverse[j];
         }
     }
+    // L y = b, then Lᵀ x = D⁻¹ y.
     for i in 0..n {
-        b[i] = (b[i] - (0..i).map(|k| matrix[i][k] * b[k]).sum::<f64>()) / matrix[i][i];
+        b[i] -= (0..i).map(|k| matrix[i][k] * b[k]).sum::<f64>();
     }
     for i in (0..n).rev() {
-        b[i] = (b[i] - (i + 1..n).map(|k| matrix[k][i] * b[k]).sum::<f64>()) / matrix[i][i];
+        b[i] = b[i] * inverse[i] - (i + 1..n).map(|k| matrix[k][i] * b[k]).sum::<f64>();
     }
 }
 
@@ -366,25 +383,37 @@ impl Integrable for TeamState {
     type Derivative = TeamDerivative;
 
     fn advanced(&self, terms: &[(f64, &TeamDerivative)], h: f64) -> TeamState {
-        let mut next = self.clone();
+        // Built in place, member by member, each sum over the terms in their order (the same
+        // bits as term by term).
+        let mut next = TeamState {
+            load_position: self.load_position,
+            load_velocity: self.load_velocity,
+            members: PerVehicle::new(),
+        };
         for (weight, k) in terms {
             let c = weight * h;
             next.load_position += c * k.load_velocity;
             next.load_velocity += c * k.load_acceleration;
-            for (m, d) in next.members.iter_mut().zip(&k.members) {
-                // Renormalised by `projected`; the unchecked wrap only holds the raw 4-vector.
-                let q = m.world_from_body.into_inner().coords + c * d.attitude_rate.coords;
-                m.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
-                m.angular_velocity_body += c * d.angular_acceleration_body;
-                m.cable_direction += c * d.cable_direction_rate;
-                m.cable_direction_rate += c * d.cable_direction_acceleration;
+        }
+        for (i, m) in self.members.iter().enumerate() {
+            let mut q = m.world_from_body.into_inner().coords;
+            let mut member = *m;
+            for (weight, k) in terms {
+                let (c, d) = (weight * h, &k.members[i]);
+                q += c * d.attitude_rate.coords;
+                member.angular_velocity_body += c * d.angular_acceleration_body;
+                member.cable_direction += c * d.cable_direction_rate;
+                member.cable_direction_rate += c * d.cable_direction_acceleration;
             }
+            // Renormalised by `project`; the unchecked wrap only holds the raw 4-vector.
+            member.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
+            next.members.push(member);
         }
         next
     }
 
-    fn projected(self) -> Self {
-        TeamState::projected(self)
+    fn project(&mut self) {
+        TeamState::project(self);
     }
 
     fn first_non_finite(&self) -> Option<&'static str> {
