@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 use slung_sim::log::state::STATE_COLUMNS;
-use slung_sim::log::trace::Trace;
+use slung_sim::log::trace::{TeamTrace, Trace};
 use slung_sim::{Batch, Scenario, ScenarioError, Summary};
 
 use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult};
@@ -139,20 +139,27 @@ impl PyScenario {
         let scenario = self.inner.clone();
         let result = py.detach(move || {
             let mut trace = scenario.trace();
-            let mut simulation = scenario.simulation().seed(seed.unwrap_or(scenario.seed())).observer(&mut trace);
+            let mut team_trace = scenario.team_trace();
+            let simulation = scenario.simulation().seed(seed.unwrap_or(scenario.seed()));
+            // A team's run is traced by the team's observer; one vehicle's by its own.
+            let mut simulation = match &mut team_trace {
+                Some(team) => simulation.team_observer(team),
+                None => simulation.observer(&mut trace),
+            };
             if let Some(path) = log {
                 simulation = simulation.log(path);
             }
             if let Some(address) = live {
                 simulation = simulation.live(slung_sim::log::live::LiveSettings { address, speed });
             }
-            simulation.run().map(|summary| (summary, trace))
+            simulation.run().map(|summary| (summary, trace, team_trace))
         });
-        let (summary, trace) = result.map_err(|e| match e {
+        let (summary, trace, team_trace) = result.map_err(|e| match e {
             slung_sim::SimError::Live { .. } => PyOSError::new_err(e.to_string()),
+            slung_sim::SimError::NotForTeam { .. } => PyValueError::new_err(e.to_string()),
             e => PyRuntimeError::new_err(e.to_string()),
         })?;
-        Ok(PyRun { summary, trace })
+        Ok(PyRun { summary, trace, team_trace })
     }
 
     /// Short name.
@@ -201,6 +208,8 @@ impl PyScenario {
 pub struct PyRun {
     summary: Summary,
     trace: Trace,
+    /// A team's run: its columns instead of `trace`'s states.
+    team_trace: Option<TeamTrace>,
 }
 
 #[pymethods]
@@ -217,9 +226,19 @@ impl PyRun {
         self.summary.outcome.as_str()
     }
 
-    /// The logged state: one float64 array per CSV column of `slung export` (same values).
+    /// The logged state: one float64 array per CSV column of `slung export` (same values). For
+    /// a team: `t`, `load_x`, …, `load_vz` and per vehicle `NAME_x`, `NAME_y`, `NAME_z`,
+    /// `NAME_roll`, `NAME_pitch`, `NAME_yaw` (rad) and `NAME_tension` (N), at `log.rate_hz`.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        if let Some(team) = &self.team_trace {
+            let dict = PyDict::new(py);
+            for (index, name) in team.columns.iter().enumerate() {
+                let column: Vec<f64> = team.rows.iter().map(|row| row[index]).collect();
+                dict.set_item(name, PyArray1::from_vec(py, column))?;
+            }
+            return Ok(dict);
+        }
         let rows = self.trace.states.len();
         let mut columns: Vec<Vec<f64>> = (0..STATE_COLUMNS.len()).map(|_| Vec::with_capacity(rows)).collect();
         for state in &self.trace.states {
@@ -241,7 +260,8 @@ impl PyRun {
     }
 
     fn __repr__(&self) -> String {
-        format!("Run({:?}, {}, {} samples)", self.summary.scenario, self.outcome(), self.trace.states.len())
+        let samples = self.team_trace.as_ref().map_or(self.trace.states.len(), |t| t.rows.len());
+        format!("Run({:?}, {}, {samples} samples)", self.summary.scenario, self.outcome())
     }
 }
 

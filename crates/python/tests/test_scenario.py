@@ -173,3 +173,25 @@ def test_a_release_is_in_the_summary_and_the_load_falls_in_the_state(tmp_path, s
     assert [e for e in run.events if e["event"] == "release"][0]["t"] == release["time_s"]
     subprocess.run([slung_cli, "run", str(path), "-q", "--summary", str(tmp_path / "s.json")], check=True)
     assert json.loads((tmp_path / "s.json").read_text())["release"] == release
+
+
+def test_a_team_runs_from_python_with_a_column_per_vehicle(tmp_path, slung_cli):
+    path = SCENARIOS / "coop-two-exp3.toml"
+    run = slung.Scenario.from_path(path).run()
+    assert run.outcome == "delivered"
+    state = run.state
+    for name in ("front", "back"):
+        for what in ("x", "y", "z", "roll", "pitch", "yaw", "tension"):
+            assert len(state[f"{name}_{what}"]) == len(state["t"])
+    # Every vehicle on its cable's sphere around the load, at every sample.
+    for name in ("front", "back"):
+        offset = np.stack([state[f"{name}_{a}"] - state[f"load_{a}"] for a in "xyz"])
+        np.testing.assert_allclose(np.linalg.norm(offset, axis=0), 0.873, atol=1e-9)
+    assert len(state["t"]) == 2157  # 21.567 s at 100 Hz
+    team = run.summary["team"]
+    assert [v["name"] for v in team["vehicles"]] == ["front", "back"]
+    assert min(state["front_tension"]) == pytest.approx(team["vehicles"][0]["min_tension_n"], rel=1e-12)
+    subprocess.run([slung_cli, "run", str(path), "-q", "--summary", str(tmp_path / "s.json")], check=True)
+    assert json.loads((tmp_path / "s.json").read_text())["team"] == team
+    with pytest.raises(ValueError, match="MCAP log"):
+        slung.Scenario.from_path(path).run(log=tmp_path / "team.mcap")

@@ -1,9 +1,10 @@
 //! The log kept in memory: the state samples and the events an MCAP log of the same run would
-//! hold, for a caller that wants arrays rather than a file (the Python package's `run.state`).
+//! hold, for a caller that wants arrays rather than a file (the Python package's `run.state`);
+//! a team's run, which has no log yet, as columns ([`TeamTrace`]).
 
 use std::ops::ControlFlow;
 
-use slung_control::{Observer, StepRecord};
+use slung_control::{Observer, StepRecord, TeamObserver, TeamStepRecord};
 
 use crate::log::state::{StateMessage, steps_between};
 use crate::run::events::{EventDetector, EventMessage};
@@ -44,6 +45,59 @@ impl Observer for Trace {
         }
         if r.step.is_multiple_of(self.state_every) {
             self.states.push(StateMessage::from_step(r, &load));
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// A team's run kept in memory at `log.rate_hz`: the load and every vehicle, one column each,
+/// named `load_x`, … and, per vehicle, `NAME_x`, `NAME_y`, `NAME_z`, `NAME_roll`,
+/// `NAME_pitch`, `NAME_yaw` (rad, Z-Y-X) and `NAME_tension` (N). Pass it to
+/// [`Simulation::team_observer`](crate::Simulation::team_observer); [`Scenario::team_trace`]
+/// makes an empty one.
+#[derive(Debug, Clone)]
+pub struct TeamTrace {
+    cable_lengths: Vec<f64>,
+    every: u64,
+    /// The columns' names, `t` (s) first.
+    pub columns: Vec<String>,
+    /// One row per sample, in the columns' order.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Scenario {
+    /// An empty trace of this scenario's team (`None` for a single vehicle: [`Scenario::trace`]).
+    pub fn team_trace(&self) -> Option<TeamTrace> {
+        let team = self.team()?;
+        let mut columns: Vec<String> =
+            ["t", "load_x", "load_y", "load_z", "load_vx", "load_vy", "load_vz"].map(String::from).to_vec();
+        for name in team.names() {
+            for what in ["x", "y", "z", "roll", "pitch", "yaw", "tension"] {
+                columns.push(format!("{name}_{what}"));
+            }
+        }
+        Some(TeamTrace {
+            cable_lengths: team.params().cable_lengths.clone(),
+            every: steps_between(self.log.rate_hz, self.timing.physics_dt),
+            columns,
+            rows: Vec::new(),
+        })
+    }
+}
+
+impl TeamObserver for TeamTrace {
+    fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
+        if r.step.is_multiple_of(self.every) {
+            let s = r.state;
+            let mut row = Vec::with_capacity(self.columns.len());
+            row.push(r.time);
+            row.extend(s.load_position.iter().chain(s.load_velocity.iter()));
+            for (i, m) in s.members.iter().enumerate() {
+                row.extend(s.vehicle_position(i, self.cable_lengths[i]).iter());
+                let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&m.world_from_body);
+                row.extend([roll, pitch, yaw, r.derivative.tensions[i]]);
+            }
+            self.rows.push(row);
         }
         ControlFlow::Continue(())
     }
