@@ -202,6 +202,16 @@ impl RawScenario {
             scenario.team = Some(std::sync::Arc::new(team));
             return Ok(scenario);
         }
+        // A team's keys, in a single vehicle's file: refused rather than ignored.
+        if self.initial.load_velocity.is_some() {
+            return Err(problem(
+                "initial.load_velocity",
+                "a team's key: one vehicle's load moves with its cable (initial.load_angle_rates)",
+            ));
+        }
+        if self.controller.formation.is_some() {
+            return Err(problem("controller.formation", "a team's key: it needs [[vehicles]]"));
+        }
         let params = self.system_params()?;
         let physics_dt = self.physics.dt;
         if !(physics_dt.is_finite() && physics_dt > 0.0) {
@@ -758,6 +768,17 @@ mod tests {
         assert!(e.message.contains("does not divide the physics rate (1000 Hz"), "{e}");
         let e = error(&format!("{HOVER}[log]\nscene_rate_hz = 3000.0\n"));
         assert_eq!(e.key.as_deref(), Some("log.scene_rate_hz"), "{e}");
+    }
+
+    /// A team's keys in a single vehicle's scenario are errors at their key, not ignored.
+    #[test]
+    fn a_teams_keys_without_a_team_are_located_errors() {
+        let e = error(&format!("{HOVER}[initial]\nload_velocity = [0.0, 0.0, 1.0]\n"));
+        assert_eq!(e.key.as_deref(), Some("initial.load_velocity"), "{e}");
+        let e = error(&format!(
+            "{HOVER}[controller]\nkind = \"load_geometric\"\n[controller.formation]\nspread_deg = 30.0\n"
+        ));
+        assert_eq!(e.key.as_deref(), Some("controller.formation"), "{e}");
     }
 
     #[test]
