@@ -109,8 +109,8 @@ impl Scenario {
 /// in the order things were sampled, so the file's bytes are the same as if one thread did
 /// both (and the run does not wait on compression). The thread sleeps until a batch is handed
 /// over; batches are large, so the run wakes it rarely (a wake-up is a system call, and on a
-/// virtual machine an interrupt to the other processor). At the end the run writes what is
-/// left and the file's end itself ([`crate::log::handover`]).
+/// virtual machine an interrupt to the other processor). At the end the run's own thread
+/// writes what is left and the file's end, which saves two wake-ups between the threads.
 pub struct McapRecorder {
     handover: Arc<Handover<Record, WriterSlot>>,
     /// Records not yet handed over: they go in batches of [`BATCH`].
