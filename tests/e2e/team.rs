@@ -104,3 +104,17 @@ fn a_log_of_a_teams_run_is_refused_with_its_reason() {
     let run = slung(dir.path(), &["run", path.to_str().unwrap(), "-q"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
 }
+
+/// Flown through the onboard attitude loop at 200 Hz, both shipped teams still deliver with
+/// their vehicles more than 0.55 m apart.
+#[test]
+fn the_shipped_teams_deliver_through_the_onboard_attitude_loop() {
+    for name in ["coop-two-exp3", "coop-three-line"] {
+        let scenario =
+            load(name).with_overrides([("controller.attitude_loop.rate_hz", toml::Value::Float(200.0))]).unwrap();
+        let s = fly(&scenario);
+        assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
+        let closest = s.team.unwrap().min_vehicle_distance_m;
+        assert!(closest > 0.55, "{name}: {closest}");
+    }
+}

@@ -84,6 +84,37 @@ impl AttitudeLoop {
         Ok(())
     }
 
+    /// Physics steps between two updates of the loop flown at `timing`'s rates. Fails on a loop
+    /// slower than the controller, faster than the physics, or whose period is not a whole
+    /// number of physics steps (it would run at uneven intervals).
+    pub fn steps_between_updates(&self, timing: &crate::Timing) -> Result<u64, crate::ControlError> {
+        self.validate(1.0 / timing.control_period)?;
+        let name = "controller.attitude_loop.rate_hz";
+        let physics_rate_hz = 1.0 / timing.physics_dt;
+        let steps = physics_rate_hz / self.rate_hz;
+        let every = steps.round();
+        if steps < 1.0 - 1e-9 {
+            return Err(crate::ControlError::Timing {
+                name,
+                reason: format!(
+                    "{} Hz is faster than the physics ({physics_rate_hz} Hz, physics.dt = {} s)",
+                    self.rate_hz, timing.physics_dt
+                ),
+            });
+        }
+        if (steps - every).abs() > 1e-9 * steps {
+            return Err(crate::ControlError::Timing {
+                name,
+                reason: format!(
+                    "{} Hz is not a whole number of physics steps ({physics_rate_hz} Hz / {} Hz = {steps:.4}): \
+                     choose a rate that divides {physics_rate_hz} Hz",
+                    self.rate_hz, self.rate_hz
+                ),
+            });
+        }
+        Ok(every as u64)
+    }
+
     /// Body torque, N·m, that drives `state`'s attitude to `setpoint` with the loop's response,
     /// for a vehicle of inertia `inertia` (body frame, kg·m²).
     pub fn torque(&self, state: &State, setpoint: &AttitudeSetpoint, inertia: &nalgebra::Matrix3<f64>) -> Vector3<f64> {

@@ -357,31 +357,8 @@ impl<M: Dynamics> ClosedLoop<M> {
         attitude_loop: AttitudeLoop,
         inertia: Matrix3<f64>,
     ) -> Result<Self, ControlError> {
-        attitude_loop.validate(1.0 / self.timing.control_period)?;
-        let name = "controller.attitude_loop.rate_hz";
-        let physics_rate_hz = 1.0 / self.timing.physics_dt;
-        let steps = physics_rate_hz / attitude_loop.rate_hz;
-        let every = steps.round();
-        if steps < 1.0 - 1e-9 {
-            return Err(ControlError::Timing {
-                name,
-                reason: format!(
-                    "{} Hz is faster than the physics ({physics_rate_hz} Hz, physics.dt = {} s)",
-                    attitude_loop.rate_hz, self.timing.physics_dt
-                ),
-            });
-        }
-        if (steps - every).abs() > 1e-9 * steps {
-            return Err(ControlError::Timing {
-                name,
-                reason: format!(
-                    "{} Hz is not a whole number of physics steps ({physics_rate_hz} Hz / {} Hz = {steps:.4}): \
-                     choose a rate that divides {physics_rate_hz} Hz",
-                    attitude_loop.rate_hz, attitude_loop.rate_hz
-                ),
-            });
-        }
-        self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every: every as u64, inertia });
+        let every = attitude_loop.steps_between_updates(&self.timing)?;
+        self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every, inertia });
         Ok(self)
     }
 

@@ -30,17 +30,21 @@
 //! The loop ([`TeamLoop`]) steps the [`TeamModel`] at the physics rate and the controller at
 //! the control rate, holding each vehicle's rotor forces (saturated at the rotors' limit)
 //! between ticks. A negative tension stops the run naming the cable ([`LoopError::CableSlack`]).
-//! The team flies ideal sensing, no motor lag, no onboard attitude loop and still air.
+//! With [`TeamLoop::with_attitude_loop`] every vehicle is flown through the onboard attitude
+//! loop at its own rate, as one vehicle is. The team flies ideal sensing, no motor lag and
+//! still air.
 
 use std::ops::ControlFlow;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{
-    Integrator, PerVehicle, RotorAllocation, RotorForces, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState,
+    Integrator, PerVehicle, RotorAllocation, RotorForces, State, TeamDerivative, TeamInput, TeamModel, TeamParams,
+    TeamState,
 };
 
 use crate::ControlError;
+use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
 use crate::closed_loop::ForceField;
 use crate::closed_loop::{Divergence, LoopError, Timing};
 use crate::geometric::attitude_torque;
@@ -111,8 +115,12 @@ fn level_heading_x(thrust: &Vector3<f64>) -> nalgebra::UnitQuaternion<f64> {
 pub struct TeamCommand {
     /// Each vehicle's rotor forces, N (before the rotors' limit).
     pub rotor_forces: PerVehicle<RotorForces>,
-    /// Each vehicle's desired force F_i, world, N.
+    /// Each vehicle's desired force F_i, world, N: with an onboard attitude loop, its norm
+    /// is the thrust setpoint.
     pub desired_forces: PerVehicle<Vector3<f64>>,
+    /// Each vehicle's desired attitude (roll, pitch, yaw, Z-Y-X), rad: an onboard attitude
+    /// loop's setpoint.
+    pub desired_attitudes: PerVehicle<Vector3<f64>>,
 }
 
 /// A controller of a whole team (one law for all the vehicles: it sees every vehicle's state).
@@ -225,7 +233,11 @@ impl TeamController for TeamLoadGeometric {
         let g = &self.gains;
         let (pulls, a_c) = self.cable_pulls(measured, reference, external_force_xy);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
-        let mut command = TeamCommand { rotor_forces: PerVehicle::new(), desired_forces: PerVehicle::new() };
+        let mut command = TeamCommand {
+            rotor_forces: PerVehicle::new(),
+            desired_forces: PerVehicle::new(),
+            desired_attitudes: PerVehicle::new(),
+        };
         for (i, member) in measured.members.iter().enumerate() {
             let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
@@ -238,7 +250,7 @@ impl TeamController for TeamLoadGeometric {
             let pull = mu.dot(&q) + vehicle.mass * l * q_rate.norm_squared();
             let force = vehicle.mass * (a_c + gravity) + pull * q + k_q * e_q + k_omega * q_rate;
             let force = limit_tilt(force, g.max_tilt_deg.to_radians());
-            let (torque, _) = attitude_torque(
+            let (torque, desired_attitude) = attitude_torque(
                 &force,
                 reference,
                 &member.world_from_body,
@@ -250,6 +262,7 @@ impl TeamController for TeamLoadGeometric {
             let rotor_forces = self.allocations[i].pseudo_inverse_forces(&force, &torque, &member.world_from_body);
             command.rotor_forces.push(rotor_forces);
             command.desired_forces.push(force);
+            command.desired_attitudes.push(desired_attitude);
         }
         command
     }
@@ -267,6 +280,7 @@ impl TeamController for TeamOpenLoop {
         TeamCommand {
             rotor_forces: self.schedules.iter().map(|s| s.forces_at(t)).collect(),
             desired_forces: self.schedules.iter().map(|_| Vector3::zeros()).collect(),
+            desired_attitudes: self.schedules.iter().map(|_| Vector3::zeros()).collect(),
         }
     }
 }
@@ -336,6 +350,15 @@ pub struct TeamLoop {
     timing: Timing,
     integrator: Integrator,
     allocations: Vec<RotorAllocation>,
+    onboard: Option<TeamOnboard>,
+}
+
+/// Every vehicle's onboard attitude loop: one law, each vehicle's believed inertia.
+#[derive(Debug, Clone)]
+struct TeamOnboard {
+    law: AttitudeLoop,
+    every: u64,
+    inertias: Vec<Matrix3<f64>>,
 }
 
 impl TeamLoop {
@@ -345,7 +368,18 @@ impl TeamLoop {
         timing.validate()?;
         let allocations =
             model.params().vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { model, timing, integrator: Integrator::Rk4, allocations })
+        Ok(Self { model, timing, integrator: Integrator::Rk4, allocations, onboard: None })
+    }
+
+    /// The same loop with every vehicle flown through `attitude_loop` at its own rate (the
+    /// drone as flown: the team controller's force and attitude become each vehicle's thrust
+    /// and attitude setpoints), each vehicle believed to have the inertia its model has.
+    /// Fails as [`AttitudeLoop::steps_between_updates`] does.
+    pub fn with_attitude_loop(mut self, attitude_loop: AttitudeLoop) -> Result<Self, ControlError> {
+        let every = attitude_loop.steps_between_updates(&self.timing)?;
+        let inertias = self.model.params().vehicles.iter().map(|v| v.inertia).collect();
+        self.onboard = Some(TeamOnboard { law: attitude_loop, every, inertias });
+        Ok(self)
     }
 
     /// The same loop with another integrator.
@@ -386,6 +420,7 @@ impl TeamLoop {
         let mut saturated = vec![false; n];
         let mut reference_now = reference.sample(0.0);
         let mut field_force = Vector2::zeros();
+        let mut setpoints = vec![AttitudeSetpoint { thrust: 0.0, attitude: Vector3::zeros(), yaw_rate: 0.0 }; n];
         let mut ticks = 0;
         for step in 0..self.timing.steps() {
             let time = step as f64 * dt;
@@ -411,11 +446,34 @@ impl TeamLoop {
                     }
                 }
                 let command = controller.command(time, &state, &reference_now, &field_force);
-                for (i, forces) in command.rotor_forces.iter().enumerate() {
-                    let (forces, clipped) = forces.saturated(params.vehicles[i].rotor_force_max);
-                    let (thrust, torque) = self.allocations[i].wrench(&forces);
-                    (applied[i], saturated[i], input.thrusts[i], input.torques_body[i]) =
-                        (forces, clipped, thrust, torque);
+                if self.onboard.is_some() {
+                    for (i, setpoint) in setpoints.iter_mut().enumerate() {
+                        *setpoint = AttitudeSetpoint {
+                            thrust: command.desired_forces[i].norm(),
+                            attitude: command.desired_attitudes[i],
+                            yaw_rate: reference_now.yaw_rate,
+                        };
+                    }
+                } else {
+                    for (i, forces) in command.rotor_forces.iter().enumerate() {
+                        self.apply(i, forces, &mut applied, &mut saturated, &mut input);
+                    }
+                }
+            }
+            if let Some(onboard) = &self.onboard
+                && step.is_multiple_of(onboard.every)
+            {
+                // At its own rate only: a new setpoint waits for the next update, as on board.
+                for (i, member) in state.members.iter().enumerate() {
+                    let attitude = State {
+                        world_from_body: member.world_from_body,
+                        angular_velocity_body: member.angular_velocity_body,
+                        ..State::hover(Vector3::zeros())
+                    };
+                    let inertia = &onboard.inertias[i];
+                    let torque = onboard.law.torque(&attitude, &setpoints[i], inertia);
+                    let forces = self.allocations[i].forces_for(setpoints[i].thrust, &torque);
+                    self.apply(i, &forces, &mut applied, &mut saturated, &mut input);
                 }
             }
             let derivative = self.model.derivative(&state, &input);
@@ -441,6 +499,23 @@ impl TeamLoop {
             })?;
         }
         Ok(TeamRunEnd::Completed { state })
+    }
+}
+
+impl TeamLoop {
+    /// Vehicle `i`'s rotors asked for `forces`: clipped at their limit, and what they then
+    /// give (its thrust and torque) held in `input`.
+    fn apply(
+        &self,
+        i: usize,
+        forces: &RotorForces,
+        applied: &mut [RotorForces],
+        saturated: &mut [bool],
+        input: &mut TeamInput,
+    ) {
+        let (forces, clipped) = forces.saturated(self.model.params().vehicles[i].rotor_force_max);
+        let (thrust, torque) = self.allocations[i].wrench(&forces);
+        (applied[i], saturated[i], input.thrusts[i], input.torques_body[i]) = (forces, clipped, thrust, torque);
     }
 }
 

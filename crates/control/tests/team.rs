@@ -142,6 +142,7 @@ fn a_cable_that_would_push_stops_the_run_naming_it() {
             TeamCommand {
                 rotor_forces: measured.members.iter().map(|_| RotorForces([2.0; 4].into())).collect(),
                 desired_forces: measured.members.iter().map(|_| Vector3::zeros()).collect(),
+                desired_attitudes: measured.members.iter().map(|_| Vector3::zeros()).collect(),
             }
         }
     }
@@ -159,4 +160,39 @@ fn a_formation_that_does_not_fit_the_team_is_refused() {
     let gains = gains(3);
     assert!(TeamLoadGeometric::try_new(params(3), gains, formation(2)).is_err());
     assert!(TeamLoadGeometric::try_new(params(3), gains, TeamFormation::even(3, 1.2, 0.0)).is_err());
+}
+
+/// Flown through the AR.Drone's onboard attitude loop at 200 Hz, the team still holds its
+/// hover in formation to 10⁻⁶ m and brings the displaced load home within 1 mm in 12 s with
+/// its vehicles apart; an attitude loop that does not divide the physics rate is refused.
+#[test]
+fn a_team_flown_through_the_onboard_attitude_loop_holds_and_returns() {
+    let n = 3;
+    let onboard = slung_control::AttitudeLoop { rate_hz: 200.0, ..Default::default() };
+    let with_loop = |duration| team_loop(n, duration).with_attitude_loop(onboard).unwrap();
+    let load = Vector3::new(0.0, 0.0, 1.0);
+    let hover = Hover { position: load, yaw: 0.0 };
+    let start = formation(n).hover_state(&params(n), load);
+    let TeamRunEnd::Completed { state } = with_loop(3.0).run(start, &mut controller(n), &hover, None, &mut ()).unwrap()
+    else {
+        panic!("stopped")
+    };
+    assert!((state.load_position - load).norm() < 1e-6, "drifted {:?}", state.load_position - load);
+    let reference = Vector3::new(0.0, 0.0, 1.2);
+    let start = formation(n).hover_state(&params(n), reference + Vector3::new(0.6, -0.3, 0.0));
+    let mut closest = f64::INFINITY;
+    let mut observe = |r: &TeamStepRecord<'_>| {
+        closest = closest.min(closest_pair(r.state));
+        ControlFlow::Continue(())
+    };
+    let hover = Hover { position: reference, yaw: 0.0 };
+    let TeamRunEnd::Completed { state } =
+        with_loop(12.0).run(start, &mut controller(n), &hover, None, &mut observe).unwrap()
+    else {
+        panic!("stopped")
+    };
+    assert!((state.load_position - reference).norm() < 1e-3, "{:?}", state.load_position - reference);
+    assert!(closest > 0.5, "vehicles came within {closest} m");
+    let uneven = slung_control::AttitudeLoop { rate_hz: 300.0, ..Default::default() };
+    assert!(team_loop(n, 1.0).with_attitude_loop(uneven).is_err());
 }

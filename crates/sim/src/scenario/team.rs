@@ -9,14 +9,14 @@ use std::collections::HashSet;
 
 use nalgebra::Vector3;
 use slung_control::{
-    LoadGeometricGains, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation, TeamLoadGeometric,
-    TeamLoop, TeamOpenLoop, Timing,
+    AttitudeLoop, LoadGeometricGains, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation,
+    TeamLoadGeometric, TeamLoop, TeamOpenLoop, Timing,
 };
 use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamModel, TeamParams, TeamState};
 
 use crate::scenario::ReferenceSpec;
 use crate::scenario::schema::{ControllerKind, RawCableModel, RawInitial, RawScenario, RawTeamVehicle};
-use crate::scenario::validate::{Problem, problem, vehicle_params};
+use crate::scenario::validate::{Problem, library, problem, vehicle_params};
 
 /// How far a vehicle may start off its cable's sphere, m (and its relative velocity along its
 /// cable, m/s): the rigid cable holds it exactly.
@@ -260,9 +260,6 @@ impl RawScenario {
         if !self.sensor.is_ideal() {
             return not_yet("sensor");
         }
-        if self.controller.attitude_loop.is_some() {
-            return not_yet("controller.attitude_loop");
-        }
         if self.controller.model != Default::default() {
             return not_yet("controller.model");
         }
@@ -373,6 +370,7 @@ impl TeamParts {
     pub(crate) fn build(
         self,
         gains: LoadGeometricGains,
+        attitude_loop: Option<AttitudeLoop>,
         duration_s: Option<f64>,
         timing: Timing,
         integrator: Integrator,
@@ -395,6 +393,13 @@ impl TeamParts {
         let team_loop = TeamLoop::try_new(model, Timing { duration, ..timing })
             .map_err(|e| problem("duration_s", e.to_string()))?
             .with_integrator(integrator);
+        // Checked already by the single view's validation, on the same timing.
+        let team_loop = match attitude_loop {
+            Some(law) => {
+                team_loop.with_attitude_loop(law).map_err(|e| library("controller.attitude_loop", e.key(), e))?
+            }
+            None => team_loop,
+        };
         let controller = match self.kind {
             ControllerKind::OpenLoop => TeamControllerSpec::OpenLoop(TeamOpenLoop { schedules: self.schedules }),
             _ => {

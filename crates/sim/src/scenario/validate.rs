@@ -136,7 +136,7 @@ impl ControllerModel {
     }
 }
 
-fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display) -> Problem {
+pub(crate) fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display) -> Problem {
     let message = error.to_string();
     // The located error names the key already: a library message that opens with it
     // ("parameter `load.mass` = 0 is invalid: …") keeps only what follows ("0 is invalid: …").
@@ -193,6 +193,7 @@ impl RawScenario {
             team.check_start(&scenario.forest, &scenario.bodies)?;
             let team = team.build(
                 self.controller.load_geometric,
+                self.controller.attitude_loop,
                 self.duration_s,
                 scenario.timing,
                 scenario.integrator(),
