@@ -21,9 +21,10 @@ fn the_shipped_teams_deliver_with_their_vehicles_apart() {
         let s = fly(&load(name));
         assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
         let team = s.team.as_ref().expect("a team's summary");
-        assert!(team.min_vehicle_distance_m > 0.55, "{name}: {}", team.min_vehicle_distance_m);
+        let distance = team.min_vehicle_distance_m.unwrap();
+        assert!(distance > 0.55, "{name}: {distance}");
         let near = |a: f64, b: f64| (a - b).abs() <= 0.02 * b;
-        assert!(near(team.min_vehicle_distance_m, closest), "{name}: closest {}", team.min_vehicle_distance_m);
+        assert!(near(distance, closest), "{name}: closest {distance}");
         assert!(near(s.peak_swing_deg, swing), "{name}: swing {}", s.peak_swing_deg);
         assert!(near(s.time_to_target_s.unwrap(), time), "{name}: time {:?}", s.time_to_target_s);
         assert_eq!(team.vehicles.len(), if name == "coop-two-exp3" { 2 } else { 3 });
@@ -114,7 +115,21 @@ fn the_shipped_teams_deliver_through_the_onboard_attitude_loop() {
             load(name).with_overrides([("controller.attitude_loop.rate_hz", toml::Value::Float(200.0))]).unwrap();
         let s = fly(&scenario);
         assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
-        let closest = s.team.unwrap().min_vehicle_distance_m;
+        let closest = s.team.unwrap().min_vehicle_distance_m.unwrap();
         assert!(closest > 0.55, "{name}: {closest}");
     }
+}
+
+/// A team of one: the vehicle straight above its load, which holds its hover to 0.1 mm, and a
+/// summary with no closest pair.
+#[test]
+fn a_team_of_one_hovers_and_has_no_closest_pair() {
+    let text = "name = \"one\"\nduration_s = 3.0\n[load]\nmass = 0.1\n[hover]\nposition = [0.0, 0.0, 1.0]\n\
+                [initial]\nload_position = [0.0, 0.0, 1.0]\n[controller]\nkind = \"load_geometric\"\n\
+                [[vehicles]]\nname = \"solo\"\ncable_length = 0.5\n[vehicles.initial]\nposition = [0.0, 0.0, 1.5]\n";
+    let s = fly(&slung::Scenario::from_toml(text).unwrap());
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.reason);
+    let team = s.team.unwrap();
+    assert_eq!((team.min_vehicle_distance_m, team.closest_pair), (None, None));
+    assert!(team.peak_load_tracking_error_m < 1e-4, "{}", team.peak_load_tracking_error_m);
 }

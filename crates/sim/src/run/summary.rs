@@ -241,10 +241,9 @@ impl Summary {
         }
         let mut rows: Vec<(String, String)> = rows.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
         if let Some(t) = &self.team {
-            rows.push((
-                "closest vehicles".into(),
-                format!("{:.3} m (`{}`, `{}`)", t.min_vehicle_distance_m, t.closest_pair[0], t.closest_pair[1]),
-            ));
+            if let (Some(d), Some([a, b])) = (t.min_vehicle_distance_m, &t.closest_pair) {
+                rows.push(("closest vehicles".into(), format!("{d:.3} m (`{a}`, `{b}`)")));
+            }
             rows.push(("peak load tracking error".into(), format!("{:.4} m", t.peak_load_tracking_error_m)));
             for v in &t.vehicles {
                 rows.push((

@@ -27,10 +27,10 @@ use crate::scenario::{ReferenceSpec, Scenario};
 pub struct TeamSummary {
     /// Each vehicle, in the team's order.
     pub vehicles: Vec<TeamVehicleSummary>,
-    /// Smallest distance between two vehicles' centres, m.
-    pub min_vehicle_distance_m: f64,
-    /// The two vehicles that came closest.
-    pub closest_pair: [String; 2],
+    /// Smallest distance between two vehicles' centres, m (none for a team of one).
+    pub min_vehicle_distance_m: Option<f64>,
+    /// The two vehicles that came closest (none for a team of one).
+    pub closest_pair: Option<[String; 2]>,
     /// Largest distance of the load from its reference, m.
     pub peak_load_tracking_error_m: f64,
 }
@@ -244,8 +244,8 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
     let (i, j) = watch.closest_pair;
     let team = TeamSummary {
         vehicles: watch.vehicles.clone(),
-        min_vehicle_distance_m: watch.min_distance,
-        closest_pair: [spec.names[i].clone(), spec.names[j].clone()],
+        min_vehicle_distance_m: finite(watch.min_distance),
+        closest_pair: (n > 1).then(|| [spec.names[i].clone(), spec.names[j].clone()]),
         peak_load_tracking_error_m: watch.peak_error,
     };
     Summary {
