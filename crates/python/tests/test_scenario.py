@@ -190,7 +190,9 @@ def test_a_team_runs_from_python_with_a_column_per_vehicle(tmp_path, slung_cli):
     assert len(state["t"]) == 2157  # 21.567 s at 100 Hz
     team = run.summary["team"]
     assert [v["name"] for v in team["vehicles"]] == ["front", "back"]
-    assert min(state["front_tension"]) == pytest.approx(team["vehicles"][0]["min_tension_n"], rel=1e-12)
+    # The summary's minimum is over every physics step, the state's over its 100 Hz samples.
+    sampled, every_step = min(state["front_tension"]), team["vehicles"][0]["min_tension_n"]
+    assert every_step <= sampled <= every_step * (1 + 1e-4)
     subprocess.run([slung_cli, "run", str(path), "-q", "--summary", str(tmp_path / "s.json")], check=True)
     assert json.loads((tmp_path / "s.json").read_text())["team"] == team
     with pytest.raises(ValueError, match="MCAP log"):
