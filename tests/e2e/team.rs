@@ -133,3 +133,28 @@ fn a_team_of_one_hovers_and_has_no_closest_pair() {
     assert_eq!((team.min_vehicle_distance_m, team.closest_pair), (None, None));
     assert!(team.peak_load_tracking_error_m < 1e-4, "{}", team.peak_load_tracking_error_m);
 }
+
+/// A steady 2 m/s crosswind acts on the team through its bodies' drag: coop-three-line with
+/// drag areas still delivers, its load pushed further from its reference than in still air
+/// (measured 0.1085 m against 0.0360 m, within 5%). Without drag areas the wind is refused at
+/// its table, naming the vehicles' key.
+#[test]
+fn a_crosswind_pushes_a_team_through_its_drag() {
+    let text = std::fs::read_to_string(scenario_path("coop-three-line")).unwrap();
+    let windy = crate::common::replace(&text, "cable_length = 0.873\n", "cable_length = 0.873\ndrag_area = 0.03\n");
+    let windy = crate::common::replace(
+        &windy,
+        "mass = 0.3            # kg\n",
+        "mass = 0.3            # kg\ndrag_area = 0.01\n\n[environment.wind]\nmean = [0.0, 2.0, 0.0]\n",
+    );
+    let s = fly(&slung::Scenario::from_toml(&windy).unwrap());
+    assert_eq!(s.outcome, Outcome::Delivered, "{:?}", s.reason);
+    let error = s.team.unwrap().peak_load_tracking_error_m;
+    assert!((error - 0.1085).abs() < 0.05 * 0.1085, "{error}");
+    let calm = fly(&load("coop-three-line")).team.unwrap().peak_load_tracking_error_m;
+    assert!((calm - 0.0360).abs() < 0.05 * 0.0360, "{calm}");
+    let dragless = windy.replace("drag_area = 0.03\n", "").replace("drag_area = 0.01\n", "");
+    let e = slung::Scenario::from_toml(&dragless).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("environment.wind"), "{e}");
+    assert!(e.message.contains("vehicles[].drag_area"), "{e}");
+}

@@ -31,8 +31,8 @@
 //! the control rate, holding each vehicle's rotor forces (saturated at the rotors' limit)
 //! between ticks. A negative tension stops the run naming the cable ([`LoopError::CableSlack`]).
 //! With [`TeamLoop::with_attitude_loop`] every vehicle is flown through the onboard attitude
-//! loop at its own rate, as one vehicle is. The team flies ideal sensing, no motor lag and
-//! still air.
+//! loop at its own rate, as one vehicle is; with [`TeamLoop::with_wind`] and the model's drag,
+//! in wind and gusts. The team flies ideal sensing and no motor lag.
 
 use std::ops::ControlFlow;
 
@@ -40,7 +40,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 use slung_dynamics::{
     Integrator, PerVehicle, RotorAllocation, RotorForces, State, TeamDerivative, TeamInput, TeamModel, TeamParams,
-    TeamState,
+    TeamState, Wind, WindParams,
 };
 
 use crate::ControlError;
@@ -351,6 +351,8 @@ pub struct TeamLoop {
     integrator: Integrator,
     allocations: Vec<RotorAllocation>,
     onboard: Option<TeamOnboard>,
+    wind: WindParams,
+    wind_seed: u64,
 }
 
 /// Every vehicle's onboard attitude loop: one law, each vehicle's believed inertia.
@@ -368,7 +370,22 @@ impl TeamLoop {
         timing.validate()?;
         let allocations =
             model.params().vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { model, timing, integrator: Integrator::Rk4, allocations, onboard: None })
+        Ok(Self {
+            model,
+            timing,
+            integrator: Integrator::Rk4,
+            allocations,
+            onboard: None,
+            wind: WindParams::default(),
+            wind_seed: 0,
+        })
+    }
+
+    /// The same loop in `wind`, its gusts drawn from a stream seeded with `seed` (each run
+    /// starts the stream over). It acts through the model's drag ([`TeamModel::with_drag`]).
+    pub fn with_wind(mut self, wind: WindParams, seed: u64) -> Self {
+        (self.wind, self.wind_seed) = (wind, seed);
+        self
     }
 
     /// The same loop with every vehicle flown through `attitude_loop` at its own rate (the
@@ -416,6 +433,7 @@ impl TeamLoop {
         let dt = self.timing.physics_dt;
         let mut state = initial.projected();
         let mut input = TeamInput::none(n);
+        let mut wind = (!self.wind.is_calm()).then(|| Wind::new(self.wind, self.wind_seed));
         let mut applied = vec![RotorForces::default(); n];
         let mut saturated = vec![false; n];
         let mut reference_now = reference.sample(0.0);
@@ -476,6 +494,13 @@ impl TeamLoop {
                     self.apply(i, &forces, &mut applied, &mut saturated, &mut input);
                 }
             }
+            if let Some(wind) = &wind {
+                // The air at each body now, held over the step (as for one vehicle).
+                for (i, air) in input.air_at_vehicles.iter_mut().enumerate() {
+                    *air = wind.velocity_at(&state.vehicle_position(i, params.cable_lengths[i]));
+                }
+                input.air_at_load = wind.velocity_at(&state.load_position);
+            }
             let derivative = self.model.derivative(&state, &input);
             check_team(&state, &derivative, time, step)?;
             let record = TeamStepRecord {
@@ -490,6 +515,9 @@ impl TeamLoop {
             };
             if let ControlFlow::Break(reason) = observer.observe(&record) {
                 return Ok(TeamRunEnd::Stopped { time, reason, state });
+            }
+            if let Some(wind) = &mut wind {
+                wind.advance(dt);
             }
             self.model.step_in_place(&self.integrator, &mut state, &input, &derivative, dt).map_err(|e| match e {
                 slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {

@@ -56,5 +56,6 @@ pub use params::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, LoadParams, SystemParams, Veh
 pub use rotors::{MotorLag, RotorAllocation, RotorForces};
 pub use state::{LoadAngles, State};
 pub use team::{
-    MAX_TEAM, Member, MemberDerivative, PerVehicle, TeamDerivative, TeamInput, TeamModel, TeamParams, TeamState,
+    MAX_TEAM, Member, MemberDerivative, PerVehicle, TeamDerivative, TeamDrag, TeamInput, TeamModel, TeamParams,
+    TeamState,
 };

@@ -24,6 +24,7 @@
 use arrayvec::ArrayVec;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
+use crate::aero::drag_force;
 use crate::error::DynamicsError;
 use crate::integrator::{DormandPrinceTolerances, Integrable, Integrator, scaled_difference};
 use crate::params::VehicleParams;
@@ -118,6 +119,10 @@ pub struct TeamInput {
     pub on_vehicles: Vec<Vector3<f64>>,
     /// Force from outside on the load, world, N.
     pub on_load: Vector3<f64>,
+    /// The air's velocity at each vehicle, world, m/s (what its drag is relative to).
+    pub air_at_vehicles: Vec<Vector3<f64>>,
+    /// The air's velocity at the load, world, m/s.
+    pub air_at_load: Vector3<f64>,
 }
 
 impl TeamInput {
@@ -128,6 +133,8 @@ impl TeamInput {
             torques_body: vec![Vector3::zeros(); n],
             on_vehicles: vec![Vector3::zeros(); n],
             on_load: Vector3::zeros(),
+            air_at_vehicles: vec![Vector3::zeros(); n],
+            air_at_load: Vector3::zeros(),
         }
     }
 }
@@ -175,6 +182,19 @@ pub struct TeamModel {
     inverse_masses: Vec<f64>,
     inverse_lengths: Vec<f64>,
     inverse_load_mass: f64,
+    drag: TeamDrag,
+}
+
+/// The team's quadratic drag, ½ ρ C_d A |v − w| (v − w) against each body's motion through the
+/// air w (none by default).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamDrag {
+    /// Each vehicle's C_d·A, m², in the team's order.
+    pub vehicle_drag_areas: Vec<f64>,
+    /// The load's C_d·A, m².
+    pub load_drag_area: f64,
+    /// Air density ρ, kg/m³.
+    pub air_density: f64,
 }
 
 impl TeamModel {
@@ -233,12 +253,41 @@ impl TeamModel {
         let inverse_masses = params.vehicles.iter().map(|v| 1.0 / v.mass).collect();
         let inverse_lengths = params.cable_lengths.iter().map(|l| 1.0 / l).collect();
         let inverse_load_mass = 1.0 / params.load_mass;
-        Ok(Self { params, inertia_inverses, inverse_masses, inverse_lengths, inverse_load_mass })
+        let drag =
+            TeamDrag { vehicle_drag_areas: vec![0.0; params.vehicles.len()], load_drag_area: 0.0, air_density: 1.225 };
+        Ok(Self { params, inertia_inverses, inverse_masses, inverse_lengths, inverse_load_mass, drag })
     }
 
     /// The parameters.
     pub fn params(&self) -> &TeamParams {
         &self.params
+    }
+
+    /// The same model with `drag` on its bodies. Fails on areas that are not one per vehicle,
+    /// finite and ≥ 0, or a density that is not finite and > 0.
+    pub fn with_drag(mut self, drag: TeamDrag) -> Result<Self, DynamicsError> {
+        let bad = |name, value, reason| Err(DynamicsError::InvalidParameter { name, value, reason });
+        if drag.vehicle_drag_areas.len() != self.params.vehicles.len() {
+            return bad("vehicles.drag_area", drag.vehicle_drag_areas.len() as f64, "one drag area per vehicle");
+        }
+        for &area in &drag.vehicle_drag_areas {
+            if !(area.is_finite() && area >= 0.0) {
+                return bad("vehicles.drag_area", area, "must be finite and >= 0 m²");
+            }
+        }
+        if !(drag.load_drag_area.is_finite() && drag.load_drag_area >= 0.0) {
+            return bad("load.drag_area", drag.load_drag_area, "must be finite and >= 0 m²");
+        }
+        if !(drag.air_density.is_finite() && drag.air_density > 0.0) {
+            return bad("environment.air_density", drag.air_density, "must be finite and > 0 kg/m³");
+        }
+        self.drag = drag;
+        Ok(self)
+    }
+
+    /// The drag on the bodies.
+    pub fn drag(&self) -> &TeamDrag {
+        &self.drag
     }
 
     /// The derivative of `state` under `input`, with the tensions.
@@ -248,10 +297,20 @@ impl TeamModel {
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
         let (inverse_masses, inverse_lengths) = (&self.inverse_masses, &self.inverse_lengths);
         let inverse_load_mass = self.inverse_load_mass;
-        let free_load = input.on_load * inverse_load_mass + gravity;
+        let d = &self.drag;
+        let mut on_load = input.on_load;
+        if d.load_drag_area > 0.0 {
+            on_load += drag_force(d.load_drag_area, d.air_density, &(state.load_velocity - input.air_at_load));
+        }
+        let free_load = on_load * inverse_load_mass + gravity;
         let mut free = [Vector3::zeros(); MAX_TEAM];
         for (i, m) in state.members.iter().enumerate() {
-            free[i] = (input.thrusts[i] * m.body_z() + input.on_vehicles[i]) * inverse_masses[i] + gravity;
+            let mut outside = input.on_vehicles[i];
+            if d.vehicle_drag_areas[i] > 0.0 {
+                let velocity = state.vehicle_velocity(i, p.cable_lengths[i]);
+                outside += drag_force(d.vehicle_drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
+            }
+            free[i] = (input.thrusts[i] * m.body_z() + outside) * inverse_masses[i] + gravity;
         }
         // Filled in place: a team's derivative is most of a kilobyte (room for MAX_TEAM), and
         // moving it between locals cost the loop more than its arithmetic.

@@ -7,7 +7,7 @@ use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use slung_dynamics::{
     Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, Dynamics, ExternalForces, Integrator, LoadAngles, Member,
-    SlungLoadModel, State, SystemParams, TeamInput, TeamModel, TeamParams, TeamState, VehicleParams,
+    SlungLoadModel, State, SystemParams, TeamDrag, TeamInput, TeamModel, TeamParams, TeamState, VehicleParams,
 };
 
 fn team(lengths: &[f64]) -> TeamModel {
@@ -95,6 +95,7 @@ fn a_team_of_one_is_the_single_vehicle_model() {
         torques_body: vec![input.torque_body],
         on_vehicles: vec![input.external.on_vehicle],
         on_load: input.external.on_load,
+        ..TeamInput::none(1)
     };
     let d = single.derivative(&state, &input);
     let t = model.derivative(&as_team, &team_input);
@@ -217,4 +218,39 @@ fn the_team_converges_at_fourth_order() {
         adaptive = model.step(&Integrator::DormandPrince(Default::default()), &adaptive, &input, 1e-2).unwrap();
     }
     assert!((adaptive.load_position - reference.load_position).norm() < 1e-9);
+}
+
+/// Drag: the team's momentum changes by its thrusts, its weight and, on each body, the
+/// quadratic drag −½ ρ C_d A |v − w| (v − w) of its motion through the wind w, to 10⁻¹².
+/// Without drag areas the same state's momentum rate lacks exactly those forces.
+#[test]
+fn drag_acts_on_every_body_against_its_motion_through_the_air() {
+    let (plain, state, mut input) = three();
+    let areas = [0.02, 0.03, 0.04];
+    let drag = TeamDrag { vehicle_drag_areas: areas.to_vec(), load_drag_area: 0.01, air_density: 1.2 };
+    let model = plain.clone().with_drag(drag).unwrap();
+    input.air_at_vehicles =
+        vec![Vector3::new(3.0, -1.0, 0.2), Vector3::new(2.5, 0.0, 0.0), Vector3::new(3.5, 1.0, -0.1)];
+    input.air_at_load = Vector3::new(3.0, 0.5, 0.0);
+    let p = model.params();
+    let momentum_rate = |model: &TeamModel| {
+        let d = model.derivative(&state, &input);
+        let mut rate = p.load_mass * d.load_acceleration;
+        for (i, m) in d.members.iter().enumerate() {
+            rate += p.vehicles[i].mass * (d.load_acceleration - p.cable_lengths[i] * m.cable_direction_acceleration);
+        }
+        rate
+    };
+    let push = |area: f64, v: Vector3<f64>, w: Vector3<f64>| -0.5 * 1.2 * area * (v - w).norm() * (v - w);
+    let mut drag_total = push(0.01, state.load_velocity, input.air_at_load);
+    for (i, area) in areas.iter().enumerate() {
+        drag_total += push(*area, state.vehicle_velocity(i, p.cable_lengths[i]), input.air_at_vehicles[i]);
+    }
+    let difference = momentum_rate(&model) - momentum_rate(&plain);
+    assert!((difference - drag_total).norm() < 1e-12 * drag_total.norm(), "{difference:?} vs {drag_total:?}");
+    assert!(drag_total.norm() > 0.1, "a drag worth testing: {drag_total:?}");
+    let mut wrong = TeamDrag { vehicle_drag_areas: vec![0.02, 0.03], load_drag_area: 0.01, air_density: 1.2 };
+    assert!(plain.clone().with_drag(wrong.clone()).is_err(), "one area per vehicle");
+    wrong.vehicle_drag_areas = vec![0.02, -0.01, 0.0];
+    assert!(plain.with_drag(wrong).is_err(), "areas >= 0");
 }

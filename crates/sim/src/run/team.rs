@@ -18,6 +18,7 @@ use crate::run::contact::MONITOR_RANGE;
 use crate::run::field::FieldAdapter;
 
 use crate::run::outcome::Outcome;
+use crate::run::seeds::{Stream, stream_seed};
 use crate::run::summary::Summary;
 use crate::scenario::team::TeamSpec;
 use crate::scenario::{ReferenceSpec, Scenario};
@@ -198,7 +199,8 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
         }
         ControlFlow::Continue(())
     };
-    let end = spec.team_loop.run(
+    let team_loop = spec.team_loop.clone().with_wind(scenario.wind, stream_seed(seed, Stream::Gusts));
+    let end = team_loop.run(
         spec.initial.clone(),
         controller.as_mut(),
         reference,

@@ -12,7 +12,7 @@ use slung_control::{
     AttitudeLoop, LoadGeometricGains, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation,
     TeamLoadGeometric, TeamLoop, TeamOpenLoop, Timing,
 };
-use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamModel, TeamParams, TeamState};
+use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamDrag, TeamModel, TeamParams, TeamState};
 
 use crate::scenario::ReferenceSpec;
 use crate::scenario::schema::{ControllerKind, RawCableModel, RawInitial, RawScenario, RawTeamVehicle};
@@ -94,6 +94,7 @@ pub(crate) struct TeamParts {
     kind: ControllerKind,
     schedules: Vec<OpenLoopController>,
     spread: Option<f64>,
+    drag: TeamDrag,
 }
 
 fn key(i: usize, rest: &str) -> String {
@@ -152,8 +153,8 @@ impl RawScenario {
                 let field = e.key().and_then(|k| k.strip_prefix("vehicle.")).unwrap_or("mass");
                 problem(key(i, field), e.to_string())
             })?;
-            if v.drag_area.is_some_and(|a| a != 0.0) {
-                return Err(problem(key(i, "drag_area"), "a team flies in still air without drag, for now"));
+            if v.drag_area.is_some_and(|a| !(a.is_finite() && a >= 0.0)) {
+                return Err(problem(key(i, "drag_area"), "must be finite and >= 0 m²"));
             }
             members.push(member(i, v, load_position, load_velocity)?);
             params.vehicles.push(vehicle);
@@ -199,6 +200,11 @@ impl RawScenario {
             }
             spread => spread.map(f64::to_radians),
         };
+        let drag = TeamDrag {
+            vehicle_drag_areas: vehicles.iter().map(|v| v.drag_area.unwrap_or(0.0)).collect(),
+            load_drag_area: self.load.drag_area,
+            air_density: self.environment.air_density,
+        };
         let single = self.single_view(&initial, &params)?;
         Ok((
             TeamParts {
@@ -208,6 +214,7 @@ impl RawScenario {
                 kind,
                 schedules,
                 spread,
+                drag,
             },
             single,
         ))
@@ -251,12 +258,6 @@ impl RawScenario {
         if self.avoidance.kind == slung_avoidance::FieldKind::LatticePlanner {
             return not_yet("avoidance.kind");
         }
-        if !self.environment.wind.is_calm() {
-            return not_yet("environment.wind");
-        }
-        if self.load.drag_area != 0.0 {
-            return not_yet("load.drag_area");
-        }
         if !self.sensor.is_ideal() {
             return not_yet("sensor");
         }
@@ -276,6 +277,11 @@ impl RawScenario {
         let mut single = self.clone();
         single.vehicles = Vec::new();
         single.vehicle = Some(first.vehicle());
+        // The single view's "a wind acts only through drag" asks whether any body has drag.
+        let team_drag: f64 = self.vehicles.iter().filter_map(|v| v.drag_area).sum();
+        if let Some(vehicle) = &mut single.vehicle {
+            vehicle.drag_area = Some(team_drag);
+        }
         single.load.cable_length = Some(params.cable_lengths[0]);
         single.initial = RawInitial {
             position: Some(initial.vehicle_position(0, params.cable_lengths[0]).into()),
@@ -389,7 +395,9 @@ impl TeamParts {
             (None, ReferenceSpec::Mission(m)) => m.end_time() + 2.0,
             _ => timing.duration,
         };
-        let model = TeamModel::try_new(self.params.clone()).map_err(|e| problem("load", e.to_string()))?;
+        let model = TeamModel::try_new(self.params.clone())
+            .and_then(|m| m.with_drag(self.drag.clone()))
+            .map_err(|e| problem(e.key().unwrap_or("load"), e.to_string()))?;
         let team_loop = TeamLoop::try_new(model, Timing { duration, ..timing })
             .map_err(|e| problem("duration_s", e.to_string()))?
             .with_integrator(integrator);

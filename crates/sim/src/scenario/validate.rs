@@ -188,6 +188,7 @@ impl RawScenario {
                     "load.cable_length" => "vehicles[0].cable_length".into(),
                     _ => p.key,
                 };
+                p.message = p.message.replace("vehicle.drag_area", "vehicles[].drag_area");
                 p
             })?;
             team.check_start(&scenario.forest, &scenario.bodies)?;
