@@ -84,21 +84,22 @@ impl AttitudeLoop {
         Ok(())
     }
 
-    /// Physics steps between two updates of the loop flown at `timing`'s rates. Fails on a loop
-    /// slower than the controller, faster than the physics, or whose period is not a whole
-    /// number of physics steps (it would run at uneven intervals).
-    pub fn steps_between_updates(&self, timing: &crate::Timing) -> Result<u64, crate::ControlError> {
-        self.validate(1.0 / timing.control_period)?;
+    /// Physics steps between two updates of the loop, for a physics step `physics_dt` and an
+    /// outer controller period `control_period` (s). Fails on a loop slower than the
+    /// controller, faster than the physics, or whose period is not a whole number of physics
+    /// steps (it would run at uneven intervals).
+    pub fn steps_between_updates(&self, physics_dt: f64, control_period: f64) -> Result<u64, crate::ControlError> {
+        self.validate(1.0 / control_period)?;
         let name = "controller.attitude_loop.rate_hz";
-        let physics_rate_hz = 1.0 / timing.physics_dt;
+        let physics_rate_hz = 1.0 / physics_dt;
         let steps = physics_rate_hz / self.rate_hz;
         let every = steps.round();
         if steps < 1.0 - 1e-9 {
             return Err(crate::ControlError::Timing {
                 name,
                 reason: format!(
-                    "{} Hz is faster than the physics ({physics_rate_hz} Hz, physics.dt = {} s)",
-                    self.rate_hz, timing.physics_dt
+                    "{} Hz is faster than the physics ({physics_rate_hz} Hz, physics.dt = {physics_dt} s)",
+                    self.rate_hz
                 ),
             });
         }

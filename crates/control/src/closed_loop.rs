@@ -357,7 +357,7 @@ impl<M: Dynamics> ClosedLoop<M> {
         attitude_loop: AttitudeLoop,
         inertia: Matrix3<f64>,
     ) -> Result<Self, ControlError> {
-        let every = attitude_loop.steps_between_updates(&self.timing)?;
+        let every = attitude_loop.steps_between_updates(self.timing.physics_dt, self.timing.control_period)?;
         self.attitude_loop = Some(OnboardLoop { law: attitude_loop, every, inertia });
         Ok(self)
     }

@@ -393,7 +393,7 @@ impl TeamLoop {
     /// and attitude setpoints), each vehicle believed to have the inertia its model has.
     /// Fails as [`AttitudeLoop::steps_between_updates`] does.
     pub fn with_attitude_loop(mut self, attitude_loop: AttitudeLoop) -> Result<Self, ControlError> {
-        let every = attitude_loop.steps_between_updates(&self.timing)?;
+        let every = attitude_loop.steps_between_updates(self.timing.physics_dt, self.timing.control_period)?;
         let inertias = self.model.params().vehicles.iter().map(|v| v.inertia).collect();
         self.onboard = Some(TeamOnboard { law: attitude_loop, every, inertias });
         Ok(self)
