@@ -241,11 +241,14 @@ impl Batch {
         let named = parameters
             .get(POINT)
             .and_then(|name| self.spec.points.iter().find(|p| Some(p.name.as_str()) == name.as_str()));
+        let set = |table: &mut toml::Table, key: &str, value: &toml::Value| {
+            crate::scenario::overrides::set(table, key, value.clone()).map_err(|e| format!("`{key}`: {e}"))
+        };
         for (key, value) in named.iter().flat_map(|p| &p.set) {
-            crate::scenario::overrides::set(&mut table, key, value.clone())?;
+            set(&mut table, key, value)?;
         }
         for (key, value) in parameters.iter().filter(|(k, _)| k.as_str() != POINT) {
-            crate::scenario::overrides::set(&mut table, key, value.clone())?;
+            set(&mut table, key, value)?;
         }
         let text = toml::to_string(&table).map_err(|e| e.to_string())?;
         let scenario =

@@ -2,7 +2,9 @@
 //! [`Scenario::with_overrides`](crate::Scenario::with_overrides) and batches.
 
 /// Sets `key` (dotted, e.g. `controller.pfl.z.k1`) in `table` to `value`, creating the
-/// tables on the way. Fails when a part of the path is a value, not a table.
+/// tables on the way. A part may index an array of tables that the scenario has
+/// (`vehicles[1].mass`: a team's second vehicle). Fails when a part of the path is a value,
+/// not a table, or an index is beyond the array (the message does not repeat the key).
 pub fn set(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
     if key.is_empty() || key.split('.').any(str::is_empty) {
         return Err(format!("`{key}` is not a dotted key"));
@@ -10,14 +12,45 @@ pub fn set(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(),
     let mut parts = key.split('.').peekable();
     let mut current = table;
     while let Some(part) = parts.next() {
-        if parts.peek().is_none() {
-            current.insert(part.to_string(), value);
-            return Ok(());
-        }
-        let entry = current.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        current = entry.as_table_mut().ok_or_else(|| format!("`{key}`: `{part}` is not a table in the scenario"))?;
+        let last = parts.peek().is_none();
+        let (name, index) = indexed(part)?;
+        let next = match index {
+            None if last => {
+                current.insert(name.to_string(), value);
+                return Ok(());
+            }
+            None => current.entry(name.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new())),
+            Some(i) => {
+                let array = current
+                    .get_mut(name)
+                    .and_then(toml::Value::as_array_mut)
+                    .ok_or_else(|| format!("the scenario has no array `{name}`"))?;
+                let count = array.len();
+                let element = array.get_mut(i).ok_or_else(|| format!("`{name}` has {count} entries, not {}", i + 1))?;
+                if last {
+                    *element = value;
+                    return Ok(());
+                }
+                element
+            }
+        };
+        current = next.as_table_mut().ok_or_else(|| format!("`{part}` is not a table in the scenario"))?;
     }
     unreachable!("a key with no empty part has a last part")
+}
+
+/// A key's part as a name and an optional index: `vehicles[1]` is (`vehicles`, 1).
+fn indexed(part: &str) -> Result<(&str, Option<usize>), String> {
+    match part.split_once('[') {
+        None => Ok((part, None)),
+        Some((name, rest)) => {
+            let index = rest.strip_suffix(']').and_then(|i| i.parse().ok());
+            match index {
+                Some(i) if !name.is_empty() => Ok((name, Some(i))),
+                _ => Err(format!("`{part}` is not NAME or NAME[INDEX]")),
+            }
+        }
+    }
 }
 
 /// Parses one `KEY=VALUE` assignment, as `slung run --set` takes them: the value is TOML
@@ -68,5 +101,24 @@ mod tests {
         assert!(set(&mut table, "name.first", toml::Value::Integer(1)).unwrap_err().contains("`name` is not a table"));
         assert!(set(&mut table, "", toml::Value::Integer(1)).is_err());
         assert!(set(&mut table, "mission..x", toml::Value::Integer(1)).is_err());
+    }
+
+    /// A team's vehicle is set by its index; an index beyond the team, or into a key that is
+    /// not an array, is refused with the key.
+    #[test]
+    fn indexes_an_array_of_tables_it_has() {
+        let mut table: toml::Table = toml::from_str(
+            "[[vehicles]]\nname = \"a\"\n[[vehicles]]\nname = \"b\"\n[vehicles.initial]\nposition = [0.0, 0.0, 1.0]\n",
+        )
+        .unwrap();
+        set(&mut table, "vehicles[1].mass", toml::Value::Float(0.5)).unwrap();
+        set(&mut table, "vehicles[1].initial.velocity", toml::Value::Float(1.0)).unwrap();
+        assert_eq!(table["vehicles"][1]["mass"].as_float(), Some(0.5));
+        assert_eq!(table["vehicles"][1]["initial"]["velocity"].as_float(), Some(1.0));
+        assert!(table["vehicles"][0].get("mass").is_none());
+        let beyond = set(&mut table, "vehicles[2].mass", toml::Value::Float(0.5)).unwrap_err();
+        assert!(beyond.contains("has 2 entries, not 3"), "{beyond}");
+        assert!(set(&mut table, "mission[0].x", toml::Value::Float(0.5)).unwrap_err().contains("no array `mission`"));
+        assert!(set(&mut table, "vehicles[x].mass", toml::Value::Float(0.5)).unwrap_err().contains("NAME[INDEX]"));
     }
 }
