@@ -103,6 +103,16 @@ fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
 }
 
+/// The attitude R_d whose body z is along `force` and whose body x lies in the plane of
+/// `heading` (world, horizontal) and body z: b₃ = force/|force|, b₂ = b₃ × heading normalised,
+/// b₁ = b₂ × b₃.
+pub(crate) fn thrust_attitude(force: &Vector3<f64>, heading: &Vector3<f64>) -> Rotation3<f64> {
+    let b3 = force.normalize();
+    let b2 = b3.cross(heading).normalize();
+    let b1 = b2.cross(&b3);
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]))
+}
+
 /// The SE(3) attitude law for a desired thrust `force` (world, N) at the reference's heading:
 /// R_d from b₃d = force/|force| and ψ_d, τ = −k_R e_R − k_Ω e_Ω + Ω × J Ω with gains `k_r`
 /// (N·m/rad) and `k_omega` (N·m·s/rad) for a vehicle of `inertia` (body, kg·m²). Returns the
@@ -116,11 +126,8 @@ pub(crate) fn attitude_torque(
     k_omega: f64,
     inertia: &Matrix3<f64>,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let b3 = force.normalize();
     let heading = Vector3::new(slung_math::cos(reference.yaw), slung_math::sin(reference.yaw), 0.0);
-    let b2 = b3.cross(&heading).normalize();
-    let b1 = b2.cross(&b3);
-    let desired = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
+    let desired = thrust_attitude(force, &heading);
     let r = world_from_body.to_rotation_matrix();
     let e_r = 0.5 * vee(&(desired.matrix().transpose() * r.matrix() - r.matrix().transpose() * desired.matrix()));
     let omega = *angular_velocity_body;

@@ -47,7 +47,7 @@ use crate::ControlError;
 use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
 use crate::closed_loop::ForceField;
 use crate::closed_loop::{Divergence, LoopError, Timing};
-use crate::geometric::attitude_torque;
+use crate::geometric::{attitude_torque, thrust_attitude};
 use crate::load_geometric::LoadGeometricGains;
 use crate::open_loop::OpenLoopController;
 use crate::pfl::{limit_tilt, saturated_acceleration};
@@ -89,7 +89,11 @@ impl TeamFormation {
                 let cable_direction = Vector3::new(-sin * c, -sin * s, -cos);
                 let thrust = Vector3::new(0.0, 0.0, vehicle.mass * params.gravity) - tension * cable_direction;
                 slung_dynamics::Member {
-                    world_from_body: level_heading_x(&thrust),
+                    // The team law's attitude at the equilibrium, heading +x.
+                    world_from_body: nalgebra::UnitQuaternion::from_rotation_matrix(&thrust_attitude(
+                        &thrust,
+                        &Vector3::x(),
+                    )),
                     angular_velocity_body: Vector3::zeros(),
                     cable_direction,
                     cable_direction_rate: Vector3::zeros(),
@@ -98,16 +102,6 @@ impl TeamFormation {
             .collect();
         TeamState { load_position, load_velocity: Vector3::zeros(), members }
     }
-}
-
-/// The attitude whose body z is along `thrust` and whose body x is in the plane of world x
-/// and body z (yaw 0).
-fn level_heading_x(thrust: &Vector3<f64>) -> nalgebra::UnitQuaternion<f64> {
-    let b3 = thrust.normalize();
-    let b2 = b3.cross(&Vector3::x()).normalize();
-    let b1 = b2.cross(&b3);
-    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[b1, b2, b3]));
-    nalgebra::UnitQuaternion::from_rotation_matrix(&rotation)
 }
 
 /// Rotor forces for each vehicle, held until the next control tick.

@@ -13,6 +13,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_avoidance::{ClearanceMonitor, Clearances, Forest, RepulsiveField, Touched};
 use slung_control::{ForceField, LoopError, Reference, TeamObserver, TeamRunEnd, TeamStepRecord};
+use slung_dynamics::PerVehicle;
 
 use crate::run::contact::MONITOR_RANGE;
 use crate::run::field::FieldAdapter;
@@ -78,7 +79,8 @@ impl TeamWatch<'_> {
     fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
         let state = r.state;
         let lengths = &self.spec.params.cable_lengths;
-        let positions: Vec<Vector3<f64>> =
+        // On the stack: this runs at every physics step.
+        let positions: PerVehicle<Vector3<f64>> =
             (0..state.members.len()).map(|i| state.vehicle_position(i, lengths[i])).collect();
         for (i, p) in positions.iter().enumerate() {
             for (j, q) in positions.iter().enumerate().skip(i + 1) {

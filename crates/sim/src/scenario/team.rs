@@ -16,7 +16,7 @@ use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamDrag, TeamM
 
 use crate::scenario::ReferenceSpec;
 use crate::scenario::schema::{ControllerKind, RawCableModel, RawInitial, RawScenario, RawTeamVehicle};
-use crate::scenario::validate::{Problem, library, problem, vehicle_params};
+use crate::scenario::validate::{Problem, finite, library, open_loop, problem, vehicle_params};
 
 /// How far a vehicle may start off its cable's sphere, m (and its relative velocity along its
 /// cable, m/s): the rigid cable holds it exactly.
@@ -99,10 +99,6 @@ pub(crate) struct TeamParts {
 
 fn key(i: usize, rest: &str) -> String {
     format!("vehicles[{i}].{rest}")
-}
-
-fn finite(key: &str, values: &[f64]) -> Result<(), Problem> {
-    if values.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(problem(key, "must be finite (no NaN or inf)")) }
 }
 
 impl RawScenario {
@@ -361,13 +357,7 @@ fn schedule(
             "an open-loop vehicle needs [[vehicles.controller.schedule]] entries",
         ));
     }
-    OpenLoopController::try_new(params, &controller.schedule).map_err(|e| {
-        let index = match &e {
-            slung_control::ControlError::BadSchedule { index, .. } => *index,
-            _ => 0,
-        };
-        problem(key(i, &format!("controller.schedule[{index}]")), e.to_string())
-    })
+    open_loop(params, &controller.schedule, &format!("vehicles[{i}].controller"))
 }
 
 impl TeamParts {

@@ -82,7 +82,7 @@ pub(crate) fn problem(key: impl Into<String>, message: impl Into<String>) -> Pro
     Problem { key: key.into(), message: message.into() }
 }
 
-fn finite(key: &str, values: &[f64]) -> Result<(), Problem> {
+pub(crate) fn finite(key: &str, values: &[f64]) -> Result<(), Problem> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(_) => Err(problem(key, "must be finite (no NaN or inf)")),
         None => Ok(()),
@@ -148,6 +148,22 @@ pub(crate) fn library(table: &str, key: Option<&'static str>, error: impl std::f
         })
         .map_or_else(|| message.clone(), str::to_string);
     problem(key.map_or(table, scenario_key), message)
+}
+
+/// The open-loop controller of `schedule` for `vehicle`; a bad entry is an error at
+/// `{table}.schedule[i]` (`table`: `controller`, or a team's `vehicles[i].controller`).
+pub(crate) fn open_loop(
+    vehicle: &VehicleParams,
+    schedule: &[slung_control::ScheduleEntry],
+    table: &str,
+) -> Result<OpenLoopController, Problem> {
+    OpenLoopController::try_new(vehicle, schedule).map_err(|e| {
+        let index = match &e {
+            slung_control::ControlError::BadSchedule { index, .. } => *index,
+            _ => 0,
+        };
+        problem(format!("{table}.schedule[{index}]"), e.to_string())
+    })
 }
 
 /// A vehicle's parameters from its `table`'s keys (`vehicle`, or a team's `vehicles[i]`): the
@@ -335,15 +351,7 @@ impl RawScenario {
                         "an open-loop controller needs a [[controller.schedule]]",
                     ));
                 }
-                let controller =
-                    OpenLoopController::try_new(&params.vehicle, &self.controller.schedule).map_err(|e| {
-                        let index = match &e {
-                            slung_control::ControlError::BadSchedule { index, .. } => *index,
-                            _ => 0,
-                        };
-                        problem(format!("controller.schedule[{index}]"), e.to_string())
-                    })?;
-                ControllerSpec::OpenLoop(controller)
+                ControllerSpec::OpenLoop(open_loop(&params.vehicle, &self.controller.schedule, "controller")?)
             }
         };
         let release = match (&self.release, release_when) {
