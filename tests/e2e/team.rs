@@ -120,6 +120,39 @@ fn the_shipped_teams_deliver_through_the_onboard_attitude_loop() {
     }
 }
 
+/// The PFL team of ref. [27] (`--set controller.kind=\"pfl\"`) flies both shipped teams, with
+/// and without the onboard attitude loop: delivered without contact, the vehicles never within
+/// 0.55 m; the closest distance, the peak swing and the time to the target as measured (2%).
+/// Through experiment 3 it keeps every vehicle, cable and the load clear.
+#[test]
+fn the_pfl_team_flies_the_shipped_teams_with_its_vehicles_apart() {
+    // (scenario, attitude loop, closest vehicles m, peak swing °, time to target s)
+    let measured = [
+        ("coop-two-exp3", false, 0.568, 6.40, 16.32),
+        ("coop-two-exp3", true, 0.584, 5.52, 16.65),
+        ("coop-three-line", false, 0.557, 2.37, 14.48),
+        ("coop-three-line", true, 0.595, 2.29, 14.49),
+    ];
+    for (name, onboard, closest, swing, time) in measured {
+        let mut set = vec![("controller.kind", toml::Value::String("pfl".into()))];
+        if onboard {
+            set.push(("controller.attitude_loop.rate_hz", toml::Value::Float(200.0)));
+        }
+        let s = fly(&load(name).with_overrides(set).unwrap());
+        assert_eq!(s.outcome, Outcome::Delivered, "{name} {onboard}: {:?}", s.reason);
+        let distance = s.team.as_ref().unwrap().min_vehicle_distance_m.unwrap();
+        assert!(distance > 0.55, "{name} {onboard}: {distance}");
+        let near = |a: f64, b: f64| (a - b).abs() <= 0.02 * b;
+        assert!(near(distance, closest), "{name} {onboard}: closest {distance}");
+        assert!(near(s.peak_swing_deg, swing), "{name} {onboard}: swing {}", s.peak_swing_deg);
+        assert!(near(s.time_to_target_s.unwrap(), time), "{name} {onboard}: time {:?}", s.time_to_target_s);
+        if name == "coop-two-exp3" {
+            let clear = [s.min_clearance_vehicle, s.min_clearance_cable, s.min_clearance_load];
+            assert!(clear.iter().all(|c| c.is_some_and(|c| c > 0.2)), "{name} {onboard}: {clear:?}");
+        }
+    }
+}
+
 /// A team of one: the vehicle straight above its load, which holds its hover to 0.1 mm, and a
 /// summary with no closest pair.
 #[test]

@@ -50,6 +50,7 @@ mod reference;
 mod release;
 mod sensor;
 mod team;
+mod team_pfl;
 
 pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
 pub use closed_loop::{
@@ -71,3 +72,4 @@ pub use team::{
     TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamObserver, TeamOpenLoop, TeamRunEnd,
     TeamStepRecord,
 };
+pub use team_pfl::{TeamPfl, VehicleRepulsion};

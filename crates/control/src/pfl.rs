@@ -304,6 +304,73 @@ pub fn euler_matrix(eta: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(1.0, 0.0, -st, 0.0, cp, sp * ct, 0.0, -sp, cp * ct)
 }
 
+/// Steps 1–2 (module docs): the acceleration the PFL law commands of a vehicle `measured`
+/// tracking `reference`, with the swing term on the load's offset from the vehicle `swing`
+/// (l n_xy and its rate, m and m/s) when given, and `external` (m/s², world x–y) added.
+pub(crate) fn commanded_acceleration(
+    gains: &PflGains,
+    measured: &State,
+    reference: &ReferenceSample,
+    swing: Option<(Vector2<f64>, Vector2<f64>)>,
+    external: &Vector2<f64>,
+) -> Vector3<f64> {
+    let position_error = reference.position - measured.position;
+    let velocity_error = reference.velocity - measured.velocity;
+    let mut acceleration = Vector3::new(
+        reference.acceleration.x + gains.x.law(position_error.x, velocity_error.x),
+        reference.acceleration.y + gains.y.law(position_error.y, velocity_error.y),
+        reference.acceleration.z + gains.z.law(position_error.z, velocity_error.z),
+    );
+    if let Some((offset, offset_rate)) = swing {
+        acceleration.x += gains.swing.law(offset.x, offset_rate.x);
+        acceleration.y += gains.swing.law(offset.y, offset_rate.y);
+    }
+    acceleration.x += external.x;
+    acceleration.y += external.y;
+    acceleration
+}
+
+/// Steps 4–6 (module docs): the rotor forces that give a vehicle `measured` of `inertia` the
+/// world force `force` (N, before the tilt limit) at the reference's heading, through the
+/// exactly linearized attitude laws and the pseudo-inverse allocation; clipped at
+/// `rotor_force_max`. The load's force estimate is left to the caller.
+pub(crate) fn rotor_command(
+    gains: &PflGains,
+    inertia: &Matrix3<f64>,
+    allocation: &RotorAllocation,
+    rotor_force_max: f64,
+    measured: &State,
+    reference: &ReferenceSample,
+    force: Vector3<f64>,
+) -> ControlOutput {
+    let force = limit_tilt(force, gains.max_tilt_deg.to_radians());
+    let (roll_d, pitch_d) = roll_pitch_for_axis(&force.normalize(), reference.yaw);
+
+    // 5. Active attitude laws, exactly linearized through W_η.
+    let eta = measured.euler_angles();
+    let eta_rate = measured.euler_rates();
+    let desired_rate = Vector3::new(0.0, 0.0, reference.yaw_rate);
+    let attitude_error = Vector3::new(roll_d - eta.x, pitch_d - eta.y, wrap_angle(reference.yaw - eta.z));
+    let rate_error = desired_rate - eta_rate;
+    let eta_acceleration = Vector3::new(
+        gains.roll.law(attitude_error.x, rate_error.x),
+        gains.pitch.law(attitude_error.y, rate_error.y),
+        reference.yaw_acceleration + gains.yaw.law(attitude_error.z, rate_error.z),
+    );
+    let torque = linearized_torque(inertia, &measured.angular_velocity_body, &eta, &eta_rate, &eta_acceleration);
+
+    // 6. Pseudo-inverse allocation (eq. 13) and rotor limits.
+    let unclipped = allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
+    let (rotor_forces, saturated) = unclipped.saturated(rotor_force_max);
+    ControlOutput {
+        rotor_forces,
+        desired_force_world: force,
+        desired_attitude: Vector3::new(roll_d, pitch_d, reference.yaw),
+        estimated_cable_force: Vector3::zeros(),
+        saturated,
+    }
+}
+
 impl Controller for PflController {
     fn command(
         &mut self,
@@ -314,57 +381,29 @@ impl Controller for PflController {
     ) -> ControlOutput {
         let gains = &self.gains;
         let p = &self.params;
-        let position_error = reference.position - measured.position;
-        let velocity_error = reference.velocity - measured.velocity;
 
-        // 1–2. Passive x, y and active z laws.
-        let mut acceleration = Vector3::new(
-            reference.acceleration.x + gains.x.law(position_error.x, velocity_error.x),
-            reference.acceleration.y + gains.y.law(position_error.y, velocity_error.y),
-            reference.acceleration.z + gains.z.law(position_error.z, velocity_error.z),
-        );
+        // 1–2. Passive x, y and active z laws, with the swing term on the load's offset.
         let slung = gains.variant == PflVariant::Slung;
-        if slung && gains.swing_feedback && self.carrying && !measured.cable_slack() {
-            // The load's horizontal offset from the vehicle and its rate: l n_xy, l ṅ_xy.
+        let swing = (slung && gains.swing_feedback && self.carrying && !measured.cable_slack()).then(|| {
             let l = p.load.cable_length;
-            let (offset, offset_rate) = (l * measured.cable_direction.xy(), l * measured.cable_direction_rate.xy());
-            acceleration.x += gains.swing.law(offset.x, offset_rate.x);
-            acceleration.y += gains.swing.law(offset.y, offset_rate.y);
-        }
+            (l * measured.cable_direction.xy(), l * measured.cable_direction_rate.xy())
+        });
         let external_max = if slung { gains.external_acceleration_max } else { f64::INFINITY };
         let external = saturated_acceleration(external_force_xy, p.vehicle.mass, external_max);
-        acceleration.x += external.x;
-        acceleration.y += external.y;
+        let acceleration = commanded_acceleration(gains, measured, reference, swing, &external);
 
-        // 3–4. Force the rotors must supply, and the attitude that points it.
+        // 3–6. Force the rotors must supply, the attitude that points it, the rotors.
         let (force, estimated_cable_force) = self.desired_force(measured, &acceleration);
-        let force = limit_tilt(force, gains.max_tilt_deg.to_radians());
-        let (roll_d, pitch_d) = roll_pitch_for_axis(&force.normalize(), reference.yaw);
-
-        // 5. Active attitude laws, exactly linearized through W_η.
-        let eta = measured.euler_angles();
-        let eta_rate = measured.euler_rates();
-        let desired_rate = Vector3::new(0.0, 0.0, reference.yaw_rate);
-        let attitude_error = Vector3::new(roll_d - eta.x, pitch_d - eta.y, wrap_angle(reference.yaw - eta.z));
-        let rate_error = desired_rate - eta_rate;
-        let eta_acceleration = Vector3::new(
-            gains.roll.law(attitude_error.x, rate_error.x),
-            gains.pitch.law(attitude_error.y, rate_error.y),
-            reference.yaw_acceleration + gains.yaw.law(attitude_error.z, rate_error.z),
+        let output = rotor_command(
+            gains,
+            &p.vehicle.inertia,
+            &self.allocation,
+            p.vehicle.rotor_force_max,
+            measured,
+            reference,
+            force,
         );
-        let torque =
-            linearized_torque(&p.vehicle.inertia, &measured.angular_velocity_body, &eta, &eta_rate, &eta_acceleration);
-
-        // 6. Pseudo-inverse allocation (eq. 13) and rotor limits.
-        let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
-        let (rotor_forces, saturated) = unclipped.saturated(p.vehicle.rotor_force_max);
-        ControlOutput {
-            rotor_forces,
-            desired_force_world: force,
-            desired_attitude: Vector3::new(roll_d, pitch_d, reference.yaw),
-            estimated_cable_force,
-            saturated,
-        }
+        ControlOutput { estimated_cable_force, ..output }
     }
 
     fn release_load(&mut self) {

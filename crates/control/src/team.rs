@@ -135,25 +135,27 @@ pub trait TeamController {
 pub struct TeamLoadGeometric {
     /// Gains, shared by every vehicle; the cable gains scale with each vehicle's m_i l_i.
     pub gains: LoadGeometricGains,
-    /// The formation the cables are held in.
-    pub formation: TeamFormation,
+    formation: TeamFormation,
     params: TeamParams,
     allocations: Vec<RotorAllocation>,
-    /// ĥ_i before the projection across F_L: azimuth directions less their mean.
-    spread_directions: PerVehicle<Vector3<f64>>,
+    shares: FormationShares,
 }
 
-impl TeamLoadGeometric {
-    /// A controller for the team `params` (its model of the plant) holding `formation`. Fails
-    /// on gains out of range, a formation that does not name every vehicle once or spreads the
-    /// cables by 60° or more, or rotors that cannot be allocated.
-    pub fn try_new(
-        params: TeamParams,
-        gains: LoadGeometricGains,
-        formation: TeamFormation,
-    ) -> Result<Self, ControlError> {
-        gains.validate()?;
-        let n = params.vehicles.len();
+/// How a formation shares the load's force F over the cables: cable i pulls the load with
+/// μ_i = F/N + (|F|/N) tan θ ĥ_i, ĥ_i its azimuth's direction less the team's mean, across F
+/// (module docs).
+#[derive(Debug, Clone)]
+pub(crate) struct FormationShares {
+    /// ĥ_i before the projection across F: azimuth directions less their mean.
+    spread_directions: PerVehicle<Vector3<f64>>,
+    /// tan θ.
+    tan_spread: f64,
+}
+
+impl FormationShares {
+    /// The shares of `formation` over a team of `n` vehicles. Fails on a formation that does
+    /// not name every vehicle once or spreads the cables by 60° or more.
+    pub(crate) fn try_new(formation: &TeamFormation, n: usize) -> Result<Self, ControlError> {
         if formation.azimuths.len() != n || n > slung_dynamics::MAX_TEAM {
             return Err(ControlError::InvalidParameter {
                 name: "controller.formation.azimuths (one per vehicle)",
@@ -166,7 +168,6 @@ impl TeamLoadGeometric {
                 value: formation.spread.to_degrees(),
             });
         }
-        let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
         let directions: Vec<Vector3<f64>> = formation
             .azimuths
             .iter()
@@ -177,7 +178,42 @@ impl TeamLoadGeometric {
             .collect();
         let mean = directions.iter().sum::<Vector3<f64>>() / n.max(1) as f64;
         let spread_directions = directions.iter().map(|d| d - mean).collect();
-        Ok(Self { gains, formation, params, allocations, spread_directions })
+        Ok(Self { spread_directions, tan_spread: slung_math::tan(formation.spread) })
+    }
+
+    /// Each cable's pull on the load μ_i (world, N) for the load force `load_force` (N).
+    pub(crate) fn pulls(&self, load_force: &Vector3<f64>) -> PerVehicle<Vector3<f64>> {
+        let n = self.spread_directions.len() as f64;
+        let norm = load_force.norm();
+        let along = if norm > 1e-9 { load_force / norm } else { Vector3::z() };
+        self.spread_directions
+            .iter()
+            .map(|h| {
+                let across = h - h.dot(&along) * along;
+                load_force / n + (norm / n) * self.tan_spread * across
+            })
+            .collect()
+    }
+}
+
+impl TeamLoadGeometric {
+    /// A controller for the team `params` (its model of the plant) holding `formation`. Fails
+    /// on gains out of range, a formation that does not name every vehicle once or spreads the
+    /// cables by 60° or more, or rotors that cannot be allocated.
+    pub fn try_new(
+        params: TeamParams,
+        gains: LoadGeometricGains,
+        formation: TeamFormation,
+    ) -> Result<Self, ControlError> {
+        gains.validate()?;
+        let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
+        let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { gains, formation, params, allocations, shares })
+    }
+
+    /// The formation the cables are held in (fixed: the shares are built from it).
+    pub fn formation(&self) -> &TeamFormation {
+        &self.formation
     }
 
     /// Each cable's desired pull on the load μ_i (world, N) and the load's commanded
@@ -190,7 +226,6 @@ impl TeamLoadGeometric {
     ) -> (PerVehicle<Vector3<f64>>, Vector3<f64>) {
         let p = &self.params;
         let g = &self.gains;
-        let n = p.vehicles.len() as f64;
         let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
         let e_x = measured.load_position - reference.position;
         let e_v = measured.load_velocity - reference.velocity;
@@ -200,18 +235,7 @@ impl TeamLoadGeometric {
             + Vector3::new(a_field.x, a_field.y, 0.0);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let load_force = p.load_mass * (a_c + gravity);
-        let norm = load_force.norm();
-        let along = if norm > 1e-9 { load_force / norm } else { Vector3::z() };
-        let tan = slung_math::tan(self.formation.spread);
-        let pulls = self
-            .spread_directions
-            .iter()
-            .map(|h| {
-                let across = h - h.dot(&along) * along;
-                load_force / n + (norm / n) * tan * across
-            })
-            .collect();
-        (pulls, a_c)
+        (self.shares.pulls(&load_force), a_c)
     }
 }
 

@@ -110,6 +110,8 @@ pub(crate) struct RawTeamVehicleController {
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawFormation {
     pub(crate) spread_deg: Option<f64>,
+    /// The PFL team's vehicle–vehicle field (its defaults without it).
+    pub(crate) repulsion: Option<slung_control::VehicleRepulsion>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

@@ -9,8 +9,8 @@ use std::collections::HashSet;
 
 use nalgebra::Vector3;
 use slung_control::{
-    AttitudeLoop, LoadGeometricGains, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation,
-    TeamLoadGeometric, TeamLoop, TeamOpenLoop, Timing,
+    Mission, MissionStart, OpenLoopController, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop,
+    TeamOpenLoop, TeamPfl, Timing, VehicleRepulsion,
 };
 use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamDrag, TeamModel, TeamParams, TeamState};
 
@@ -42,6 +42,8 @@ pub enum TeamControllerSpec {
     LoadGeometric(TeamLoadGeometric),
     /// Each vehicle its own open-loop schedule.
     OpenLoop(TeamOpenLoop),
+    /// Each vehicle flies its place in the formation with the paper's PFL (ref. [27]).
+    Pfl(TeamPfl),
 }
 
 impl TeamControllerSpec {
@@ -50,6 +52,7 @@ impl TeamControllerSpec {
         match self {
             Self::LoadGeometric(c) => Box::new(c.clone()),
             Self::OpenLoop(c) => Box::new(c.clone()),
+            Self::Pfl(c) => Box::new(c.clone()),
         }
     }
 }
@@ -94,6 +97,7 @@ pub(crate) struct TeamParts {
     kind: ControllerKind,
     schedules: Vec<OpenLoopController>,
     spread: Option<f64>,
+    repulsion: VehicleRepulsion,
     drag: TeamDrag,
 }
 
@@ -174,18 +178,18 @@ impl RawScenario {
             (ControllerKind::OpenLoop, schedules)
         } else {
             match self.controller.kind {
-                ControllerKind::LoadGeometric => (ControllerKind::LoadGeometric, Vec::new()),
+                kind @ (ControllerKind::LoadGeometric | ControllerKind::Pfl) => (kind, Vec::new()),
                 ControllerKind::OpenLoop => {
                     return Err(problem(
                         "controller.kind",
                         "a team's open-loop schedules are each vehicle's own: [vehicles.controller] kind = \"open_loop\"",
                     ));
                 }
-                _ => {
+                ControllerKind::Geometric => {
                     return Err(problem(
                         "controller.kind",
-                        "a team flies kind = \"load_geometric\" (or each vehicle its own open-loop schedule); \
-                         the PFL team of ref. [27] is not built yet",
+                        "a team flies kind = \"pfl\" or \"load_geometric\" (or each vehicle its own open-loop \
+                         schedule): the SE(3) baseline ignores the load, and a team's vehicles share one",
                     ));
                 }
             }
@@ -196,6 +200,16 @@ impl RawScenario {
             }
             spread => spread.map(f64::to_radians),
         };
+        let repulsion = self.controller.formation.and_then(|f| f.repulsion);
+        if repulsion.is_some() && kind != ControllerKind::Pfl {
+            return Err(problem(
+                "controller.formation.repulsion",
+                "the PFL team's key (kind = \"pfl\"): the load-geometric team keeps its vehicles apart by its \
+                 formation term",
+            ));
+        }
+        let repulsion = repulsion.unwrap_or_default();
+        repulsion.validate().map_err(|e| library("controller.formation.repulsion", e.key(), e))?;
         let drag = TeamDrag {
             vehicle_drag_areas: vehicles.iter().map(|v| v.drag_area.unwrap_or(0.0)).collect(),
             load_drag_area: self.load.drag_area,
@@ -210,6 +224,7 @@ impl RawScenario {
                 kind,
                 schedules,
                 spread,
+                repulsion,
                 drag,
             },
             single,
@@ -285,11 +300,10 @@ impl RawScenario {
             ..RawInitial::default()
         };
         single.controller.formation = None;
-        match &first.controller {
+        if let Some(own) = &first.controller {
             // Open-loop vehicles: the single view flies the first one's schedule (a hover over
             // its start is then its reference, as for one open-loop vehicle).
-            Some(own) => (single.controller.kind, single.controller.schedule) = (own.kind, own.schedule.clone()),
-            None => single.controller.kind = ControllerKind::LoadGeometric,
+            (single.controller.kind, single.controller.schedule) = (own.kind, own.schedule.clone());
         }
         Ok(single)
     }
@@ -361,17 +375,18 @@ fn schedule(
 }
 
 impl TeamParts {
-    /// The team, built with what the shared tables' check made: the timing, the integrator,
-    /// the gains, and the reference (the single view's, rebuilt to start at the load).
+    /// The team, built with the scenario's controller tables and what the shared tables' check
+    /// made: the timing, the integrator, and the reference (the single view's, rebuilt to
+    /// start at the load).
     pub(crate) fn build(
         self,
-        gains: LoadGeometricGains,
-        attitude_loop: Option<AttitudeLoop>,
-        duration_s: Option<f64>,
+        raw: &RawScenario,
         timing: Timing,
         integrator: Integrator,
         reference: &ReferenceSpec,
     ) -> Result<TeamSpec, Problem> {
+        let (gains, pfl_gains) = (raw.controller.load_geometric, raw.pfl_gains());
+        let (attitude_loop, duration_s) = (raw.controller.attitude_loop, raw.duration_s);
         let reference = match reference {
             ReferenceSpec::Mission(m) => ReferenceSpec::Mission(
                 Mission::try_new(m.params().clone(), MissionStart { height: self.initial.load_position.z, yaw: 0.0 })
@@ -400,13 +415,20 @@ impl TeamParts {
         };
         let controller = match self.kind {
             ControllerKind::OpenLoop => TeamControllerSpec::OpenLoop(TeamOpenLoop { schedules: self.schedules }),
-            _ => {
+            kind => {
                 let formation = self.formation_from_start()?;
                 let formation = TeamFormation { spread: self.spread.unwrap_or(formation.spread), ..formation };
-                TeamControllerSpec::LoadGeometric(
-                    TeamLoadGeometric::try_new(self.params.clone(), gains, formation)
-                        .map_err(|e| problem("controller.load_geometric", e.to_string()))?,
-                )
+                if kind == ControllerKind::Pfl {
+                    TeamControllerSpec::Pfl(
+                        TeamPfl::try_new(self.params.clone(), pfl_gains, formation, self.repulsion)
+                            .map_err(|e| library("controller.pfl", e.key(), e))?,
+                    )
+                } else {
+                    TeamControllerSpec::LoadGeometric(
+                        TeamLoadGeometric::try_new(self.params.clone(), gains, formation)
+                            .map_err(|e| problem("controller.load_geometric", e.to_string()))?,
+                    )
+                }
             }
         };
         Ok(TeamSpec { names: self.names, params: self.params, initial: self.initial, controller, team_loop, reference })

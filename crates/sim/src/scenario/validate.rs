@@ -194,6 +194,16 @@ pub(crate) fn vehicle_params(v: &RawVehicle, table: &str) -> Result<VehicleParam
 }
 
 impl RawScenario {
+    /// The PFL gains as flown: eq. 21 taken literally lifts the push's saturation (only the
+    /// tilt limit caps it).
+    pub(crate) fn pfl_gains(&self) -> slung_control::PflGains {
+        let mut gains = self.controller.pfl.clone();
+        if self.avoidance.kind == FieldKind::PaperLiteral {
+            gains.external_acceleration_max = f64::INFINITY;
+        }
+        gains
+    }
+
     pub(crate) fn validate(self, source: &str) -> Result<Scenario, Problem> {
         if !self.vehicles.is_empty() {
             let (team, single) = self.team_parts()?;
@@ -208,14 +218,7 @@ impl RawScenario {
                 p
             })?;
             team.check_start(&scenario.forest, &scenario.bodies)?;
-            let team = team.build(
-                self.controller.load_geometric,
-                self.controller.attitude_loop,
-                self.duration_s,
-                scenario.timing,
-                scenario.integrator(),
-                &scenario.reference,
-            )?;
+            let team = team.build(&self, scenario.timing, scenario.integrator(), &scenario.reference)?;
             scenario.timing = *team.team_loop.timing();
             scenario.team = Some(std::sync::Arc::new(team));
             return Ok(scenario);
@@ -321,17 +324,10 @@ impl RawScenario {
             None => closed_loop,
         };
         let controller = match self.controller.kind {
-            ControllerKind::Pfl => {
-                let mut gains = self.controller.pfl.clone();
-                if self.avoidance.kind == FieldKind::PaperLiteral {
-                    // Eq. 21 literally: the push is capped only by the tilt limit.
-                    gains.external_acceleration_max = f64::INFINITY;
-                }
-                ControllerSpec::Pfl(
-                    PflController::try_new(believed.clone(), gains)
-                        .map_err(|e| library("controller.pfl", e.key(), e))?,
-                )
-            }
+            ControllerKind::Pfl => ControllerSpec::Pfl(
+                PflController::try_new(believed.clone(), self.pfl_gains())
+                    .map_err(|e| library("controller.pfl", e.key(), e))?,
+            ),
             ControllerKind::Geometric => {
                 let g = &self.controller.geometric;
                 finite("controller.geometric", &[g.position, g.velocity, g.attitude, g.angular_rate, g.max_tilt_deg])?;
