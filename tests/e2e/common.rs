@@ -79,6 +79,16 @@ pub fn messages_on<T: serde::de::DeserializeOwned>(bytes: &[u8], topic: &str) ->
         .collect()
 }
 
+/// The protobuf messages on `topic` of a log, decoded, in log order.
+pub fn protobuf_messages_on<T: prost::Message + Default>(bytes: &[u8], topic: &str) -> Vec<T> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| T::decode(m.data.as_ref()).unwrap())
+        .collect()
+}
+
 /// The state samples of a log, decoded from their channel's encoding, in log order.
 pub fn states_of(bytes: &[u8]) -> Vec<StateMessage> {
     mcap::MessageStream::new(bytes)

@@ -92,7 +92,7 @@ const GOLDEN: [(&str, u64); 12] = [
 ];
 
 /// Hash of a shipped team's state every 10 ms (the bits of every coordinate) and of its
-/// summary: a team's run has no log yet.
+/// summary (the model's own coordinates: the log's bytes are checked run against run in `tests/e2e/team.rs`).
 fn team_golden_hash(name: &str) -> u64 {
     let mut hash = 0xcbf2_9ce4_8422_2325;
     let mut observe = |r: &slung::control::TeamStepRecord<'_>| {

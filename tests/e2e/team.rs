@@ -91,19 +91,65 @@ fn a_team_on_open_loop_schedules_hangs_still_at_its_closed_form_equilibrium() {
     }
 }
 
-/// A team's run has no MCAP log yet: asking for one is refused before anything runs (exit 2),
-/// not a log of the first vehicle alone.
+/// A team's MCAP log (`slung run -o`): its `/slung/team` rows are the in-memory trace's, bit
+/// for bit; its scene draws both vehicles and cables and `/tf` names each vehicle's frame;
+/// `slung export --csv` writes the team's columns; two runs write identical bytes.
 #[test]
-fn a_log_of_a_teams_run_is_refused_with_its_reason() {
+fn a_teams_log_holds_every_vehicle_and_exports_its_columns() {
     let dir = temp_dir();
-    let path = scenario_path("coop-three-line");
-    let out = slung(dir.path(), &["run", path.to_str().unwrap(), "-o", "team.mcap", "-q"]);
+    let path = scenario_path("coop-two-exp3");
+    for name in ["a.mcap", "b.mcap"] {
+        let out = slung(dir.path(), &["run", path.to_str().unwrap(), "-o", name, "-q"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let bytes = std::fs::read(dir.path().join("a.mcap")).unwrap();
+    assert_eq!(bytes, std::fs::read(dir.path().join("b.mcap")).unwrap(), "same scenario, same bytes");
+    let log = slung::sim::log::reading::LogFile::open(dir.path().join("a.mcap")).unwrap();
+    let logged = log.team_rows().unwrap().expect("a team's log");
+    let scenario = load("coop-two-exp3");
+    let mut trace = scenario.team_trace().unwrap();
+    scenario.simulation().team_observer(&mut trace).run().unwrap();
+    assert_eq!(logged.columns, trace.columns);
+    assert_eq!(logged.rows.len(), trace.rows.len());
+    let bits = |rows: &[Vec<f64>]| rows.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert!(bits(&logged.rows) == bits(&trace.rows), "the log's rows are the trace's");
+    assert!(log.states().unwrap().is_empty() && log.clearances().unwrap().is_empty());
+    let scenes: Vec<foxglove::schemas::SceneUpdate> = crate::common::protobuf_messages_on(&bytes, "/slung/scene");
+    let team = scenes.last().unwrap().entities.iter().find(|e| e.id == "team").expect("the team's entity");
+    assert_eq!((team.cubes.len(), team.lines.len()), (2, 2), "two vehicles, two cables");
+    let tf: Vec<foxglove::schemas::FrameTransforms> = crate::common::protobuf_messages_on(&bytes, "/tf");
+    let frames: Vec<&str> = tf[0].transforms.iter().map(|t| t.child_frame_id.as_str()).collect();
+    assert_eq!(frames, ["front", "back"]);
+    let out = slung(dir.path(), &["export", "a.mcap", "--csv", "a.csv"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("a.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("t,load_x,load_y,load_z,"), "{header}");
+    assert!(header.ends_with("back_roll,back_pitch,back_yaw,back_tension"), "{header}");
+    assert_eq!(csv.lines().count(), trace.rows.len() + 1);
+
+    // Its Foxglove layout names only the team's columns and a frame `/tf` publishes.
+    let out = slung(dir.path(), &["export", "a.mcap", "--layout", "layout.json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let layout: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("layout.json")).unwrap()).unwrap();
+    let panels = layout["configById"].as_object().unwrap();
+    let mut plotted = 0;
+    for (id, config) in panels {
+        for path in config["paths"].as_array().into_iter().flatten() {
+            let column = path["value"].as_str().unwrap().strip_prefix("/slung/team.").unwrap();
+            assert!(trace.columns.iter().any(|c| c == column), "{id}: no column {column}");
+            plotted += 1;
+        }
+    }
+    assert_eq!(plotted, 3 + 2 + 2 + 4, "load x, y, z; two tensions, two heights, two rolls and pitches");
+    assert!(frames.contains(&layout["configById"]["3D!team"]["followTf"].as_str().unwrap()));
+    // A single vehicle's log has the shipped layout: asking for one is bad input.
+    let single = scenario_path("paper-exp1");
+    assert!(slung(dir.path(), &["run", single.to_str().unwrap(), "-o", "one.mcap", "-q"]).status.success());
+    let out = slung(dir.path(), &["export", "one.mcap", "--layout", "one.json"]);
     assert_eq!(out.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("flies a team of vehicles") && stderr.contains("MCAP log"), "{stderr}");
-    assert!(!dir.path().join("team.mcap").exists());
-    let run = slung(dir.path(), &["run", path.to_str().unwrap(), "-q"]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("docs/foxglove-layout.json"));
 }
 
 /// Flown through the onboard attitude loop at 200 Hz, both shipped teams still deliver with

@@ -185,14 +185,21 @@ impl CheckArgs {
     }
 }
 
-/// Export a log's state as CSV (columns: `docs/log-format.md`).
+/// Export a log's state as CSV (columns: `docs/log-format.md`), and a team's log's Foxglove
+/// layout.
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("output").required(true).multiple(true).args(["csv", "layout", "events"])))]
 pub struct ExportArgs {
     /// The MCAP log.
     pub log: PathBuf,
-    /// CSV file to write.
+    /// CSV file to write: a single vehicle's state columns, or a team's (`t`, `load_*`, and
+    /// per vehicle `NAME_x` … `NAME_tension`).
     #[arg(long, value_name = "OUT.csv")]
-    pub csv: PathBuf,
+    pub csv: Option<PathBuf>,
+    /// A team's log: write a Foxglove layout for its vehicles here (a single vehicle's is
+    /// docs/foxglove-layout.json).
+    #[arg(long, value_name = "OUT.json")]
+    pub layout: Option<PathBuf>,
     /// Also write the cable and ground events (`/slung/events`) as CSV here.
     #[arg(long, value_name = "EVENTS.csv")]
     pub events: Option<PathBuf>,
@@ -211,17 +218,39 @@ impl ExportArgs {
             write_atomically(path, &text)?;
             eprintln!("wrote {} events to {}", events.len(), path.display());
         }
-        let states = log.states().map_err(BadInput::from)?;
-        let mut text = STATE_COLUMNS.join(",");
+        let team = log.team_rows().map_err(BadInput::from)?;
+        if let Some(path) = &self.layout {
+            let Some(team) = &team else {
+                return Err(BadInput(format!(
+                    "{}: --layout is for a team's log; a single vehicle's layout is docs/foxglove-layout.json",
+                    self.log.display()
+                ))
+                .into());
+            };
+            let text = serde_json::to_string_pretty(&slung_sim::log::layout::team_layout(&team.names()))?;
+            write_atomically(path, &text)?;
+            eprintln!("wrote a layout for {} vehicles to {}", team.names().len(), path.display());
+        }
+        let Some(csv) = &self.csv else {
+            return Ok(());
+        };
+        let (columns, rows): (Vec<String>, Vec<Vec<f64>>) = match team {
+            Some(team) => (team.columns, team.rows),
+            None => {
+                let states = log.states().map_err(BadInput::from)?;
+                let columns = STATE_COLUMNS.iter().map(|c| c.to_string()).collect();
+                (columns, states.iter().map(|s| s.values().to_vec()).collect())
+            }
+        };
+        let mut text = columns.join(",");
         text.push('\n');
-        for state in &states {
-            let values: Vec<String> = state.values().iter().map(|v| v.to_string()).collect();
+        for row in &rows {
+            let values: Vec<String> = row.iter().map(|v| v.to_string()).collect();
             text.push_str(&values.join(","));
             text.push('\n');
         }
-        let rows = states.len();
-        write_atomically(&self.csv, &text)?;
-        eprintln!("wrote {rows} rows × {} columns to {}", STATE_COLUMNS.len(), self.csv.display());
+        write_atomically(csv, &text)?;
+        eprintln!("wrote {} rows × {} columns to {}", rows.len(), columns.len(), csv.display());
         Ok(())
     }
 }

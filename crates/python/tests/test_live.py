@@ -26,8 +26,8 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-async def first_state_message(port: int):
-    """Connects (retrying while the server starts), subscribes to /slung/state and returns its
+async def first_state_message(port: int, topic: str = "/slung/state"):
+    """Connects (retrying while the server starts), subscribes to `topic` and returns its
     advertised channel and the first message's subscription id, timestamp and payload."""
     for _ in range(200):
         try:
@@ -40,13 +40,13 @@ async def first_state_message(port: int):
     async with ws:
         assert ws.subprotocol == "foxglove.sdk.v1"
         channels: dict[str, dict] = {}
-        while "/slung/state" not in channels:
+        while topic not in channels:
             frame = await ws.recv()
             if isinstance(frame, str):
                 message = json.loads(frame)
                 if message["op"] == "advertise":
                     channels.update({c["topic"]: c for c in message["channels"]})
-        state = channels["/slung/state"]
+        state = channels[topic]
         await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": state["id"]}]}))
         while True:
             frame = await ws.recv()
@@ -85,6 +85,32 @@ def test_a_live_run_serves_its_state_to_a_headless_foxglove_client(slung_cli):
     assert timestamp == round(message.t * 1e9)
     assert 0.0 <= message.t < 20.0
     assert abs(message.z - 1.1) < 0.2, message
+
+
+def test_a_live_team_serves_its_rows_with_every_vehicle(slung_cli):
+    port = free_port()
+    run = subprocess.Popen(
+        [slung_cli, "run", str(SCENARIOS / "coop-two-exp3.toml"), "--live", f"127.0.0.1:{port}", "--speed", "4", "-q"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        channels, team, _, timestamp, payload = asyncio.run(
+            asyncio.wait_for(first_state_message(port, "/slung/team"), timeout=60)
+        )
+    finally:
+        _, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr
+    assert {"/slung/team", "/slung/scene", "/tf"} <= set(channels)
+    assert "/slung/state" not in channels
+    assert team["encoding"] == "json" and team["schemaName"] == "slung.TeamState"
+    row = json.loads(payload)
+    assert timestamp == round(row["t"] * 1e9)
+    # Each vehicle on its 0.873 m cable from the load.
+    for name in ("front", "back"):
+        offset = [row[f"{name}_{a}"] - row[f"load_{a}"] for a in "xyz"]
+        assert abs(sum(d * d for d in offset) ** 0.5 - 0.873) < 1e-9
 
 
 def test_a_live_address_in_use_is_bad_input(slung_cli):

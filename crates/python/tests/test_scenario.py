@@ -195,5 +195,13 @@ def test_a_team_runs_from_python_with_a_column_per_vehicle(tmp_path, slung_cli):
     assert every_step <= sampled <= every_step * (1 + 1e-4)
     subprocess.run([slung_cli, "run", str(path), "-q", "--summary", str(tmp_path / "s.json")], check=True)
     assert json.loads((tmp_path / "s.json").read_text())["team"] == team
-    with pytest.raises(ValueError, match="MCAP log"):
-        slung.Scenario.from_path(path).run(log=tmp_path / "team.mcap")
+    # The log holds the same rows: exported as CSV, every column equals run.state's.
+    logged = slung.Scenario.from_path(path).run(log=tmp_path / "team.mcap")
+    assert logged.summary == run.summary
+    csv = tmp_path / "team.csv"
+    subprocess.run([slung_cli, "export", str(tmp_path / "team.mcap"), "--csv", str(csv)], check=True)
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header == list(state.keys())
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    for k, name in enumerate(header):
+        np.testing.assert_array_equal(table[:, k], state[name])

@@ -71,8 +71,11 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
-    /// Asked of a team's run, which does not do it yet: nothing was run.
-    #[error("scenario `{scenario}` flies a team of vehicles, whose runs have no {what} yet")]
+    /// Asked of a team's run what only a single vehicle's has (observers of one vehicle's
+    /// steps): nothing was run.
+    #[error(
+        "scenario `{scenario}` flies a team of vehicles: {what} cannot watch it (a team's run takes team observers)"
+    )]
     NotForTeam {
         /// The scenario's name.
         scenario: String,

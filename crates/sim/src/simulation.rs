@@ -88,21 +88,9 @@ impl<'a> Simulation<'a> {
     /// not an error: its summary says so. The errors are a log that cannot be created or
     /// written.
     pub fn run(self) -> Result<Summary, SimError> {
-        let Self { scenario, seed, log, live, observers, mut team_observers } = self;
-        if let Some(team) = scenario.team() {
-            let refused = if log.is_some() {
-                Some("MCAP log")
-            } else if live.is_some() {
-                Some("live view")
-            } else if !observers.is_empty() {
-                Some("single-vehicle observers")
-            } else {
-                None
-            };
-            if let Some(what) = refused {
-                return Err(SimError::NotForTeam { scenario: scenario.name.clone(), what });
-            }
-            return Ok(crate::run::team::fly(scenario, team, seed, &mut team_observers));
+        let Self { scenario, seed, log, live, observers, team_observers } = self;
+        if scenario.team().is_some() && !observers.is_empty() {
+            return Err(SimError::NotForTeam { scenario: scenario.name.clone(), what: "single-vehicle observers" });
         }
         let mut recorder = match (&log, &live) {
             (log, Some(live)) => Some(McapRecorder::with_live(log.as_deref(), scenario.recorder_setup(seed), live)?),
@@ -111,19 +99,32 @@ impl<'a> Simulation<'a> {
         };
         // The pacer goes first, so that the recorder publishes each step on time.
         let mut pacer = live.and_then(|l| l.speed).map(Pacer::new);
+        if let Some(team) = scenario.team() {
+            let mut team_observers: Vec<&mut dyn TeamObserver> = pacer
+                .iter_mut()
+                .map(|p| p as &mut dyn TeamObserver)
+                .chain(recorder.iter_mut().map(|r| r as &mut dyn TeamObserver))
+                .chain(team_observers.into_iter().map(|o| o as &mut dyn TeamObserver))
+                .collect();
+            let summary = crate::run::team::fly(scenario, team, seed, &mut team_observers);
+            return finish(recorder, summary);
+        }
         let mut observers: Vec<&mut dyn Observer> =
             pacer.iter_mut().map(|p| p as &mut dyn Observer).chain(observers).collect();
         let mut run = Run::new(scenario, seed);
         run.fly_to_end(&mut recorder.as_mut(), &mut observers);
-        if let Some(recorder) = recorder.as_mut() {
-            recorder.take_error()?;
-        }
-        let summary = run.summary(scenario);
-        if let Some(recorder) = recorder {
-            recorder.finish(&summary)?;
-        }
-        Ok(summary)
+        finish(recorder, run.summary(scenario))
     }
+}
+
+/// The run's `summary`, once its log (if any) is complete: a write error that stopped the
+/// run is the run's error, and the log is left nowhere.
+fn finish(recorder: Option<McapRecorder>, summary: Summary) -> Result<Summary, SimError> {
+    if let Some(mut recorder) = recorder {
+        recorder.take_error()?;
+        recorder.finish(&summary)?;
+    }
+    Ok(summary)
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
-use slung_control::{Observer, StepRecord};
+use slung_control::{Observer, StepRecord, TeamObserver, TeamStepRecord};
 
 /// Where to serve a live view and how fast to fly.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -123,15 +123,28 @@ impl Pacer {
     }
 }
 
-impl Observer for Pacer {
-    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+impl Pacer {
+    /// Sleeps until simulated `time` (s) is due.
+    fn pace(&mut self, time: f64) -> ControlFlow<String> {
         let started = *self.started.get_or_insert_with(Instant::now);
-        let due = Duration::from_secs_f64((r.time / self.speed).max(0.0));
+        let due = Duration::from_secs_f64((time / self.speed).max(0.0));
         let elapsed = started.elapsed();
         // A millisecond's grace: sleeping for less than the scheduler's tick is not worth it.
         if due > elapsed + Duration::from_millis(1) {
             std::thread::sleep(due - elapsed);
         }
         ControlFlow::Continue(())
+    }
+}
+
+impl Observer for Pacer {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        self.pace(r.time)
+    }
+}
+
+impl TeamObserver for Pacer {
+    fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
+        self.pace(r.time)
     }
 }

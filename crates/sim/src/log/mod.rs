@@ -6,6 +6,7 @@
 
 pub mod clearance;
 mod handover;
+pub mod layout;
 pub mod live;
 pub mod reading;
 pub mod recorder;

@@ -9,7 +9,7 @@ use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::log::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
-use crate::log::recorder::{EVENT_TOPIC, STATE_TOPIC};
+use crate::log::recorder::{EVENT_TOPIC, STATE_TOPIC, TEAM_METADATA, TEAM_TOPIC};
 use crate::log::state::StateMessage;
 use crate::run::events::EventMessage;
 
@@ -33,6 +33,22 @@ pub enum LogError {
         /// What is wrong, and where.
         problem: String,
     },
+}
+
+/// A team's logged state: one row per sample, a number per column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamRows {
+    /// The columns' names, `t` (s) first, as [`TeamTrace`](crate::log::trace::TeamTrace)'s.
+    pub columns: Vec<String>,
+    /// The rows, in time order.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl TeamRows {
+    /// The vehicles' names, in the team's order (from their `NAME_x` columns).
+    pub fn names(&self) -> Vec<String> {
+        self.columns.iter().skip(7).step_by(7).filter_map(|c| c.strip_suffix("_x")).map(String::from).collect()
+    }
 }
 
 /// A log whose every CRC checked out.
@@ -196,6 +212,31 @@ impl LogFile {
     /// The cable and ground events (`/slung/events`; none in logs without them).
     pub fn events(&self) -> Result<Vec<EventMessage>, LogError> {
         self.decoded(EVENT_TOPIC, |_, data| serde_json::from_slice(data).map_err(|e| e.to_string()))
+    }
+
+    /// A team's log: its columns (metadata `team`) and its rows (`/slung/team`), each row a
+    /// number per column; `None` for a single vehicle's log. A row that lacks a column, or has
+    /// one that is not a number, is a corrupt log.
+    pub fn team_rows(&self) -> Result<Option<TeamRows>, LogError> {
+        let Some(metadata) = self.metadata(TEAM_METADATA)? else {
+            return Ok(None);
+        };
+        let corrupt = |problem: String| LogError::Corrupt { path: self.path.clone(), problem };
+        let columns: Vec<String> = metadata
+            .get("columns")
+            .ok_or_else(|| corrupt(format!("metadata `{TEAM_METADATA}` has no `columns`")))?
+            .split(',')
+            .map(String::from)
+            .collect();
+        let rows = self.decoded(TEAM_TOPIC, |_, data| {
+            let object: serde_json::Map<String, serde_json::Value> =
+                serde_json::from_slice(data).map_err(|e| e.to_string())?;
+            columns
+                .iter()
+                .map(|c| object.get(c).and_then(serde_json::Value::as_f64).ok_or_else(|| format!("no number `{c}`")))
+                .collect::<Result<Vec<f64>, String>>()
+        })?;
+        Ok(Some(TeamRows { columns, rows }))
     }
 
     fn corrupt(&self, error: &mcap::McapError) -> LogError {

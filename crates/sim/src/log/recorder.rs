@@ -10,6 +10,10 @@
 //! - `/tf` (`foxglove.FrameTransforms`): `world` → `body`, with the scene.
 //! - `/slung/clearance` ([`ClearanceMessage`], protobuf): exact clearances, with the scene.
 //! - `/slung/events` (JSON, [`EventMessage`]): cable and ground events, in logs that have any.
+//! - a team's log has `/slung/team` (JSON, one number per column of
+//!   [`TeamTrace`](crate::log::trace::TeamTrace)) instead of `/slung/state` and no clearance
+//!   topic; its scene draws every vehicle and cable, and `/tf` has `world` → `NAME` per vehicle.
+//!   The metadata `team` lists the columns.
 //! - metadata `scenario` (name, seed, the TOML text) and `summary` (the run's outcome), and the
 //!   scenario file as an attachment.
 
@@ -26,14 +30,15 @@ use foxglove::schemas::{FrameTransforms, SceneUpdate};
 use foxglove::{Encode, RawChannel};
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
-use slung_control::{Observer, StepRecord};
+use slung_control::{Observer, StepRecord, TeamObserver, TeamStepRecord};
 
 use crate::error::SimError;
 use crate::log::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
 use crate::log::handover::Handover;
 use crate::log::live::{LiveServer, LiveSettings, publish};
-use crate::log::scene::{SceneSample, nanos, static_scene};
+use crate::log::scene::{SceneSample, TeamSceneSample, nanos, static_scene};
 use crate::log::state::{StateMessage, StateSample, steps_between};
+use crate::log::trace::{team_columns, team_row};
 use crate::log::wire::STATE_SCHEMA_NAME;
 use crate::run::contact::MONITOR_RANGE;
 use crate::run::events::{EventDetector, EventMessage};
@@ -49,6 +54,19 @@ pub const SCENE_TOPIC: &str = "/slung/scene";
 pub const TF_TOPIC: &str = "/tf";
 /// Cable and ground event topic (only in logs that have events).
 pub const EVENT_TOPIC: &str = "/slung/events";
+/// A team's state topic (in a team's log, instead of [`STATE_TOPIC`]).
+pub const TEAM_TOPIC: &str = "/slung/team";
+/// The metadata record that lists a team's columns.
+pub const TEAM_METADATA: &str = "team";
+
+/// What a team's log needs to know of the team.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamLogSetup {
+    /// The vehicles' names, in the team's order: they name the columns and the frames.
+    pub names: Vec<String>,
+    /// Each vehicle's cable length, m (the vehicles hang there from the load).
+    pub cable_lengths: Vec<f64>,
+}
 
 /// What a recorder needs of a run: what to write, how often, and the static scene. Build it
 /// with [`Scenario::recorder_setup`], or by hand for a loop assembled without a scenario.
@@ -77,6 +95,8 @@ pub struct RecorderSetup {
     pub start: Vector3<f64>,
     /// Events to log: a detector for runs whose cable can go slack or that have a ground.
     pub events: Option<EventDetector>,
+    /// A team's run: its vehicles (the log is then a team's, [`TeamObserver`]).
+    pub team: Option<TeamLogSetup>,
 }
 
 impl Scenario {
@@ -84,6 +104,9 @@ impl Scenario {
     pub fn recorder_setup(&self, seed: u64) -> RecorderSetup {
         let params = &self.params;
         let events = self.has_cable_events().then(|| EventDetector::new(params.ground, self.timing.physics_dt));
+        let team = self
+            .team()
+            .map(|t| TeamLogSetup { names: t.names().to_vec(), cable_lengths: t.params().cable_lengths.clone() });
         RecorderSetup {
             name: self.name.clone(),
             seed,
@@ -94,8 +117,9 @@ impl Scenario {
             bodies: self.bodies,
             forest: Arc::clone(&self.forest),
             line: self.mission().map(|m| (m.params().start, m.params().target, m.params().cruise_height)),
-            start: self.initial.position,
+            start: self.team().map_or(self.initial.position, |t| t.initial().load_position),
             events,
+            team,
         }
     }
 }
@@ -128,6 +152,8 @@ pub struct McapRecorder {
     scene_every: u64,
     cable_length: f64,
     events: Option<EventDetector>,
+    /// A team's cable lengths (a team's log).
+    team_cable_lengths: Option<Vec<f64>>,
     /// The first write error; the run is stopped at it and `finish` reports it.
     error: Option<String>,
     /// Moved into place by `finish`: nothing to clean up.
@@ -143,6 +169,10 @@ enum Record {
     Event(EventMessage),
     /// A clearance message, then (first time only) the static scene, the scene and `/tf`.
     Scene(SceneSample),
+    /// A team's row, in its columns' order.
+    TeamRow(Vec<f64>),
+    /// (First time only) the static scene, then the team's scene and `/tf`.
+    TeamScene(TeamSceneSample),
 }
 
 /// The log's writer, as the side holding it finds it.
@@ -187,7 +217,10 @@ struct LogWriter {
     state_encoding: LogEncoding,
     scene_channel: usize,
     tf_channel: usize,
-    clearance_channel: usize,
+    /// None in a team's log.
+    clearance_channel: Option<usize>,
+    /// A team's columns and names (a team's log).
+    team: Option<TeamColumns>,
     /// Measures the logged clearances. It never records a minimum, so its clearances are
     /// exact (its bounds only skip obstacles that cannot be the nearest).
     clearances: ClearanceMonitor,
@@ -202,6 +235,12 @@ struct LogWriter {
     bodies: BodyGeometry,
     /// Fail after this many messages, as a full disk would (tests only).
     fail_after: Option<u32>,
+}
+
+/// A team's columns (the row's keys) and its vehicles' names (the frames).
+struct TeamColumns {
+    columns: Vec<String>,
+    names: Vec<String>,
 }
 
 /// Where the encoded messages go: the MCAP file, the live view's server, or both. Each
@@ -338,6 +377,7 @@ impl McapRecorder {
         let every = |rate: f64| steps_between(rate, setup.physics_dt);
         let (state_every, scene_every) = (every(setup.settings.rate_hz), every(setup.settings.scene_rate_hz));
         let cable_length = setup.cable_length;
+        let team_cable_lengths = setup.team.as_ref().map(|t| t.cable_lengths.clone());
         let failed = Arc::new(AtomicBool::new(false));
         let opening = Opening { file, live, setup, fail_after };
         let handover = Arc::new(Handover::new(WriterSlot::Unopened(Box::new(opening)), QUEUE));
@@ -371,6 +411,7 @@ impl McapRecorder {
             scene_every,
             cable_length,
             events,
+            team_cable_lengths,
             error: None,
             completed: false,
         })
@@ -486,6 +527,32 @@ impl McapRecorder {
     }
 }
 
+impl McapRecorder {
+    fn record_team(&mut self, r: &TeamStepRecord<'_>) -> Result<(), String> {
+        let Some(lengths) = &self.team_cable_lengths else {
+            return Err("a single vehicle's log cannot record a team's run".into());
+        };
+        let s = r.state;
+        let row = r.step.is_multiple_of(self.state_every).then(|| team_row(r, lengths));
+        let scene = r.step.is_multiple_of(self.scene_every).then(|| TeamSceneSample {
+            time: r.time,
+            vehicles: (0..s.members.len())
+                .map(|i| (s.vehicle_position(i, lengths[i]), s.members[i].world_from_body))
+                .collect(),
+            load: s.load_position,
+            reference: r.reference.position,
+            repulsive: *r.field_force,
+        });
+        if let Some(row) = row {
+            self.send(Record::TeamRow(row))?;
+        }
+        if let Some(scene) = scene {
+            self.send(Record::TeamScene(scene))?;
+        }
+        Ok(())
+    }
+}
+
 impl WriterSlot {
     /// Opens the log (header, schemas, channels, the scenario) if it is not open yet; an
     /// error there is the writer's first.
@@ -515,6 +582,8 @@ impl WriterSlot {
                 Record::State(message) => log.state(&message),
                 Record::Event(message) => log.event(&message),
                 Record::Scene(sample) => log.scene(&sample),
+                Record::TeamRow(row) => log.team_row(&row),
+                Record::TeamScene(sample) => log.team_scene(&sample),
             };
             if result.is_err() {
                 break;
@@ -536,13 +605,14 @@ impl LogWriter {
         fail_after: Option<u32>,
     ) -> Result<Self, String> {
         let serves_live = live.is_some();
-        Self::open_outputs(file, live, setup).map(|(outputs, channels)| LogWriter {
+        Self::open_outputs(file, live, setup).map(|(outputs, channels, clearance_channel)| LogWriter {
             outputs,
             state_channel: channels[0],
             state_encoding: setup.settings.encoding,
             scene_channel: channels[1],
             tf_channel: channels[2],
-            clearance_channel: channels[3],
+            clearance_channel,
+            team: setup.team.as_ref().map(|t| TeamColumns { columns: team_columns(&t.names), names: t.names.clone() }),
             clearances: ClearanceMonitor::new(setup.bodies, MONITOR_RANGE),
             forest: Arc::clone(&setup.forest),
             event_channel: None,
@@ -555,13 +625,13 @@ impl LogWriter {
         })
     }
 
-    /// The outputs with their schemas and channels (state, scene, tf, clearance), and the
-    /// file's metadata and attachment.
+    /// The outputs with their schemas and channels (state or a team's, scene, tf; clearance,
+    /// not for a team), and the file's metadata and attachment.
     fn open_outputs(
         file: Option<File>,
         live: Option<LiveServer>,
         setup: &RecorderSetup,
-    ) -> Result<(Outputs, [usize; 4]), String> {
+    ) -> Result<(Outputs, [usize; 3], Option<usize>), String> {
         let options = mcap::WriteOptions::new()
             .profile("")
             .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
@@ -579,15 +649,22 @@ impl LogWriter {
             None => None,
         };
         let mut outputs = Outputs { file, live, channels: Vec::new() };
-        let state_channel = match setup.settings.encoding {
-            LogEncoding::Protobuf => outputs.add_channel(
+        let state_channel = match (&setup.team, setup.settings.encoding) {
+            (Some(team), _) => outputs.add_channel(
+                TEAM_TOPIC,
+                "slung.TeamState",
+                "jsonschema",
+                team_json_schema(&team_columns(&team.names)).as_bytes(),
+                "json",
+            )?,
+            (None, LogEncoding::Protobuf) => outputs.add_channel(
                 STATE_TOPIC,
                 STATE_SCHEMA_NAME,
                 "protobuf",
                 &StateMessage::protobuf_schema(),
                 "protobuf",
             )?,
-            LogEncoding::Json => outputs.add_channel(
+            (None, LogEncoding::Json) => outputs.add_channel(
                 STATE_TOPIC,
                 STATE_SCHEMA_NAME,
                 "jsonschema",
@@ -597,15 +674,19 @@ impl LogWriter {
         };
         let scene_channel = outputs.add_encoded_channel::<SceneUpdate>(SCENE_TOPIC)?;
         let tf_channel = outputs.add_encoded_channel::<FrameTransforms>(TF_TOPIC)?;
-        let clearance_channel = outputs.add_channel(
-            CLEARANCE_TOPIC,
-            CLEARANCE_SCHEMA_NAME,
-            "protobuf",
-            &ClearanceMessage::protobuf_schema(),
-            "protobuf",
-        )?;
+        // A team's clearances are in its summary, per vehicle: its log has no clearance topic.
+        let clearance_channel = match setup.team {
+            Some(_) => None,
+            None => Some(outputs.add_channel(
+                CLEARANCE_TOPIC,
+                CLEARANCE_SCHEMA_NAME,
+                "protobuf",
+                &ClearanceMessage::protobuf_schema(),
+                "protobuf",
+            )?),
+        };
         outputs.throttle_live(state_channel, 1.0 / setup.settings.rate_hz);
-        for channel in [scene_channel, tf_channel, clearance_channel] {
+        for channel in [scene_channel, tf_channel].into_iter().chain(clearance_channel) {
             outputs.throttle_live(channel, 1.0 / setup.settings.scene_rate_hz);
         }
         if let Some(writer) = &mut outputs.file {
@@ -614,6 +695,11 @@ impl LogWriter {
             metadata.insert("seed".to_string(), setup.seed.to_string());
             metadata.insert("toml".to_string(), setup.source.clone());
             writer.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata }).map_err(e)?;
+            if let Some(team) = &setup.team {
+                let columns = team_columns(&team.names).join(",");
+                let metadata = BTreeMap::from([("columns".to_string(), columns)]);
+                writer.write_metadata(&mcap::records::Metadata { name: TEAM_METADATA.into(), metadata }).map_err(e)?;
+            }
             writer
                 .attach(&mcap::Attachment {
                     log_time: 0,
@@ -624,7 +710,7 @@ impl LogWriter {
                 })
                 .map_err(e)?;
         }
-        Ok((outputs, [state_channel, scene_channel, tf_channel, clearance_channel]))
+        Ok((outputs, [state_channel, scene_channel, tf_channel], clearance_channel))
     }
 
     /// Writes the summary, completes the file and flushes it to disk.
@@ -689,11 +775,54 @@ impl LogWriter {
         };
         self.buffer.clear();
         message.encode_protobuf(&mut self.buffer);
-        self.write(self.clearance_channel, s.time)?;
+        let clearance_channel = self.clearance_channel.ok_or("a team's log has no clearance topic")?;
+        self.write(clearance_channel, s.time)?;
+        self.static_scene_once(s.time)?;
+        self.buffer.clear();
+        s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.scene_channel, s.time)?;
+        self.buffer.clear();
+        s.transforms().encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.tf_channel, s.time)
+    }
+
+    /// Writes one team row as a JSON object of its columns.
+    fn team_row(&mut self, row: &[f64]) -> Result<(), String> {
+        let team = self.team.as_ref().ok_or("a single vehicle's log has no team topic")?;
+        self.buffer.clear();
+        self.buffer.push(b'{');
+        for (k, (name, value)) in team.columns.iter().zip(row).enumerate() {
+            if k > 0 {
+                self.buffer.push(b',');
+            }
+            // Names are ASCII letters, digits, `_` and `-` (checked): no escaping needed.
+            self.buffer.extend_from_slice(format!("\"{name}\":").as_bytes());
+            serde_json::to_writer(&mut self.buffer, value).map_err(|e| e.to_string())?;
+        }
+        self.buffer.push(b'}');
+        self.write(self.state_channel, row[0])
+    }
+
+    /// Writes (first time only) the static scene, then one team scene update and transforms.
+    fn team_scene(&mut self, s: &TeamSceneSample) -> Result<(), String> {
+        self.static_scene_once(s.time)?;
+        let names = &self.team.as_ref().ok_or("a single vehicle's log has no team")?.names;
+        let transforms = s.transforms(names);
+        self.buffer.clear();
+        s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.scene_channel, s.time)?;
+        self.buffer.clear();
+        transforms.encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.tf_channel, s.time)
+    }
+
+    /// The static scene, at the first scene sample; for a live view, published again every
+    /// second for clients that connected since.
+    fn static_scene_once(&mut self, time: f64) -> Result<(), String> {
         if let Some(scene) = self.static_scene.take() {
             self.buffer.clear();
             scene.encode(&mut self.buffer).map_err(|e| e.to_string())?;
-            self.write(self.scene_channel, s.time)?;
+            self.write(self.scene_channel, time)?;
             if let Some((kept, published)) = &mut self.live_scene {
                 (*kept, *published) = (self.buffer.clone(), Instant::now());
             }
@@ -702,16 +831,39 @@ impl LogWriter {
         {
             // Live only: a client that connected since sees the trunks too.
             if let Some(live) = &self.outputs.channels[self.scene_channel].live {
-                publish(live, kept, nanos(s.time));
+                publish(live, kept, nanos(time));
             }
             *published = Instant::now();
         }
-        self.buffer.clear();
-        s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
-        self.write(self.scene_channel, s.time)?;
-        self.buffer.clear();
-        s.transforms().encode(&mut self.buffer).map_err(|e| e.to_string())?;
-        self.write(self.tf_channel, s.time)
+        Ok(())
+    }
+}
+
+/// The JSON schema of a team's rows: an object of numbers, one per column.
+fn team_json_schema(columns: &[String]) -> String {
+    let properties: serde_json::Map<String, serde_json::Value> =
+        columns.iter().map(|c| (c.clone(), serde_json::json!({ "type": "number" }))).collect();
+    serde_json::json!({
+        "title": "slung.TeamState",
+        "type": "object",
+        "properties": properties,
+        "required": columns,
+    })
+    .to_string()
+}
+
+impl TeamObserver for McapRecorder {
+    fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
+        if self.error.is_some() {
+            return ControlFlow::Break("the log could not be written".into());
+        }
+        match self.record_team(r) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.error = Some(e);
+                ControlFlow::Break("the log could not be written".into())
+            }
+        }
     }
 }
 

@@ -1,6 +1,7 @@
 //! What the log draws for Foxglove's 3D panel: the static scene (trunks, boxes, the desired
 //! line) once, and at each scene sample the vehicle, load, cable, reference and repulsive
-//! force (`foxglove.SceneUpdate`) and the `world` → `body` transform.
+//! force (`foxglove.SceneUpdate`) and the `world` → `body` transform; for a team, every
+//! vehicle and cable and a `world` → `NAME` transform per vehicle.
 
 use foxglove::schemas::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, LinePrimitive, Point3,
@@ -56,9 +57,36 @@ pub(crate) struct SceneSample {
     pub repulsive: Vector2<f64>,
 }
 
-impl SceneSample {
-    /// The moving bodies at this instant, drawn with the sizes of `bodies`.
-    pub(crate) fn update(&self, bodies: &BodyGeometry) -> SceneUpdate {
+/// What the scene shows of a team at one instant.
+pub(crate) struct TeamSceneSample {
+    /// Simulation time, s.
+    pub time: f64,
+    /// Each vehicle's position (world, m) and attitude (world from body), in the team's order.
+    pub vehicles: Vec<(Vector3<f64>, UnitQuaternion<f64>)>,
+    /// Load position (world), m.
+    pub load: Vector3<f64>,
+    /// The load's reference position (world), m.
+    pub reference: Vector3<f64>,
+    /// The team's repulsive push, N (world x–y), drawn at the load.
+    pub repulsive: Vector2<f64>,
+}
+
+/// The moving bodies: each vehicle (a flat box), the load, the reference, a cable from each
+/// vehicle to the load when `cables`, and the repulsive force (0.2 m per newton) at `push_at`;
+/// one entity `id`.
+struct Moving<'a> {
+    time: f64,
+    id: &'static str,
+    vehicles: &'a [(Vector3<f64>, UnitQuaternion<f64>)],
+    load: Vector3<f64>,
+    cables: bool,
+    reference: Vector3<f64>,
+    push_at: Vector3<f64>,
+    repulsive: Vector2<f64>,
+}
+
+impl Moving<'_> {
+    fn update(&self, bodies: &BodyGeometry) -> SceneUpdate {
         let ts = Some(timestamp(self.time));
         let force_len = self.repulsive.norm();
         let mut arrows = Vec::new();
@@ -68,7 +96,7 @@ impl SceneSample {
                 .unwrap_or_else(UnitQuaternion::identity);
             // Drawn at 0.2 m per newton.
             arrows.push(ArrowPrimitive {
-                pose: Some(pose(&self.vehicle, &rotation)),
+                pose: Some(pose(&self.push_at, &rotation)),
                 shaft_length: 0.2 * force_len,
                 shaft_diameter: 0.02,
                 head_length: 0.08,
@@ -76,15 +104,34 @@ impl SceneSample {
                 color: color(0.9, 0.1, 0.1, 1.0),
             });
         }
+        let cubes = self
+            .vehicles
+            .iter()
+            .map(|(position, attitude)| CubePrimitive {
+                pose: Some(pose(position, attitude)),
+                size: Some(FoxVector3 { x: 2.0 * bodies.vehicle_radius, y: 2.0 * bodies.vehicle_radius, z: 0.08 }),
+                color: color(0.1, 0.3, 0.9, 0.9),
+            })
+            .collect();
+        let lines = if self.cables {
+            self.vehicles
+                .iter()
+                .map(|(position, _)| LinePrimitive {
+                    r#type: 0,
+                    thickness: 0.01,
+                    points: vec![point(position), point(&self.load)],
+                    color: color(0.2, 0.2, 0.2, 1.0),
+                    ..LinePrimitive::default()
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let moving = SceneEntity {
             timestamp: ts,
             frame_id: "world".into(),
-            id: "vehicle".into(),
-            cubes: vec![CubePrimitive {
-                pose: Some(pose(&self.vehicle, &self.attitude)),
-                size: Some(FoxVector3 { x: 2.0 * bodies.vehicle_radius, y: 2.0 * bodies.vehicle_radius, z: 0.08 }),
-                color: color(0.1, 0.3, 0.9, 0.9),
-            }],
+            id: self.id.into(),
+            cubes,
             spheres: vec![
                 SpherePrimitive {
                     pose: Some(pose(&self.load, &UnitQuaternion::identity())),
@@ -101,35 +148,76 @@ impl SceneSample {
                     color: color(0.1, 0.8, 0.2, 0.8),
                 },
             ],
-            lines: if self.cable {
-                vec![LinePrimitive {
-                    r#type: 0,
-                    thickness: 0.01,
-                    points: vec![point(&self.vehicle), point(&self.load)],
-                    color: color(0.2, 0.2, 0.2, 1.0),
-                    ..LinePrimitive::default()
-                }]
-            } else {
-                Vec::new()
-            },
+            lines,
             arrows,
             ..SceneEntity::default()
         };
         SceneUpdate { deletions: vec![], entities: vec![moving] }
     }
+}
+
+/// The `world` → `frame` transforms at `time`, one per vehicle.
+fn transforms<'a>(
+    time: f64,
+    frames: impl Iterator<Item = (&'a str, &'a (Vector3<f64>, UnitQuaternion<f64>))>,
+) -> FrameTransforms {
+    FrameTransforms {
+        transforms: frames
+            .map(|(frame, (position, attitude))| {
+                let q = attitude.quaternion();
+                FrameTransform {
+                    timestamp: Some(timestamp(time)),
+                    parent_frame_id: "world".into(),
+                    child_frame_id: frame.into(),
+                    translation: Some(FoxVector3 { x: position.x, y: position.y, z: position.z }),
+                    rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
+                }
+            })
+            .collect(),
+    }
+}
+
+impl SceneSample {
+    /// The moving bodies at this instant, drawn with the sizes of `bodies`.
+    pub(crate) fn update(&self, bodies: &BodyGeometry) -> SceneUpdate {
+        Moving {
+            time: self.time,
+            id: "vehicle",
+            vehicles: &[(self.vehicle, self.attitude)],
+            load: self.load,
+            cables: self.cable,
+            reference: self.reference,
+            push_at: self.vehicle,
+            repulsive: self.repulsive,
+        }
+        .update(bodies)
+    }
 
     /// The `world` → `body` transform at this instant.
     pub(crate) fn transforms(&self) -> FrameTransforms {
-        let q = self.attitude.quaternion();
-        FrameTransforms {
-            transforms: vec![FrameTransform {
-                timestamp: Some(timestamp(self.time)),
-                parent_frame_id: "world".into(),
-                child_frame_id: "body".into(),
-                translation: Some(FoxVector3 { x: self.vehicle.x, y: self.vehicle.y, z: self.vehicle.z }),
-                rotation: Some(Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }),
-            }],
+        transforms(self.time, std::iter::once(("body", &(self.vehicle, self.attitude))))
+    }
+}
+
+impl TeamSceneSample {
+    /// The team at this instant (entity `team`), drawn with the sizes of `bodies`.
+    pub(crate) fn update(&self, bodies: &BodyGeometry) -> SceneUpdate {
+        Moving {
+            time: self.time,
+            id: "team",
+            vehicles: &self.vehicles,
+            load: self.load,
+            cables: true,
+            reference: self.reference,
+            push_at: self.load,
+            repulsive: self.repulsive,
         }
+        .update(bodies)
+    }
+
+    /// The `world` → `NAME` transform of each vehicle, named by `names`.
+    pub(crate) fn transforms(&self, names: &[String]) -> FrameTransforms {
+        transforms(self.time, names.iter().map(String::as_str).zip(&self.vehicles))
     }
 }
 

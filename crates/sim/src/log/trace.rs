@@ -1,6 +1,6 @@
 //! The log kept in memory: the state samples and the events an MCAP log of the same run would
 //! hold, for a caller that wants arrays rather than a file (the Python package's `run.state`);
-//! a team's run, which has no log yet, as columns ([`TeamTrace`]).
+//! a team's run as columns ([`TeamTrace`], the columns of its log's `/slung/team`).
 
 use std::ops::ControlFlow;
 
@@ -69,35 +69,45 @@ impl Scenario {
     /// An empty trace of this scenario's team (`None` for a single vehicle: [`Scenario::trace`]).
     pub fn team_trace(&self) -> Option<TeamTrace> {
         let team = self.team()?;
-        let mut columns: Vec<String> =
-            ["t", "load_x", "load_y", "load_z", "load_vx", "load_vy", "load_vz"].map(String::from).to_vec();
-        for name in team.names() {
-            for what in ["x", "y", "z", "roll", "pitch", "yaw", "tension"] {
-                columns.push(format!("{name}_{what}"));
-            }
-        }
         Some(TeamTrace {
             cable_lengths: team.params().cable_lengths.clone(),
             every: steps_between(self.log.rate_hz, self.timing.physics_dt),
-            columns,
+            columns: team_columns(team.names()),
             rows: Vec::new(),
         })
     }
 }
 
+/// A team's columns (the trace's, the log's and the CSV's), for vehicles `names`.
+pub fn team_columns(names: &[String]) -> Vec<String> {
+    let mut columns: Vec<String> =
+        ["t", "load_x", "load_y", "load_z", "load_vx", "load_vy", "load_vz"].map(String::from).to_vec();
+    for name in names {
+        for what in ["x", "y", "z", "roll", "pitch", "yaw", "tension"] {
+            columns.push(format!("{name}_{what}"));
+        }
+    }
+    columns
+}
+
+/// One row of a team's columns at this step, the vehicles hanging on `cable_lengths` (m).
+pub(crate) fn team_row(r: &TeamStepRecord<'_>, cable_lengths: &[f64]) -> Vec<f64> {
+    let s = r.state;
+    let mut row = Vec::with_capacity(7 + 7 * s.members.len());
+    row.push(r.time);
+    row.extend(s.load_position.iter().chain(s.load_velocity.iter()));
+    for (i, m) in s.members.iter().enumerate() {
+        row.extend(s.vehicle_position(i, cable_lengths[i]).iter());
+        let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&m.world_from_body);
+        row.extend([roll, pitch, yaw, r.derivative.tensions[i]]);
+    }
+    row
+}
+
 impl TeamObserver for TeamTrace {
     fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
         if r.step.is_multiple_of(self.every) {
-            let s = r.state;
-            let mut row = Vec::with_capacity(self.columns.len());
-            row.push(r.time);
-            row.extend(s.load_position.iter().chain(s.load_velocity.iter()));
-            for (i, m) in s.members.iter().enumerate() {
-                row.extend(s.vehicle_position(i, self.cable_lengths[i]).iter());
-                let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&m.world_from_body);
-                row.extend([roll, pitch, yaw, r.derivative.tensions[i]]);
-            }
-            self.rows.push(row);
+            self.rows.push(team_row(r, &self.cable_lengths));
         }
         ControlFlow::Continue(())
     }
