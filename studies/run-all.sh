@@ -14,6 +14,11 @@ echo "## ablation-ladder"; cat studies/results/ablation-ladder/aggregate.md; ech
 $slung batch studies/forest-planner.toml -o studies/results/forest-planner -q || true
 rm -f studies/results/forest-planner/runs.jsonl studies/results/forest-planner/aggregate.txt  # not committed
 echo "## forest-planner"; cat studies/results/forest-planner/aggregate.md; echo
+# The team through the forest: committed with runs.jsonl, whose summaries hold the team's block
+# (the closest vehicles), which runs.csv's common columns do not (tests/e2e/team.rs reads it).
+$slung batch studies/coop-forest.toml -o studies/results/coop-forest -q || true
+rm -f studies/results/coop-forest/aggregate.txt  # not committed
+echo "## coop-forest"; cat studies/results/coop-forest/aggregate.md; echo
 for study in forest-planner-2ms forest-planner-tuning forest-planner-robustness attitude-loop forest-attitude-loop model-mismatch-forest model-mismatch-stabilisation forest-fields forest-compensation forest-geometric forest-load-geometric forest-gusts forest-motor-lag motor-lag forest-lidar \
   forest-navigation forest-navigation-lidar; do
   $slung batch studies/$study.toml -o out/$study -q || true   # collisions are results, not errors

@@ -114,7 +114,11 @@ fn team_golden_hash(name: &str) -> u64 {
 }
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
-const TEAM_GOLDEN: [(&str, u64); 2] = [("coop-three-line", 0x73f344a5dd21cc41), ("coop-two-exp3", 0x91487b480cc90b17)];
+const TEAM_GOLDEN: [(&str, u64); 3] = [
+    ("coop-forest", 0xc636ecad30e6399b),
+    ("coop-three-line", 0x73f344a5dd21cc41),
+    ("coop-two-exp3", 0x91487b480cc90b17),
+];
 
 #[test]
 fn shipped_teams_match_their_golden_hashes() {

@@ -30,8 +30,9 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 }
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
-const PEAK_TILT_DEG: [(&str, f64); 14] = [
+const PEAK_TILT_DEG: [(&str, f64); 15] = [
     ("air-drop", 3.77),
+    ("coop-forest", 14.22),
     ("coop-three-line", 9.74),
     ("coop-two-exp3", 9.45),
     ("forest-air-drop", 3.75),

@@ -16,7 +16,11 @@ use crate::common::{fly, load, scenario_path, slung, temp_dir};
 #[test]
 fn the_shipped_teams_deliver_with_their_vehicles_apart() {
     // (scenario, closest vehicles m, peak swing °, time to target s)
-    let measured = [("coop-two-exp3", 0.581, 5.83, 15.30), ("coop-three-line", 0.606, 2.39, 14.49)];
+    let measured = [
+        ("coop-two-exp3", 0.581, 5.83, 15.30),
+        ("coop-three-line", 0.606, 2.39, 14.49),
+        ("coop-forest", 0.606, 8.92, 111.39),
+    ];
     for (name, closest, swing, time) in measured {
         let s = fly(&load(name));
         assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
@@ -28,6 +32,12 @@ fn the_shipped_teams_deliver_with_their_vehicles_apart() {
         assert!(near(s.peak_swing_deg, swing), "{name}: swing {}", s.peak_swing_deg);
         assert!(near(s.time_to_target_s.unwrap(), time), "{name}: time {:?}", s.time_to_target_s);
         assert_eq!(team.vehicles.len(), if name == "coop-two-exp3" { 2 } else { 3 });
+        if name == "coop-forest" {
+            // The lattice planner guided it (1,174 replans, measured); it slowed the team to 70%
+            // of its schedule at most, and never stopped it.
+            let planner = s.planner.as_ref().expect("the planner's summary");
+            assert!(planner.replans > 1000 && planner.slowest_rate > 0.6, "{planner:?}");
+        }
     }
 }
 
@@ -236,4 +246,48 @@ fn a_crosswind_pushes_a_team_through_its_drag() {
     let e = slung::Scenario::from_toml(&dragless).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("environment.wind"), "{e}");
     assert!(e.message.contains("vehicles[].drag_area"), "{e}");
+}
+
+/// The committed coop-forest study (`studies/coop-forest.toml`, batch seed 2020, forests not
+/// tuned on): the load-geometric team delivers at least 95 of the 100 forests, neither law
+/// touches a trunk or diverges in any, and no two vehicles ever come within 0.5 m. Every run
+/// that is not delivered was stopped by the planner (its rate κ brought to 0, the team's
+/// footprint finding no way through) or ended at the target still moving.
+#[test]
+fn the_team_meets_the_forest_target_on_the_committed_study() {
+    let text = std::fs::read_to_string(crate::common::root().join("studies/results/coop-forest/runs.jsonl")).unwrap();
+    let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(rows.len(), 200);
+    let mut delivered = std::collections::BTreeMap::<String, usize>::new();
+    for row in &rows {
+        let s = &row["summary"];
+        let (group, outcome) = (row["group"].as_str().unwrap(), s["outcome"].as_str().unwrap());
+        assert!(outcome == "delivered" || outcome == "timed_out", "run {}: {outcome}", row["run"]);
+        let closest = s["team"]["min_vehicle_distance_m"].as_f64().unwrap();
+        assert!(closest > 0.5, "run {}: vehicles {closest} m apart", row["run"]);
+        if outcome == "delivered" {
+            *delivered.entry(group.to_string()).or_default() += 1;
+        } else {
+            let stopped = s["planner"]["slowest_rate"].as_f64().unwrap() < 0.01;
+            let at_target = s["final_distance_to_target"].as_f64().unwrap() < 0.2;
+            assert!(stopped || at_target, "run {}: {s}", row["run"]);
+        }
+    }
+    assert_eq!(delivered["controller.kind=\"load_geometric\""], 95);
+    assert_eq!(delivered["controller.kind=\"pfl\""], 93);
+}
+
+/// CI's share of the study: the first two forests of each law, flown again, give the
+/// committed rows exactly.
+#[test]
+fn the_coop_forest_study_reproduces_its_committed_rows() {
+    let root = crate::common::root();
+    let batch = slung::sim::Batch::load(&root.join("studies/coop-forest.toml")).unwrap();
+    let text = std::fs::read_to_string(root.join("studies/results/coop-forest/runs.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), batch.len());
+    for index in [0, 1, 100, 101] {
+        let row = batch.run_one(index, None);
+        assert_eq!(slung_cli::batch::csv_line(&row), rows[index], "run {index}");
+    }
 }

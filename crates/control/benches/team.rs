@@ -5,8 +5,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use slung_control::{
-    ClosedLoop, Flight, Hover, LoadGeometricController, LoadGeometricGains, TeamFormation, TeamLoadGeometric, TeamLoop,
-    Timing,
+    ClosedLoop, Flight, Hover, LoadGeometricController, LoadGeometricGains, TeamAvoidance, TeamFormation,
+    TeamLoadGeometric, TeamLoop, Timing,
 };
 use slung_dynamics::{CABLE_LENGTH_L1, SlungLoadModel, State, SystemParams, TeamModel, TeamParams, VehicleParams};
 use std::hint::black_box;
@@ -34,7 +34,9 @@ fn bench(c: &mut Criterion) {
     let team_loop = TeamLoop::try_new(TeamModel::try_new(team.clone()).unwrap(), timing).unwrap();
     let mut controller = TeamLoadGeometric::try_new(team, LoadGeometricGains::default(), formation).unwrap();
     c.bench_function("closed_loop_1s_team_of_3", |b| {
-        b.iter(|| team_loop.run(black_box(start.clone()), &mut controller, &hover, None, &mut ()).unwrap())
+        b.iter(|| {
+            team_loop.run(black_box(start.clone()), &mut controller, &hover, TeamAvoidance::default(), &mut ()).unwrap()
+        })
     });
 }
 

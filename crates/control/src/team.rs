@@ -45,8 +45,8 @@ use slung_dynamics::{
 
 use crate::ControlError;
 use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
-use crate::closed_loop::ForceField;
 use crate::closed_loop::{Divergence, LoopError, Timing};
+use crate::closed_loop::{ForceField, Guidance};
 use crate::geometric::{attitude_torque, thrust_attitude};
 use crate::load_geometric::LoadGeometricGains;
 use crate::open_loop::OpenLoopController;
@@ -361,6 +361,16 @@ pub enum TeamRunEnd {
     },
 }
 
+/// What steers a team around obstacles ([`TeamLoop::run`]): a repulsive field, a local planner
+/// of the load's reference, both or neither (the default).
+#[derive(Default)]
+pub struct TeamAvoidance<'a> {
+    /// The field whose strongest push on the load or a vehicle pushes the team.
+    pub field: Option<&'a dyn ForceField>,
+    /// The local planner that replaces the load's reference.
+    pub guidance: Option<&'a mut dyn Guidance>,
+}
+
 /// A team's closed loop: its model, rotors, integrator and rates (module docs).
 #[derive(Debug, Clone)]
 pub struct TeamLoop {
@@ -437,15 +447,18 @@ impl TeamLoop {
     /// duration, reporting every step to `observer`. With a `field`, the team is pushed at each
     /// control tick by the strongest push the load or a vehicle feels of it (at its position
     /// and velocity, facing the reference's heading): the formation goes around an obstacle
-    /// as one.
+    /// as one. With `guidance`, a local planner replaces the load's reference at each control
+    /// tick by one it plans from the load's position and velocity (its body the whole team:
+    /// give the planner the formation's footprint).
     pub fn run(
         &self,
         initial: TeamState,
         controller: &mut dyn TeamController,
         reference: &dyn Reference,
-        field: Option<&dyn ForceField>,
+        avoidance: TeamAvoidance<'_>,
         observer: &mut dyn TeamObserver,
     ) -> Result<TeamRunEnd, LoopError> {
+        let TeamAvoidance { field, mut guidance } = avoidance;
         let params = self.model.params();
         let n = params.vehicles.len();
         let dt = self.timing.physics_dt;
@@ -462,7 +475,17 @@ impl TeamLoop {
             let time = step as f64 * dt;
             if step == self.timing.control_step(ticks) {
                 ticks += 1;
-                reference_now = reference.sample(time);
+                reference_now = match guidance.as_deref_mut() {
+                    Some(guidance) => {
+                        let load = State {
+                            position: state.load_position,
+                            velocity: state.load_velocity,
+                            ..State::hover(Vector3::zeros())
+                        };
+                        guidance.guide(time, reference, &load, &state.load_position)
+                    }
+                    None => reference.sample(time),
+                };
                 if let Some(field) = field {
                     let (s, c) = slung_math::sin_cos(reference_now.yaw);
                     let heading = Vector2::new(c, s);

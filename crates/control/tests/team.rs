@@ -9,7 +9,8 @@ use approx::assert_relative_eq;
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
     Hover, LoadGeometricGains, LoopError, Mission, MissionParams, MissionStart, Reference, ReferenceSample,
-    TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamRunEnd, TeamStepRecord, Timing,
+    TeamAvoidance, TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamRunEnd, TeamStepRecord,
+    Timing,
 };
 use slung_dynamics::{RotorForces, TeamModel, TeamParams, TeamState, VehicleParams};
 
@@ -74,7 +75,8 @@ fn a_team_hovering_in_formation_holds_the_closed_form_tensions_and_spacing() {
             tensions = r.derivative.tensions.to_vec();
             ControlFlow::Continue(())
         };
-        let end = team_loop(n, 3.0).run(start, &mut controller(n), &hover, None, &mut observe).unwrap();
+        let end =
+            team_loop(n, 3.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut observe).unwrap();
         let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
         assert!((state.load_position - load).norm() < 1e-6, "{n}: load drifted {:?}", state.load_position - load);
         let theta = SPREAD_DEG.to_radians();
@@ -104,7 +106,8 @@ fn a_displaced_team_brings_the_load_home_and_keeps_its_vehicles_apart() {
         }
         ControlFlow::Continue(())
     };
-    let end = team_loop(n, 12.0).run(start, &mut controller(n), &hover, None, &mut observe).unwrap();
+    let end =
+        team_loop(n, 12.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut observe).unwrap();
     let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
     let error = (state.load_position - reference).norm();
     assert!(error < 1e-4, "load error {error} m");
@@ -125,7 +128,9 @@ fn a_team_carries_the_load_along_the_mission_line() {
         worst = worst.max((r.state.load_position - r.reference.position).norm());
         ControlFlow::Continue(())
     };
-    let end = team_loop(n, mission.end_time()).run(start, &mut controller(n), &mission, None, &mut observe).unwrap();
+    let end = team_loop(n, mission.end_time())
+        .run(start, &mut controller(n), &mission, TeamAvoidance::default(), &mut observe)
+        .unwrap();
     let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
     let goal = mission.sample(mission.end_time()).position;
     assert!((state.load_position - goal).norm() < 1e-3, "{:?}", state.load_position - goal);
@@ -149,7 +154,7 @@ fn a_cable_that_would_push_stops_the_run_naming_it() {
     let mut start = formation(3).hover_state(&params(3), Vector3::new(0.0, 0.0, 1.0));
     start.members[1].world_from_body = slung_math::rotation::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
     let hover = Hover { position: Vector3::zeros(), yaw: 0.0 };
-    let error = team_loop(3, 1.0).run(start, &mut Flipped, &hover, None, &mut ()).unwrap_err();
+    let error = team_loop(3, 1.0).run(start, &mut Flipped, &hover, TeamAvoidance::default(), &mut ()).unwrap_err();
     assert!(matches!(error, LoopError::CableSlack { cable: 1, step: 0, .. }), "{error:?}");
     assert!(error.to_string().contains("cable 1"), "{error}");
 }
@@ -173,7 +178,8 @@ fn a_team_flown_through_the_onboard_attitude_loop_holds_and_returns() {
     let load = Vector3::new(0.0, 0.0, 1.0);
     let hover = Hover { position: load, yaw: 0.0 };
     let start = formation(n).hover_state(&params(n), load);
-    let TeamRunEnd::Completed { state } = with_loop(3.0).run(start, &mut controller(n), &hover, None, &mut ()).unwrap()
+    let TeamRunEnd::Completed { state } =
+        with_loop(3.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut ()).unwrap()
     else {
         panic!("stopped")
     };
@@ -187,7 +193,7 @@ fn a_team_flown_through_the_onboard_attitude_loop_holds_and_returns() {
     };
     let hover = Hover { position: reference, yaw: 0.0 };
     let TeamRunEnd::Completed { state } =
-        with_loop(12.0).run(start, &mut controller(n), &hover, None, &mut observe).unwrap()
+        with_loop(12.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut observe).unwrap()
     else {
         panic!("stopped")
     };

@@ -8,8 +8,8 @@ use std::ops::ControlFlow;
 use approx::assert_relative_eq;
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
-    Controller, Hover, PflController, PflGains, ReferenceSample, TeamController, TeamFormation, TeamLoop, TeamPfl,
-    TeamRunEnd, TeamStepRecord, Timing, VehicleRepulsion,
+    Controller, Hover, PflController, PflGains, ReferenceSample, TeamAvoidance, TeamController, TeamFormation,
+    TeamLoop, TeamPfl, TeamRunEnd, TeamStepRecord, Timing, VehicleRepulsion,
 };
 use slung_dynamics::{State, SystemParams, TeamModel, TeamParams, TeamState, VehicleParams};
 
@@ -97,7 +97,7 @@ fn a_pfl_team_in_formation_asks_for_the_teams_weight_and_holds() {
         let total: Vector3<f64> = command.desired_forces.iter().sum();
         let weight = (n as f64 * VehicleParams::ardrone().mass + LOAD_MASS) * 9.81;
         assert_relative_eq!(total, Vector3::new(0.0, 0.0, weight), epsilon = 1e-12);
-        let end = team_loop(n, 5.0).run(start, &mut controller, &hover, None, &mut ()).unwrap();
+        let end = team_loop(n, 5.0).run(start, &mut controller, &hover, TeamAvoidance::default(), &mut ()).unwrap();
         let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
         assert!((state.load_position - load).norm() < 2e-3, "{n}: {:?}", state.load_position - load);
     }
@@ -118,7 +118,7 @@ fn a_displaced_pfl_team_brings_the_load_home_with_its_vehicles_apart() {
         ControlFlow::Continue(())
     };
     let mut controller = team(3, 50.0, VehicleRepulsion::default());
-    let end = team_loop(3, 15.0).run(start, &mut controller, &hover, None, &mut observe).unwrap();
+    let end = team_loop(3, 15.0).run(start, &mut controller, &hover, TeamAvoidance::default(), &mut observe).unwrap();
     let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
     assert!((state.load_position - load).norm() < 0.02, "{:?}", state.load_position - load);
     assert!(closest > 0.55, "{closest}");
@@ -150,7 +150,8 @@ fn the_vehicle_field_holds_two_vehicles_apart_that_their_places_would_bring_toge
     let hover = Hover { position: load, yaw: 0.0 };
     let settle = |repulsion: VehicleRepulsion| {
         let mut controller = team(2, 10.0, repulsion);
-        let end = team_loop(2, 15.0).run(start.clone(), &mut controller, &hover, None, &mut ()).unwrap();
+        let end =
+            team_loop(2, 15.0).run(start.clone(), &mut controller, &hover, TeamAvoidance::default(), &mut ()).unwrap();
         let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
         distance(&state, 0, 1)
     };

@@ -12,11 +12,14 @@ use std::ops::ControlFlow;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_avoidance::{ClearanceMonitor, Clearances, Forest, RepulsiveField, Touched};
-use slung_control::{ForceField, LoopError, Reference, TeamObserver, TeamRunEnd, TeamStepRecord};
+use slung_avoidance::{FieldKind, LatticePlanner};
+use slung_control::{
+    ForceField, Guidance, LoopError, Reference, TeamAvoidance, TeamObserver, TeamRunEnd, TeamStepRecord,
+};
 use slung_dynamics::PerVehicle;
 
 use crate::run::contact::MONITOR_RANGE;
-use crate::run::field::FieldAdapter;
+use crate::run::field::{FieldAdapter, PlannerGuidance};
 
 use crate::run::outcome::Outcome;
 use crate::run::seeds::{Stream, stream_seed};
@@ -188,8 +191,18 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
         contact: None,
     };
     let mut controller = spec.controller.boxed();
-    let field = (!scenario.forest.obstacles().is_empty())
+    let planning = scenario.field.kind == FieldKind::LatticePlanner;
+    let field = (!planning && !scenario.forest.obstacles().is_empty())
         .then(|| FieldAdapter::new(RepulsiveField::new(scenario.field), scenario.forest.clone(), None));
+    let mut planner = planning.then(|| {
+        // The planner's body is the whole team: the formation's footprint around the load.
+        let planner = LatticePlanner::new(
+            scenario.field.planner,
+            spec.footprint_radius(&scenario.bodies),
+            scenario.field.sensing_range,
+        );
+        PlannerGuidance::new(planner, scenario.forest.clone(), None, scenario.field.sensing_range)
+    });
     let mut interrupted = false;
     let mut observe = |r: &TeamStepRecord<'_>| {
         watch.observe(r)?;
@@ -206,7 +219,10 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
         spec.initial.clone(),
         controller.as_mut(),
         reference,
-        field.as_ref().map(|f| f as &dyn ForceField),
+        TeamAvoidance {
+            field: field.as_ref().map(|f| f as &dyn ForceField),
+            guidance: planner.as_mut().map(|p| p as &mut dyn Guidance),
+        },
         &mut observe,
     );
     let dt = watch.physics_dt;
@@ -282,7 +298,7 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
         first_contact: None,
         swing_at_contact_deg: None,
         cable: None,
-        planner: None,
+        planner: planner.as_ref().map(PlannerGuidance::summary),
         release: None,
         team: Some(team),
     }

@@ -78,6 +78,18 @@ impl TeamSpec {
         &self.controller
     }
 
+    /// The radius of the team's footprint around the load, m: the farthest vehicle's
+    /// horizontal distance from the load at the start, plus `bodies.vehicle_radius` (what a
+    /// planner must keep clear of the obstacles, the formation being held).
+    pub fn footprint_radius(&self, bodies: &slung_avoidance::BodyGeometry) -> f64 {
+        let lengths = &self.params.cable_lengths;
+        let load = self.initial.load_position.xy();
+        let farthest = (0..self.initial.members.len())
+            .map(|i| (self.initial.vehicle_position(i, lengths[i]).xy() - load).norm())
+            .fold(0.0, f64::max);
+        farthest + bodies.vehicle_radius.max(bodies.load_radius)
+    }
+
     /// The team's closed loop (model, integrator, timing).
     pub fn team_loop(&self) -> &TeamLoop {
         &self.team_loop
@@ -265,9 +277,6 @@ impl RawScenario {
         }
         if self.lidar.is_some() {
             return not_yet("lidar");
-        }
-        if self.avoidance.kind == slung_avoidance::FieldKind::LatticePlanner {
-            return not_yet("avoidance.kind");
         }
         if !self.sensor.is_ideal() {
             return not_yet("sensor");
