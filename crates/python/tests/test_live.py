@@ -56,21 +56,26 @@ async def first_state_message(port: int, topic: str = "/slung/state"):
                 return channels, state, subscription, timestamp, frame[13:]
 
 
-def test_a_live_run_serves_its_state_to_a_headless_foxglove_client(slung_cli):
+def live_first_message(slung_cli, scenario: str, topic: str):
+    """Flies `scenario` live at 4x real time and returns what `first_state_message` got of
+    `topic`, once the run has ended well."""
     port = free_port()
     run = subprocess.Popen(
-        [slung_cli, "run", str(SCENARIOS / "paper-exp1.toml"), "--live", f"127.0.0.1:{port}", "--speed", "4", "-q"],
+        [slung_cli, "run", str(SCENARIOS / scenario), "--live", f"127.0.0.1:{port}", "--speed", "4", "-q"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     try:
-        channels, state, subscription, timestamp, payload = asyncio.run(
-            asyncio.wait_for(first_state_message(port), timeout=60)
-        )
+        got = asyncio.run(asyncio.wait_for(first_state_message(port, topic), timeout=60))
     finally:
         _, stderr = run.communicate(timeout=120)
     assert run.returncode == 0, stderr
+    return got
+
+
+def test_a_live_run_serves_its_state_to_a_headless_foxglove_client(slung_cli):
+    channels, state, subscription, timestamp, payload = live_first_message(slung_cli, "paper-exp1.toml", "/slung/state")
     # The log's topics and schemas.
     assert {"/slung/state", "/slung/scene", "/tf", "/slung/clearance"} <= set(channels)
     assert state["encoding"] == "protobuf" and state["schemaName"] == "slung.State"
@@ -88,20 +93,7 @@ def test_a_live_run_serves_its_state_to_a_headless_foxglove_client(slung_cli):
 
 
 def test_a_live_team_serves_its_rows_with_every_vehicle(slung_cli):
-    port = free_port()
-    run = subprocess.Popen(
-        [slung_cli, "run", str(SCENARIOS / "coop-two-exp3.toml"), "--live", f"127.0.0.1:{port}", "--speed", "4", "-q"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        channels, team, _, timestamp, payload = asyncio.run(
-            asyncio.wait_for(first_state_message(port, "/slung/team"), timeout=60)
-        )
-    finally:
-        _, stderr = run.communicate(timeout=120)
-    assert run.returncode == 0, stderr
+    channels, team, _, timestamp, payload = live_first_message(slung_cli, "coop-two-exp3.toml", "/slung/team")
     assert {"/slung/team", "/slung/scene", "/tf"} <= set(channels)
     assert "/slung/state" not in channels
     assert team["encoding"] == "json" and team["schemaName"] == "slung.TeamState"
