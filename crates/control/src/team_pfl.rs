@@ -1,4 +1,4 @@
-//! The PFL team, after the paper's ref. [27] (Pizetta, Brandão, Sarcinelli-Filho, "Avoiding
+//! The PFL team, after the paper's ref. \[27\] (Pizetta, Brandão, Sarcinelli-Filho, "Avoiding
 //! obstacles in cooperative load transportation", ISA Trans. 2019): every vehicle flies its own
 //! place in the formation with the paper's PFL controller (`crate::pfl`), its own cable's pull
 //! as the modelled disturbance, and a vehicle–vehicle repulsive field keeps the vehicles apart.

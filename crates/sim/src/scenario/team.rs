@@ -42,7 +42,7 @@ pub enum TeamControllerSpec {
     LoadGeometric(TeamLoadGeometric),
     /// Each vehicle its own open-loop schedule.
     OpenLoop(TeamOpenLoop),
-    /// Each vehicle flies its place in the formation with the paper's PFL (ref. [27]).
+    /// Each vehicle flies its place in the formation with the paper's PFL (ref. \[27\]).
     Pfl(TeamPfl),
 }
 
