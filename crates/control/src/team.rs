@@ -141,6 +141,13 @@ pub struct TeamLoadGeometric {
     shares: FormationShares,
 }
 
+/// The cable direction (unit, vehicle to load) that pulls the load with `pull` (N): −μ/|μ|,
+/// straight down for no pull.
+pub(crate) fn cable_direction_of(pull: &Vector3<f64>) -> Vector3<f64> {
+    let norm = pull.norm();
+    if norm > 1e-9 { -pull / norm } else { -Vector3::z() }
+}
+
 /// How a formation shares the load's force F over the cables: cable i pulls the load with
 /// μ_i = F/N + (|F|/N) tan θ ĥ_i, ĥ_i its azimuth's direction less the team's mean, across F
 /// (module docs).
@@ -260,8 +267,7 @@ impl TeamController for TeamLoadGeometric {
             let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
             let mu = pulls[i];
-            let mu_norm = mu.norm();
-            let q_c = if mu_norm > 1e-9 { -mu / mu_norm } else { -Vector3::z() };
+            let q_c = cable_direction_of(&mu);
             let e_q = q.cross(&q.cross(&q_c));
             let (k_q, k_omega) = g.cable_gains(vehicle.mass, l);
             // q̇_c = 0, as for one vehicle (`crate::load_geometric`).

@@ -27,7 +27,7 @@ use slung_dynamics::{PerVehicle, RotorAllocation, State, TeamParams, TeamState};
 use crate::ControlError;
 use crate::pfl::{PflGains, PflVariant, commanded_acceleration, rotor_command, saturated_acceleration};
 use crate::reference::ReferenceSample;
-use crate::team::{FormationShares, TeamCommand, TeamController, TeamFormation};
+use crate::team::{FormationShares, TeamCommand, TeamController, TeamFormation, cable_direction_of};
 
 /// The vehicle–vehicle repulsive field of the PFL team: eq. 21 between two vehicles, along the
 /// line from the other vehicle (there is no direction of travel between them),
@@ -137,18 +137,19 @@ impl TeamPfl {
     /// Each vehicle's place (world, m) for the load's `reference`: its cable's length up its
     /// formation direction q_di, with q_di (unit, vehicle to load).
     pub fn places(&self, reference: &ReferenceSample) -> PerVehicle<(Vector3<f64>, Vector3<f64>)> {
+        self.planned(reference)
+            .iter()
+            .zip(&self.params.cable_lengths)
+            .map(|((_, q_d), &l)| (reference.position - l * q_d, *q_d))
+            .collect()
+    }
+
+    /// Each cable's planned pull on the load μ_i (N) and formation direction q_di, from the
+    /// load's reference alone.
+    fn planned(&self, reference: &ReferenceSample) -> PerVehicle<(Vector3<f64>, Vector3<f64>)> {
         let p = &self.params;
         let load_force = p.load_mass * (reference.acceleration + Vector3::new(0.0, 0.0, p.gravity));
-        self.shares
-            .pulls(&load_force)
-            .iter()
-            .zip(&p.cable_lengths)
-            .map(|(mu, &l)| {
-                let norm = mu.norm();
-                let q_d = if norm > 1e-9 { -mu / norm } else { -Vector3::z() };
-                (reference.position - l * q_d, q_d)
-            })
-            .collect()
+        self.shares.pulls(&load_force).iter().map(|mu| (*mu, cable_direction_of(mu))).collect()
     }
 }
 
@@ -163,8 +164,7 @@ impl TeamController for TeamPfl {
         let p = &self.params;
         let gains = &self.gains;
         let n = p.vehicles.len();
-        let load_force = p.load_mass * (reference.acceleration + Vector3::new(0.0, 0.0, p.gravity));
-        let pulls = self.shares.pulls(&load_force);
+        let planned = self.planned(reference);
         let positions: PerVehicle<Vector3<f64>> =
             (0..n).map(|i| measured.vehicle_position(i, p.cable_lengths[i])).collect();
         let mut command = TeamCommand {
@@ -173,10 +173,8 @@ impl TeamController for TeamPfl {
             desired_attitudes: PerVehicle::new(),
         };
         for (i, member) in measured.members.iter().enumerate() {
-            let (vehicle, l, mu) = (&p.vehicles[i], p.cable_lengths[i], pulls[i]);
+            let (vehicle, l, (mu, q_d)) = (&p.vehicles[i], p.cable_lengths[i], planned[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
-            let mu_norm = mu.norm();
-            let q_d = if mu_norm > 1e-9 { -mu / mu_norm } else { -Vector3::z() };
             let state = State {
                 position: positions[i],
                 velocity: measured.vehicle_velocity(i, l),

@@ -237,9 +237,9 @@ struct LogWriter {
     fail_after: Option<u32>,
 }
 
-/// A team's columns (the row's keys) and its vehicles' names (the frames).
+/// A team's row keys (`"column":`, written once) and its vehicles' names (the frames).
 struct TeamColumns {
-    columns: Vec<String>,
+    keys: Vec<String>,
     names: Vec<String>,
 }
 
@@ -612,7 +612,11 @@ impl LogWriter {
             scene_channel: channels[1],
             tf_channel: channels[2],
             clearance_channel,
-            team: setup.team.as_ref().map(|t| TeamColumns { columns: team_columns(&t.names), names: t.names.clone() }),
+            // Names are ASCII letters, digits, `_` and `-` (checked): no escaping needed.
+            team: setup.team.as_ref().map(|t| TeamColumns {
+                keys: team_columns(&t.names).iter().map(|c| format!("\"{c}\":")).collect(),
+                names: t.names.clone(),
+            }),
             clearances: ClearanceMonitor::new(setup.bodies, MONITOR_RANGE),
             forest: Arc::clone(&setup.forest),
             event_channel: None,
@@ -778,12 +782,17 @@ impl LogWriter {
         let clearance_channel = self.clearance_channel.ok_or("a team's log has no clearance topic")?;
         self.write(clearance_channel, s.time)?;
         self.static_scene_once(s.time)?;
+        self.moving_scene(s.time, &s.update(&self.bodies), &s.transforms())
+    }
+
+    /// Writes one scene update and its transforms at `time`.
+    fn moving_scene(&mut self, time: f64, update: &SceneUpdate, transforms: &FrameTransforms) -> Result<(), String> {
         self.buffer.clear();
-        s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
-        self.write(self.scene_channel, s.time)?;
+        update.encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.scene_channel, time)?;
         self.buffer.clear();
-        s.transforms().encode(&mut self.buffer).map_err(|e| e.to_string())?;
-        self.write(self.tf_channel, s.time)
+        transforms.encode(&mut self.buffer).map_err(|e| e.to_string())?;
+        self.write(self.tf_channel, time)
     }
 
     /// Writes one team row as a JSON object of its columns.
@@ -791,12 +800,11 @@ impl LogWriter {
         let team = self.team.as_ref().ok_or("a single vehicle's log has no team topic")?;
         self.buffer.clear();
         self.buffer.push(b'{');
-        for (k, (name, value)) in team.columns.iter().zip(row).enumerate() {
+        for (k, (key, value)) in team.keys.iter().zip(row).enumerate() {
             if k > 0 {
                 self.buffer.push(b',');
             }
-            // Names are ASCII letters, digits, `_` and `-` (checked): no escaping needed.
-            self.buffer.extend_from_slice(format!("\"{name}\":").as_bytes());
+            self.buffer.extend_from_slice(key.as_bytes());
             serde_json::to_writer(&mut self.buffer, value).map_err(|e| e.to_string())?;
         }
         self.buffer.push(b'}');
@@ -808,12 +816,7 @@ impl LogWriter {
         self.static_scene_once(s.time)?;
         let names = &self.team.as_ref().ok_or("a single vehicle's log has no team")?.names;
         let transforms = s.transforms(names);
-        self.buffer.clear();
-        s.update(&self.bodies).encode(&mut self.buffer).map_err(|e| e.to_string())?;
-        self.write(self.scene_channel, s.time)?;
-        self.buffer.clear();
-        transforms.encode(&mut self.buffer).map_err(|e| e.to_string())?;
-        self.write(self.tf_channel, s.time)
+        self.moving_scene(s.time, &s.update(&self.bodies), &transforms)
     }
 
     /// The static scene, at the first scene sample; for a live view, published again every
