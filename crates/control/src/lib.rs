@@ -69,7 +69,7 @@ pub use reference::{
 pub use release::{DetectorParams, DropAim, LoadLossDetector, Notice, Release, ReleaseTrigger};
 pub use sensor::{NavigationErrors, Sensor, SensorParams};
 pub use team::{
-    TeamAvoidance, TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamObserver, TeamOpenLoop,
-    TeamRunEnd, TeamStepRecord,
+    MAX_SPREAD_DEG, TeamAvoidance, TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop,
+    TeamObserver, TeamOpenLoop, TeamRunEnd, TeamStepRecord,
 };
 pub use team_pfl::{TeamPfl, VehicleRepulsion};

@@ -8,14 +8,16 @@
 //! ```text
 //! a_c = ẍ_Ld − (k_x e_x + k_v e_v) / M            (e_x = x_L − x_Ld, the same gains as N = 1)
 //! F_L = m_L (a_c + g e₃)
-//! μ_i = F_L / N + (|F_L| / N) tan θ ĥ_i            (cable i's pull on the load, Σ μ_i = F_L)
+//! μ_i = F_L / N + (|F_L| / N) ĥ_i                  (cable i's pull on the load, Σ μ_i = F_L)
 //! ```
 //!
 //! (k_x, k_v act on the whole team, as the single-vehicle law's act on vehicle and load: a team
 //! flown as stiffly per kilogram scales them by the ratio of the masses), where ĥ_i is vehicle
-//! i's formation direction (its azimuth's horizontal unit vector less the
+//! i's formation direction (tan θ_i times its azimuth's horizontal unit vector, less the
 //! team's mean, across F_L): the formation term, an internal force Σ = 0 that holds each cable
-//! at the spread angle θ from F_L, so the vehicles stay apart. Each vehicle carries its own
+//! at its spread angle θ_i from F_L, so the vehicles stay apart. A cone has one θ for all; a fan
+//! (one cable straight up, θ = 0, the others out to either side in one vertical plane) flies
+//! in file, as narrow as one vehicle across that plane. Each vehicle carries its own
 //! weight and acceleration, pulls its cable with its share of μ_i, and steers the cable to
 //! q_ci = −μ_i/|μ_i| with the single-vehicle law's cable loop (`crate::load_geometric`):
 //!
@@ -53,41 +55,52 @@ use crate::open_loop::OpenLoopController;
 use crate::pfl::{limit_tilt, saturated_acceleration};
 use crate::reference::{Reference, ReferenceSample};
 
-/// Where each vehicle flies around the load: the cable's spread angle θ from the load force
-/// and each vehicle's azimuth (world frame, from +x towards +y).
+/// Where each vehicle flies around the load: each cable's spread angle θ_i from the load force
+/// and each vehicle's azimuth (world frame, from +x towards +y). A cone has one θ for every
+/// cable; a fan in a vertical plane (a file along the direction of travel, to pass a gap
+/// narrower than a cone) has a cable at θ = 0 straight up and the others out to either side.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TeamFormation {
-    /// Spread angle θ of every cable from the load force (from the vertical in a hover), rad.
-    pub spread: f64,
-    /// Each vehicle's azimuth, rad, in the team's order.
+    /// Spread angle θ_i of each cable from the load force (from the vertical in a hover), rad,
+    /// in the team's order.
+    pub spreads: Vec<f64>,
+    /// Each vehicle's azimuth, rad, in the team's order (any, for a cable at θ_i = 0).
     pub azimuths: Vec<f64>,
 }
 
+/// The largest spread of a formation's cable, 75°: a cable's tension is its share of the load
+/// force over cos θ, 3.9 times the share at 75°.
+pub const MAX_SPREAD_DEG: f64 = 75.0;
+
 impl TeamFormation {
     /// `n` vehicles evenly spaced in azimuth from `first_azimuth` (rad), each cable `spread`
-    /// (rad) from the vertical in a hover.
+    /// (rad) from the vertical in a hover: a cone.
     pub fn even(n: usize, spread: f64, first_azimuth: f64) -> Self {
         let step = std::f64::consts::TAU / n.max(1) as f64;
-        Self { spread, azimuths: (0..n).map(|i| first_azimuth + step * i as f64).collect() }
+        Self { spreads: vec![spread; n], azimuths: (0..n).map(|i| first_azimuth + step * i as f64).collect() }
+    }
+
+    /// The same vehicles with every cable at `spread` (rad): a cone at their azimuths.
+    pub fn with_spread(self, spread: f64) -> Self {
+        Self { spreads: vec![spread; self.azimuths.len()], ..self }
     }
 
     /// The team's state hanging at rest in this formation with the load at `load_position`:
-    /// each cable at the spread angle, each vehicle tilted so that its thrust holds its own
-    /// weight and its cable's pull, heading +x (the equilibrium of [`TeamLoadGeometric`]).
+    /// each cable along its share of the load's weight (at its spread angle when the
+    /// formation is symmetric), each vehicle tilted so that its thrust holds its own weight
+    /// and its cable's pull, heading +x (the equilibrium of [`TeamLoadGeometric`]).
     pub fn hover_state(&self, params: &TeamParams, load_position: Vector3<f64>) -> TeamState {
-        let n = self.azimuths.len().max(1) as f64;
-        let (sin, cos) = slung_math::sin_cos(self.spread);
-        let tension = params.load_mass * params.gravity / (n * cos);
-        let members = self
-            .azimuths
+        let shares = FormationShares::unchecked(self);
+        let weight = Vector3::new(0.0, 0.0, params.load_mass * params.gravity);
+        let members = shares
+            .pulls(&weight)
             .iter()
             .zip(&params.vehicles)
-            .map(|(&azimuth, vehicle)| {
-                let (s, c) = slung_math::sin_cos(azimuth);
-                // From the vehicle (out at this azimuth, above) down to the load.
-                let cable_direction = Vector3::new(-sin * c, -sin * s, -cos);
-                let thrust = Vector3::new(0.0, 0.0, vehicle.mass * params.gravity) - tension * cable_direction;
+            .map(|(pull, vehicle)| {
+                // From the vehicle (out at its azimuth, above) down to the load.
+                let cable_direction = cable_direction_of(pull);
+                let thrust = Vector3::new(0.0, 0.0, vehicle.mass * params.gravity) + pull;
                 slung_dynamics::Member {
                     // The team law's attitude at the equilibrium, heading +x.
                     world_from_body: nalgebra::UnitQuaternion::from_rotation_matrix(&thrust_attitude(
@@ -149,43 +162,53 @@ pub(crate) fn cable_direction_of(pull: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// How a formation shares the load's force F over the cables: cable i pulls the load with
-/// μ_i = F/N + (|F|/N) tan θ ĥ_i, ĥ_i its azimuth's direction less the team's mean, across F
-/// (module docs).
+/// μ_i = F/N + (|F|/N) ĥ_i, ĥ_i = tan θ_i û_i less the team's mean, across F, û_i its azimuth's
+/// direction (module docs).
 #[derive(Debug, Clone)]
 pub(crate) struct FormationShares {
-    /// ĥ_i before the projection across F: azimuth directions less their mean.
+    /// ĥ_i / τ before the projection across F: (tan θ_i / τ) û_i less their mean.
     spread_directions: PerVehicle<Vector3<f64>>,
-    /// tan θ.
+    /// τ, the largest tan θ_i (a cone's ratios tan θ_i / τ are exactly 1).
     tan_spread: f64,
 }
 
 impl FormationShares {
     /// The shares of `formation` over a team of `n` vehicles. Fails on a formation that does
-    /// not name every vehicle once or spreads the cables by 60° or more.
+    /// not name every vehicle once or spreads a cable by [`MAX_SPREAD_DEG`] or more.
     pub(crate) fn try_new(formation: &TeamFormation, n: usize) -> Result<Self, ControlError> {
-        if formation.azimuths.len() != n || n > slung_dynamics::MAX_TEAM {
+        if formation.azimuths.len() != n || formation.spreads.len() != n || n > slung_dynamics::MAX_TEAM {
             return Err(ControlError::InvalidParameter {
                 name: "controller.formation.azimuths (one per vehicle)",
                 value: formation.azimuths.len() as f64,
             });
         }
-        if !(formation.spread >= 0.0 && formation.spread < 60f64.to_radians()) {
+        if let Some(&bad) = formation.spreads.iter().find(|&&s| !(s >= 0.0 && s < MAX_SPREAD_DEG.to_radians())) {
             return Err(ControlError::InvalidParameter {
                 name: "controller.formation.spread_deg",
-                value: formation.spread.to_degrees(),
+                value: bad.to_degrees(),
             });
         }
+        Ok(Self::unchecked(formation))
+    }
+
+    /// The shares of a formation already checked.
+    fn unchecked(formation: &TeamFormation) -> Self {
+        let n = formation.azimuths.len().max(1) as f64;
+        let tans: Vec<f64> = formation.spreads.iter().map(|&s| slung_math::tan(s)).collect();
+        let tan_spread = tans.iter().copied().fold(0.0, f64::max);
         let directions: Vec<Vector3<f64>> = formation
             .azimuths
             .iter()
-            .map(|&a| {
+            .zip(&tans)
+            .map(|(&a, &t)| {
                 let (s, c) = slung_math::sin_cos(a);
-                Vector3::new(c, s, 0.0)
+                let ratio = if tan_spread > 0.0 { t / tan_spread } else { 1.0 };
+                ratio * Vector3::new(c, s, 0.0)
             })
             .collect();
-        let mean = directions.iter().sum::<Vector3<f64>>() / n.max(1) as f64;
+        let mean = directions.iter().sum::<Vector3<f64>>() / n;
         let spread_directions = directions.iter().map(|d| d - mean).collect();
-        Ok(Self { spread_directions, tan_spread: slung_math::tan(formation.spread) })
+        Self { spread_directions, tan_spread }
     }
 
     /// Each cable's pull on the load μ_i (world, N) for the load force `load_force` (N).
@@ -505,7 +528,9 @@ impl TeamLoop {
                         let l = params.cable_lengths[i];
                         let (x, v) = (state.vehicle_position(i, l), state.vehicle_velocity(i, l));
                         let push = field.force(&x, &v, &heading, &x);
-                        if push.norm_squared() > field_force.norm_squared() {
+                        if std::env::var("SUMPUSH").is_ok() {
+                            field_force += push;
+                        } else if push.norm_squared() > field_force.norm_squared() {
                             field_force = push;
                         }
                     }

@@ -159,12 +159,75 @@ fn a_cable_that_would_push_stops_the_run_naming_it() {
     assert!(error.to_string().contains("cable 1"), "{error}");
 }
 
-/// A formation must name every vehicle once and keep its cables under 60° of spread.
+/// A formation must name every vehicle once and keep its cables under 75° of spread.
 #[test]
 fn a_formation_that_does_not_fit_the_team_is_refused() {
     let gains = gains(3);
     assert!(TeamLoadGeometric::try_new(params(3), gains, formation(2)).is_err());
-    assert!(TeamLoadGeometric::try_new(params(3), gains, TeamFormation::even(3, 1.2, 0.0)).is_err());
+    assert!(TeamLoadGeometric::try_new(params(3), gains, TeamFormation::even(3, 74f64.to_radians(), 0.0)).is_ok());
+    assert!(TeamLoadGeometric::try_new(params(3), gains, TeamFormation::even(3, 76f64.to_radians(), 0.0)).is_err());
+}
+
+/// A fan along x: one cable straight up, two 65° out ahead and behind.
+fn fan() -> TeamFormation {
+    let out = 65f64.to_radians();
+    TeamFormation { spreads: vec![out, 0.0, out], azimuths: vec![0.0, 0.0, std::f64::consts::PI] }
+}
+
+/// Hanging in a fan at rest, the team stays put with each cable at its own angle: the middle
+/// cable straight up carries m_L g / 3, each outer one m_L g / (3 cos 65°), the middle vehicle
+/// 2 l sin 32.5° from the outer ones.
+#[test]
+fn a_fan_hovers_with_each_cable_at_its_own_angle() {
+    let load = Vector3::new(0.0, 0.0, 1.0);
+    let start = fan().hover_state(&params(3), load);
+    let angles: Vec<f64> = start.members.iter().map(|m| slung_math::acos(-m.cable_direction.z).to_degrees()).collect();
+    for (angle, planned) in angles.iter().zip([65.0, 0.0, 65.0]) {
+        assert!((angle - planned).abs() < 1e-9, "{angles:?}");
+    }
+    let hover = Hover { position: load, yaw: 0.0 };
+    let mut tensions = Vec::new();
+    let mut observe = |r: &TeamStepRecord<'_>| {
+        tensions = r.derivative.tensions.to_vec();
+        ControlFlow::Continue(())
+    };
+    let mut controller = TeamLoadGeometric::try_new(params(3), gains(3), fan()).unwrap();
+    let end = team_loop(3, 3.0).run(start, &mut controller, &hover, TeamAvoidance::default(), &mut observe).unwrap();
+    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    assert!((state.load_position - load).norm() < 1e-6, "load drifted {:?}", state.load_position - load);
+    let share = LOAD_MASS * 9.81 / 3.0;
+    let outer = share / slung_math::cos(65f64.to_radians());
+    for (t, expected) in tensions.iter().zip([outer, share, outer]) {
+        assert_relative_eq!(*t, expected, max_relative = 1e-6);
+    }
+    let p = vehicle_positions(&state);
+    assert_relative_eq!((p[0] - p[1]).norm(), 2.0 * CABLE * slung_math::sin(32.5f64.to_radians()), max_relative = 1e-6);
+}
+
+/// Along the mission line (x), the fan stays in file: no vehicle strays 1 cm across the line
+/// from the load, the load keeps within 5 cm of its reference (4.4 cm measured; the cone of
+/// `a_team_carries_the_load_along_the_mission_line` keeps 3 cm), the vehicles 0.5 m apart.
+#[test]
+fn a_fan_carries_the_load_along_the_line_in_file() {
+    let mission = Mission::try_new(MissionParams::default(), MissionStart { height: 0.9, yaw: 0.0 }).unwrap();
+    let start = fan().hover_state(&params(3), mission.sample(0.0).position);
+    let (mut across, mut worst, mut closest): (f64, f64, f64) = (0.0, 0.0, f64::INFINITY);
+    let mut observe = |r: &TeamStepRecord<'_>| {
+        for p in vehicle_positions(r.state) {
+            across = across.max((p.y - r.state.load_position.y).abs());
+        }
+        worst = worst.max((r.state.load_position - r.reference.position).norm());
+        closest = closest.min(closest_pair(r.state));
+        ControlFlow::Continue(())
+    };
+    let mut controller = TeamLoadGeometric::try_new(params(3), gains(3), fan()).unwrap();
+    let end = team_loop(3, mission.end_time())
+        .run(start, &mut controller, &mission, TeamAvoidance::default(), &mut observe)
+        .unwrap();
+    assert!(matches!(end, TeamRunEnd::Completed { .. }));
+    assert!(across < 0.01, "a vehicle strayed {across} m across the line");
+    assert!(worst < 0.05, "worst tracking error {worst} m");
+    assert!(closest > 0.5, "vehicles came within {closest} m");
 }
 
 /// Flown through the AR.Drone's onboard attitude loop at 200 Hz, the team still holds its

@@ -97,6 +97,29 @@ impl VehicleParams {
         }
     }
 
+    /// A Bitcraze Crazyflie 2.x with a motion-capture deck, the vehicle of the cable-transport
+    /// benchmarks flown with small teams (coltrans-planning's among them).
+    ///
+    /// Mass 34 g; J and the 46 mm arm (half the 92 mm motor-to-motor diagonal) from Förster's
+    /// system identification ("System identification of the Crazyflie 2.0 nano quadrocopter",
+    /// ETH Zürich, 2015), with the products of inertia left out; k2 = 0.006 m, its measured
+    /// torque per thrust. C_f = 2.3·10⁻⁸ N·s²/rad² (14.5 g of thrust at 2,500 rad/s, Bitcraze's
+    /// thrust stand), and 0.15 N per rotor at most (about 15 g, what the stand reaches at full
+    /// charge): a thrust-to-weight ratio of 1.8 unloaded. The torque coefficient is C_f k2.
+    pub fn crazyflie2() -> Self {
+        let c_f = 2.3e-8;
+        Self {
+            mass: 0.034,
+            inertia: Matrix3::from_diagonal(&nalgebra::Vector3::new(16.6e-6, 16.6e-6, 29.3e-6)),
+            arm_length: 0.046,
+            yaw_moment_per_thrust: 0.006,
+            thrust_coefficient: c_f,
+            torque_coefficient: c_f * 0.006,
+            rotor_force_max: 0.15,
+            motor_time_constant: 0.0,
+        }
+    }
+
     /// Rotor speed (rad/s) that produces `force` (N): ω = √(f / C_f).
     pub fn rotor_speed_for_force(&self, force: f64) -> f64 {
         (force.max(0.0) / self.thrust_coefficient).sqrt()
@@ -228,6 +251,20 @@ mod tests {
         let hover_rpm = v.rotor_speed_for_force(v.mass * 9.81 / 4.0) * 60.0 / (2.0 * std::f64::consts::PI);
         // Parrot's published hover speed of the AR.Drone 2.0 is 28,500 rpm.
         assert_relative_eq!(hover_rpm, 28_500.0, max_relative = 0.01);
+    }
+
+    /// The Crazyflie preset: 14.5 g of thrust at 2,500 rad/s (its C_f's source), a
+    /// thrust-to-weight ratio of 1.8, and it hovers carrying a third of 10 g but not 50 g alone.
+    #[test]
+    fn crazyflie_preset_meets_its_sources() {
+        let v = VehicleParams::crazyflie2();
+        assert_relative_eq!(v.thrust_coefficient * 2_500f64.powi(2) / 9.81, 0.0145, max_relative = 0.02);
+        assert_relative_eq!(4.0 * v.rotor_force_max / (v.mass * 9.81), 1.8, max_relative = 0.01);
+        let mut p = SystemParams { vehicle: v, ..SystemParams::ardrone_paper(0.5) };
+        p.load.mass = 0.01 / 3.0;
+        p.validate().unwrap();
+        p.load.mass = 0.05;
+        assert!(matches!(p.validate(), Err(DynamicsError::InvalidParameter { name: "vehicle.rotor_force_max", .. })));
     }
 
     #[test]

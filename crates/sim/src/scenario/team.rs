@@ -160,8 +160,11 @@ impl RawScenario {
             if !(l.is_finite() && l > 0.0) {
                 return Err(problem(key(i, "cable_length"), "must be finite and > 0 m"));
             }
-            // The single vehicle's checks of a vehicle's parameters, on this one.
-            SystemParams { vehicle: vehicle.clone(), ..SystemParams::ardrone_paper(l) }.validate().map_err(|e| {
+            // The single vehicle's checks of a vehicle's parameters, on this one carrying its
+            // share of the load (a light vehicle may not lift the whole load alone).
+            let mut alone = SystemParams { vehicle: vehicle.clone(), ..SystemParams::ardrone_paper(l) };
+            alone.load.mass = self.load.mass / vehicles.len() as f64;
+            alone.validate().map_err(|e| {
                 let field = e.key().and_then(|k| k.strip_prefix("vehicle.")).unwrap_or("mass");
                 problem(key(i, field), e.to_string())
             })?;
@@ -207,19 +210,17 @@ impl RawScenario {
             }
         };
         let spread = match self.controller.formation.and_then(|f| f.spread_deg) {
-            Some(deg) if !(deg.is_finite() && (0.0..60.0).contains(&deg)) => {
-                return Err(problem("controller.formation.spread_deg", "must lie in [0°, 60°)"));
+            Some(deg) if !(deg.is_finite() && (0.0..slung_control::MAX_SPREAD_DEG).contains(&deg)) => {
+                return Err(problem(
+                    "controller.formation.spread_deg",
+                    format!("must lie in [0°, {}°)", slung_control::MAX_SPREAD_DEG),
+                ));
             }
             spread => spread.map(f64::to_radians),
         };
+        // The PFL team's gains, read by it alone, as `[controller.pfl]` is: a scenario can
+        // carry both laws' gains and fly either.
         let repulsion = self.controller.formation.and_then(|f| f.repulsion);
-        if repulsion.is_some() && kind != ControllerKind::Pfl {
-            return Err(problem(
-                "controller.formation.repulsion",
-                "the PFL team's key (kind = \"pfl\"): the load-geometric team keeps its vehicles apart by its \
-                 formation term",
-            ));
-        }
         let repulsion = repulsion.unwrap_or_default();
         repulsion.validate().map_err(|e| library("controller.formation.repulsion", e.key(), e))?;
         let drag = TeamDrag {
@@ -425,8 +426,11 @@ impl TeamParts {
         let controller = match self.kind {
             ControllerKind::OpenLoop => TeamControllerSpec::OpenLoop(TeamOpenLoop { schedules: self.schedules }),
             kind => {
-                let formation = self.formation_from_start()?;
-                let formation = TeamFormation { spread: self.spread.unwrap_or(formation.spread), ..formation };
+                let formation = self.formation_from_start();
+                let formation = match self.spread {
+                    Some(spread) => formation.with_spread(spread),
+                    None => formation,
+                };
                 if kind == ControllerKind::Pfl {
                     TeamControllerSpec::Pfl(
                         TeamPfl::try_new(self.params.clone(), pfl_gains, formation, self.repulsion)
@@ -465,22 +469,21 @@ impl TeamParts {
         Ok(())
     }
 
-    /// The formation the team starts in: each vehicle's azimuth around the load, and the
-    /// cables' mean angle from the vertical.
-    fn formation_from_start(&self) -> Result<TeamFormation, Problem> {
-        let mut azimuths = Vec::with_capacity(self.initial.members.len());
-        let mut spread = 0.0;
-        for (i, m) in self.initial.members.iter().enumerate() {
+    /// The formation the team starts in: each vehicle's azimuth around the load and its
+    /// cable's angle from the vertical. Cables within 10⁻⁹ rad of their mean form a cone at
+    /// the mean (a cone written to a TOML file's digits differs only by its rounding). A cable
+    /// straight up has azimuth 0, which its share does not use.
+    fn formation_from_start(&self) -> TeamFormation {
+        let (mut azimuths, mut spreads) = (Vec::new(), Vec::new());
+        for m in &self.initial.members {
             let out = -m.cable_direction;
-            if self.initial.members.len() > 1 && out.xy().norm() < 1e-6 {
-                return Err(problem(
-                    key(i, "initial.position"),
-                    "is straight above the load: the formation's azimuth of this vehicle is undefined",
-                ));
-            }
             azimuths.push(slung_math::atan2(out.y, out.x));
-            spread += slung_math::acos(out.z.clamp(-1.0, 1.0));
+            spreads.push(slung_math::acos(out.z.clamp(-1.0, 1.0)));
         }
-        Ok(TeamFormation { spread: spread / azimuths.len() as f64, azimuths })
+        let mean = spreads.iter().sum::<f64>() / spreads.len() as f64;
+        if spreads.iter().all(|s| (s - mean).abs() < 1e-9) {
+            spreads.fill(mean);
+        }
+        TeamFormation { spreads, azimuths }
     }
 }

@@ -171,8 +171,12 @@ pub(crate) fn open_loop(
 pub(crate) fn vehicle_params(v: &RawVehicle, table: &str) -> Result<VehicleParams, Problem> {
     let mut vehicle = match v.preset.as_deref() {
         None | Some("ardrone2") => VehicleParams::ardrone(),
+        Some("crazyflie2") => VehicleParams::crazyflie2(),
         Some(other) => {
-            return Err(problem(format!("{table}.preset"), format!("unknown preset `{other}` (known: ardrone2)")));
+            return Err(problem(
+                format!("{table}.preset"),
+                format!("unknown preset `{other}` (known: ardrone2, crazyflie2)"),
+            ));
         }
     };
     let overrides: [Option<(f64, &mut f64)>; 6] = [
