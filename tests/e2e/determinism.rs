@@ -114,9 +114,10 @@ fn team_golden_hash(name: &str) -> u64 {
 }
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
-const TEAM_GOLDEN: [(&str, u64); 3] = [
+const TEAM_GOLDEN: [(&str, u64); 4] = [
     ("coop-forest", 0xc636ecad30e6399b),
     ("coop-three-line", 0x73f344a5dd21cc41),
+    ("coop-three-trunks", 0x5b1150e086cfab07),
     ("coop-two-exp3", 0x91487b480cc90b17),
 ];
 

@@ -209,6 +209,37 @@ fn the_pfl_team_flies_the_shipped_teams_with_its_vehicles_apart() {
     }
 }
 
+/// coop-three-trunks (after coltrans-planning's forest_3robots): the fan flies in file through
+/// 0.5 m gaps with both laws, with and without the onboard loop, its vehicles never within
+/// 0.5 m of each other. The figures are `slung run scenarios/coop-three-trunks.toml` with
+/// `--set 'controller.kind="…"'` (and `--set controller.attitude_loop.rate_hz=200`).
+#[test]
+fn the_fan_carries_the_load_between_the_nine_trunks_with_both_laws() {
+    // (law, attitude loop, closest vehicles m, vehicle clearance m, peak swing °, time to target s)
+    let measured = [
+        ("load_geometric", false, 0.535, 0.037, 2.53, 15.58),
+        ("load_geometric", true, 0.535, 0.037, 2.93, 15.57),
+        ("pfl", false, 0.533, 0.035, 14.93, 15.60),
+        ("pfl", true, 0.535, 0.055, 9.99, 15.61),
+    ];
+    for (law, onboard, closest, clearance, swing, time) in measured {
+        let mut set = vec![("controller.kind", toml::Value::String(law.into()))];
+        if onboard {
+            set.push(("controller.attitude_loop.rate_hz", toml::Value::Float(200.0)));
+        }
+        let s = fly(&load("coop-three-trunks").with_overrides(set).unwrap());
+        assert_eq!(s.outcome, Outcome::Delivered, "{law} {onboard}: {:?}", s.reason);
+        let distance = s.team.as_ref().unwrap().min_vehicle_distance_m.unwrap();
+        assert!(distance > 0.5, "{law} {onboard}: {distance}");
+        let near = |a: f64, b: f64, within: f64| (a - b).abs() <= within * b;
+        assert!(near(distance, closest, 0.01), "{law} {onboard}: closest {distance}");
+        let vehicle = s.min_clearance_vehicle.unwrap();
+        assert!(near(vehicle, clearance, 0.1), "{law} {onboard}: vehicle clearance {vehicle}");
+        assert!(near(s.peak_swing_deg, swing, 0.02), "{law} {onboard}: swing {}", s.peak_swing_deg);
+        assert!(near(s.time_to_target_s.unwrap(), time, 0.02), "{law} {onboard}: time {:?}", s.time_to_target_s);
+    }
+}
+
 /// A team of one: the vehicle straight above its load, which holds its hover to 0.1 mm, and a
 /// summary with no closest pair.
 #[test]
