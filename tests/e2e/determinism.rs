@@ -115,10 +115,10 @@ fn team_golden_hash(name: &str) -> u64 {
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
 const TEAM_GOLDEN: [(&str, u64); 4] = [
-    ("coop-forest", 0xc636ecad30e6399b),
-    ("coop-three-line", 0x73f344a5dd21cc41),
-    ("coop-three-trunks", 0x5b1150e086cfab07),
-    ("coop-two-exp3", 0x91487b480cc90b17),
+    ("coop-forest", 0xc4ea9076583f32c5),
+    ("coop-three-line", 0xee69867301dc8c1b),
+    ("coop-three-trunks", 0x98d31842c318a925),
+    ("coop-two-exp3", 0x5860eeb7d6a74f3f),
 ];
 
 #[test]

@@ -247,10 +247,10 @@ impl Summary {
             rows.push(("peak load tracking error".into(), format!("{:.4} m", t.peak_load_tracking_error_m)));
             for v in &t.vehicles {
                 rows.push((
-                    format!("`{}` tilt / saturation / tension", v.name),
+                    format!("`{}` tilt / saturation / tension / slack", v.name),
                     format!(
-                        "{:.2}° / {:.3} s / {:.3}–{:.3} N",
-                        v.peak_tilt_deg, v.rotor_saturation_s, v.min_tension_n, v.max_tension_n
+                        "{:.2}° / {:.3} s / {:.3}–{:.3} N / {:.3} s",
+                        v.peak_tilt_deg, v.rotor_saturation_s, v.min_tension_n, v.max_tension_n, v.slack_s
                     ),
                 ));
             }

@@ -53,6 +53,9 @@ pub struct TeamVehicleSummary {
     pub min_tension_n: f64,
     /// Largest tension of its cable, N.
     pub max_tension_n: f64,
+    /// Time its cable pulled nothing (an elastic cable slack), s: 0 for a rigid cable.
+    #[serde(default)]
+    pub slack_s: f64,
 }
 
 /// The observer of a team's run.
@@ -67,6 +70,7 @@ struct TeamWatch<'a> {
     arrival_tolerance: f64,
     vehicles: Vec<TeamVehicleSummary>,
     saturated_steps: Vec<u64>,
+    slack_steps: Vec<u64>,
     min_distance: f64,
     closest_pair: (usize, usize),
     peak_error: f64,
@@ -100,6 +104,7 @@ impl TeamWatch<'_> {
             let tension = r.derivative.tensions[i];
             v.min_tension_n = v.min_tension_n.min(tension);
             v.max_tension_n = v.max_tension_n.max(tension);
+            self.slack_steps[i] += u64::from(tension <= 0.0);
             if r.saturated[i] {
                 self.saturated_steps[i] += 1;
                 any = true;
@@ -177,9 +182,11 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
                 rotor_saturation_s: 0.0,
                 min_tension_n: f64::INFINITY,
                 max_tension_n: f64::NEG_INFINITY,
+                slack_s: 0.0,
             })
             .collect(),
         saturated_steps: vec![0; n],
+        slack_steps: vec![0; n],
         min_distance: f64::INFINITY,
         closest_pair: (0, n.min(2) - 1),
         peak_error: 0.0,
@@ -255,8 +262,9 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
         ),
         Err(e) => (Outcome::Diverged, Some(e.to_string()), watch.steps as f64 * dt, None),
     };
-    for (v, steps) in watch.vehicles.iter_mut().zip(&watch.saturated_steps) {
-        v.rotor_saturation_s = *steps as f64 * dt;
+    for ((v, saturated), slack) in watch.vehicles.iter_mut().zip(&watch.saturated_steps).zip(&watch.slack_steps) {
+        v.rotor_saturation_s = *saturated as f64 * dt;
+        v.slack_s = *slack as f64 * dt;
     }
     let finite = |v: f64| v.is_finite().then_some(v);
     let min = watch.monitors.iter().map(ClearanceMonitor::minimum).reduce(|a, b| a.min(&b));
