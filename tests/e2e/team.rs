@@ -4,10 +4,10 @@
 
 use std::ops::ControlFlow;
 
-use slung::Outcome;
 use slung::control::TeamStepRecord;
+use slung::{Outcome, Scenario};
 
-use crate::common::{fly, load, scenario_path, slung, temp_dir};
+use crate::common::{fly, load, replace, scenario_path, slung, temp_dir};
 
 /// The shipped teams as measured (`slung run scenarios/NAME.toml`): delivered without contact,
 /// the vehicles never within 0.55 m of each other (two `bodies.vehicle_radius` are 0.52 m);
@@ -321,4 +321,48 @@ fn the_coop_forest_study_reproduces_its_committed_rows() {
         let row = batch.run_one(index, None);
         assert_eq!(slung_cli::batch::csv_line(&row), rows[index], "run {index}");
     }
+}
+
+/// coop-three-line on elastic cables (k = 2·10⁴ N/m, c = 2 N·s/m): the cables start
+/// unstretched, so the load drops onto them and the first peak tension approaches twice the
+/// hover's m_L g / (3 cos 25°), a suddenly applied load's bound (the damping keeps it under);
+/// thereafter the team flies as on rigid cables (time to target and swing within 1%) and only
+/// the first step is slack. A vehicle 1 mm off its cable's sphere starts it stretched.
+#[test]
+fn a_team_on_elastic_cables_flies_as_on_rigid_ones_after_the_drop() {
+    let rigid = fly(&load("coop-three-line"));
+    let elastic_overrides = || {
+        vec![
+            ("cable.model", toml::Value::String("elastic".into())),
+            ("cable.stiffness", toml::Value::Float(2e4)),
+            ("cable.damping", toml::Value::Float(2.0)),
+        ]
+    };
+    let elastic = fly(&load("coop-three-line").with_overrides(elastic_overrides()).unwrap());
+    assert_eq!(elastic.outcome, Outcome::Delivered, "{:?}", elastic.reason);
+    let near = |a: f64, b: f64| (a - b).abs() <= 0.01 * b;
+    assert!(near(elastic.time_to_target_s.unwrap(), rigid.time_to_target_s.unwrap()));
+    assert!(
+        near(elastic.peak_swing_deg, rigid.peak_swing_deg),
+        "{} vs {}",
+        elastic.peak_swing_deg,
+        rigid.peak_swing_deg
+    );
+    let hover = 0.3 * 9.81 / (3.0 * slung_math::cos(25f64.to_radians()));
+    for v in &elastic.team.as_ref().unwrap().vehicles {
+        let ratio = v.max_tension_n / hover;
+        assert!(ratio > 1.7 && ratio <= 2.0, "{}: peak {ratio} × the hover's tension", v.name);
+        assert!(v.slack_s <= 0.001 + 1e-12, "{}: slack {} s", v.name, v.slack_s);
+    }
+    for v in &rigid.team.as_ref().unwrap().vehicles {
+        assert_eq!(v.slack_s, 0.0, "a rigid cable is never slack");
+    }
+    let text = std::fs::read_to_string(scenario_path("coop-three-line")).unwrap();
+    let first = "position = [-1.2310542575003693, 0.0, 1.0912066980829953]";
+    let stretched = replace(&text, first, "position = [-1.2310542575003693, 0.0, 1.0922066980829953]");
+    let elastic_table = "[cable]\nmodel = \"elastic\"\nstiffness = 2.0e4\n\n[mission]";
+    let refused = Scenario::from_toml_named(&stretched, "stretched").unwrap_err().to_string();
+    assert!(refused.contains("vehicles[0].initial.position"), "{refused}");
+    let stretched = Scenario::from_toml_named(&replace(&stretched, "[mission]", elastic_table), "stretched");
+    assert!(stretched.is_ok(), "an elastic cable may start stretched: {:?}", stretched.err());
 }

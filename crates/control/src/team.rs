@@ -110,6 +110,8 @@ impl TeamFormation {
                     angular_velocity_body: Vector3::zeros(),
                     cable_direction,
                     cable_direction_rate: Vector3::zeros(),
+                    cable_extension: 0.0,
+                    cable_extension_rate: 0.0,
                 }
             })
             .collect();

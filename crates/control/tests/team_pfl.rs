@@ -74,6 +74,8 @@ fn a_pfl_team_of_one_commands_what_the_single_pfl_does() {
         angular_velocity_body: member.angular_velocity_body,
         cable_direction: member.cable_direction,
         cable_direction_rate: member.cable_direction_rate,
+        cable_extension: 0.0,
+        cable_extension_rate: 0.0,
         ..State::hover(Vector3::zeros())
     };
     let place = ReferenceSample { position: reference.position + Vector3::new(0.0, 0.0, CABLE), ..reference };

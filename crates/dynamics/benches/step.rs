@@ -73,6 +73,8 @@ fn team(n: usize) -> (TeamModel, TeamState, TeamInput) {
                 angular_velocity_body: Vector3::new(0.2, -0.1, 0.05),
                 cable_direction: Vector3::new(-st * c, -st * s, -ct),
                 cable_direction_rate: Vector3::new(0.1 * s, -0.1 * c, 0.0),
+                cable_extension: 0.0,
+                cable_extension_rate: 0.0,
             }
         })
         .collect();

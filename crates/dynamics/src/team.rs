@@ -1,6 +1,6 @@
 //! Several vehicles carrying one load: N quadrotors, each attached at its centre of mass by
-//! its own rigid, massless cable to one point-mass load (the paper's future work; Lee,
-//! Sreenath & Kumar, CDC 2013, for the geometry).
+//! its own massless cable, rigid or elastic, to one point-mass load (the paper's future work;
+//! Lee, Sreenath & Kumar, CDC 2013, for the geometry).
 //!
 //! Coordinates: the load's position x_L and velocity, and for each vehicle i its attitude R_i,
 //! body rates Ω_i and the unit direction q_i from the vehicle to the load with its rate; the
@@ -16,10 +16,21 @@
 //! with a_i = (f_i R_i e₃ + F_i)/m_i − g e₃ and a_L = F_L/m_L − g e₃, the accelerations without
 //! the cables. The tensions' matrix is 1/m_i on the diagonal plus the Gram matrix of the q_i
 //! over m_L: symmetric positive definite, solved by Cholesky. A team has at most
-//! [`MAX_TEAM`] vehicles, held on the stack: the equations allocate nothing. Every cable is rigid here: a
-//! negative tension means the cable would have to push ([`TeamDerivative::slackest`]).
-//! For one vehicle these are [`crate::SlungLoadModel`]'s equations (a test holds them to
-//! 10⁻¹² of each other).
+//! [`MAX_TEAM`] vehicles, held on the stack: the equations allocate nothing. A rigid cable's
+//! negative tension means it would have to push ([`TeamDerivative::slackest`]).
+//!
+//! **Elastic cables** ([`TeamModel::with_cable`]): cable i is ρ_i = l_i + e_i long, e_i its
+//! extension, the vehicle at x_i = x_L − ρ_i q_i, and it pulls as the single vehicle's does,
+//! T_i = max(0, k e_i + c ė_i) for e_i > 0 and 0 while slack (e_i ≤ 0). The tensions are then
+//! given, the bodies accelerate freely under them, and the coordinates follow from the
+//! relative acceleration r̈_i = ẍ_L − ẍ_i of r_i = ρ_i q_i:
+//!
+//! ```text
+//!   ë_i = q_i·r̈_i + ρ_i |q̇_i|²,      q̈_i = (r̈_i − ë_i q_i − 2 ė_i q̇_i) / ρ_i
+//! ```
+//!
+//! For one vehicle these are [`crate::SlungLoadModel`]'s equations, rigid or elastic (tests
+//! hold them to 10⁻¹² of each other).
 
 use arrayvec::ArrayVec;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -59,6 +70,11 @@ pub struct Member {
     pub cable_direction: Vector3<f64>,
     /// Its time derivative, 1/s (orthogonal to it).
     pub cable_direction_rate: Vector3<f64>,
+    /// The cable's extension e_i beyond its length, m: 0 on a rigid cable, positive while an
+    /// elastic one stretches, negative while it is slack.
+    pub cable_extension: f64,
+    /// Its time derivative ė_i, m/s.
+    pub cable_extension_rate: f64,
 }
 
 /// The state of a team, world frame (z up).
@@ -73,6 +89,24 @@ pub struct TeamState {
 }
 
 impl Member {
+    /// A vehicle on its taut, unstretched cable: attitude, body rates, and the cable's
+    /// direction and its rate (the extension and its rate 0).
+    pub fn taut(
+        world_from_body: UnitQuaternion<f64>,
+        angular_velocity_body: Vector3<f64>,
+        cable_direction: Vector3<f64>,
+        cable_direction_rate: Vector3<f64>,
+    ) -> Self {
+        Self {
+            world_from_body,
+            angular_velocity_body,
+            cable_direction,
+            cable_direction_rate,
+            cable_extension: 0.0,
+            cable_extension_rate: 0.0,
+        }
+    }
+
     /// The body z axis R e₃ in the world frame: the thrust's direction (as [`crate::State::body_z`]).
     pub fn body_z(&self) -> Vector3<f64> {
         crate::state::body_z(&self.world_from_body)
@@ -80,14 +114,18 @@ impl Member {
 }
 
 impl TeamState {
-    /// Vehicle `i`'s position x_L − l_i q_i, m, on a cable of `cable_length` m.
+    /// Vehicle `i`'s position x_L − (l_i + e_i) q_i, m, on a cable of `cable_length` m.
     pub fn vehicle_position(&self, i: usize, cable_length: f64) -> Vector3<f64> {
-        self.load_position - cable_length * self.members[i].cable_direction
+        let m = &self.members[i];
+        self.load_position - (cable_length + m.cable_extension) * m.cable_direction
     }
 
-    /// Vehicle `i`'s velocity ẋ_L − l_i q̇_i, m/s.
+    /// Vehicle `i`'s velocity ẋ_L − (l_i + e_i) q̇_i − ė_i q_i, m/s.
     pub fn vehicle_velocity(&self, i: usize, cable_length: f64) -> Vector3<f64> {
-        self.load_velocity - cable_length * self.members[i].cable_direction_rate
+        let m = &self.members[i];
+        let velocity = self.load_velocity - (cable_length + m.cable_extension) * m.cable_direction_rate;
+        // A rigid cable's ė = 0 adds nothing (and leaves the bits of a zero as they were).
+        if m.cable_extension_rate == 0.0 { velocity } else { velocity - m.cable_extension_rate * m.cable_direction }
     }
 
     /// The same state back on the constraint manifold: unit quaternions, unit cable
@@ -150,6 +188,10 @@ pub struct MemberDerivative {
     pub cable_direction_rate: Vector3<f64>,
     /// q̈_i, 1/s².
     pub cable_direction_acceleration: Vector3<f64>,
+    /// ė_i, m/s (0 on a rigid cable).
+    pub cable_extension_rate: f64,
+    /// ë_i, m/s² (0 on a rigid cable).
+    pub cable_extension_acceleration: f64,
 }
 
 /// The time derivative of a [`TeamState`], with the cable tensions it implies.
@@ -183,6 +225,7 @@ pub struct TeamModel {
     inverse_lengths: Vec<f64>,
     inverse_load_mass: f64,
     drag: TeamDrag,
+    cable: crate::CableModel,
 }
 
 /// The team's quadratic drag, ½ ρ C_d A |v − w| (v − w) against each body's motion through the
@@ -255,7 +298,47 @@ impl TeamModel {
         let inverse_load_mass = 1.0 / params.load_mass;
         let drag =
             TeamDrag { vehicle_drag_areas: vec![0.0; params.vehicles.len()], load_drag_area: 0.0, air_density: 1.225 };
-        Ok(Self { params, inertia_inverses, inverse_masses, inverse_lengths, inverse_load_mass, drag })
+        let cable = crate::CableModel::Rigid;
+        Ok(Self { params, inertia_inverses, inverse_masses, inverse_lengths, inverse_load_mass, drag, cable })
+    }
+
+    /// The same model with every cable `cable`: rigid (the default) or elastic. Fails on the
+    /// hybrid cable, which a team does not fly, or an elastic cable's stiffness that is not
+    /// finite and > 0 or damping not finite and ≥ 0.
+    pub fn with_cable(mut self, cable: crate::CableModel) -> Result<Self, DynamicsError> {
+        match cable {
+            crate::CableModel::Rigid => {}
+            crate::CableModel::Hybrid => {
+                return Err(DynamicsError::InvalidParameter {
+                    name: "cable.model",
+                    value: 0.0,
+                    reason: "a team's cables are rigid or elastic (the hybrid cable's jerks are one cable's)",
+                });
+            }
+            crate::CableModel::Elastic { stiffness, damping } => {
+                if !(stiffness.is_finite() && stiffness > 0.0) {
+                    return Err(DynamicsError::InvalidParameter {
+                        name: "cable.stiffness",
+                        value: stiffness,
+                        reason: "must be finite and > 0",
+                    });
+                }
+                if !(damping.is_finite() && damping >= 0.0) {
+                    return Err(DynamicsError::InvalidParameter {
+                        name: "cable.damping",
+                        value: damping,
+                        reason: "must be finite and >= 0",
+                    });
+                }
+            }
+        }
+        self.cable = cable;
+        Ok(self)
+    }
+
+    /// How the cables behave.
+    pub fn cable(&self) -> crate::CableModel {
+        self.cable
     }
 
     /// The parameters.
@@ -312,6 +395,9 @@ impl TeamModel {
             }
             free[i] = (input.thrusts[i] * m.body_z() + outside) * inverse_masses[i] + gravity;
         }
+        if let crate::CableModel::Elastic { stiffness, damping } = self.cable {
+            return self.elastic(state, input, &free, free_load, stiffness, damping);
+        }
         // Filled in place: a team's derivative is most of a kilobyte (room for MAX_TEAM), and
         // moving it between locals cost the loop more than its arithmetic.
         let mut out = TeamDerivative {
@@ -345,9 +431,58 @@ impl TeamModel {
                 angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
                 cable_direction_rate: m.cable_direction_rate,
                 cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) * inverse_lengths[i],
+                cable_extension_rate: 0.0,
+                cable_extension_acceleration: 0.0,
             });
         }
         out
+    }
+
+    /// The derivative with elastic cables (module docs), given each body's acceleration
+    /// without the cables.
+    fn elastic(
+        &self,
+        state: &TeamState,
+        input: &TeamInput,
+        free: &[Vector3<f64>; MAX_TEAM],
+        free_load: Vector3<f64>,
+        stiffness: f64,
+        damping: f64,
+    ) -> TeamDerivative {
+        let p = &self.params;
+        let n = p.vehicles.len();
+        let tensions: PerVehicle<f64> = state
+            .members
+            .iter()
+            .map(|m| {
+                let e = m.cable_extension;
+                if e > 0.0 { (stiffness * e + damping * m.cable_extension_rate).max(0.0) } else { 0.0 }
+            })
+            .collect();
+        let pull: Vector3<f64> = (0..n).map(|j| tensions[j] * state.members[j].cable_direction).sum();
+        let load_acceleration = free_load - pull * self.inverse_load_mass;
+        let mut members = PerVehicle::new();
+        for (i, m) in state.members.iter().enumerate() {
+            let vehicle_acceleration = free[i] + tensions[i] * self.inverse_masses[i] * m.cable_direction;
+            let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
+            let rho = p.cable_lengths[i] + m.cable_extension;
+            let relative = load_acceleration - vehicle_acceleration;
+            let extension_acceleration = q.dot(&relative) + rho * q_rate.norm_squared();
+            let w = m.angular_velocity_body;
+            let j = &p.vehicles[i].inertia;
+            members.push(MemberDerivative {
+                attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
+                angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
+                cable_direction_rate: q_rate,
+                cable_direction_acceleration: (relative
+                    - extension_acceleration * q
+                    - 2.0 * m.cable_extension_rate * q_rate)
+                    / rho,
+                cable_extension_rate: m.cable_extension_rate,
+                cable_extension_acceleration: extension_acceleration,
+            });
+        }
+        TeamDerivative { load_velocity: state.load_velocity, load_acceleration, members, tensions }
     }
 
     /// One step of `integrator` of `dt` s under `input` held over it (projected back onto the
@@ -376,7 +511,8 @@ impl TeamModel {
         integrator.step_in_place(|s| self.derivative(s, input), state, start, dt)
     }
 
-    /// Kinetic plus gravitational potential energy of the team (zero at z = 0), J.
+    /// Kinetic plus gravitational potential energy of the team (zero at z = 0), plus the
+    /// elastic cables' ½ k e² while stretched, J.
     pub fn mechanical_energy(&self, state: &TeamState) -> f64 {
         let p = &self.params;
         let mut energy =
@@ -386,11 +522,16 @@ impl TeamModel {
             energy += 0.5 * vehicle.mass * state.vehicle_velocity(i, l).norm_squared()
                 + 0.5 * w.dot(&(vehicle.inertia * w))
                 + vehicle.mass * p.gravity * state.vehicle_position(i, l).z;
+            if let crate::CableModel::Elastic { stiffness, .. } = self.cable {
+                let e = state.members[i].cable_extension.max(0.0);
+                energy += 0.5 * stiffness * e * e;
+            }
         }
         energy
     }
 
-    /// Power of thrusts, torques and outside forces, W (rigid cables do no work).
+    /// Power of thrusts, torques and outside forces, W (rigid cables do no work; an elastic
+    /// cable's spring is in the energy, its damping dissipates).
     pub fn input_power(&self, state: &TeamState, input: &TeamInput) -> f64 {
         let p = &self.params;
         let mut power = input.on_load.dot(&state.load_velocity);
@@ -463,6 +604,8 @@ impl Integrable for TeamState {
                 member.angular_velocity_body += c * d.angular_acceleration_body;
                 member.cable_direction += c * d.cable_direction_rate;
                 member.cable_direction_rate += c * d.cable_direction_acceleration;
+                member.cable_extension += c * d.cable_extension_rate;
+                member.cable_extension_rate += c * d.cable_extension_acceleration;
             }
             // Renormalised by `project`; the unchecked wrap only holds the raw 4-vector.
             member.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
@@ -490,6 +633,8 @@ impl Integrable for TeamState {
                 Some("body rates")
             } else if !(finite(m.cable_direction.as_slice()) && finite(m.cable_direction_rate.as_slice())) {
                 Some("cable direction")
+            } else if !(m.cable_extension.is_finite() && m.cable_extension_rate.is_finite()) {
+                Some("cable extension")
             } else {
                 None
             }
@@ -506,6 +651,8 @@ impl Integrable for TeamState {
                 scaled_difference(worst, x.angular_velocity_body.as_slice(), y.angular_velocity_body.as_slice(), tol);
             worst = scaled_difference(worst, x.cable_direction.as_slice(), y.cable_direction.as_slice(), tol);
             worst = scaled_difference(worst, x.cable_direction_rate.as_slice(), y.cable_direction_rate.as_slice(), tol);
+            let (e, f) = ([x.cable_extension, x.cable_extension_rate], [y.cable_extension, y.cable_extension_rate]);
+            worst = scaled_difference(worst, &e, &f, tol);
         }
         worst
     }

@@ -6,7 +6,7 @@
 use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use slung_dynamics::{
-    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, Dynamics, ExternalForces, Integrator, LoadAngles, Member,
+    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, CableModel, Dynamics, ExternalForces, Integrator, LoadAngles, Member,
     SlungLoadModel, State, SystemParams, TeamDrag, TeamInput, TeamModel, TeamParams, TeamState, VehicleParams,
 };
 
@@ -26,6 +26,8 @@ fn member(direction: Vector3<f64>, rate: Vector3<f64>, attitude: UnitQuaternion<
         angular_velocity_body: Vector3::new(0.2, -0.1, 0.05),
         cable_direction: direction.normalize(),
         cable_direction_rate: rate,
+        cable_extension: 0.0,
+        cable_extension_rate: 0.0,
     }
 }
 
@@ -86,6 +88,8 @@ fn a_team_of_one_is_the_single_vehicle_model() {
             angular_velocity_body: state.angular_velocity_body,
             cable_direction: state.cable_direction,
             cable_direction_rate: state.cable_direction_rate,
+            cable_extension: 0.0,
+            cable_extension_rate: 0.0,
         }]
         .into_iter()
         .collect(),
@@ -126,6 +130,8 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
             angular_velocity_body: Vector3::zeros(),
             cable_direction: q,
             cable_direction_rate: Vector3::zeros(),
+            cable_extension: 0.0,
+            cable_extension_rate: 0.0,
         }
     });
     for (i, q) in directions.iter().enumerate() {
@@ -253,4 +259,140 @@ fn drag_acts_on_every_body_against_its_motion_through_the_air() {
     assert!(plain.clone().with_drag(wrong.clone()).is_err(), "one area per vehicle");
     wrong.vehicle_drag_areas = vec![0.02, -0.01, 0.0];
     assert!(plain.with_drag(wrong).is_err(), "areas >= 0");
+}
+
+/// Three vehicles on elastic cables: `three()`'s state with the cables stretched by 2, 1 and
+/// 3 mm and stretching or easing.
+fn three_elastic(stiffness: f64, damping: f64) -> (TeamModel, TeamState, TeamInput) {
+    let (model, mut state, input) = three();
+    let model = model.with_cable(CableModel::Elastic { stiffness, damping }).unwrap();
+    for (m, (e, rate)) in state.members.iter_mut().zip([(2e-3, 0.01), (1e-3, -0.02), (3e-3, 0.0)]) {
+        m.cable_extension = e;
+        m.cable_extension_rate = rate;
+    }
+    (model, state, input)
+}
+
+/// One vehicle on an elastic cable: the team's equations (the load's coordinates, the cable's
+/// extension along q) and the single-vehicle model's (the vehicle's coordinates) agree on the
+/// tension and every acceleration, stretched or slack, to 10⁻¹².
+#[test]
+fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
+    let cable = CableModel::Elastic { stiffness: 400.0, damping: 1.5 };
+    let mut params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
+    params.load.cable = cable;
+    let single = SlungLoadModel::new(params.clone());
+    let model = TeamModel::try_new(TeamParams {
+        vehicles: vec![params.vehicle.clone()],
+        cable_lengths: vec![CABLE_LENGTH_L1],
+        load_mass: params.load.mass,
+        gravity: params.gravity,
+    })
+    .unwrap()
+    .with_cable(cable)
+    .unwrap();
+    for (extension, rate) in [(4e-3, 0.05), (-2e-2, 0.3)] {
+        let mut state =
+            State::hover(Vector3::new(0.3, -0.2, 1.5)).with_load_angles(LoadAngles { theta: 0.4, phi: -0.3 });
+        state.velocity = Vector3::new(0.5, 0.1, -0.2);
+        state.cable_direction_rate = Vector3::new(0.3, 1.2, -0.5);
+        state.world_from_body = slung_math::rotation::from_euler_angles(0.1, 0.3, -0.2);
+        state.angular_velocity_body = Vector3::new(0.4, -0.3, 0.2);
+        let mut state = state.projected();
+        state.cable_extension = extension;
+        state.cable_extension_rate = rate;
+        let input = Actuation { thrust: 5.0, torque_body: Vector3::new(0.01, -0.005, 0.002), ..Actuation::default() };
+        let rho = CABLE_LENGTH_L1 + extension;
+        let (n, n_rate) = (state.cable_direction, state.cable_direction_rate);
+        let as_team = TeamState {
+            load_position: state.position + rho * n,
+            load_velocity: state.velocity + rho * n_rate + rate * n,
+            members: [Member {
+                world_from_body: state.world_from_body,
+                angular_velocity_body: state.angular_velocity_body,
+                cable_direction: n,
+                cable_direction_rate: n_rate,
+                cable_extension: extension,
+                cable_extension_rate: rate,
+            }]
+            .into_iter()
+            .collect(),
+        };
+        let team_input =
+            TeamInput { thrusts: vec![input.thrust], torques_body: vec![input.torque_body], ..TeamInput::none(1) };
+        let d = single.derivative(&state, &input);
+        let t = model.derivative(&as_team, &team_input);
+        let m = &t.members[0];
+        assert_relative_eq!(t.tensions[0], d.cable_tension, epsilon = 1e-12);
+        assert_relative_eq!(m.cable_extension_acceleration, d.cable_extension_acceleration, epsilon = 1e-12);
+        assert_relative_eq!(m.cable_direction_acceleration, d.cable_direction_acceleration, epsilon = 1e-12);
+        // The load: the vehicle's acceleration plus the cable's, ë n + 2 ė ṅ + ρ n̈.
+        let load = d.acceleration
+            + d.cable_extension_acceleration * n
+            + 2.0 * rate * n_rate
+            + rho * d.cable_direction_acceleration;
+        assert_relative_eq!(t.load_acceleration, load, epsilon = 1e-12);
+        assert_relative_eq!(as_team.vehicle_position(0, CABLE_LENGTH_L1), state.position, epsilon = 1e-15);
+        assert_relative_eq!(as_team.vehicle_velocity(0, CABLE_LENGTH_L1), state.velocity, epsilon = 1e-15);
+        assert_eq!(t.tensions[0] == 0.0, extension < 0.0, "slack pulls nothing");
+    }
+}
+
+/// Elastic cables without damping store what they are stretched by: kinetic, gravitational
+/// and spring energy together grow by the thrusts' work, to 10⁻⁶ J over 1 s of 0.1 ms steps
+/// (k = 2,000 N/m: the cables ring at tens of hertz). With damping the team ends with less.
+#[test]
+fn an_elastic_team_keeps_its_energy_less_what_the_damping_takes() {
+    let run = |damping: f64| {
+        let (model, mut state, input) = three_elastic(2000.0, damping);
+        let (dt, steps) = (1e-4, 10_000);
+        let mut work = 0.0;
+        let energy0 = model.mechanical_energy(&state);
+        for _ in 0..steps {
+            let before = model.input_power(&state, &input);
+            state = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
+            work += 0.5 * dt * (before + model.input_power(&state, &input));
+        }
+        (model.mechanical_energy(&state) - energy0, work)
+    };
+    let (gained, work) = run(0.0);
+    assert!(gained.abs() > 0.5, "a test that moves: {gained} J");
+    assert_relative_eq!(gained, work, epsilon = 1e-6);
+    let (gained, work) = run(2.0);
+    assert!(work - gained > 1e-3, "damping dissipates: {} J", work - gained);
+}
+
+/// In free fall on elastic cables the momentum changes at the total weight exactly, whatever
+/// the springs do between the bodies.
+#[test]
+fn a_falling_elastic_team_keeps_its_momentum_less_the_weight() {
+    let (model, state, _) = three_elastic(2000.0, 1.0);
+    let total = model.params().load_mass + 3.0 * VehicleParams::ardrone().mass;
+    let p0 = model.momentum(&state);
+    let after = fly(&model, state, &TeamInput::none(3), 0.5, 1e-4);
+    assert_relative_eq!(model.momentum(&after), p0 - Vector3::z() * total * 9.81 * 0.5, epsilon = 1e-9);
+}
+
+/// Stiff elastic cables approach the rigid ones: after 0.2 s from the same taut state (every
+/// rigid tension positive throughout) the load is within 10⁻⁵ m of the rigid team's at
+/// k = 10⁵ N/m, and ten times stiffer shrinks the gap five times at least (it goes as the
+/// static stretch T/k).
+#[test]
+fn stiff_elastic_cables_converge_to_rigid_ones() {
+    let (rigid, state, input) = three();
+    let (seconds, dt): (f64, f64) = (0.2, 2.5e-5);
+    let mut taut = state.clone();
+    for _ in 0..(seconds / dt).round() as usize {
+        assert!(rigid.derivative(&taut, &input).slackest().unwrap().1 > 0.0, "the rigid cables pull");
+        taut = rigid.step(&Integrator::Rk4, &taut, &input, dt).unwrap();
+    }
+    let gap = |k: f64| {
+        let elastic = rigid.clone().with_cable(CableModel::Elastic { stiffness: k, damping: 0.05 * k.sqrt() }).unwrap();
+        (fly(&elastic, state.clone(), &input, seconds, dt).load_position - taut.load_position).norm()
+    };
+    let (stiff, stiffer) = (gap(1e5), gap(1e6));
+    assert!(stiff < 1e-5, "k = 1e5: {stiff} m");
+    assert!(stiffer < 0.2 * stiff, "{stiff:e} → {stiffer:e}");
+    assert!(rigid.clone().with_cable(CableModel::Hybrid).is_err(), "a team flies no hybrid cable");
+    assert!(rigid.with_cable(CableModel::Elastic { stiffness: 0.0, damping: 0.0 }).is_err());
 }

@@ -111,6 +111,7 @@ pub(crate) struct TeamParts {
     spread: Option<f64>,
     repulsion: VehicleRepulsion,
     drag: TeamDrag,
+    cable: slung_dynamics::CableModel,
 }
 
 fn key(i: usize, rest: &str) -> String {
@@ -147,6 +148,8 @@ impl RawScenario {
         let load_velocity = self.initial.load_velocity.unwrap_or_default();
         finite("initial.load_velocity", &load_velocity)?;
         let (load_position, load_velocity) = (Vector3::from(load_position), Vector3::from(load_velocity));
+        // An elastic cable may start stretched or slack; a rigid one on its sphere.
+        let elastic = self.cable.model == RawCableModel::Elastic;
         let mut params = TeamParams {
             vehicles: Vec::with_capacity(vehicles.len()),
             cable_lengths: Vec::with_capacity(vehicles.len()),
@@ -171,11 +174,28 @@ impl RawScenario {
             if v.drag_area.is_some_and(|a| !(a.is_finite() && a >= 0.0)) {
                 return Err(problem(key(i, "drag_area"), "must be finite and >= 0 m²"));
             }
-            members.push(member(i, v, load_position, load_velocity)?);
+            members.push(member(i, v, load_position, load_velocity, elastic)?);
             params.vehicles.push(vehicle);
             params.cable_lengths.push(l);
         }
         TeamModel::try_new(params.clone()).map_err(|e| problem("load.mass", e.to_string()))?;
+        let cable = self.cable_model()?;
+        if let slung_dynamics::CableModel::Elastic { stiffness, .. } = cable {
+            // The fastest axial mode: the load bouncing on every cable against the lightest
+            // vehicle, ω² ≤ k (N/m_L + 1/m_i) (one vehicle's √(k/μ)). RK4 resolves it only
+            // while ω h stays small.
+            let lightest = params.vehicles.iter().map(|v| v.mass).fold(f64::INFINITY, f64::min);
+            let n = params.vehicles.len() as f64;
+            let omega_h = (stiffness * (n / params.load_mass + 1.0 / lightest)).sqrt() * self.physics.dt;
+            if !stiffness.is_finite() || omega_h > 1.0 {
+                return Err(problem(
+                    "cable.stiffness",
+                    format!(
+                        "too stiff for physics.dt: sqrt(k (N/m_L + 1/m_i)) * dt = {omega_h:.2} for the team (needs <= 1)"
+                    ),
+                ));
+            }
+        }
         let initial = TeamState { load_position, load_velocity, members };
         let own: Vec<bool> = vehicles.iter().map(|v| v.controller.is_some()).collect();
         let (kind, schedules) = if own.iter().any(|&o| o) {
@@ -239,6 +259,7 @@ impl RawScenario {
                 spread,
                 repulsion,
                 drag,
+                cable,
             },
             single,
         ))
@@ -267,8 +288,12 @@ impl RawScenario {
             return not_for_a_team(key, "each vehicle starts from its own [vehicles.initial]");
         }
         let not_yet = |key: &str| Err(problem(key, "a team does not fly with this yet"));
-        if self.cable.model != RawCableModel::Rigid {
-            return not_yet("cable.model");
+        if self.cable.model == RawCableModel::Hybrid {
+            return Err(problem(
+                "cable.model",
+                "a team's cables are \"rigid\" or \"elastic\": the hybrid cable's slack and jerks are one \
+                 cable's (not for a team yet)",
+            ));
         }
         if self.ground.is_some() {
             return not_yet("ground");
@@ -305,7 +330,11 @@ impl RawScenario {
         }
         single.load.cable_length = Some(params.cable_lengths[0]);
         single.initial = RawInitial {
-            position: Some(initial.vehicle_position(0, params.cable_lengths[0]).into()),
+            // On its cable's sphere even if an elastic cable starts stretched: the single view
+            // checks the shared tables, not the stretch.
+            position: Some(
+                (initial.load_position - params.cable_lengths[0] * initial.members[0].cable_direction).into(),
+            ),
             load_position: Some(initial.load_position.into()),
             ..RawInitial::default()
         };
@@ -320,7 +349,13 @@ impl RawScenario {
 }
 
 /// Vehicle `i`'s member of the team: its cable from its initial position to the load.
-fn member(i: usize, v: &RawTeamVehicle, load: Vector3<f64>, load_velocity: Vector3<f64>) -> Result<Member, Problem> {
+fn member(
+    i: usize,
+    v: &RawTeamVehicle,
+    load: Vector3<f64>,
+    load_velocity: Vector3<f64>,
+    elastic: bool,
+) -> Result<Member, Problem> {
     let start = &v.initial;
     finite(&key(i, "initial.position"), &start.position)?;
     finite(&key(i, "initial.velocity"), &start.velocity)?;
@@ -329,7 +364,10 @@ fn member(i: usize, v: &RawTeamVehicle, load: Vector3<f64>, load_velocity: Vecto
     let to_load = load - Vector3::from(start.position);
     let l = v.cable_length;
     let distance = to_load.norm();
-    if (distance - l).abs() > ON_SPHERE {
+    if elastic && distance < ON_SPHERE {
+        return Err(problem(key(i, "initial.position"), "is at the load: its cable has no direction"));
+    }
+    if !elastic && (distance - l).abs() > ON_SPHERE {
         return Err(problem(
             key(i, "initial.position"),
             format!(
@@ -341,7 +379,7 @@ fn member(i: usize, v: &RawTeamVehicle, load: Vector3<f64>, load_velocity: Vecto
     let q = to_load / distance;
     let relative = load_velocity - Vector3::from(start.velocity);
     let along = relative.dot(&q);
-    if along.abs() > ON_SPHERE {
+    if !elastic && along.abs() > ON_SPHERE {
         return Err(problem(
             key(i, "initial.velocity"),
             format!(
@@ -350,6 +388,8 @@ fn member(i: usize, v: &RawTeamVehicle, load: Vector3<f64>, load_velocity: Vecto
             ),
         ));
     }
+    // An elastic cable starts as far and as fast as the bodies say (stretched, or slack).
+    let (extension, extension_rate, rho) = if elastic { (distance - l, along, distance) } else { (0.0, 0.0, l) };
     let [roll, pitch, yaw] = start.attitude_deg.map(f64::to_radians);
     if pitch.abs() >= std::f64::consts::FRAC_PI_2 {
         return Err(problem(key(i, "initial.attitude_deg"), "pitch must lie strictly between −90° and 90°"));
@@ -358,7 +398,9 @@ fn member(i: usize, v: &RawTeamVehicle, load: Vector3<f64>, load_velocity: Vecto
         world_from_body: slung_math::rotation::from_euler_angles(roll, pitch, yaw),
         angular_velocity_body: Vector3::from(start.body_rates),
         cable_direction: q,
-        cable_direction_rate: (relative - along * q) / l,
+        cable_direction_rate: (relative - along * q) / rho,
+        cable_extension: extension,
+        cable_extension_rate: extension_rate,
     })
 }
 
@@ -412,6 +454,7 @@ impl TeamParts {
         };
         let model = TeamModel::try_new(self.params.clone())
             .and_then(|m| m.with_drag(self.drag.clone()))
+            .and_then(|m| m.with_cable(self.cable))
             .map_err(|e| problem(e.key().unwrap_or("load"), e.to_string()))?;
         let team_loop = TeamLoop::try_new(model, Timing { duration, ..timing })
             .map_err(|e| problem("duration_s", e.to_string()))?

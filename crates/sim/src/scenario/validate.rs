@@ -477,11 +477,10 @@ impl RawScenario {
         Ok(*w)
     }
 
-    fn system_params(&self) -> Result<SystemParams, Problem> {
-        let v = self.vehicle.clone().unwrap_or_default();
-        let vehicle = vehicle_params(&v, "vehicle")?;
+    /// The `[cable]` table's model.
+    pub(crate) fn cable_model(&self) -> Result<CableModel, Problem> {
         let c = &self.cable;
-        let cable = match c.model {
+        match c.model {
             RawCableModel::Rigid | RawCableModel::Hybrid => {
                 if c.stiffness.is_some() || c.damping.is_some() {
                     let key = if c.stiffness.is_some() { "cable.stiffness" } else { "cable.damping" };
@@ -490,13 +489,19 @@ impl RawScenario {
                         "only an elastic cable (model = \"elastic\") has a stiffness and damping",
                     ));
                 }
-                if c.model == RawCableModel::Rigid { CableModel::Rigid } else { CableModel::Hybrid }
+                Ok(if c.model == RawCableModel::Rigid { CableModel::Rigid } else { CableModel::Hybrid })
             }
-            RawCableModel::Elastic => CableModel::Elastic {
+            RawCableModel::Elastic => Ok(CableModel::Elastic {
                 stiffness: c.stiffness.ok_or_else(|| problem("cable", "an elastic cable needs `stiffness` (N/m)"))?,
                 damping: c.damping.unwrap_or(0.0),
-            },
-        };
+            }),
+        }
+    }
+
+    fn system_params(&self) -> Result<SystemParams, Problem> {
+        let v = self.vehicle.clone().unwrap_or_default();
+        let vehicle = vehicle_params(&v, "vehicle")?;
+        let cable = self.cable_model()?;
         let ground = self.ground.as_ref().map(|g| GroundParams {
             stiffness: g.stiffness,
             damping: g.damping,
