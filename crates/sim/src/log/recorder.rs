@@ -855,33 +855,35 @@ fn team_json_schema(columns: &[String]) -> String {
     .to_string()
 }
 
+impl McapRecorder {
+    /// One step's record by `record`, stopping the run at the first error (kept for
+    /// `finish` to report): a log missing steps would be a corrupt log.
+    fn observe_with<R>(
+        &mut self,
+        r: &R,
+        record: impl FnOnce(&mut Self, &R) -> Result<(), String>,
+    ) -> ControlFlow<String> {
+        if self.error.is_none()
+            && let Err(e) = record(self, r)
+        {
+            self.error = Some(e);
+        }
+        match self.error {
+            None => ControlFlow::Continue(()),
+            Some(_) => ControlFlow::Break("the log could not be written".into()),
+        }
+    }
+}
+
 impl TeamObserver for McapRecorder {
     fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
-        if self.error.is_some() {
-            return ControlFlow::Break("the log could not be written".into());
-        }
-        match self.record_team(r) {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                self.error = Some(e);
-                ControlFlow::Break("the log could not be written".into())
-            }
-        }
+        self.observe_with(r, Self::record_team)
     }
 }
 
 impl Observer for McapRecorder {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        if self.error.is_some() {
-            return ControlFlow::Break("the log could not be written".into());
-        }
-        match self.record(r) {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                self.error = Some(e);
-                ControlFlow::Break("the log could not be written".into())
-            }
-        }
+        self.observe_with(r, Self::record)
     }
 }
 
