@@ -14,8 +14,8 @@ echo "## ablation-ladder"; cat studies/results/ablation-ladder/aggregate.md; ech
 $slung batch studies/forest-planner.toml -o studies/results/forest-planner -q || true
 rm -f studies/results/forest-planner/runs.jsonl studies/results/forest-planner/aggregate.txt  # not committed
 echo "## forest-planner"; cat studies/results/forest-planner/aggregate.md; echo
-# The team through the forest: committed with runs.jsonl, whose summaries hold the team's block
-# (the closest vehicles), which runs.csv's common columns do not (tests/e2e/team.rs reads it).
+# The team through the forest: committed with runs.jsonl too, whose summaries hold the team's
+# whole block (tests/e2e/team.rs reads it); runs.csv has its closest vehicles and tracking error.
 $slung batch studies/coop-forest.toml -o studies/results/coop-forest -q || true
 rm -f studies/results/coop-forest/aggregate.txt  # not committed
 echo "## coop-forest"; cat studies/results/coop-forest/aggregate.md; echo

@@ -309,7 +309,7 @@ fn the_team_meets_the_forest_target_on_the_committed_study() {
 }
 
 /// CI's share of the study: the first two forests of each law, flown again, give the
-/// committed rows exactly.
+/// committed rows exactly; every row's closest vehicles are over 0.5 m apart.
 #[test]
 fn the_coop_forest_study_reproduces_its_committed_rows() {
     let root = crate::common::root();
@@ -320,6 +320,13 @@ fn the_coop_forest_study_reproduces_its_committed_rows() {
     for index in [0, 1, 100, 101] {
         let row = batch.run_one(index, None);
         assert_eq!(slung_cli::batch::csv_line(&row), rows[index], "run {index}");
+    }
+    // The team's columns are filled: its closest vehicles, as in runs.jsonl.
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|c| *c == "min_vehicle_distance_m").unwrap();
+    for line in &rows {
+        let closest: f64 = line.split(',').nth(column).unwrap().parse().unwrap();
+        assert!(closest > 0.5, "{line}");
     }
 }
 

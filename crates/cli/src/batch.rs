@@ -26,7 +26,7 @@ min_clearance_load,min_clearance_cable,peak_swing_deg,rms_swing_deg,swing_settle
 peak_tilt_deg,rotor_saturation_s,final_distance_to_target,slack_events,jerks,peak_jerk_impulse,peak_tension,lift_off_s,set_down_s,\
 set_down_distance_to_target,contact_time_s,contact_body,contact_with,swing_at_contact_deg,mean_forward_speed,planner_blocked_replans,\
 planner_slowest_rate,release_s,vehicle_height_excursion_m,vehicle_settle_s,detection_delay_s,landing_error_m,landing_speed_mps,\
-parameters";
+min_vehicle_distance_m,peak_load_tracking_error_m,parameters";
 
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
@@ -39,6 +39,7 @@ pub fn csv_line(row: &Row) -> String {
     let cable = s.and_then(|s| s.cable.as_ref());
     let contact = s.and_then(|s| s.first_contact);
     let release = s.and_then(|s| s.release.as_ref());
+    let team = s.and_then(|s| s.team.as_ref());
     let parameters: Vec<String> = row.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
     [
         row.run.to_string(),
@@ -87,6 +88,9 @@ pub fn csv_line(row: &Row) -> String {
         o(release.and_then(|r| r.detection_delay_s)),
         o(release.and_then(|r| r.landing_error_m)),
         o(release.and_then(|r| r.landing_speed_mps)),
+        // A team: empty for one vehicle (and the closest pair for a team of one).
+        o(team.and_then(|t| t.min_vehicle_distance_m)),
+        o(team.map(|t| t.peak_load_tracking_error_m)),
         csv_field(&parameters.join(";")),
     ]
     .join(",")
