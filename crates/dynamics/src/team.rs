@@ -395,17 +395,19 @@ impl TeamModel {
             }
             free[i] = (input.thrusts[i] * m.body_z() + outside) * inverse_masses[i] + gravity;
         }
-        if let crate::CableModel::Elastic { stiffness, damping } = self.cable {
-            return self.elastic(state, input, &free, free_load, stiffness, damping);
-        }
         // Filled in place: a team's derivative is most of a kilobyte (room for MAX_TEAM), and
-        // moving it between locals cost the loop more than its arithmetic.
+        // moving it between locals cost the loop more than its arithmetic (so both cables'
+        // equations fill this one).
         let mut out = TeamDerivative {
             load_velocity: state.load_velocity,
             load_acceleration: Vector3::zeros(),
             members: PerVehicle::new(),
             tensions: PerVehicle::new(),
         };
+        if let crate::CableModel::Elastic { stiffness, damping } = self.cable {
+            self.elastic(state, input, &free, free_load, (stiffness, damping), &mut out);
+            return out;
+        }
         let mut matrix = [[0.0; MAX_TEAM]; MAX_TEAM];
         for i in 0..n {
             let m = &state.members[i];
@@ -438,30 +440,27 @@ impl TeamModel {
         out
     }
 
-    /// The derivative with elastic cables (module docs), given each body's acceleration
-    /// without the cables.
+    /// The derivative with elastic cables (module docs) into `out`, given each body's
+    /// acceleration without the cables and the cables' (stiffness, damping).
     fn elastic(
         &self,
         state: &TeamState,
         input: &TeamInput,
         free: &[Vector3<f64>; MAX_TEAM],
         free_load: Vector3<f64>,
-        stiffness: f64,
-        damping: f64,
-    ) -> TeamDerivative {
+        (stiffness, damping): (f64, f64),
+        out: &mut TeamDerivative,
+    ) {
         let p = &self.params;
         let n = p.vehicles.len();
-        let tensions: PerVehicle<f64> = state
-            .members
-            .iter()
-            .map(|m| {
-                let e = m.cable_extension;
-                if e > 0.0 { (stiffness * e + damping * m.cable_extension_rate).max(0.0) } else { 0.0 }
-            })
-            .collect();
+        out.tensions.extend(state.members.iter().map(|m| {
+            let e = m.cable_extension;
+            if e > 0.0 { (stiffness * e + damping * m.cable_extension_rate).max(0.0) } else { 0.0 }
+        }));
+        let tensions = &out.tensions;
         let pull: Vector3<f64> = (0..n).map(|j| tensions[j] * state.members[j].cable_direction).sum();
         let load_acceleration = free_load - pull * self.inverse_load_mass;
-        let mut members = PerVehicle::new();
+        out.load_acceleration = load_acceleration;
         for (i, m) in state.members.iter().enumerate() {
             let vehicle_acceleration = free[i] + tensions[i] * self.inverse_masses[i] * m.cable_direction;
             let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
@@ -470,7 +469,7 @@ impl TeamModel {
             let extension_acceleration = q.dot(&relative) + rho * q_rate.norm_squared();
             let w = m.angular_velocity_body;
             let j = &p.vehicles[i].inertia;
-            members.push(MemberDerivative {
+            out.members.push(MemberDerivative {
                 attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
                 angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
                 cable_direction_rate: q_rate,
@@ -482,7 +481,6 @@ impl TeamModel {
                 cable_extension_acceleration: extension_acceleration,
             });
         }
-        TeamDerivative { load_velocity: state.load_velocity, load_acceleration, members, tensions }
     }
 
     /// One step of `integrator` of `dt` s under `input` held over it (projected back onto the
