@@ -53,6 +53,29 @@ fn three() -> (TeamModel, TeamState, TeamInput) {
     (model, state, input)
 }
 
+/// The single vehicle of `params` as a team of one, on its cable.
+fn team_of_one(params: &SystemParams) -> TeamModel {
+    TeamModel::try_new(TeamParams {
+        vehicles: vec![params.vehicle.clone()],
+        cable_lengths: vec![params.load.cable_length],
+        load_mass: params.load.mass,
+        gravity: params.gravity,
+    })
+    .unwrap()
+    .with_cable(params.load.cable)
+    .unwrap()
+}
+
+/// One vehicle tilted, turning and moving, its load on l1 swinging out of plane.
+fn swinging() -> State {
+    let mut state = State::hover(Vector3::new(0.3, -0.2, 1.5)).with_load_angles(LoadAngles { theta: 0.4, phi: -0.3 });
+    state.velocity = Vector3::new(0.5, 0.1, -0.2);
+    state.cable_direction_rate = Vector3::new(0.3, 1.2, -0.5);
+    state.world_from_body = slung_math::rotation::from_euler_angles(0.1, 0.3, -0.2);
+    state.angular_velocity_body = Vector3::new(0.4, -0.3, 0.2);
+    state.projected()
+}
+
 /// One vehicle: the team's equations (tensions from a linear system in the load's
 /// coordinates) and the single-vehicle model's (the tension in closed form, in the vehicle's
 /// coordinates) agree on tension and accelerations for any state and input.
@@ -60,19 +83,8 @@ fn three() -> (TeamModel, TeamState, TeamInput) {
 fn a_team_of_one_is_the_single_vehicle_model() {
     let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
     let single = SlungLoadModel::new(params.clone());
-    let model = TeamModel::try_new(TeamParams {
-        vehicles: vec![params.vehicle.clone()],
-        cable_lengths: vec![CABLE_LENGTH_L1],
-        load_mass: params.load.mass,
-        gravity: params.gravity,
-    })
-    .unwrap();
-    let mut state = State::hover(Vector3::new(0.3, -0.2, 1.5)).with_load_angles(LoadAngles { theta: 0.4, phi: -0.3 });
-    state.velocity = Vector3::new(0.5, 0.1, -0.2);
-    state.cable_direction_rate = Vector3::new(0.3, 1.2, -0.5);
-    state.world_from_body = slung_math::rotation::from_euler_angles(0.1, 0.3, -0.2);
-    state.angular_velocity_body = Vector3::new(0.4, -0.3, 0.2);
-    let state = state.projected();
+    let model = team_of_one(&params);
+    let state = swinging();
     let input = Actuation {
         thrust: 5.0,
         torque_body: Vector3::new(0.01, -0.005, 0.002),
@@ -159,20 +171,25 @@ fn fly(model: &TeamModel, mut state: TeamState, input: &TeamInput, seconds: f64,
     state
 }
 
+/// Flies `state` for `steps` RK4 steps of `dt` s: the mechanical energy gained, and the input's
+/// work (the trapezoid of its power), J.
+fn energy_and_work(model: &TeamModel, state: &mut TeamState, input: &TeamInput, dt: f64, steps: usize) -> (f64, f64) {
+    let mut work = 0.0;
+    let energy0 = model.mechanical_energy(state);
+    for _ in 0..steps {
+        let before = model.input_power(state, input);
+        *state = model.step(&Integrator::Rk4, state, input, dt).unwrap();
+        work += 0.5 * dt * (before + model.input_power(state, input));
+    }
+    (model.mechanical_energy(state) - energy0, work)
+}
+
 /// Under constant thrusts and torques the mechanical energy grows by the work they do (the
 /// rigid cables do none): the trapezoid of the input power over 1 ms steps, to 10⁻⁶ J over 1 s.
 #[test]
 fn the_energy_of_a_team_grows_by_the_work_of_its_thrusts() {
     let (model, mut state, input) = three();
-    let (dt, steps) = (1e-3, 1000);
-    let mut work = 0.0;
-    let energy0 = model.mechanical_energy(&state);
-    for _ in 0..steps {
-        let before = model.input_power(&state, &input);
-        state = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
-        work += 0.5 * dt * (before + model.input_power(&state, &input));
-    }
-    let gained = model.mechanical_energy(&state) - energy0;
+    let (gained, work) = energy_and_work(&model, &mut state, &input, 1e-3, 1000);
     assert!(gained.abs() > 0.5, "a test that moves: {gained} J");
     assert_relative_eq!(gained, work, epsilon = 1e-6);
     assert!(model.derivative(&state, &input).slackest().unwrap().1 > 0.0, "every cable stayed taut");
@@ -282,23 +299,9 @@ fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
     let mut params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
     params.load.cable = cable;
     let single = SlungLoadModel::new(params.clone());
-    let model = TeamModel::try_new(TeamParams {
-        vehicles: vec![params.vehicle.clone()],
-        cable_lengths: vec![CABLE_LENGTH_L1],
-        load_mass: params.load.mass,
-        gravity: params.gravity,
-    })
-    .unwrap()
-    .with_cable(cable)
-    .unwrap();
+    let model = team_of_one(&params);
     for (extension, rate) in [(4e-3, 0.05), (-2e-2, 0.3)] {
-        let mut state =
-            State::hover(Vector3::new(0.3, -0.2, 1.5)).with_load_angles(LoadAngles { theta: 0.4, phi: -0.3 });
-        state.velocity = Vector3::new(0.5, 0.1, -0.2);
-        state.cable_direction_rate = Vector3::new(0.3, 1.2, -0.5);
-        state.world_from_body = slung_math::rotation::from_euler_angles(0.1, 0.3, -0.2);
-        state.angular_velocity_body = Vector3::new(0.4, -0.3, 0.2);
-        let mut state = state.projected();
+        let mut state = swinging();
         state.cable_extension = extension;
         state.cable_extension_rate = rate;
         let input = Actuation { thrust: 5.0, torque_body: Vector3::new(0.01, -0.005, 0.002), ..Actuation::default() };
@@ -345,15 +348,7 @@ fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
 fn an_elastic_team_keeps_its_energy_less_what_the_damping_takes() {
     let run = |damping: f64| {
         let (model, mut state, input) = three_elastic(2000.0, damping);
-        let (dt, steps) = (1e-4, 10_000);
-        let mut work = 0.0;
-        let energy0 = model.mechanical_energy(&state);
-        for _ in 0..steps {
-            let before = model.input_power(&state, &input);
-            state = model.step(&Integrator::Rk4, &state, &input, dt).unwrap();
-            work += 0.5 * dt * (before + model.input_power(&state, &input));
-        }
-        (model.mechanical_energy(&state) - energy0, work)
+        energy_and_work(&model, &mut state, &input, 1e-4, 10_000)
     };
     let (gained, work) = run(0.0);
     assert!(gained.abs() > 0.5, "a test that moves: {gained} J");
