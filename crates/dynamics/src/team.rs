@@ -89,24 +89,6 @@ pub struct TeamState {
 }
 
 impl Member {
-    /// A vehicle on its taut, unstretched cable: attitude, body rates, and the cable's
-    /// direction and its rate (the extension and its rate 0).
-    pub fn taut(
-        world_from_body: UnitQuaternion<f64>,
-        angular_velocity_body: Vector3<f64>,
-        cable_direction: Vector3<f64>,
-        cable_direction_rate: Vector3<f64>,
-    ) -> Self {
-        Self {
-            world_from_body,
-            angular_velocity_body,
-            cable_direction,
-            cable_direction_rate,
-            cable_extension: 0.0,
-            cable_extension_rate: 0.0,
-        }
-    }
-
     /// The body z axis R e₃ in the world frame: the thrust's direction (as [`crate::State::body_z`]).
     pub fn body_z(&self) -> Vector3<f64> {
         crate::state::body_z(&self.world_from_body)
