@@ -530,9 +530,7 @@ impl TeamLoop {
                         let l = params.cable_lengths[i];
                         let (x, v) = (state.vehicle_position(i, l), state.vehicle_velocity(i, l));
                         let push = field.force(&x, &v, &heading, &x);
-                        if std::env::var("SUMPUSH").is_ok() {
-                            field_force += push;
-                        } else if push.norm_squared() > field_force.norm_squared() {
+                        if push.norm_squared() > field_force.norm_squared() {
                             field_force = push;
                         }
                     }
