@@ -501,6 +501,7 @@ impl TeamLoop {
         let mut reference_now = reference.sample(0.0);
         let mut field_force = Vector2::zeros();
         let mut setpoints = vec![AttitudeSetpoint { thrust: 0.0, attitude: Vector3::zeros(), yaw_rate: 0.0 }; n];
+        let mut derivative = TeamDerivative::default();
         let mut ticks = 0;
         for step in 0..self.timing.steps() {
             let time = step as f64 * dt;
@@ -573,7 +574,7 @@ impl TeamLoop {
                 }
                 input.air_at_load = wind.velocity_at(&state.load_position);
             }
-            let derivative = self.model.derivative(&state, &input);
+            self.model.derivative_into(&state, &input, &mut derivative);
             check_team(&state, &derivative, time, step)?;
             let record = TeamStepRecord {
                 step,

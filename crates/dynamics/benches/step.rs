@@ -24,13 +24,13 @@ fn bench(c: &mut Criterion) {
     let input = Actuation { torque_body: Vector3::new(1e-4, 0.0, 0.0), ..Actuation::hover(&params) };
     let state = swinging_state();
     c.bench_function("rk4_step", |b| {
-        b.iter(|| Integrator::Rk4.step(|s| model.derivative(s, black_box(&input)), black_box(&state), 1e-3))
+        b.iter(|| Integrator::Rk4.step(|s, out| *out = model.derivative(s, black_box(&input)), black_box(&state), 1e-3))
     });
     c.bench_function("rk4_10s_at_1khz", |b| {
         b.iter(|| {
             let mut s = state;
             for _ in 0..10_000 {
-                s = Integrator::Rk4.step(|s| model.derivative(s, black_box(&input)), &s, 1e-3).unwrap();
+                s = Integrator::Rk4.step(|s, out| *out = model.derivative(s, black_box(&input)), &s, 1e-3).unwrap();
             }
             s
         })

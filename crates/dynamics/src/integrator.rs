@@ -15,11 +15,13 @@ use crate::state::{State, StateDerivative};
 
 /// A state the integrators can step: a point of ℝⁿ with a manifold to project back on.
 pub trait Integrable: Clone {
-    /// Its time derivative.
-    type Derivative: Clone;
+    /// Its time derivative (its default value is only storage that a stage overwrites).
+    type Derivative: Clone + Default;
 
-    /// `self + h Σ wᵢ kᵢ` over `terms` (wᵢ, kᵢ), without projection.
-    fn advanced(&self, terms: &[(f64, &Self::Derivative)], h: f64) -> Self;
+    /// Overwrites `out` with `self + h Σ wᵢ kᵢ` over `terms` (wᵢ, kᵢ), without projection.
+    /// In place, as the derivative is: a team's state and derivative are most of a kilobyte
+    /// each, and returning them by value cost its step a copy per stage.
+    fn advance_into(&self, terms: &[(f64, &Self::Derivative)], h: f64, out: &mut Self);
 
     /// Puts the state back on its constraint manifold (in place: a team's state is most of a
     /// kilobyte, and moving it in and out cost its step more than the projection).
@@ -75,7 +77,7 @@ pub enum Integrator {
 impl Integrable for State {
     type Derivative = StateDerivative;
 
-    fn advanced(&self, terms: &[(f64, &StateDerivative)], h: f64) -> State {
+    fn advance_into(&self, terms: &[(f64, &StateDerivative)], h: f64, out: &mut State) {
         let mut next = *self;
         let mut q = self.world_from_body.into_inner().coords;
         for (weight, k) in terms {
@@ -91,7 +93,7 @@ impl Integrable for State {
         }
         // Renormalised by `projected`; the unchecked wrap only holds the raw 4-vector meanwhile.
         next.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
-        next
+        *out = next;
     }
 
     fn project(&mut self) {
@@ -119,17 +121,6 @@ impl Integrable for State {
     }
 }
 
-/// `state + h Σ wᵢ kᵢ`, without projection.
-fn advance<S: Integrable>(state: &S, terms: &[(f64, &S::Derivative)], h: f64) -> S {
-    state.advanced(terms, h)
-}
-
-/// `state` put back on its manifold.
-fn projected<S: Integrable>(mut state: S) -> S {
-    state.project();
-    state
-}
-
 /// A non-finite part of a stepped state is an error of the step (of length `dt`).
 fn check<S: Integrable>(state: &S, dt: f64) -> Result<(), DynamicsError> {
     match state.first_non_finite() {
@@ -139,16 +130,18 @@ fn check<S: Integrable>(state: &S, dt: f64) -> Result<(), DynamicsError> {
 }
 
 impl Integrator {
-    /// Advances `state` by `dt` seconds along `derivative`, the system's time derivative at a
-    /// state (its input held constant over the step). A model is stepped through
-    /// [`Dynamics::step`](crate::Dynamics::step), which also handles its discrete events.
+    /// Advances `state` by `dt` seconds along `derivative`, which overwrites its second
+    /// argument with the system's time derivative at its first (the input held constant over
+    /// the step). A model is stepped through [`Dynamics::step`](crate::Dynamics::step), which
+    /// also handles its discrete events.
     pub fn step<S: Integrable>(
         &self,
-        derivative: impl Fn(&S) -> S::Derivative,
+        derivative: impl Fn(&S, &mut S::Derivative),
         state: &S,
         dt: f64,
     ) -> Result<S, DynamicsError> {
-        let start = derivative(state);
+        let mut start = S::Derivative::default();
+        derivative(state, &mut start);
         self.step_from(derivative, state, &start, dt)
     }
 
@@ -157,7 +150,7 @@ impl Integrator {
     /// evaluated again. The result is the same to the bit.
     pub fn step_from<S: Integrable>(
         &self,
-        derivative: impl Fn(&S) -> S::Derivative,
+        derivative: impl Fn(&S, &mut S::Derivative),
         state: &S,
         start: &S::Derivative,
         dt: f64,
@@ -171,41 +164,57 @@ impl Integrator {
     /// was on an error): the same values, without moving a state out through a `Result`.
     pub fn step_in_place<S: Integrable>(
         &self,
-        derivative: impl Fn(&S) -> S::Derivative,
+        derivative: impl Fn(&S, &mut S::Derivative),
         state: &mut S,
         start: &S::Derivative,
         dt: f64,
     ) -> Result<(), DynamicsError> {
         let f = &derivative;
-        let next = match self {
-            Self::Euler => projected(advance(state, &[(1.0, start)], dt)),
+        // Every stage is advanced into this one state, and the step's result is left in it.
+        let mut next = state.clone();
+        match self {
+            Self::Euler => state.advance_into(&[(1.0, start)], dt, &mut next),
             Self::Heun => {
-                let k2 = f(&advance(state, &[(1.0, start)], dt));
-                projected(advance(state, &[(0.5, start), (0.5, &k2)], dt))
+                let mut k2 = S::Derivative::default();
+                state.advance_into(&[(1.0, start)], dt, &mut next);
+                f(&next, &mut k2);
+                state.advance_into(&[(0.5, start), (0.5, &k2)], dt, &mut next);
             }
-            Self::Rk4 => rk4(f, state, start, dt),
-            Self::DormandPrince(tol) => dormand_prince(f, state, start, dt, tol)?,
-        };
+            Self::Rk4 => rk4(f, state, start, dt, &mut next),
+            Self::DormandPrince(tol) => dormand_prince(f, state, start, dt, tol, &mut next)?,
+        }
+        if !matches!(self, Self::DormandPrince(_)) {
+            // Dormand–Prince projects after each of its sub-steps.
+            next.project();
+        }
         check(&next, dt)?;
-        *state = next;
+        state.clone_from(&next);
         Ok(())
     }
 }
 
-fn rk4<S: Integrable>(f: &impl Fn(&S) -> S::Derivative, state: &S, k1: &S::Derivative, dt: f64) -> S {
-    let k2 = f(&advance(state, &[(0.5, k1)], dt));
-    let k3 = f(&advance(state, &[(0.5, &k2)], dt));
-    let k4 = f(&advance(state, &[(1.0, &k3)], dt));
-    projected(advance(state, &[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt))
+/// The classical Runge–Kutta step from `state` into `next` (not yet projected).
+fn rk4<S: Integrable>(f: &impl Fn(&S, &mut S::Derivative), state: &S, k1: &S::Derivative, dt: f64, next: &mut S) {
+    let (mut k2, mut k3, mut k4) = (S::Derivative::default(), S::Derivative::default(), S::Derivative::default());
+    state.advance_into(&[(0.5, k1)], dt, next);
+    f(next, &mut k2);
+    state.advance_into(&[(0.5, &k2)], dt, next);
+    f(next, &mut k3);
+    state.advance_into(&[(1.0, &k3)], dt, next);
+    f(next, &mut k4);
+    state.advance_into(&[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt, next);
 }
 
+/// Dormand–Prince 5(4) sub-steps from `state` over `dt` into `y` (a copy of `state` on entry),
+/// each accepted one projected.
 fn dormand_prince<S: Integrable>(
-    f: &impl Fn(&S) -> S::Derivative,
+    f: &impl Fn(&S, &mut S::Derivative),
     state: &S,
     start: &S::Derivative,
     dt: f64,
     tol: &DormandPrinceTolerances,
-) -> Result<S, DynamicsError> {
+    y: &mut S,
+) -> Result<(), DynamicsError> {
     // Butcher tableau of Dormand & Prince (1980).
     const A21: f64 = 1.0 / 5.0;
     const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
@@ -218,29 +227,38 @@ fn dormand_prince<S: Integrable>(
     let min_step = dt * 1e-9;
     let mut t = 0.0;
     let mut h = dt;
-    let mut y = state.clone();
+    let (mut stage, mut fifth, mut fourth) = (state.clone(), state.clone(), state.clone());
     // The first stage at y: the caller's derivative until the first accepted sub-step moves y.
     let mut k1 = start.clone();
+    let mut k = [(); 6].map(|_| S::Derivative::default());
+    let [k2, k3, k4, k5, k6, k7] = &mut k;
     while t < dt {
         h = h.min(dt - t);
-        let k2 = f(&advance(&y, &[(A21, &k1)], h));
-        let k3 = f(&advance(&y, &[(A3[0], &k1), (A3[1], &k2)], h));
-        let k4 = f(&advance(&y, &[(A4[0], &k1), (A4[1], &k2), (A4[2], &k3)], h));
-        let k5 = f(&advance(&y, &[(A5[0], &k1), (A5[1], &k2), (A5[2], &k3), (A5[3], &k4)], h));
-        let k6 = f(&advance(&y, &[(A6[0], &k1), (A6[1], &k2), (A6[2], &k3), (A6[3], &k4), (A6[4], &k5)], h));
-        let fifth = advance(&y, &[(B[0], &k1), (B[2], &k3), (B[3], &k4), (B[4], &k5), (B[5], &k6)], h);
-        let k7 = f(&fifth);
-        let fourth = advance(&y, &[(E[0], &k1), (E[2], &k3), (E[3], &k4), (E[4], &k5), (E[5], &k6), (E[6], &k7)], h);
+        y.advance_into(&[(A21, &k1)], h, &mut stage);
+        f(&stage, k2);
+        y.advance_into(&[(A3[0], &k1), (A3[1], k2)], h, &mut stage);
+        f(&stage, k3);
+        y.advance_into(&[(A4[0], &k1), (A4[1], k2), (A4[2], k3)], h, &mut stage);
+        f(&stage, k4);
+        y.advance_into(&[(A5[0], &k1), (A5[1], k2), (A5[2], k3), (A5[3], k4)], h, &mut stage);
+        f(&stage, k5);
+        y.advance_into(&[(A6[0], &k1), (A6[1], k2), (A6[2], k3), (A6[3], k4), (A6[4], k5)], h, &mut stage);
+        f(&stage, k6);
+        y.advance_into(&[(B[0], &k1), (B[2], k3), (B[3], k4), (B[4], k5), (B[5], k6)], h, &mut fifth);
+        f(&fifth, k7);
+        y.advance_into(&[(E[0], &k1), (E[2], k3), (E[3], k4), (E[4], k5), (E[5], k6), (E[6], k7)], h, &mut fourth);
         let err = fifth.error_norm(&fourth, tol);
         if !err.is_finite() {
             return Err(DynamicsError::NonFinite { quantity: "dormand-prince error estimate", dt: h });
         }
         if err <= 1.0 {
             t += h;
-            y = projected(fifth);
-            check(&y, h)?;
+            fifth.project();
+            // The accepted sub-step becomes y; y's old storage is the next fifth-order stage.
+            std::mem::swap(y, &mut fifth);
+            check(y, h)?;
             if t < dt {
-                k1 = f(&y);
+                f(y, &mut k1);
             }
         }
         let factor = if err == 0.0 { 5.0 } else { (0.9 * slung_math::powf(err, -0.2)).clamp(0.2, 5.0) };
@@ -249,5 +267,5 @@ fn dormand_prince<S: Integrable>(
             return Err(DynamicsError::StepSizeUnderflow { step: h, min_step });
         }
     }
-    Ok(y)
+    Ok(())
 }

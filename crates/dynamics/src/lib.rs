@@ -30,7 +30,7 @@
 //! let mut state = State::hover(Vector3::new(0.0, 0.0, 1.5));
 //! let hover = Actuation::hover(&params);
 //! for _ in 0..1000 {
-//!     state = Integrator::Rk4.step(|s| model.derivative(s, &hover), &state, 1e-3).unwrap();
+//!     state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &hover), &state, 1e-3).unwrap();
 //! }
 //! assert!((state.position.z - 1.5).abs() < 1e-9);
 //! let outputs = model.evaluate(&state, &hover);

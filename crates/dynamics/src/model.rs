@@ -118,7 +118,7 @@ pub trait Dynamics {
         dt: f64,
     ) -> Result<Stepped, DynamicsError> {
         Ok(Stepped {
-            state: integrator.step_from(|s| self.derivative(s, input), state, start, dt)?,
+            state: integrator.step_from(|s, out| *out = self.derivative(s, input), state, start, dt)?,
             jerk: None,
             slack_onset: None,
         })
@@ -390,7 +390,7 @@ impl Dynamics for SlungLoadModel {
             self.hybrid_step(integrator, state, input, start, dt, 0)
         } else {
             Ok(Stepped {
-                state: integrator.step_from(|s| self.derivative(s, input), state, start, dt)?,
+                state: integrator.step_from(|s, out| *out = self.derivative(s, input), state, start, dt)?,
                 jerk: None,
                 slack_onset: None,
             })
@@ -408,7 +408,7 @@ impl Dynamics for SlungLoadModel {
         if self.params.load.cable == CableModel::Hybrid && !state.load_released {
             Ok(self.hybrid_step(integrator, state, input, start, dt, 0)?.write_state(state))
         } else {
-            integrator.step_in_place(|s| self.derivative(s, input), state, start, dt)?;
+            integrator.step_in_place(|s, out| *out = self.derivative(s, input), state, start, dt)?;
             Ok((None, None))
         }
     }
@@ -469,7 +469,7 @@ impl SlungLoadModel {
         depth: u8,
     ) -> Result<Stepped, DynamicsError> {
         let on_manifold = state.cable_on_taut_manifold();
-        let after = integrator.step_from(|s| self.derivative(s, input), state, start, dt)?;
+        let after = integrator.step_from(|s, out| *out = self.derivative(s, input), state, start, dt)?;
         if depth >= MAX_EVENTS_PER_STEP {
             let jerked = (after.cable_extension > 0.0).then(|| self.jerk(&after, dt));
             return Ok(match jerked {
@@ -484,7 +484,7 @@ impl SlungLoadModel {
             // Left the manifold: the rigid tension reached zero inside the step.
             let taut = TautOnly(self);
             let taut_after = |h: f64| -> Result<(State, f64), DynamicsError> {
-                let s = integrator.step_from(|s| taut.derivative(s, input), state, start, h)?;
+                let s = integrator.step_from(|s, out| *out = taut.derivative(s, input), state, start, h)?;
                 let tension = taut.derivative(&s, input).cable_tension;
                 Ok((s, tension))
             };
@@ -513,7 +513,7 @@ impl SlungLoadModel {
         let (straight, at_straight) = locate(
             dt,
             after,
-            |h| integrator.step_from(|s| self.derivative(s, input), state, start, h),
+            |h| integrator.step_from(|s, out| *out = self.derivative(s, input), state, start, h),
             |s: &State| s.cable_extension > 0.0,
         )?;
         let (jerked, jerk) = self.jerk(&at_straight, straight);

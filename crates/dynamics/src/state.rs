@@ -247,7 +247,7 @@ impl State {
 }
 
 /// Time derivative of [`State`], plus the cable tension found on the way.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StateDerivative {
     /// ξ̇, m/s.
     pub velocity: Vector3<f64>,

@@ -78,7 +78,7 @@ pub struct Member {
 }
 
 /// The state of a team, world frame (z up).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct TeamState {
     /// Load position x_L, m.
     pub load_position: Vector3<f64>,
@@ -86,6 +86,20 @@ pub struct TeamState {
     pub load_velocity: Vector3<f64>,
     /// The vehicles and their cables, in the order of [`TeamParams::vehicles`].
     pub members: PerVehicle<Member>,
+}
+
+impl Clone for TeamState {
+    fn clone(&self) -> Self {
+        Self { load_position: self.load_position, load_velocity: self.load_velocity, members: self.members.clone() }
+    }
+
+    /// Copies only the members there are (a derived `clone_from` would move the whole
+    /// [`MAX_TEAM`]'s room): the integrators copy a stepped state back this way.
+    fn clone_from(&mut self, source: &Self) {
+        self.load_position = source.load_position;
+        self.load_velocity = source.load_velocity;
+        self.members.clone_from(&source.members);
+    }
 }
 
 impl Member {
@@ -176,8 +190,9 @@ pub struct MemberDerivative {
     pub cable_extension_acceleration: f64,
 }
 
-/// The time derivative of a [`TeamState`], with the cable tensions it implies.
-#[derive(Debug, Clone, PartialEq)]
+/// The time derivative of a [`TeamState`], with the cable tensions it implies (the default
+/// has no member: storage that [`TeamModel::derivative_into`] fills).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct TeamDerivative {
     /// ẋ_L, m/s.
     pub load_velocity: Vector3<f64>,
@@ -357,6 +372,15 @@ impl TeamModel {
 
     /// The derivative of `state` under `input`, with the tensions.
     pub fn derivative(&self, state: &TeamState, input: &TeamInput) -> TeamDerivative {
+        let mut out = TeamDerivative::default();
+        self.derivative_into(state, input, &mut out);
+        out
+    }
+
+    /// [`TeamModel::derivative`] written over `out`: the integrators and the closed loop fill
+    /// one derivative per stage, as a team's derivative is most of a kilobyte (room for
+    /// [`MAX_TEAM`]) and moving it cost the step more than its arithmetic.
+    pub fn derivative_into(&self, state: &TeamState, input: &TeamInput, out: &mut TeamDerivative) {
         let p = &self.params;
         let n = p.vehicles.len();
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
@@ -377,18 +401,12 @@ impl TeamModel {
             }
             free[i] = (input.thrusts[i] * m.body_z() + outside) * inverse_masses[i] + gravity;
         }
-        // Filled in place: a team's derivative is most of a kilobyte (room for MAX_TEAM), and
-        // moving it between locals cost the loop more than its arithmetic (so both cables'
-        // equations fill this one).
-        let mut out = TeamDerivative {
-            load_velocity: state.load_velocity,
-            load_acceleration: Vector3::zeros(),
-            members: PerVehicle::new(),
-            tensions: PerVehicle::new(),
-        };
+        out.load_velocity = state.load_velocity;
+        out.members.clear();
+        out.tensions.clear();
         if let crate::CableModel::Elastic { stiffness, damping } = self.cable {
-            self.elastic(state, input, &free, free_load, (stiffness, damping), &mut out);
-            return out;
+            self.elastic(state, input, &free, free_load, (stiffness, damping), out);
+            return;
         }
         let mut matrix = [[0.0; MAX_TEAM]; MAX_TEAM];
         for i in 0..n {
@@ -419,7 +437,6 @@ impl TeamModel {
                 cable_extension_acceleration: 0.0,
             });
         }
-        out
     }
 
     /// The derivative with elastic cables (module docs) into `out`, given each body's
@@ -474,7 +491,7 @@ impl TeamModel {
         input: &TeamInput,
         dt: f64,
     ) -> Result<TeamState, DynamicsError> {
-        integrator.step(|s| self.derivative(s, input), state, dt)
+        integrator.step(|s, out| self.derivative_into(s, input, out), state, dt)
     }
 
     /// [`TeamModel::step`] in place, given `start`, the derivative at `state` (which a loop that
@@ -488,7 +505,7 @@ impl TeamModel {
         start: &TeamDerivative,
         dt: f64,
     ) -> Result<(), DynamicsError> {
-        integrator.step_in_place(|s| self.derivative(s, input), state, start, dt)
+        integrator.step_in_place(|s, out| self.derivative_into(s, input, out), state, start, dt)
     }
 
     /// Kinetic plus gravitational potential energy of the team (zero at z = 0), plus the
@@ -562,14 +579,12 @@ fn solve_positive_definite(matrix: &mut [[f64; MAX_TEAM]; MAX_TEAM], b: &mut [f6
 impl Integrable for TeamState {
     type Derivative = TeamDerivative;
 
-    fn advanced(&self, terms: &[(f64, &TeamDerivative)], h: f64) -> TeamState {
-        // Built in place, member by member, each sum over the terms in their order (the same
-        // bits as term by term).
-        let mut next = TeamState {
-            load_position: self.load_position,
-            load_velocity: self.load_velocity,
-            members: PerVehicle::new(),
-        };
+    fn advance_into(&self, terms: &[(f64, &TeamDerivative)], h: f64, next: &mut TeamState) {
+        // Member by member, each sum over the terms in their order (the same bits as term by
+        // term).
+        next.load_position = self.load_position;
+        next.load_velocity = self.load_velocity;
+        next.members.clear();
         for (weight, k) in terms {
             let c = weight * h;
             next.load_position += c * k.load_velocity;
@@ -591,7 +606,6 @@ impl Integrable for TeamState {
             member.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
             next.members.push(member);
         }
-        next
     }
 
     fn project(&mut self) {

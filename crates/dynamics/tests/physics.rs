@@ -25,7 +25,7 @@ fn hover_equilibrium_holds_for_60_s() {
     let mut state = start;
     let hover = Actuation::hover(&params);
     for _ in 0..60_000 {
-        state = Integrator::Rk4.step(|s| model.derivative(s, &hover), &state, 1e-3).unwrap();
+        state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &hover), &state, 1e-3).unwrap();
     }
     assert!((state.position - start.position).norm() < 1e-10, "drifted {:?}", state.position - start.position);
     assert!((state.cable_direction + Vector3::z()).norm() < 1e-12);
@@ -48,7 +48,7 @@ fn measured_swing_period(cable_length: f64) -> (f64, f64) {
     let mut max_com_drift: f64 = 0.0;
     let mut previous = state.cable_direction.x;
     for step in 1..=20_000 {
-        state = Integrator::Rk4.step(|s| model.derivative(s, &hover), &state, dt).unwrap();
+        state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &hover), &state, dt).unwrap();
         let now = state.cable_direction.x;
         if previous.signum() != now.signum() {
             let fraction = previous / (previous - now);
@@ -96,7 +96,7 @@ fn work_done_by_thrust_and_torques_equals_change_in_mechanical_energy() {
             },
             ..Actuation::default()
         };
-        let next = Integrator::Rk4.step(|s| model.derivative(s, &input), &state, dt).unwrap();
+        let next = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &input), &state, dt).unwrap();
         work += 0.5 * dt * (model.input_power(&state, &input) + model.input_power(&next, &input));
         state = next;
     }
@@ -114,7 +114,7 @@ fn constraint_drift_stays_at_round_off_over_60_s() {
     let input = Actuation::hover(&params);
     let mut worst = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for _ in 0..60_000 {
-        state = Integrator::Rk4.step(|s| model.derivative(s, &input), &state, 1e-3).unwrap();
+        state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &input), &state, 1e-3).unwrap();
         // Measured from the two positions, the length carries the round-off of subtracting
         // two large coordinates: scale its bound by the distance flown.
         let length = (state.load_position(params.load.cable_length) - state.position).norm();
@@ -144,7 +144,7 @@ fn manoeuvre(integrator: Integrator, dt: f64) -> State {
     };
     let steps = (1.0 / dt).round() as usize;
     for _ in 0..steps {
-        state = integrator.step(|s| model.derivative(s, &input), &state, dt).unwrap();
+        state = integrator.step(|s, out| *out = model.derivative(s, &input), &state, dt).unwrap();
     }
     state
 }
@@ -194,7 +194,7 @@ fn torque_free_body_conserves_world_angular_momentum() {
     let mut max_deviation: f64 = 0.0;
     let mut min_y_rate = f64::INFINITY;
     for _ in 0..10_000 {
-        state = Integrator::Rk4.step(|s| model.derivative(s, &free), &state, 1e-3).unwrap();
+        state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &free), &state, 1e-3).unwrap();
         max_deviation = max_deviation.max((momentum(&state) - start).norm() / start.norm());
         min_y_rate = min_y_rate.min(state.angular_velocity_body.y);
     }
@@ -209,7 +209,7 @@ fn constant_yaw_torque_gives_closed_form_yaw() {
     let input = Actuation { torque_body: Vector3::new(0.0, 0.0, torque), ..Actuation::hover(&params) };
     let mut state = State::hover(Vector3::new(0.0, 0.0, 1.0));
     for _ in 0..2_000 {
-        state = Integrator::Rk4.step(|s| model.derivative(s, &input), &state, 1e-3).unwrap();
+        state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &input), &state, 1e-3).unwrap();
     }
     let expected = 0.5 * torque / params.vehicle.inertia[(2, 2)] * 2.0 * 2.0;
     assert_relative_eq!(state.euler_angles().z, expected, epsilon = 1e-12);
@@ -224,7 +224,7 @@ fn drag_gives_the_analytic_terminal_speed_of_the_falling_pair() {
     let model = SlungLoadModel::new(params.clone());
     let mut state = State::hover(Vector3::new(0.0, 0.0, 1000.0));
     for _ in 0..20_000 {
-        state = Integrator::Rk4.step(|s| model.derivative(s, &Actuation::default()), &state, 1e-3).unwrap();
+        state = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &Actuation::default()), &state, 1e-3).unwrap();
     }
     let d = &params.drag;
     let terminal = (2.0 * params.total_mass() * params.gravity
@@ -252,7 +252,7 @@ fn drag_and_wind_keep_the_work_energy_balance() {
         ..Actuation::default()
     };
     for _ in 0..30_000 {
-        let next = Integrator::Rk4.step(|s| model.derivative(s, &input), &state, dt).unwrap();
+        let next = Integrator::Rk4.step(|s, out| *out = model.derivative(s, &input), &state, dt).unwrap();
         work += 0.5 * dt * (model.input_power(&state, &input) + model.input_power(&next, &input));
         state = next;
     }
