@@ -43,6 +43,7 @@ mod error;
 mod integrator;
 mod model;
 mod params;
+mod rigid_body;
 mod rotors;
 mod state;
 mod team;

@@ -22,12 +22,13 @@
 //! decouples rotation from the load, which is why the paper can take D_r = 0 (eq. 12).
 //! See `docs/model.md` for the derivation and the map to the paper's symbols.
 
-use nalgebra::{Quaternion, Vector3};
+use nalgebra::Vector3;
 
 use crate::contact::{CableJerk, CableModel, Stepped, jerk_taut};
 use crate::error::DynamicsError;
 use crate::integrator::Integrator;
 use crate::params::SystemParams;
+use crate::rigid_body::{Inertia, attitude_rate};
 use crate::rotors::{RotorAllocation, RotorForces};
 use crate::state::State;
 pub use crate::state::StateDerivative;
@@ -143,11 +144,8 @@ pub trait Dynamics {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SlungLoadModel {
     params: SystemParams,
-    /// J⁻¹, cached because every evaluation needs it.
-    inertia_inverse: nalgebra::Matrix3<f64>,
-    /// The diagonals of J and J⁻¹ when J is diagonal (principal axes along the body axes, as
-    /// for the AR.Drone): the products then skip the off-diagonal zeros.
-    principal: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// J with J⁻¹, cached because every evaluation needs it.
+    inertia: Inertia,
     reciprocals: Reciprocals,
 }
 
@@ -168,9 +166,7 @@ impl SlungLoadModel {
         // A zero inverse would silently freeze the attitude: fall back only for invalid
         // parameters, which `validate` rejects.
         let inertia_inverse = params.vehicle.inertia.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
-        let j = &params.vehicle.inertia;
-        let diagonal = (0..3).all(|r| (0..3).all(|c| r == c || j[(r, c)] == 0.0));
-        let principal = diagonal.then(|| (j.diagonal(), inertia_inverse.diagonal()));
+        let inertia = Inertia::new(params.vehicle.inertia, inertia_inverse);
         let (m, m_c) = (params.vehicle.mass, params.load.mass);
         let reciprocals = Reciprocals {
             mass: 1.0 / m,
@@ -178,7 +174,7 @@ impl SlungLoadModel {
             total_mass: 1.0 / (m + m_c),
             cable_length: 1.0 / params.load.cable_length,
         };
-        Self { params, inertia_inverse, principal, reciprocals }
+        Self { params, inertia, reciprocals }
     }
 
     /// The parameters the model was built with.
@@ -305,7 +301,10 @@ impl SlungLoadModel {
     }
 
     /// Completes a derivative with the attitude dynamics (decoupled from the load).
-    #[inline]
+    // Out of line: inlined into each cable model's equations, the single vehicle's
+    // closed-loop step ran 8% more instructions and 15% longer (callgrind; criterion,
+    // `closed_loop_1s_single`, builds alternated three times).
+    #[inline(never)]
     fn with_attitude(
         &self,
         state: &State,
@@ -316,11 +315,7 @@ impl SlungLoadModel {
         cable_tension: f64,
     ) -> StateDerivative {
         let w = state.angular_velocity_body;
-        let angular_acceleration_body = match &self.principal {
-            // The same values as the full products (their other terms are exact zeros).
-            Some((j, j_inverse)) => j_inverse.component_mul(&(input.torque_body - w.cross(&j.component_mul(&w)))),
-            None => self.inertia_inverse * (input.torque_body - w.cross(&(self.params.vehicle.inertia * w))),
-        };
+        let angular_acceleration_body = self.inertia.angular_acceleration(&w, &input.torque_body);
         let attitude_rate = attitude_rate(&state.world_from_body.coords, &w);
         StateDerivative {
             velocity: state.velocity,
@@ -334,20 +329,6 @@ impl SlungLoadModel {
             cable_tension,
         }
     }
-}
-
-/// q̇ = ½ q ⊗ (0, Ω) for q = (i, j, k, w) stored as nalgebra does: the Hamilton product's
-/// value, to the bit, without its multiplications by the pure quaternion's zero real part.
-#[inline]
-fn attitude_rate(q: &nalgebra::Vector4<f64>, w: &Vector3<f64>) -> Quaternion<f64> {
-    let (qi, qj, qk, qw) = (q.x, q.y, q.z, q.w);
-    let product = Quaternion::new(
-        -(qi * w.x) - qj * w.y - qk * w.z,
-        (qw * w.x + qj * w.z) - qk * w.y,
-        (qw * w.y - qi * w.z) + qk * w.x,
-        (qw * w.z + qi * w.y) - qj * w.x,
-    );
-    product * 0.5
 }
 
 impl Dynamics for SlungLoadModel {
@@ -572,14 +553,16 @@ impl Stepped {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rigid_body::attitude_rate;
     use crate::{CABLE_LENGTH_L1, LoadAngles};
     use approx::assert_relative_eq;
+    use nalgebra::Quaternion;
 
     #[test]
     fn the_attitude_rate_and_the_principal_inertia_give_the_full_products_to_the_bit() {
         let params = SystemParams::ardrone_paper(CABLE_LENGTH_L1);
         let model = SlungLoadModel::new(params.clone());
-        assert!(model.principal.is_some());
+        assert!(model.inertia.is_principal());
         let j = params.vehicle.inertia;
         for a in 0..6 {
             for b in 0..6 {

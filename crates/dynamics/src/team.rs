@@ -33,12 +33,13 @@
 //! hold them to 10⁻¹² of each other).
 
 use arrayvec::ArrayVec;
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::aero::drag_force;
 use crate::error::DynamicsError;
 use crate::integrator::{DormandPrinceTolerances, Integrable, Integrator, scaled_difference};
 use crate::params::VehicleParams;
+use crate::rigid_body::{Inertia, attitude_rate};
 
 /// The most vehicles a team may have (the field's benchmarks fly three to eight).
 pub const MAX_TEAM: usize = 8;
@@ -215,14 +216,31 @@ impl TeamDerivative {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TeamModel {
     params: TeamParams,
-    inertia_inverses: Vec<Matrix3<f64>>,
-    /// 1/m_i, 1/l_i and 1/m_L: the derivative multiplies by them (a division is several
-    /// multiplications' time).
-    inverse_masses: Vec<f64>,
-    inverse_lengths: Vec<f64>,
+    bodies: Vec<Body>,
+    /// 1/m_L (the derivative multiplies by inverses: a division is several multiplications'
+    /// time).
     inverse_load_mass: f64,
     drag: TeamDrag,
     cable: crate::CableModel,
+}
+
+/// What the derivative reads of one vehicle and its cable, side by side.
+#[derive(Debug, Clone, PartialEq)]
+struct Body {
+    mass: f64,
+    inverse_mass: f64,
+    length: f64,
+    inverse_length: f64,
+    inertia: Inertia,
+}
+
+impl Body {
+    /// The member's q̇ of its attitude quaternion and Ω̇ under `torque` (body frame).
+    #[inline]
+    fn rotation(&self, member: &Member, torque: &Vector3<f64>) -> (Quaternion<f64>, Vector3<f64>) {
+        let w = &member.angular_velocity_body;
+        (attitude_rate(&member.world_from_body.coords, w), self.inertia.angular_acceleration(w, torque))
+    }
 }
 
 /// The team's quadratic drag, ½ ρ C_d A |v − w| (v − w) against each body's motion through the
@@ -267,7 +285,7 @@ impl TeamModel {
                 return Err(DynamicsError::InvalidParameter { name, value, reason: "must be finite and > 0" });
             }
         }
-        let mut inertia_inverses = Vec::with_capacity(params.vehicles.len());
+        let mut bodies = Vec::with_capacity(params.vehicles.len());
         for (vehicle, &l) in params.vehicles.iter().zip(&params.cable_lengths) {
             if !(l.is_finite() && l > 0.0) {
                 return Err(DynamicsError::InvalidParameter {
@@ -283,20 +301,24 @@ impl TeamModel {
                     reason: "must be finite and > 0 kg",
                 });
             }
-            let inverse = vehicle.inertia.try_inverse().ok_or(DynamicsError::InvalidParameter {
+            let inertia_inverse = vehicle.inertia.try_inverse().ok_or(DynamicsError::InvalidParameter {
                 name: "vehicles.inertia_diagonal",
                 value: 0.0,
                 reason: "the inertia must be invertible",
             })?;
-            inertia_inverses.push(inverse);
+            bodies.push(Body {
+                mass: vehicle.mass,
+                inverse_mass: 1.0 / vehicle.mass,
+                length: l,
+                inverse_length: 1.0 / l,
+                inertia: Inertia::new(vehicle.inertia, inertia_inverse),
+            });
         }
-        let inverse_masses = params.vehicles.iter().map(|v| 1.0 / v.mass).collect();
-        let inverse_lengths = params.cable_lengths.iter().map(|l| 1.0 / l).collect();
         let inverse_load_mass = 1.0 / params.load_mass;
         let drag =
             TeamDrag { vehicle_drag_areas: vec![0.0; params.vehicles.len()], load_drag_area: 0.0, air_density: 1.225 };
         let cable = crate::CableModel::Rigid;
-        Ok(Self { params, inertia_inverses, inverse_masses, inverse_lengths, inverse_load_mass, drag, cable })
+        Ok(Self { params, bodies, inverse_load_mass, drag, cable })
     }
 
     /// The same model with every cable `cable`: rigid (the default) or elastic. Fails on the
@@ -382,95 +404,97 @@ impl TeamModel {
     /// [`MAX_TEAM`]) and moving it cost the step more than its arithmetic.
     pub fn derivative_into(&self, state: &TeamState, input: &TeamInput, out: &mut TeamDerivative) {
         let p = &self.params;
-        let n = p.vehicles.len();
+        let members = &state.members[..];
+        let n = members.len();
+        // One slice of n per vehicle's value: a state or input of another team panics here,
+        // and the loops below index them without further checks.
+        let bodies = &self.bodies[..n];
+        let (torques, drag_areas) = (&input.torques_body[..n], &self.drag.vehicle_drag_areas[..n]);
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
-        let (inverse_masses, inverse_lengths) = (&self.inverse_masses, &self.inverse_lengths);
-        let inverse_load_mass = self.inverse_load_mass;
         let d = &self.drag;
         let mut on_load = input.on_load;
         if d.load_drag_area > 0.0 {
             on_load += drag_force(d.load_drag_area, d.air_density, &(state.load_velocity - input.air_at_load));
         }
-        let free_load = on_load * inverse_load_mass + gravity;
+        let free_load = on_load * self.inverse_load_mass + gravity;
         let mut free = [Vector3::zeros(); MAX_TEAM];
-        for (i, m) in state.members.iter().enumerate() {
+        for i in 0..n {
+            let (m, body) = (&members[i], &bodies[i]);
             let mut outside = input.on_vehicles[i];
-            if d.vehicle_drag_areas[i] > 0.0 {
-                let velocity = state.vehicle_velocity(i, p.cable_lengths[i]);
-                outside += drag_force(d.vehicle_drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
+            if drag_areas[i] > 0.0 {
+                let velocity = state.vehicle_velocity(i, body.length);
+                outside += drag_force(drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
             }
-            free[i] = (input.thrusts[i] * m.body_z() + outside) * inverse_masses[i] + gravity;
+            free[i] = (input.thrusts[i] * m.body_z() + outside) * body.inverse_mass + gravity;
         }
         out.load_velocity = state.load_velocity;
         out.members.clear();
         out.tensions.clear();
         if let crate::CableModel::Elastic { stiffness, damping } = self.cable {
-            self.elastic(state, input, &free, free_load, (stiffness, damping), out);
+            self.elastic(state, torques, &free, free_load, (stiffness, damping), out);
             return;
         }
+        let inverse_load_mass = self.inverse_load_mass;
         let mut matrix = [[0.0; MAX_TEAM]; MAX_TEAM];
         for i in 0..n {
-            let m = &state.members[i];
-            for (j, other) in state.members[..=i].iter().enumerate() {
+            let m = &members[i];
+            for (j, other) in members[..=i].iter().enumerate() {
                 let gram = m.cable_direction.dot(&other.cable_direction) * inverse_load_mass;
-                matrix[i][j] = if i == j { gram + inverse_masses[i] } else { gram };
+                matrix[i][j] = if i == j { gram + bodies[i].inverse_mass } else { gram };
             }
             out.tensions.push(
                 m.cable_direction.dot(&(free_load - free[i]))
-                    + p.cable_lengths[i] * m.cable_direction_rate.norm_squared(),
+                    + bodies[i].length * m.cable_direction_rate.norm_squared(),
             );
         }
         solve_positive_definite(&mut matrix, &mut out.tensions);
-        let pull: Vector3<f64> = (0..n).map(|j| out.tensions[j] * state.members[j].cable_direction).sum();
+        let pull: Vector3<f64> = (0..n).map(|j| out.tensions[j] * members[j].cable_direction).sum();
         out.load_acceleration = free_load - pull * inverse_load_mass;
         for i in 0..n {
-            let m = &state.members[i];
-            let vehicle_acceleration = free[i] + out.tensions[i] * inverse_masses[i] * m.cable_direction;
-            let w = m.angular_velocity_body;
-            let j = &p.vehicles[i].inertia;
+            let (m, body) = (&members[i], &bodies[i]);
+            let vehicle_acceleration = free[i] + out.tensions[i] * body.inverse_mass * m.cable_direction;
+            let (attitude_rate, angular_acceleration_body) = body.rotation(m, &torques[i]);
             out.members.push(MemberDerivative {
-                attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
-                angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
+                attitude_rate,
+                angular_acceleration_body,
                 cable_direction_rate: m.cable_direction_rate,
-                cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) * inverse_lengths[i],
+                cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) * body.inverse_length,
                 cable_extension_rate: 0.0,
                 cable_extension_acceleration: 0.0,
             });
         }
     }
 
-    /// The derivative with elastic cables (module docs) into `out`, given each body's
-    /// acceleration without the cables and the cables' (stiffness, damping).
+    /// The derivative with elastic cables (module docs) into `out`, given the vehicles'
+    /// torques, each body's acceleration without the cables and the cables' (stiffness,
+    /// damping).
     fn elastic(
         &self,
         state: &TeamState,
-        input: &TeamInput,
+        torques: &[Vector3<f64>],
         free: &[Vector3<f64>; MAX_TEAM],
         free_load: Vector3<f64>,
         (stiffness, damping): (f64, f64),
         out: &mut TeamDerivative,
     ) {
-        let p = &self.params;
-        let n = p.vehicles.len();
         out.tensions.extend(state.members.iter().map(|m| {
             let e = m.cable_extension;
             if e > 0.0 { (stiffness * e + damping * m.cable_extension_rate).max(0.0) } else { 0.0 }
         }));
         let tensions = &out.tensions;
-        let pull: Vector3<f64> = (0..n).map(|j| tensions[j] * state.members[j].cable_direction).sum();
+        let pull: Vector3<f64> = state.members.iter().zip(tensions).map(|(m, &t)| t * m.cable_direction).sum();
         let load_acceleration = free_load - pull * self.inverse_load_mass;
         out.load_acceleration = load_acceleration;
-        for (i, m) in state.members.iter().enumerate() {
-            let vehicle_acceleration = free[i] + tensions[i] * self.inverse_masses[i] * m.cable_direction;
+        for (i, (m, body)) in state.members.iter().zip(&self.bodies).enumerate() {
+            let vehicle_acceleration = free[i] + tensions[i] * body.inverse_mass * m.cable_direction;
             let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
-            let rho = p.cable_lengths[i] + m.cable_extension;
+            let rho = body.length + m.cable_extension;
             let relative = load_acceleration - vehicle_acceleration;
             let extension_acceleration = q.dot(&relative) + rho * q_rate.norm_squared();
-            let w = m.angular_velocity_body;
-            let j = &p.vehicles[i].inertia;
+            let (attitude_rate, angular_acceleration_body) = body.rotation(m, &torques[i]);
             out.members.push(MemberDerivative {
-                attitude_rate: m.world_from_body.into_inner() * Quaternion::from_parts(0.0, w) * 0.5,
-                angular_acceleration_body: self.inertia_inverses[i] * (input.torques_body[i] - w.cross(&(j * w))),
+                attitude_rate,
+                angular_acceleration_body,
                 cable_direction_rate: q_rate,
                 cable_direction_acceleration: (relative
                     - extension_acceleration * q
