@@ -115,10 +115,10 @@ fn team_golden_hash(name: &str) -> u64 {
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
 const TEAM_GOLDEN: [(&str, u64); 4] = [
-    ("coop-forest", 0xc4ea9076583f32c5),
-    ("coop-three-line", 0xee69867301dc8c1b),
-    ("coop-three-trunks", 0x98d31842c318a925),
-    ("coop-two-exp3", 0x5860eeb7d6a74f3f),
+    ("coop-forest", 0xbde619e7e6c848df),
+    ("coop-three-line", 0x9c1d24173b382090),
+    ("coop-three-trunks", 0xc0b45b44a6d6e276),
+    ("coop-two-exp3", 0x7618c3c8fe770887),
 ];
 
 #[test]

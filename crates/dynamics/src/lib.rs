@@ -16,7 +16,7 @@
 //! - [`SlungLoadModel`]: the equations of motion, a pure function of state and [`Actuation`].
 //! - [`RotorAllocation`]: the X-frame map between rotor forces and thrust + body torques.
 //! - [`Integrator`]: fixed-step Euler / Heun / RK4 and adaptive Dormand–Prince 5(4).
-//! - [`TeamModel`]: several vehicles carrying one load, each on its own rigid cable
+//! - [`TeamModel`]: several vehicles carrying one load, each on its own rigid or elastic cable
 //!   ([`TeamParams`], [`TeamState`]), the paper's future work.
 //! - Beyond the paper, all off by default: drag and wind ([`DragParams`], [`Wind`]), a cable
 //!   that can go slack ([`CableModel`]) and a ground to rest on ([`GroundParams`]).

@@ -9,13 +9,16 @@
 //! ```text
 //!   m_i ẍ_i = f_i R_i e₃ + F_i − m_i g e₃ + T_i q_i
 //!   m_L ẍ_L =              F_L − m_L g e₃ − Σ_j T_j q_j
-//!   q_i·q̈_i = −|q̇_i|²  ⇔  Σ_j (q_i·q_j / m_L) T_j + T_i / m_i = q_i·(a_L − a_i) + l_i |q̇_i|²
+//!   q_i·q̈_i = −|q̇_i|²  ⇔  T_i = m_i (q_i·(ẍ_L − a_i) + l_i |q̇_i|²)
+//!   (m_L I + Σ_j m_j q_j q_jᵀ) ẍ_L = m_L a_L + Σ_j m_j q_j (q_j·a_j − l_j |q̇_j|²)
 //!   q̈_i = (ẍ_L − ẍ_i) / l_i,      J_i Ω̇_i = τ_i − Ω_i × J_i Ω_i,      q̇ = ½ q ⊗ (0, Ω)
 //! ```
 //!
 //! with a_i = (f_i R_i e₃ + F_i)/m_i − g e₃ and a_L = F_L/m_L − g e₃, the accelerations without
-//! the cables. The tensions' matrix is 1/m_i on the diagonal plus the Gram matrix of the q_i
-//! over m_L: symmetric positive definite, solved by Cholesky. A team has at most
+//! the cables. Each cable's constraint gives its tension from the load's acceleration; in the
+//! load's equation they leave one 3 × 3 system in ẍ_L, whatever N, whose matrix (the load's
+//! effective mass: m_L I and each vehicle's mass along its cable) is symmetric positive
+//! definite and at least m_L I. A team has at most
 //! [`MAX_TEAM`] vehicles, held on the stack: the equations allocate nothing. A rigid cable's
 //! negative tension means it would have to push ([`TeamDerivative::slackest`]).
 //!
@@ -434,31 +437,37 @@ impl TeamModel {
             self.elastic(state, torques, &free, free_load, (stiffness, damping), out);
             return;
         }
-        let inverse_load_mass = self.inverse_load_mass;
-        let mut matrix = [[0.0; MAX_TEAM]; MAX_TEAM];
-        for i in 0..n {
-            let m = &members[i];
-            for (j, other) in members[..=i].iter().enumerate() {
-                let gram = m.cable_direction.dot(&other.cable_direction) * inverse_load_mass;
-                matrix[i][j] = if i == j { gram + bodies[i].inverse_mass } else { gram };
-            }
-            out.tensions.push(
-                m.cable_direction.dot(&(free_load - free[i]))
-                    + bodies[i].length * m.cable_direction_rate.norm_squared(),
-            );
-        }
-        solve_positive_definite(&mut matrix, &mut out.tensions);
-        let pull: Vector3<f64> = (0..n).map(|j| out.tensions[j] * members[j].cable_direction).sum();
-        out.load_acceleration = free_load - pull * inverse_load_mass;
+        // The load's effective mass M = m_L I + Σ m_i q_i q_iᵀ (its upper triangle, row by row)
+        // and M ẍ_L = m_L a_L + Σ m_i q_i (q_i·a_i − l_i |q̇_i|²): one 3 × 3 solve whatever N.
+        let mut mass = [p.load_mass, 0.0, 0.0, p.load_mass, 0.0, p.load_mass];
+        let mut momentum_rate = p.load_mass * free_load;
+        let mut centripetal = [0.0; MAX_TEAM];
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
-            let vehicle_acceleration = free[i] + out.tensions[i] * body.inverse_mass * m.cable_direction;
+            let q = m.cable_direction;
+            let mq = body.mass * q;
+            let products = [mq.x * q.x, mq.x * q.y, mq.x * q.z, mq.y * q.y, mq.y * q.z, mq.z * q.z];
+            for (entry, product) in mass.iter_mut().zip(products) {
+                *entry += product;
+            }
+            centripetal[i] = body.length * m.cable_direction_rate.norm_squared();
+            momentum_rate += mq * (q.dot(&free[i]) - centripetal[i]);
+        }
+        let load_acceleration = solve_symmetric_3(&mass, &momentum_rate);
+        out.load_acceleration = load_acceleration;
+        for i in 0..n {
+            let (m, body) = (&members[i], &bodies[i]);
+            let q = m.cable_direction;
+            // T_i / m_i, from the constraint q_i·(ẍ_L − ẍ_i) = −l_i |q̇_i|².
+            let pull = q.dot(&(load_acceleration - free[i])) + centripetal[i];
+            out.tensions.push(body.mass * pull);
+            let vehicle_acceleration = free[i] + pull * q;
             let (attitude_rate, angular_acceleration_body) = body.rotation(m, &torques[i]);
             out.members.push(MemberDerivative {
                 attitude_rate,
                 angular_acceleration_body,
                 cable_direction_rate: m.cable_direction_rate,
-                cable_direction_acceleration: (out.load_acceleration - vehicle_acceleration) * body.inverse_length,
+                cable_direction_acceleration: (load_acceleration - vehicle_acceleration) * body.inverse_length,
                 cable_extension_rate: 0.0,
                 cable_extension_acceleration: 0.0,
             });
@@ -575,29 +584,19 @@ impl TeamModel {
     }
 }
 
-/// Solves A x = b in place for the symmetric positive-definite A whose lower triangle is in
-/// `matrix` (the first `b.len()` rows), by A = L D Lᵀ with L unit lower triangular: `b`
-/// becomes x. One division per row and no square root: the solve is a chain of dependent
-/// operations, and those two are the slow ones. A pivot that is not positive (a state off its
-/// manifold) gives NaN, which the step reports.
-fn solve_positive_definite(matrix: &mut [[f64; MAX_TEAM]; MAX_TEAM], b: &mut [f64]) {
-    let n = b.len();
-    let (mut d, mut inverse) = ([0.0; MAX_TEAM], [0.0; MAX_TEAM]);
-    for j in 0..n {
-        d[j] = matrix[j][j] - (0..j).map(|k| matrix[j][k] * matrix[j][k] * d[k]).sum::<f64>();
-        inverse[j] = if d[j] > 0.0 { 1.0 / d[j] } else { f64::NAN };
-        for i in j + 1..n {
-            let dot = (0..j).map(|k| matrix[i][k] * matrix[j][k] * d[k]).sum::<f64>();
-            matrix[i][j] = (matrix[i][j] - dot) * inverse[j];
-        }
-    }
-    // L y = b, then Lᵀ x = D⁻¹ y.
-    for i in 0..n {
-        b[i] -= (0..i).map(|k| matrix[i][k] * b[k]).sum::<f64>();
-    }
-    for i in (0..n).rev() {
-        b[i] = b[i] * inverse[i] - (i + 1..n).map(|k| matrix[k][i] * b[k]).sum::<f64>();
-    }
+/// x with M x = b for the symmetric positive-definite M given by its upper triangle
+/// (m₁₁, m₁₂, m₁₃, m₂₂, m₂₃, m₃₃), by its adjugate: one division, no square root. The load's
+/// effective mass is at least m_L I, so M is as well conditioned as the masses are apart.
+fn solve_symmetric_3(m: &[f64; 6], b: &Vector3<f64>) -> Vector3<f64> {
+    let [a, b12, c, d, e, f] = *m;
+    let (co11, co12, co13) = (d * f - e * e, c * e - b12 * f, b12 * e - c * d);
+    let (co22, co23, co33) = (a * f - c * c, b12 * c - a * e, a * d - b12 * b12);
+    let inverse_determinant = 1.0 / (a * co11 + b12 * co12 + c * co13);
+    Vector3::new(
+        co11 * b.x + co12 * b.y + co13 * b.z,
+        co12 * b.x + co22 * b.y + co23 * b.z,
+        co13 * b.x + co23 * b.y + co33 * b.z,
+    ) * inverse_determinant
 }
 
 impl Integrable for TeamState {
