@@ -164,6 +164,47 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
     }
 }
 
+/// Three vehicles of different masses on cables of different lengths, each swinging, with
+/// forces from outside: the tensions solve the cables' constraints written as N equations in
+/// the N tensions (1/m_i on the diagonal plus the Gram matrix of the q_i over m_L, an
+/// independent formulation of the model's 3 × 3 solve in the load's effective mass), and
+/// every body accelerates by Newton's law under them, its cable keeping its length.
+#[test]
+fn the_tensions_solve_every_cable_constraint_and_every_body_follows_newtons_law() {
+    let (_, state, mut input) = three();
+    let (masses, lengths, m_l, g) = ([0.42, 0.3, 0.55], [0.5, 0.6, 0.7], 0.1, 9.81);
+    let vehicles = masses.map(|mass| VehicleParams { mass, ..VehicleParams::ardrone() }).to_vec();
+    let params = TeamParams { vehicles, cable_lengths: lengths.to_vec(), load_mass: m_l, gravity: g };
+    let model = TeamModel::try_new(params).unwrap();
+    for (thrust, mass) in input.thrusts.iter_mut().zip(masses) {
+        *thrust *= mass / VehicleParams::ardrone().mass;
+    }
+    input.on_load = Vector3::new(0.05, -0.02, 0.01);
+    input.on_vehicles[1] = Vector3::new(-0.1, 0.2, 0.0);
+    let d = model.derivative(&state, &input);
+    let weight = |m: f64| m * g * Vector3::new(0.0, 0.0, -1.0);
+    let free_load = (input.on_load + weight(m_l)) / m_l;
+    let q = |i: usize| state.members[i].cable_direction;
+    for i in 0..3 {
+        let member = &state.members[i];
+        let outside = input.thrusts[i] * member.body_z() + input.on_vehicles[i] + weight(masses[i]);
+        let gram: f64 = (0..3).map(|j| q(i).dot(&q(j)) / m_l * d.tensions[j]).sum();
+        let rate_squared = member.cable_direction_rate.norm_squared();
+        let rhs = q(i).dot(&(free_load - outside / masses[i])) + lengths[i] * rate_squared;
+        assert_relative_eq!(gram + d.tensions[i] / masses[i], rhs, epsilon = 1e-12);
+        // The vehicle at x_L − l_i q_i: m_i ẍ_i = f_i R_i e₃ + F_i − m_i g e₃ + T_i q_i.
+        let q_acceleration = d.members[i].cable_direction_acceleration;
+        let vehicle_acceleration = d.load_acceleration - lengths[i] * q_acceleration;
+        let force = outside + d.tensions[i] * q(i);
+        assert_relative_eq!(masses[i] * vehicle_acceleration, force, epsilon = 1e-12);
+        // The cable's length held: q_i·q̈_i = −|q̇_i|².
+        assert_relative_eq!(q(i).dot(&q_acceleration), -rate_squared, epsilon = 1e-12);
+    }
+    let pull: Vector3<f64> = (0..3).map(|j| d.tensions[j] * q(j)).sum();
+    assert_relative_eq!(m_l * d.load_acceleration, input.on_load + weight(m_l) - pull, epsilon = 1e-12);
+    assert!(d.tensions.iter().all(|t| *t > 0.05), "every cable pulls: {:?}", d.tensions);
+}
+
 fn fly(model: &TeamModel, mut state: TeamState, input: &TeamInput, seconds: f64, dt: f64) -> TeamState {
     for _ in 0..(seconds / dt).round() as usize {
         state = model.step(&Integrator::Rk4, &state, input, dt).unwrap();
