@@ -318,8 +318,11 @@ impl LatticePlanner {
         // comparisons keep the first of equals, so the choice is deterministic.
         let mut best: Option<(f64, f64, Quintic, Quintic)> = None;
         let mut fallback: Option<(f64, f64, Quintic, Quintic)> = None;
+        // The cheapest speed term: with it, a lateral cost still summing can already rule a
+        // manoeuvre out (every term it adds is ≥ 0).
+        let cheapest_speed = self.profiles.iter().map(|f| p.speed_weight * f.cost).fold(f64::INFINITY, f64::min);
         for target in self.targets(offset[0]) {
-            for &duration in &p.manoeuvre_durations_s {
+            'manoeuvre: for &duration in &p.manoeuvre_durations_s {
                 let blend = Quintic::to_rest(offset, target, duration);
                 self.offsets.clear();
                 // The target offset counts once more than the mean, so that small offsets are
@@ -332,9 +335,20 @@ impl LatticePlanner {
                     self.offsets.push([d, a]);
                     lateral_cost += (p.offset_weight * d * d + p.acceleration_weight * a * a) * weight;
                     peak_acceleration = peak_acceleration.max(a.abs());
+                    if best.as_ref().is_some_and(|b| lateral_cost + cheapest_speed >= b.0) {
+                        continue 'manoeuvre;
+                    }
                 }
                 let smooth = peak_acceleration <= p.lateral_acceleration_max;
                 for profile in &self.profiles {
+                    let settled = lateral_cost + p.speed_weight * profile.cost;
+                    // Once a candidate is admissible the fallback is never flown, and no cost
+                    // is below its lateral and speed terms (the clearance term is ≥ 0, and
+                    // rounding keeps the order): a candidate that can be neither admissible
+                    // nor the best is not measured. The choice is the same to the bit.
+                    if best.as_ref().is_some_and(|b| !smooth || settled >= b.0) {
+                        continue;
+                    }
                     let mut closest = f64::INFINITY;
                     let mut shortfall = 0.0;
                     for near in &profile.near {
@@ -343,7 +357,7 @@ impl LatticePlanner {
                         closest = closest.min(clearance);
                         shortfall += (p.preferred_clearance - clearance).max(0.0).powi(2) * dt;
                     }
-                    let cost = lateral_cost + p.speed_weight * profile.cost + p.clearance_weight * shortfall;
+                    let cost = settled + p.clearance_weight * shortfall;
                     if smooth && closest >= p.min_clearance {
                         if best.as_ref().is_none_or(|b| cost < b.0) {
                             best = Some((cost, closest, blend, profile.blend));
