@@ -446,10 +446,9 @@ impl TeamModel {
             let (m, body) = (&members[i], &bodies[i]);
             let q = m.cable_direction;
             let mq = body.mass * q;
-            let products = [mq.x * q.x, mq.x * q.y, mq.x * q.z, mq.y * q.y, mq.y * q.z, mq.z * q.z];
-            for (entry, product) in mass.iter_mut().zip(products) {
-                *entry += product;
-            }
+            let [xx, xy, xz, yy, yz, zz] = &mut mass;
+            (*xx, *xy, *xz) = (*xx + mq.x * q.x, *xy + mq.x * q.y, *xz + mq.x * q.z);
+            (*yy, *yz, *zz) = (*yy + mq.y * q.y, *yz + mq.y * q.z, *zz + mq.z * q.z);
             centripetal[i] = body.length * m.cable_direction_rate.norm_squared();
             momentum_rate += mq * (q.dot(&free[i]) - centripetal[i]);
         }
@@ -599,12 +598,42 @@ fn solve_symmetric_3(m: &[f64; 6], b: &Vector3<f64>) -> Vector3<f64> {
     ) * inverse_determinant
 }
 
+impl Member {
+    /// `self + c d`, the quaternion's raw 4-vector included (renormalised by the projection;
+    /// meanwhile the unit wrapper holds it unchecked).
+    #[inline(always)]
+    fn advance(&mut self, c: f64, d: &MemberDerivative) {
+        self.world_from_body.as_mut_unchecked().coords += c * d.attitude_rate.coords;
+        self.angular_velocity_body += c * d.angular_acceleration_body;
+        self.cable_direction += c * d.cable_direction_rate;
+        self.cable_direction_rate += c * d.cable_direction_acceleration;
+        self.cable_extension += c * d.cable_extension_rate;
+        self.cable_extension_rate += c * d.cable_extension_acceleration;
+    }
+}
+
+/// `next = state + c k`: [`Integrable::advance_into`] of one term.
+fn advance_one_term(state: &TeamState, c: f64, k: &TeamDerivative, next: &mut TeamState) {
+    next.load_position = state.load_position + c * k.load_velocity;
+    next.load_velocity = state.load_velocity + c * k.load_acceleration;
+    next.members.clear();
+    for (m, d) in state.members.iter().zip(&k.members) {
+        let mut member = *m;
+        member.advance(c, d);
+        next.members.push(member);
+    }
+}
+
 impl Integrable for TeamState {
     type Derivative = TeamDerivative;
 
     fn advance_into(&self, terms: &[(f64, &TeamDerivative)], h: f64, next: &mut TeamState) {
         // Member by member, each sum over the terms in their order (the same bits as term by
-        // term).
+        // term). A stage of RK4 has one term: unrolled, it skips the loop over them.
+        if let [(weight, k)] = terms {
+            advance_one_term(self, weight * h, k, next);
+            return;
+        }
         next.load_position = self.load_position;
         next.load_velocity = self.load_velocity;
         next.members.clear();
@@ -614,19 +643,10 @@ impl Integrable for TeamState {
             next.load_velocity += c * k.load_acceleration;
         }
         for (i, m) in self.members.iter().enumerate() {
-            let mut q = m.world_from_body.into_inner().coords;
             let mut member = *m;
             for (weight, k) in terms {
-                let (c, d) = (weight * h, &k.members[i]);
-                q += c * d.attitude_rate.coords;
-                member.angular_velocity_body += c * d.angular_acceleration_body;
-                member.cable_direction += c * d.cable_direction_rate;
-                member.cable_direction_rate += c * d.cable_direction_acceleration;
-                member.cable_extension += c * d.cable_extension_rate;
-                member.cable_extension_rate += c * d.cable_extension_acceleration;
+                member.advance(weight * h, &k.members[i]);
             }
-            // Renormalised by `project`; the unchecked wrap only holds the raw 4-vector.
-            member.world_from_body = nalgebra::Unit::new_unchecked(Quaternion::from(q));
             next.members.push(member);
         }
     }
@@ -636,6 +656,21 @@ impl Integrable for TeamState {
     }
 
     fn first_non_finite(&self) -> Option<&'static str> {
+        // A sum of finite values is finite unless it overflows (then the scan below finds
+        // nothing): one branch per step instead of one per coordinate.
+        let sum = |v: &[f64]| v.iter().sum::<f64>();
+        let mut total = sum(self.load_position.as_slice()) + sum(self.load_velocity.as_slice());
+        for m in &self.members {
+            total += sum(m.world_from_body.coords.as_slice())
+                + sum(m.angular_velocity_body.as_slice())
+                + sum(m.cable_direction.as_slice())
+                + sum(m.cable_direction_rate.as_slice())
+                + m.cable_extension
+                + m.cable_extension_rate;
+        }
+        if total.is_finite() {
+            return None;
+        }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if !finite(self.load_position.as_slice()) {
             return Some("load position");
