@@ -71,6 +71,9 @@ struct TeamWatch<'a> {
     vehicles: Vec<TeamVehicleSummary>,
     saturated_steps: Vec<u64>,
     slack_steps: Vec<u64>,
+    /// Each vehicle's lowest cosine of its tilt (R e₃ · e₃): its peak tilt, taken once at the
+    /// end (as one vehicle's), not an arc cosine per step.
+    lowest_tilt_cosines: Vec<f64>,
     min_distance: f64,
     closest_pair: (usize, usize),
     peak_error: f64,
@@ -100,7 +103,7 @@ impl TeamWatch<'_> {
         let mut any = false;
         for (i, m) in state.members.iter().enumerate() {
             let v = &mut self.vehicles[i];
-            v.peak_tilt_deg = v.peak_tilt_deg.max(slung_math::acos(m.body_z().z.clamp(-1.0, 1.0)).to_degrees());
+            self.lowest_tilt_cosines[i] = self.lowest_tilt_cosines[i].min(m.body_z().z);
             let tension = r.derivative.tensions[i];
             v.min_tension_n = v.min_tension_n.min(tension);
             v.max_tension_n = v.max_tension_n.max(tension);
@@ -187,6 +190,7 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
             .collect(),
         saturated_steps: vec![0; n],
         slack_steps: vec![0; n],
+        lowest_tilt_cosines: vec![1.0; n],
         min_distance: f64::INFINITY,
         closest_pair: (0, n.min(2) - 1),
         peak_error: 0.0,
@@ -262,9 +266,10 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
         ),
         Err(e) => (Outcome::Diverged, Some(e.to_string()), watch.steps as f64 * dt, None),
     };
-    for ((v, saturated), slack) in watch.vehicles.iter_mut().zip(&watch.saturated_steps).zip(&watch.slack_steps) {
-        v.rotor_saturation_s = *saturated as f64 * dt;
-        v.slack_s = *slack as f64 * dt;
+    for (i, v) in watch.vehicles.iter_mut().enumerate() {
+        v.peak_tilt_deg = slung_math::acos(watch.lowest_tilt_cosines[i].clamp(-1.0, 1.0)).to_degrees();
+        v.rotor_saturation_s = watch.saturated_steps[i] as f64 * dt;
+        v.slack_s = watch.slack_steps[i] as f64 * dt;
     }
     let finite = |v: f64| v.is_finite().then_some(v);
     let min = watch.monitors.iter().map(ClearanceMonitor::minimum).reduce(|a, b| a.min(&b));
