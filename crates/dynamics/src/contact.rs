@@ -60,6 +60,30 @@ impl CableModel {
     pub fn can_go_slack(&self) -> bool {
         !matches!(self, Self::Rigid)
     }
+
+    /// Fails on an elastic cable whose stiffness is not finite and > 0, or whose damping is
+    /// not finite and ≥ 0 (the other models have no parameter).
+    pub(crate) fn validate(&self) -> Result<(), DynamicsError> {
+        if let Self::Elastic { stiffness, damping } = *self {
+            if !(stiffness.is_finite() && stiffness > 0.0) {
+                let reason = "must be finite and > 0";
+                return Err(DynamicsError::InvalidParameter { name: "cable.stiffness", value: stiffness, reason });
+            }
+            if !(damping.is_finite() && damping >= 0.0) {
+                let reason = "must be finite and >= 0";
+                return Err(DynamicsError::InvalidParameter { name: "cable.damping", value: damping, reason });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// An elastic cable's pull T = max(0, k e + c ė) at extension `extension` (e, m) and its rate
+/// (ė, m/s) while stretched, nothing while slack (e ≤ 0): one vehicle's cable and each of a
+/// team's.
+#[inline]
+pub(crate) fn elastic_tension(stiffness: f64, damping: f64, extension: f64, rate: f64) -> f64 {
+    if extension > 0.0 { (stiffness * extension + damping * rate).max(0.0) } else { 0.0 }
 }
 
 /// The ground plane z = 0 as a penalty contact.

@@ -24,7 +24,7 @@
 
 use nalgebra::Vector3;
 
-use crate::contact::{CableJerk, CableModel, Stepped, jerk_taut};
+use crate::contact::{CableJerk, CableModel, Stepped, elastic_tension, jerk_taut};
 use crate::error::DynamicsError;
 use crate::integrator::Integrator;
 use crate::params::SystemParams;
@@ -351,9 +351,7 @@ impl Dynamics for SlungLoadModel {
                 self.free(state, input, on_vehicle, on_load, 0.0)
             }
             CableModel::Elastic { stiffness, damping } => {
-                let e = state.cable_extension;
-                let tension =
-                    if e > 0.0 { (stiffness * e + damping * state.cable_extension_rate).max(0.0) } else { 0.0 };
+                let tension = elastic_tension(stiffness, damping, state.cable_extension, state.cable_extension_rate);
                 self.free(state, input, on_vehicle, on_load, tension)
             }
         }

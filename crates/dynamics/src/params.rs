@@ -182,16 +182,7 @@ impl SystemParams {
                 return Err(DynamicsError::InvalidParameter { name, value, reason: "must be finite and >= 0" });
             }
         }
-        if let crate::CableModel::Elastic { stiffness, damping } = self.load.cable {
-            positive("cable.stiffness", stiffness)?;
-            if !(damping.is_finite() && damping >= 0.0) {
-                return Err(DynamicsError::InvalidParameter {
-                    name: "cable.damping",
-                    value: damping,
-                    reason: "must be finite and >= 0",
-                });
-            }
-        }
+        self.load.cable.validate()?;
         if !(v.motor_time_constant.is_finite() && v.motor_time_constant >= 0.0) {
             return Err(DynamicsError::InvalidParameter {
                 name: "vehicle.motor_time_constant",

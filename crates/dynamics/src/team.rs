@@ -39,6 +39,7 @@ use arrayvec::ArrayVec;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::aero::drag_force;
+use crate::contact::elastic_tension;
 use crate::error::DynamicsError;
 use crate::integrator::{DormandPrinceTolerances, Integrable, Integrator, scaled_difference};
 use crate::params::VehicleParams;
@@ -328,32 +329,14 @@ impl TeamModel {
     /// hybrid cable, which a team does not fly, or an elastic cable's stiffness that is not
     /// finite and > 0 or damping not finite and ≥ 0.
     pub fn with_cable(mut self, cable: crate::CableModel) -> Result<Self, DynamicsError> {
-        match cable {
-            crate::CableModel::Rigid => {}
-            crate::CableModel::Hybrid => {
-                return Err(DynamicsError::InvalidParameter {
-                    name: "cable.model",
-                    value: 0.0,
-                    reason: "a team's cables are rigid or elastic (the hybrid cable's jerks are one cable's)",
-                });
-            }
-            crate::CableModel::Elastic { stiffness, damping } => {
-                if !(stiffness.is_finite() && stiffness > 0.0) {
-                    return Err(DynamicsError::InvalidParameter {
-                        name: "cable.stiffness",
-                        value: stiffness,
-                        reason: "must be finite and > 0",
-                    });
-                }
-                if !(damping.is_finite() && damping >= 0.0) {
-                    return Err(DynamicsError::InvalidParameter {
-                        name: "cable.damping",
-                        value: damping,
-                        reason: "must be finite and >= 0",
-                    });
-                }
-            }
+        if cable == crate::CableModel::Hybrid {
+            return Err(DynamicsError::InvalidParameter {
+                name: "cable.model",
+                value: 0.0,
+                reason: "a team's cables are rigid or elastic (the hybrid cable's jerks are one cable's)",
+            });
         }
+        cable.validate()?;
         self.cable = cable;
         Ok(self)
     }
@@ -485,10 +468,8 @@ impl TeamModel {
         (stiffness, damping): (f64, f64),
         out: &mut TeamDerivative,
     ) {
-        out.tensions.extend(state.members.iter().map(|m| {
-            let e = m.cable_extension;
-            if e > 0.0 { (stiffness * e + damping * m.cable_extension_rate).max(0.0) } else { 0.0 }
-        }));
+        let tension = |m: &Member| elastic_tension(stiffness, damping, m.cable_extension, m.cable_extension_rate);
+        out.tensions.extend(state.members.iter().map(tension));
         let tensions = &out.tensions;
         let pull: Vector3<f64> = state.members.iter().zip(tensions).map(|(m, &t)| t * m.cable_direction).sum();
         let load_acceleration = free_load - pull * self.inverse_load_mass;
