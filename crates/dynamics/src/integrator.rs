@@ -170,22 +170,23 @@ impl Integrator {
         dt: f64,
     ) -> Result<(), DynamicsError> {
         let f = &derivative;
-        // Every stage is advanced into this one state, and the step's result is left in it.
+        // Every stage is advanced into this one state, and each method leaves its step's result
+        // in it, projected.
         let mut next = state.clone();
         match self {
-            Self::Euler => state.advance_into(&[(1.0, start)], dt, &mut next),
+            Self::Euler => {
+                state.advance_into(&[(1.0, start)], dt, &mut next);
+                next.project();
+            }
             Self::Heun => {
                 let mut k2 = S::Derivative::default();
                 state.advance_into(&[(1.0, start)], dt, &mut next);
                 f(&next, &mut k2);
                 state.advance_into(&[(0.5, start), (0.5, &k2)], dt, &mut next);
+                next.project();
             }
             Self::Rk4 => rk4(f, state, start, dt, &mut next),
             Self::DormandPrince(tol) => dormand_prince(f, state, start, dt, tol, &mut next)?,
-        }
-        if !matches!(self, Self::DormandPrince(_)) {
-            // Dormand–Prince projects after each of its sub-steps.
-            next.project();
         }
         check(&next, dt)?;
         state.clone_from(&next);
@@ -193,7 +194,7 @@ impl Integrator {
     }
 }
 
-/// The classical Runge–Kutta step from `state` into `next` (not yet projected).
+/// The classical Runge–Kutta step from `state` into `next`, projected.
 fn rk4<S: Integrable>(f: &impl Fn(&S, &mut S::Derivative), state: &S, k1: &S::Derivative, dt: f64, next: &mut S) {
     let (mut k2, mut k3, mut k4) = (S::Derivative::default(), S::Derivative::default(), S::Derivative::default());
     state.advance_into(&[(0.5, k1)], dt, next);
@@ -203,6 +204,7 @@ fn rk4<S: Integrable>(f: &impl Fn(&S, &mut S::Derivative), state: &S, k1: &S::De
     state.advance_into(&[(1.0, &k3)], dt, next);
     f(next, &mut k4);
     state.advance_into(&[(1.0 / 6.0, k1), (1.0 / 3.0, &k2), (1.0 / 3.0, &k3), (1.0 / 6.0, &k4)], dt, next);
+    next.project();
 }
 
 /// Dormand–Prince 5(4) sub-steps from `state` over `dt` into `y` (a copy of `state` on entry),

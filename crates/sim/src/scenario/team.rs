@@ -148,8 +148,9 @@ impl RawScenario {
         let load_velocity = self.initial.load_velocity.unwrap_or_default();
         finite("initial.load_velocity", &load_velocity)?;
         let (load_position, load_velocity) = (Vector3::from(load_position), Vector3::from(load_velocity));
+        let cable = self.cable_model()?;
         // An elastic cable may start stretched or slack; a rigid one on its sphere.
-        let elastic = self.cable.model == RawCableModel::Elastic;
+        let elastic = matches!(cable, slung_dynamics::CableModel::Elastic { .. });
         let mut params = TeamParams {
             vehicles: Vec::with_capacity(vehicles.len()),
             cable_lengths: Vec::with_capacity(vehicles.len()),
@@ -179,7 +180,6 @@ impl RawScenario {
             params.cable_lengths.push(l);
         }
         TeamModel::try_new(params.clone()).map_err(|e| problem("load.mass", e.to_string()))?;
-        let cable = self.cable_model()?;
         if let slung_dynamics::CableModel::Elastic { stiffness, .. } = cable {
             // The fastest axial mode: the load bouncing on every cable against the lightest
             // vehicle, ω² ≤ k (N/m_L + 1/m_i) (one vehicle's √(k/μ)). RK4 resolves it only
