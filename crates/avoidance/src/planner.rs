@@ -26,6 +26,9 @@
 //! `body_radius`) to each sensed obstacle's footprint circle at sample k. A candidate is
 //! admissible when every cₖ ≥ `min_clearance` and |d̈| ≤ `lateral_acceleration_max`; when none
 //! is, the one whose closest approach is farthest is flown (and the replan counts as blocked).
+//! The search takes targets best first, by J's consistency and offset terms (a lower bound of
+//! every cost they lead to), and stops measuring a candidate once it cannot be chosen; equal
+//! costs go to the lattice's order, so it chooses what measuring every candidate would.
 //! Obstacles beyond the sensing range are unknown, so the planner never plans faster than the
 //! speed from which its braking blend stops within that range (the speed factors are capped).
 //!
@@ -259,6 +262,23 @@ impl Default for SpeedProfile {
     }
 }
 
+/// One measured candidate: its cost, closest approach (m), place in the lattice's order and
+/// blends.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    cost: f64,
+    closest: f64,
+    rank: usize,
+    offset: Quintic,
+    rate: Quintic,
+}
+
+/// Whether a candidate costing `cost` (or a lower bound of it) at `rank` could beat `best`:
+/// a lower cost, or the same cost earlier in the lattice's order.
+fn beats(best: Option<&Candidate>, cost: f64, rank: usize) -> bool {
+    best.is_none_or(|b| cost < b.cost || (cost == b.cost && rank < b.rank))
+}
+
 /// The lattice planner (module doc): parameters, the plan being flown and scratch space.
 #[derive(Debug, Clone)]
 pub struct LatticePlanner {
@@ -314,39 +334,58 @@ impl LatticePlanner {
         let weight = 1.0 / samples as f64;
         self.speed_profiles(path_time, rate, samples, nominal, obstacles);
 
-        // Best admissible (cost), and the fallback: the farthest closest approach. Strict
-        // comparisons keep the first of equals, so the choice is deterministic.
-        let mut best: Option<(f64, f64, Quintic, Quintic)> = None;
-        let mut fallback: Option<(f64, f64, Quintic, Quintic)> = None;
+        // Best admissible (cost), and the fallback: the farthest closest approach. Equals go
+        // to the lattice's order (target, duration, speed factor: `rank`), so the choice is
+        // deterministic and does not depend on the order candidates are measured in.
+        let mut best: Option<Candidate> = None;
+        let mut fallback: Option<Candidate> = None;
         // The cheapest speed term: with it, a lateral cost still summing can already rule a
         // manoeuvre out (every term it adds is ≥ 0).
         let cheapest_speed = self.profiles.iter().map(|f| p.speed_weight * f.cost).fold(f64::INFINITY, f64::min);
-        for target in self.targets(offset[0]) {
-            'manoeuvre: for &duration in &p.manoeuvre_durations_s {
+        let targets = self.targets(offset[0]);
+        // The first terms of a target's lateral cost: the target offset counts once more than
+        // the mean, so that small offsets are also worth removing.
+        let first_terms =
+            |target: f64| p.consistency_weight * (target - previous_target).powi(2) + p.offset_weight * target * target;
+        // Best first: targets by those first terms, a lower bound of every cost they lead to.
+        // An early cheap candidate rules the others out sooner, and once the bound of one
+        // cannot beat the best, no later one's can.
+        let mut order: Vec<(f64, usize)> = targets.iter().map(|&t| first_terms(t)).zip(0..).collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let (durations, speeds) = (p.manoeuvre_durations_s.len(), self.profiles.len());
+        for (first, j) in order {
+            let target = targets[j];
+            if best.as_ref().is_some_and(|b| first + cheapest_speed > b.cost) {
+                break;
+            }
+            'manoeuvre: for (u, &duration) in p.manoeuvre_durations_s.iter().enumerate() {
+                // Its candidates' ranks, the first one's the lowest.
+                let rank = (j * durations + u) * speeds;
                 let blend = Quintic::to_rest(offset, target, duration);
                 self.offsets.clear();
-                // The target offset counts once more than the mean, so that small offsets are
-                // also worth removing.
-                let mut lateral_cost =
-                    p.consistency_weight * (target - previous_target).powi(2) + p.offset_weight * target * target;
+                let mut lateral_cost = first;
+                if !beats(best.as_ref(), lateral_cost + cheapest_speed, rank) {
+                    continue;
+                }
                 let mut peak_acceleration: f64 = 0.0;
                 for k in 1..=samples {
                     let [d, _, a] = blend.eval(k as f64 * dt);
                     self.offsets.push([d, a]);
                     lateral_cost += (p.offset_weight * d * d + p.acceleration_weight * a * a) * weight;
                     peak_acceleration = peak_acceleration.max(a.abs());
-                    if best.as_ref().is_some_and(|b| lateral_cost + cheapest_speed >= b.0) {
+                    if !beats(best.as_ref(), lateral_cost + cheapest_speed, rank) {
                         continue 'manoeuvre;
                     }
                 }
                 let smooth = peak_acceleration <= p.lateral_acceleration_max;
-                for profile in &self.profiles {
+                for (r, profile) in self.profiles.iter().enumerate() {
+                    let rank = rank + r;
                     let settled = lateral_cost + p.speed_weight * profile.cost;
                     // Once a candidate is admissible the fallback is never flown, and no cost
                     // is below its lateral and speed terms (the clearance term is ≥ 0, and
                     // rounding keeps the order): a candidate that can be neither admissible
                     // nor the best is not measured. The choice is the same to the bit.
-                    if best.as_ref().is_some_and(|b| !smooth || settled >= b.0) {
+                    if best.is_some() && !(smooth && beats(best.as_ref(), settled, rank)) {
                         continue;
                     }
                     let mut closest = f64::INFINITY;
@@ -358,12 +397,15 @@ impl LatticePlanner {
                         shortfall += (p.preferred_clearance - clearance).max(0.0).powi(2) * dt;
                     }
                     let cost = settled + p.clearance_weight * shortfall;
+                    let candidate = Candidate { cost, closest, rank, offset: blend, rate: profile.blend };
                     if smooth && closest >= p.min_clearance {
-                        if best.as_ref().is_none_or(|b| cost < b.0) {
-                            best = Some((cost, closest, blend, profile.blend));
+                        if beats(best.as_ref(), cost, rank) {
+                            best = Some(candidate);
                         }
-                    } else if fallback.as_ref().is_none_or(|f| closest > f.1 || (closest == f.1 && cost < f.0)) {
-                        fallback = Some((cost, closest, blend, profile.blend));
+                    } else if fallback.as_ref().is_none_or(|f| {
+                        closest > f.closest || (closest == f.closest && (cost, rank) < (f.cost, f.rank))
+                    }) {
+                        fallback = Some(candidate);
                     }
                 }
             }
@@ -377,7 +419,7 @@ impl LatticePlanner {
                 fallback.expect("the lattice is never empty")
             }
         };
-        self.plan = Some(Plan { start: time, path_time, offset: chosen.2, rate: chosen.3 });
+        self.plan = Some(Plan { start: time, path_time, offset: chosen.offset, rate: chosen.rate });
     }
 
     /// One [`SpeedProfile`] per speed factor: the κ blend from the current `rate` (capped at
@@ -534,6 +576,120 @@ mod tests {
             .iter()
             .map(|o| (g.position - o.centre()).norm() - o.footprint_radius() - BODY)
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// What a replan at `time` would choose by measuring every candidate of the lattice in its
+    /// own order, without skipping any: the cheapest admissible one (the first of equals),
+    /// else the farthest closest approach. An oracle for [`LatticePlanner::replan`]'s pruned,
+    /// best-first search.
+    fn full_scan(
+        planner: &LatticePlanner,
+        time: f64,
+        path: &mut dyn FnMut(f64) -> PathPoint,
+        obstacles: &[Obstacle],
+    ) -> (Quintic, Quintic) {
+        let mut planner = planner.clone();
+        let p = planner.params;
+        let current = planner.plan_at(time);
+        let (path_time, rate, offset) = current.at(time);
+        let samples = (p.horizon_s / p.sample_period_s).ceil() as usize;
+        let (dt, weight) = (p.sample_period_s, 1.0 / samples as f64);
+        planner.speed_profiles(path_time, rate, samples, path, obstacles);
+        // (cost, closest approach, admissible, blends), in the lattice's order.
+        let mut all = Vec::new();
+        for target in planner.targets(offset[0]) {
+            for &duration in &p.manoeuvre_durations_s {
+                let blend = Quintic::to_rest(offset, target, duration);
+                let moves: Vec<[f64; 3]> = (1..=samples).map(|k| blend.eval(k as f64 * dt)).collect();
+                let mut lateral =
+                    p.consistency_weight * (target - current.offset.end()).powi(2) + p.offset_weight * target * target;
+                for [d, _, a] in &moves {
+                    lateral += (p.offset_weight * d * d + p.acceleration_weight * a * a) * weight;
+                }
+                let smooth = moves.iter().all(|m| m[2].abs() <= p.lateral_acceleration_max);
+                for profile in &planner.profiles {
+                    let (mut closest, mut shortfall) = (f64::INFINITY, 0.0);
+                    for near in &profile.near {
+                        let across = moves[near.sample][0] - near.lateral;
+                        let clearance = (near.along_squared + across * across).sqrt() - near.reach;
+                        closest = closest.min(clearance);
+                        shortfall += (p.preferred_clearance - clearance).max(0.0).powi(2) * dt;
+                    }
+                    let cost = lateral + p.speed_weight * profile.cost + p.clearance_weight * shortfall;
+                    all.push((cost, closest, smooth && closest >= p.min_clearance, blend, profile.blend));
+                }
+            }
+        }
+        // The first strictly cheapest admissible candidate, else the first strictly farthest
+        // (then cheapest) approach.
+        let mut chosen: Option<&(f64, f64, bool, Quintic, Quintic)> = None;
+        for c in all.iter().filter(|c| c.2) {
+            if chosen.is_none_or(|k| c.0 < k.0) {
+                chosen = Some(c);
+            }
+        }
+        if chosen.is_none() {
+            for c in &all {
+                if chosen.is_none_or(|k| c.1 > k.1 || (c.1 == k.1 && c.0 < k.0)) {
+                    chosen = Some(c);
+                }
+            }
+        }
+        let chosen = chosen.expect("the lattice is never empty");
+        (chosen.3, chosen.4)
+    }
+
+    /// The planner's search skips candidates and measures them best first; it must choose what
+    /// measuring all of them in the lattice's order chooses, to the bit: through seeded random
+    /// forests, past a trunk on the line (whose two sides cost exactly the same: the first
+    /// target in the lattice's order must win), at a wall it stops at and where it is blocked.
+    #[test]
+    fn the_pruned_best_first_search_chooses_what_the_full_scan_chooses() {
+        use rand::{RngExt, SeedableRng};
+        let on_the_line = 0.05;
+        let mut layouts: Vec<Vec<Obstacle>> = vec![
+            vec![trunk(6.0, 0.0, 0.15)],
+            (-15..=15).map(|i| trunk(6.0, 0.6 * i as f64, 0.15)).collect(),
+            vec![trunk(0.4, BODY + 0.15 + on_the_line, 0.15)],
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(25);
+        for _ in 0..4 {
+            layouts.push(
+                (0..12)
+                    .map(|_| {
+                        trunk(rng.random_range(2.0..14.0), rng.random_range(-2.5..2.5), rng.random_range(0.05..0.3))
+                    })
+                    .collect(),
+            );
+        }
+        let (mut replans, mut ties, mut swerves) = (0, 0, 0);
+        for obstacles in &layouts {
+            let mut planner = LatticePlanner::new(PlannerParams::default(), BODY, RANGE);
+            let mut path = straight(1.0);
+            let mut position = Vector2::zeros();
+            for tick in 0..=(12.0 / TICK) as usize {
+                let t = tick as f64 * TICK;
+                if planner.due(t) {
+                    let sensed: Vec<Obstacle> = obstacles
+                        .iter()
+                        .filter(|o| (o.centre() - position).norm() - o.footprint_radius() <= RANGE)
+                        .copied()
+                        .collect();
+                    let expected = full_scan(&planner, t, &mut path, &sensed);
+                    planner.replan(t, &mut path, &sensed);
+                    let plan = planner.plan.unwrap();
+                    assert_eq!((plan.offset, plan.rate), expected, "t = {t} s among {obstacles:?}");
+                    replans += 1;
+                    swerves += usize::from(plan.offset.end() != 0.0);
+                    // The mirror image of the chosen target costs the same when the trunk is on
+                    // the line and the plan has not moved off it yet.
+                    ties += usize::from(obstacles.len() == 1 && plan.offset.end() < 0.0 && t < 3.0);
+                }
+                position = planner.sample(t, &mut path).position;
+            }
+        }
+        assert_eq!(replans, 7 * 121);
+        assert!(swerves > 100 && ties > 0, "{swerves} swerving replans, {ties} tied");
     }
 
     #[test]
