@@ -145,6 +145,10 @@ pub struct Mission {
     start_height: f64,
     start_yaw: f64,
     line_yaw: f64,
+    /// The turn from the start's yaw to the line's, wrapped to (−π, π], rad.
+    turn: f64,
+    /// The yaw once turned, wrapped (what most samples give: kept rather than wrapped anew).
+    turned_yaw: f64,
     length: f64,
     direction: Vector2<f64>,
     /// Speed actually flown (lower than asked when the line is too short to reach it).
@@ -199,8 +203,8 @@ impl Mission {
             return Err(ControlError::InvalidParameter { name: "mission.land_height", value: land_height });
         }
         let land_s = (params.cruise_height - land_height).abs() / params.climb_speed;
-        let turn_angle = wrap_angle(line_yaw - start_yaw).abs();
-        let turn_s = turn_angle / params.turn_rate;
+        let turn = wrap_angle(line_yaw - start_yaw);
+        let turn_s = turn.abs() / params.turn_rate;
         let t_turn = takeoff_s + params.settle_s;
         let t_accelerate = t_turn + turn_s + if turn_s > 0.0 { params.settle_s } else { 0.0 };
         let t_cruise = t_accelerate + ramp_s;
@@ -210,6 +214,8 @@ impl Mission {
             start_height,
             start_yaw,
             line_yaw,
+            turn,
+            turned_yaw: wrap_angle(start_yaw + turn),
             length,
             direction,
             speed,
@@ -344,14 +350,14 @@ impl Reference for Mission {
             (p.cruise_height, 0.0, 0.0)
         };
         // Yaw: turn after take-off, then face the target.
-        let turn = wrap_angle(self.line_yaw - self.start_yaw);
+        let turn = self.turn;
         let (yaw, yaw_rate, yaw_acceleration) = if self.turn_s <= 0.0 || t >= self.t_turn + self.turn_s {
-            (self.start_yaw + turn, 0.0, 0.0)
+            (self.turned_yaw, 0.0, 0.0)
         } else if t <= self.t_turn {
-            (self.start_yaw, 0.0, 0.0)
+            (wrap_angle(self.start_yaw), 0.0, 0.0)
         } else {
             let (s, ds, dds) = min_jerk((t - self.t_turn) / self.turn_s);
-            (self.start_yaw + turn * s, turn * ds / self.turn_s, turn * dds / self.turn_s.powi(2))
+            (wrap_angle(self.start_yaw + turn * s), turn * ds / self.turn_s, turn * dds / self.turn_s.powi(2))
         };
         let (s, ds, dds) = self.along(t);
         let horizontal = p.start + self.direction * s;
@@ -359,7 +365,7 @@ impl Reference for Mission {
             position: Vector3::new(horizontal.x, horizontal.y, z),
             velocity: Vector3::new(self.direction.x * ds, self.direction.y * ds, vz),
             acceleration: Vector3::new(self.direction.x * dds, self.direction.y * dds, az),
-            yaw: wrap_angle(yaw),
+            yaw,
             yaw_rate,
             yaw_acceleration,
         }
