@@ -133,6 +133,8 @@ pub struct ClearanceMonitor {
     quiet: Option<Quiet>,
     /// Whether a cable joins vehicle and load (not once the load is let go).
     cable: bool,
+    /// Whether this monitor measures the load (not when another one does).
+    load: bool,
 }
 
 impl ClearanceMonitor {
@@ -149,7 +151,16 @@ impl ClearanceMonitor {
             ground_is_modelled: false,
             quiet: None,
             cable: true,
+            load: true,
         }
+    }
+
+    /// The same monitor of the vehicle and its cable only, another measuring the load: a
+    /// team's vehicles share one load, which one monitor measures for all. Its load clearances
+    /// stay ∞ and the load is never its contact.
+    pub fn without_load(mut self) -> Self {
+        self.load = false;
+        self
     }
 
     /// From now on no cable joins vehicle and load (the load has been let go): the cable is
@@ -179,7 +190,7 @@ impl ClearanceMonitor {
         let g = self.geometry;
         let mut now = Clearances {
             vehicle_ground: vehicle.z - g.vehicle_radius,
-            load_ground: load.z - g.load_radius,
+            load_ground: if self.load { load.z - g.load_radius } else { f64::INFINITY },
             ..Clearances::unbounded()
         };
         // Every skip condition below compares a horizontal gap with a floor or a reach. Moving
@@ -224,18 +235,21 @@ impl ClearanceMonitor {
             let vehicle_bound = vehicle_gap - g.vehicle_radius;
             let cable_bound = vehicle_gap - spread;
             let load_bound = cable_bound - g.load_radius;
-            // Without a cable its floor is no condition (+∞ of margin).
+            // Without a cable, or without the load, its floor is no condition (+∞ of margin),
+            // nor is the load's touching.
             let cable_margin = if self.cable { cable_bound - floor.cable } else { f64::INFINITY };
+            let (load_margin, load_touch) =
+                if self.load { (load_bound - floor.load, load_bound) } else { (f64::INFINITY, f64::INFINITY) };
             if vehicle_bound >= floor.vehicle
-                && load_bound >= floor.load
+                && load_margin >= 0.0
                 && cable_margin >= 0.0
-                && vehicle_bound.min(load_bound) > 0.0
+                && vehicle_bound.min(load_touch) > 0.0
             {
                 margin = margin
                     .min(vehicle_bound - floor.vehicle)
-                    .min(load_bound - floor.load)
+                    .min(load_margin)
                     .min(cable_margin)
-                    .min(vehicle_bound.min(load_bound));
+                    .min(vehicle_bound.min(load_touch));
                 continue;
             }
             margin = f64::NEG_INFINITY;
@@ -254,9 +268,13 @@ impl ClearanceMonitor {
             let v = exact_or_bound(vehicle_bound, floor.vehicle.min(now.vehicle), &|| {
                 forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
             });
-            let l = exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
-                forest.distance_to_sphere(i, load, g.load_radius)
-            });
+            let l = if self.load {
+                exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
+                    forest.distance_to_sphere(i, load, g.load_radius)
+                })
+            } else {
+                f64::INFINITY
+            };
             let c = if self.cable {
                 exact_or_bound(segment_gap, floor.cable.min(now.cable), &|| {
                     forest.distance_to_segment(i, vehicle, load)

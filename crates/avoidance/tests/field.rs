@@ -331,7 +331,10 @@ fn the_monitor_skips_only_what_cannot_change_its_minima() {
     let geometry = BodyGeometry { vehicle_radius: 0.26, load_radius: 0.05 };
     let range = 2.0;
     let mut monitor = ClearanceMonitor::new(geometry, range);
+    // One of a team's vehicles, whose load another monitor measures: the same vehicle and cable.
+    let mut without_load = ClearanceMonitor::new(geometry, range).without_load();
     let (mut vehicle_min, mut load_min, mut cable_min) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut contact_without_load = None;
     let mut contact = None;
     // 40 m at 1 m/s sampled at 1 kHz, weaving 4 m across, a 1 m cable swinging up to 60° at
     // 3 rad/s: the load moves faster than the vehicle, sideways to it.
@@ -356,6 +359,9 @@ fn the_monitor_skips_only_what_cannot_change_its_minima() {
             if contact.is_none() && v.min(l).min(c) <= 0.0 {
                 contact = Some(t);
             }
+            if contact_without_load.is_none() && v.min(c) <= 0.0 {
+                contact_without_load = Some(t);
+            }
             (vehicle_min, load_min, cable_min) = (vehicle_min.min(v), load_min.min(l), cable_min.min(c));
         }
         let seen = monitor.update(&f, t, &vehicle, &load);
@@ -364,6 +370,18 @@ fn the_monitor_skips_only_what_cannot_change_its_minima() {
         }
         let m = monitor.minimum();
         assert_eq!((m.vehicle, m.load, m.cable), (vehicle_min, load_min, cable_min), "minima at t = {t}");
+        if let Some(c) = without_load.update(&f, t, &vehicle, &load) {
+            assert_eq!(
+                (Some(t), c.body == Body::Load),
+                (contact_without_load, false),
+                "first contact without the load"
+            );
+        }
+        let m = without_load.minimum();
+        assert_eq!((m.vehicle, m.load, m.cable), (vehicle_min, f64::INFINITY, cable_min), "without the load, t = {t}");
+        assert_eq!(m.load_ground, f64::INFINITY);
     }
     assert_eq!(monitor.first_contact().map(|c| c.time), contact);
+    assert_eq!(without_load.first_contact().map(|c| c.time), contact_without_load);
+    assert!(contact_without_load.is_some(), "the weave touches");
 }

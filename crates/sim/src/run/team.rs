@@ -171,7 +171,13 @@ pub(crate) fn fly(scenario: &Scenario, spec: &TeamSpec, seed: u64, observers: &m
     let mut watch = TeamWatch {
         spec,
         forest: &scenario.forest,
-        monitors: (0..n).map(|_| ClearanceMonitor::new(scenario.bodies, MONITOR_RANGE)).collect(),
+        // Each vehicle's monitor measures it and its cable; the first also the load, once for all.
+        monitors: (0..n)
+            .map(|i| {
+                let monitor = ClearanceMonitor::new(scenario.bodies, MONITOR_RANGE);
+                if i == 0 { monitor } else { monitor.without_load() }
+            })
+            .collect(),
         vehicle_radius: scenario.bodies.vehicle_radius,
         physics_dt: spec.team_loop.timing().physics_dt,
         target,
