@@ -175,15 +175,20 @@ pub struct PathPoint {
     pub velocity: Vector2<f64>,
     /// B″(τ), m/s².
     pub acceleration: Vector2<f64>,
-    /// Unit direction of travel where B′ = 0 (the yaw's, say).
+    /// Unit direction of travel where the path stands still (|B′| ≤ [`PathPoint::STILL`]: the
+    /// yaw's, say); elsewhere it is not read, as B′ gives the direction.
     pub heading: Vector2<f64>,
 }
 
 impl PathPoint {
+    /// The speed |B′| at or below which the path stands still and its direction is
+    /// [`PathPoint::heading`], m/s.
+    pub const STILL: f64 = 1e-6;
+
     /// Direction of travel h and its rate dh/dτ.
     fn direction(&self) -> (Vector2<f64>, Vector2<f64>) {
         let speed = self.velocity.norm();
-        if speed > 1e-6 {
+        if speed > Self::STILL {
             let h = self.velocity / speed;
             (h, (self.acceleration - h * h.dot(&self.acceleration)) / speed)
         } else {

@@ -102,14 +102,19 @@ impl PlannerGuidance {
     }
 }
 
-/// The horizontal part of a nominal reference sample, for the planner.
+/// The horizontal part of a nominal reference sample, for the planner. Its heading is the
+/// direction of travel, the yaw's only where the path stands still: the planner reads it only
+/// there, and samples the path some 165 times a replan (a cosine and a sine each time were 2%
+/// of coop-forest's instructions).
 fn path_point(r: &ReferenceSample) -> PathPoint {
-    PathPoint {
-        position: r.position.xy(),
-        velocity: r.velocity.xy(),
-        acceleration: r.acceleration.xy(),
-        heading: Vector2::new(slung_math::cos(r.yaw), slung_math::sin(r.yaw)),
-    }
+    let velocity = r.velocity.xy();
+    let speed = velocity.norm();
+    let heading = if speed > PathPoint::STILL {
+        velocity / speed
+    } else {
+        Vector2::new(slung_math::cos(r.yaw), slung_math::sin(r.yaw))
+    };
+    PathPoint { position: r.position.xy(), velocity, acceleration: r.acceleration.xy(), heading }
 }
 
 impl Guidance for PlannerGuidance {
