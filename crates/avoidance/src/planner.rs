@@ -556,6 +556,17 @@ mod tests {
     /// What a perfectly tracked reference does: the planner at the controller's rate, seeing
     /// the obstacles within `RANGE` of the reference; every tick's sample.
     fn fly(planner: &mut LatticePlanner, obstacles: &[Obstacle], duration: f64) -> Vec<(f64, Guided)> {
+        fly_with(planner, obstacles, duration, |planner, t, path, sensed| planner.replan(t, path, sensed))
+    }
+
+    /// [`fly`], each replan made by `replan` (given the planner, the time, the path and the
+    /// obstacles sensed).
+    fn fly_with(
+        planner: &mut LatticePlanner,
+        obstacles: &[Obstacle],
+        duration: f64,
+        mut replan: impl FnMut(&mut LatticePlanner, f64, &mut dyn FnMut(f64) -> PathPoint, &[Obstacle]),
+    ) -> Vec<(f64, Guided)> {
         let mut path = straight(1.0);
         let mut out = Vec::new();
         let mut position = Vector2::zeros();
@@ -567,7 +578,7 @@ mod tests {
                     .filter(|o| (o.centre() - position).norm() - o.footprint_radius() <= RANGE)
                     .copied()
                     .collect();
-                planner.replan(t, &mut path, &sensed);
+                replan(planner, t, &mut path, &sensed);
             }
             let guided = planner.sample(t, &mut path);
             position = guided.position;
@@ -670,28 +681,17 @@ mod tests {
         let (mut replans, mut ties, mut swerves) = (0, 0, 0);
         for obstacles in &layouts {
             let mut planner = LatticePlanner::new(PlannerParams::default(), BODY, RANGE);
-            let mut path = straight(1.0);
-            let mut position = Vector2::zeros();
-            for tick in 0..=(12.0 / TICK) as usize {
-                let t = tick as f64 * TICK;
-                if planner.due(t) {
-                    let sensed: Vec<Obstacle> = obstacles
-                        .iter()
-                        .filter(|o| (o.centre() - position).norm() - o.footprint_radius() <= RANGE)
-                        .copied()
-                        .collect();
-                    let expected = full_scan(&planner, t, &mut path, &sensed);
-                    planner.replan(t, &mut path, &sensed);
-                    let plan = planner.plan.unwrap();
-                    assert_eq!((plan.offset, plan.rate), expected, "t = {t} s among {obstacles:?}");
-                    replans += 1;
-                    swerves += usize::from(plan.offset.end() != 0.0);
-                    // The mirror image of the chosen target costs the same when the trunk is on
-                    // the line and the plan has not moved off it yet.
-                    ties += usize::from(obstacles.len() == 1 && plan.offset.end() < 0.0 && t < 3.0);
-                }
-                position = planner.sample(t, &mut path).position;
-            }
+            fly_with(&mut planner, obstacles, 12.0, |planner, t, path, sensed| {
+                let expected = full_scan(planner, t, path, sensed);
+                planner.replan(t, path, sensed);
+                let plan = planner.plan.unwrap();
+                assert_eq!((plan.offset, plan.rate), expected, "t = {t} s among {obstacles:?}");
+                replans += 1;
+                swerves += usize::from(plan.offset.end() != 0.0);
+                // The mirror image of the chosen target costs the same when the trunk is on the
+                // line and the plan has not moved off it yet.
+                ties += usize::from(obstacles.len() == 1 && plan.offset.end() < 0.0 && t < 3.0);
+            });
         }
         assert_eq!(replans, 7 * 121);
         assert!(swerves > 100 && ties > 0, "{swerves} swerving replans, {ties} tied");
