@@ -366,12 +366,12 @@ impl LatticePlanner {
             'manoeuvre: for (u, &duration) in p.manoeuvre_durations_s.iter().enumerate() {
                 // Its candidates' ranks, the first one's the lowest.
                 let rank = (j * durations + u) * speeds;
+                if !beats(best.as_ref(), first + cheapest_speed, rank) {
+                    continue;
+                }
                 let blend = Quintic::to_rest(offset, target, duration);
                 self.offsets.clear();
                 let mut lateral_cost = first;
-                if !beats(best.as_ref(), lateral_cost + cheapest_speed, rank) {
-                    continue;
-                }
                 let mut peak_acceleration: f64 = 0.0;
                 for k in 1..=samples {
                     let [d, _, a] = blend.eval(k as f64 * dt);
