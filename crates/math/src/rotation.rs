@@ -21,29 +21,51 @@ pub fn from_euler_angles(roll: f64, pitch: f64, yaw: f64) -> UnitQuaternion<f64>
 
 /// (roll, pitch, yaw) of `attitude`, with pitch in [−π/2, π/2] and roll, yaw in (−π, π].
 ///
-/// At pitch ±π/2 (gimbal lock) only roll ∓ yaw is defined: yaw is then reported as 0.
+/// At pitch ±π/2 (gimbal lock) only roll ∓ yaw is defined: yaw is then reported as 0. Near the
+/// lock the angles still reproduce the attitude to rounding (see [`euler_angles_of_matrix`]).
 pub fn euler_angles(attitude: &UnitQuaternion<f64>) -> (f64, f64, f64) {
     euler_angles_of_matrix(&attitude.to_rotation_matrix())
 }
 
+/// |sin θ| above which [`euler_angles_of_matrix`] leaves the textbook formulas (pitch beyond
+/// ±81.9°, cos θ below 0.14): they divide rounding by cos θ, 1e-13 at cos θ = 2e-3, and at the
+/// lock itself leave roll and yaw the angles of rounding noise. The formulas taking over are
+/// exact to rounding everywhere; the switch sits far beyond the tilt any flight reaches
+/// (≤ 25°), so every flown attitude keeps the textbook formulas' bits.
+const NEAR_GIMBAL_LOCK: f64 = 0.99;
+
+/// cos θ below which the pitch is ±π/2 to rounding (a few ulps of the matrix entries): pitch
+/// is then reported as ±π/2 and yaw, which is not defined, as 0.
+const AT_GIMBAL_LOCK: f64 = 8.0 * f64::EPSILON;
+
 /// (roll, pitch, yaw) of the rotation matrix `rotation`, as [`euler_angles`].
+///
+/// Near gimbal lock, yaw is read from the first column, (cos θ cos ψ, cos θ sin ψ, −sin θ),
+/// and roll from the second row of R_z(−ψ) R = R_y(θ) R_x(φ), which is (0, cos φ, −sin φ)
+/// whatever θ: every entry read is of order 1 or enters only through atan2's ratio, so the
+/// angles reproduce `rotation` to rounding and pitch, atan2(sin θ, cos θ), is exact to
+/// rounding too (asin loses half the digits next to ±1).
 pub fn euler_angles_of_matrix(rotation: &Rotation3<f64>) -> (f64, f64, f64) {
     let m = rotation.matrix();
     // R[2,0] = −sin θ; R[2,1] = cos θ sin φ, R[2,2] = cos θ cos φ; R[1,0] = cos θ sin ψ,
     // R[0,0] = cos θ cos ψ. With cos θ > 0 it cancels inside atan2.
     let sin_pitch = -m[(2, 0)];
-    if sin_pitch.abs() < 1.0 {
+    if sin_pitch.abs() < NEAR_GIMBAL_LOCK {
         let pitch = crate::asin(sin_pitch);
         let roll = crate::atan2(m[(2, 1)], m[(2, 2)]);
         let yaw = crate::atan2(m[(1, 0)], m[(0, 0)]);
-        (roll, pitch, yaw)
-    } else if sin_pitch > 0.0 {
-        // θ = π/2: R[0,1] = sin(φ − ψ), R[0,2] = cos(φ − ψ).
-        (crate::atan2(m[(0, 1)], m[(0, 2)]), std::f64::consts::FRAC_PI_2, 0.0)
-    } else {
-        // θ = −π/2: R[0,1] = −sin(φ + ψ), R[0,2] = −cos(φ + ψ).
-        (crate::atan2(-m[(0, 1)], -m[(0, 2)]), -std::f64::consts::FRAC_PI_2, 0.0)
+        return (roll, pitch, yaw);
     }
+    let cos_pitch = crate::hypot(m[(0, 0)], m[(1, 0)]);
+    let (pitch, yaw) = if cos_pitch < AT_GIMBAL_LOCK {
+        (std::f64::consts::FRAC_PI_2.copysign(sin_pitch), 0.0)
+    } else {
+        (crate::atan2(sin_pitch, cos_pitch), crate::atan2(m[(1, 0)], m[(0, 0)]))
+    };
+    let (sin_yaw, cos_yaw) = crate::sin_cos(yaw);
+    // Row 1 of R_z(−ψ) R: −sin ψ R[0,·] + cos ψ R[1,·] = (0, cos φ, −sin φ).
+    let roll = crate::atan2(sin_yaw * m[(0, 2)] - cos_yaw * m[(1, 2)], cos_yaw * m[(1, 1)] - sin_yaw * m[(0, 1)]);
+    (roll, pitch, yaw)
 }
 
 /// The rotation by |v| rad about v's direction (the exponential map); identity for v = 0.
@@ -108,23 +130,69 @@ mod tests {
         }
     }
 
-    /// Next to gimbal lock the attitude is still reproduced, and at the lock itself (R[2,0] = ∓1
-    /// exactly) with yaw folded into roll.
+    /// The largest entry of the difference of two attitudes' rotation matrices.
+    fn matrix_distance(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
+        (a.to_rotation_matrix().matrix() - b.to_rotation_matrix().matrix()).amax()
+    }
+
+    /// Rolls and yaws over every quadrant, both signs and the ends of (−π, π].
+    const ROLLS_AND_YAWS: [f64; 12] =
+        [0.0, 0.3, -0.4, 1.2, -1.9, 2.5, -3.0, 3.1, std::f64::consts::PI, 1e-9, -0.7, 0.7];
+
+    /// At the lock, pitch ±π/2 as `from_euler_angles` builds it: R[2,0] lands within an ulp or
+    /// two of ∓1, on either side, and R[2,1], R[2,2], R[0,0], R[1,0] are rounding. Pitch comes
+    /// back as ±π/2, yaw as 0 and roll as the one angle that reproduces the attitude. The
+    /// textbook formulas alone (asin and atan2 of rounding) return a pitch 1.5e-8 off and an
+    /// attitude 0.1 to 0.65 off in its matrix entries at (0.4, −π/2, 0.3) and (0.7, π/2, −0.7).
     #[test]
     fn gimbal_lock_keeps_the_attitude() {
         let half = std::f64::consts::FRAC_PI_2;
-        for pitch in [half - 1e-6, -half + 1e-6] {
-            let q = from_euler_angles(0.4, pitch, 0.3);
-            let (r, p, y) = euler_angles(&q);
-            assert!((p - pitch).abs() < 1e-7, "pitch {p}");
-            assert!(from_euler_angles(r, p, y).angle_to(&q) < 1e-7, "({r}, {p}, {y})");
+        for pitch in [-half, half] {
+            for roll in ROLLS_AND_YAWS {
+                for yaw in ROLLS_AND_YAWS {
+                    let q = from_euler_angles(roll, pitch, yaw);
+                    let (r, p, y) = euler_angles(&q);
+                    let case = format!("({roll}, {pitch}, {yaw}) → ({r}, {p}, {y})");
+                    assert!(r.is_finite() && p.is_finite(), "{case}");
+                    assert_eq!(p, pitch, "pitch: {case}");
+                    assert_eq!(y, 0.0, "yaw: {case}");
+                    // At the lock R = R_z(ψ) R_y(±π/2) R_x(φ) depends on φ ∓ ψ alone.
+                    // (Compared through sin(Δ/2), which is blind to whole turns.)
+                    let expected = roll - pitch.signum() * yaw;
+                    assert!(crate::sin(0.5 * (r - expected)).abs() < 1e-14, "roll ∓ yaw: {case}");
+                    let d = matrix_distance(&from_euler_angles(r, p, y), &q);
+                    assert!(d < 1e-14, "attitude off by {d:e}: {case}");
+                }
+            }
         }
-        // Exactly at the lock: a half turn about y composed from exact matrix entries.
+        // Exactly at the lock: a quarter turn about y composed from exact matrix entries.
         let m = nalgebra::Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0);
         let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
         let (r, p, y) = euler_angles(&q);
         assert_eq!((p, y), (half, 0.0));
-        assert!(from_euler_angles(r, p, y).angle_to(&q) < 1e-7);
+        assert!(matrix_distance(&from_euler_angles(r, p, y), &q) < 1e-15);
+    }
+
+    /// Next to the lock, cos θ from 1e-9 to 0.3 (on both sides of where the textbook formulas
+    /// stop): pitch comes back to rounding and the angles reproduce the attitude, though yaw
+    /// alone is only as defined as cos θ lets it be. At cos θ = 1e-8, sin θ rounds to ±1 and a
+    /// conversion that snaps to ±π/2 there is off by 1e-8.
+    #[test]
+    fn next_to_gimbal_lock_keeps_the_pitch_and_the_attitude() {
+        let half = std::f64::consts::FRAC_PI_2;
+        // The switch to the textbook formulas is at cos θ = 0.141 (|sin θ| = 0.99).
+        for offset in [1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-3, 2e-3, 0.1, 0.14, 0.15, 0.3] {
+            for pitch in [half - offset, offset - half] {
+                for (roll, yaw) in [(0.4, 0.3), (-2.5, 1.7), (0.7, -0.7), (3.0, -3.0)] {
+                    let q = from_euler_angles(roll, pitch, yaw);
+                    let (r, p, y) = euler_angles(&q);
+                    let case = format!("({roll}, {pitch}, {yaw}) → ({r}, {p}, {y})");
+                    assert!((p - pitch).abs() < 2e-15, "pitch: {case}");
+                    let d = matrix_distance(&from_euler_angles(r, p, y), &q);
+                    assert!(d < 1e-14, "attitude off by {d:e}: {case}");
+                }
+            }
+        }
     }
 
     #[test]
