@@ -1,13 +1,14 @@
 //! Several vehicles, one load (issue #25): the team model against an independent formulation
 //! (one vehicle: the single-vehicle model), a static equilibrium with a closed-form tension,
-//! energy against the work of the thrusts, momentum in free fall, the cables' constraint and
-//! the convergence order.
+//! energy against the work of the thrusts, momentum in free fall, the cables' constraint, the
+//! convergence order, and Dormand–Prince's error control on elastic cables (issue #37).
 
 use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use slung_dynamics::{
-    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, CableModel, Dynamics, ExternalForces, Integrator, LoadAngles, Member,
-    SlungLoadModel, State, SystemParams, TeamDrag, TeamInput, TeamModel, TeamParams, TeamState, VehicleParams,
+    Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, CableModel, DormandPrinceTolerances, Dynamics, ExternalForces,
+    Integrator, LoadAngles, Member, SlungLoadModel, State, SystemParams, TeamDrag, TeamInput, TeamModel, TeamParams,
+    TeamState, VehicleParams,
 };
 
 fn team(lengths: &[f64]) -> TeamModel {
@@ -431,4 +432,47 @@ fn stiff_elastic_cables_converge_to_rigid_ones() {
     assert!(stiffer < 0.2 * stiff, "{stiff:e} → {stiffer:e}");
     assert!(rigid.clone().with_cable(CableModel::Hybrid).is_err(), "a team flies no hybrid cable");
     assert!(rigid.with_cable(CableModel::Elastic { stiffness: 0.0, damping: 0.0 }).is_err());
+}
+
+/// Dormand–Prince on elastic cables (issue #37): the step's error estimate includes each
+/// cable's extension and its rate, which the fast axial modes (k = 2,000 N/m: tens of hertz;
+/// taut throughout) move most. The tolerances are relative, 10⁻⁷, over an absolute 10⁻¹³:
+/// about 10⁻⁷ m for the load's coordinates, 3·10⁻¹¹ m for a 0.3 mm extension. After 0.1 s in
+/// 10 ms steps every extension is within 10⁻¹² m of an RK4 reference at 10 µs (which agrees
+/// with one at 20 µs to 2·10⁻¹⁵ m) and every extension rate within 4·10⁻⁹ m/s: measured
+/// 1.6·10⁻¹³ m and 1.2·10⁻⁹ m/s. Left out of the estimate, the extensions are held only
+/// through the coordinates they move with, whose tolerances are tens to thousands of times
+/// looser: 9.6·10⁻¹² m and 1.4·10⁻⁸ m/s (the rate alone left out: 2.0·10⁻¹² m; the extension
+/// alone is covered by its rate here).
+#[test]
+fn dormand_prince_holds_an_elastic_teams_cable_extensions_to_their_tolerance() {
+    let stiffness = 2000.0;
+    let (rigid, _, _) = three();
+    let (model, mut state, input) = three_elastic(stiffness, 0.0);
+    // Each cable stretched 20, −20 and 10 % off what the rigid team's tension would stretch it:
+    // the axial mode rings, and no cable goes slack (the tension's kink would dominate).
+    let tensions = rigid.derivative(&state, &input).tensions;
+    for (m, (tension, factor)) in state.members.iter_mut().zip(tensions.iter().zip([1.2, 0.8, 1.1])) {
+        m.cable_extension = tension / stiffness * factor;
+        m.cable_extension_rate = 0.0;
+    }
+    let (seconds, dt, reference_dt): (f64, f64, f64) = (0.1, 1e-2, 1e-5);
+    let mut reference = state.clone();
+    for _ in 0..(seconds / reference_dt).round() as usize {
+        assert!(model.derivative(&reference, &input).slackest().unwrap().1 > 0.05, "every cable stays taut");
+        reference = model.step(&Integrator::Rk4, &reference, &input, reference_dt).unwrap();
+    }
+    let tolerances = DormandPrinceTolerances { relative: 1e-7, absolute: 1e-13 };
+    let mut adaptive = state;
+    for _ in 0..(seconds / dt).round() as usize {
+        adaptive = model.step(&Integrator::DormandPrince(tolerances), &adaptive, &input, dt).unwrap();
+    }
+    let worst = |of: fn(&Member) -> f64| {
+        adaptive.members.iter().zip(&reference.members).map(|(a, r)| (of(a) - of(r)).abs()).fold(0.0, f64::max)
+    };
+    let (extension, rate) = (worst(|m| m.cable_extension), worst(|m| m.cable_extension_rate));
+    assert!(extension < 1e-12, "extension off by {extension:e} m");
+    assert!(rate < 4e-9, "extension rate off by {rate:e} m/s");
+    let swing = reference.members.iter().map(|m| m.cable_extension.abs()).fold(0.0, f64::max);
+    assert!(swing > 1e-4, "the cables stretch: {swing:e} m");
 }
