@@ -7,8 +7,8 @@ use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use slung_dynamics::{
     Actuation, CABLE_LENGTH_L1, CABLE_LENGTH_L2, CableModel, DormandPrinceTolerances, Dynamics, ExternalForces,
-    Integrator, LoadAngles, Member, SlungLoadModel, State, SystemParams, TeamDrag, TeamInput, TeamModel, TeamParams,
-    TeamState, VehicleParams,
+    Integrable, Integrator, LoadAngles, Member, SlungLoadModel, State, SystemParams, TeamDrag, TeamInput, TeamModel,
+    TeamParams, TeamState, VehicleParams,
 };
 
 fn team(lengths: &[f64]) -> TeamModel {
@@ -443,7 +443,7 @@ fn stiff_elastic_cables_converge_to_rigid_ones() {
 /// 1.6·10⁻¹³ m and 1.2·10⁻⁹ m/s. Left out of the estimate, the extensions are held only
 /// through the coordinates they move with, whose tolerances are tens to thousands of times
 /// looser: 9.6·10⁻¹² m and 1.4·10⁻⁸ m/s (the rate alone left out: 2.0·10⁻¹² m; the extension
-/// alone is covered by its rate here).
+/// alone is covered by its rate here, and by the next test).
 #[test]
 fn dormand_prince_holds_an_elastic_teams_cable_extensions_to_their_tolerance() {
     let stiffness = 2000.0;
@@ -475,4 +475,39 @@ fn dormand_prince_holds_an_elastic_teams_cable_extensions_to_their_tolerance() {
     assert!(rate < 4e-9, "extension rate off by {rate:e} m/s");
     let swing = reference.members.iter().map(|m| m.cable_extension.abs()).fold(0.0, f64::max);
     assert!(swing > 1e-4, "the cables stretch: {swing:e} m");
+}
+
+/// The step-size control reads every coordinate of every member: two states apart in one
+/// coordinate alone, of the last member, are apart by |a − b| / (absolute + relative
+/// max(|a|, |b|)) in `error_norm`, whichever coordinate it is (a coordinate left out reads 0).
+#[test]
+fn the_team_step_error_reads_every_coordinate() {
+    let (_, state, _) = three_elastic(2000.0, 0.0);
+    let tolerances = DormandPrinceTolerances::default();
+    assert_eq!(state.error_norm(&state, &tolerances), 0.0);
+    type Coordinate = fn(&mut TeamState) -> &mut f64;
+    fn last(s: &mut TeamState) -> &mut Member {
+        s.members.last_mut().unwrap()
+    }
+    let coordinates: [(&str, Coordinate); 8] = [
+        ("load position", |s| &mut s.load_position.z),
+        ("load velocity", |s| &mut s.load_velocity.x),
+        ("attitude", |s| &mut last(s).world_from_body.as_mut_unchecked().coords.w),
+        ("body rates", |s| &mut last(s).angular_velocity_body.y),
+        ("cable direction", |s| &mut last(s).cable_direction.x),
+        ("cable direction rate", |s| &mut last(s).cable_direction_rate.z),
+        ("cable extension", |s| &mut last(s).cable_extension),
+        ("cable extension rate", |s| &mut last(s).cable_extension_rate),
+    ];
+    for (name, coordinate) in coordinates {
+        let mut moved = state.clone();
+        let value = coordinate(&mut moved);
+        let (a, b) = (*value, *value + 1e-9);
+        *value = b;
+        let expected = (b - a).abs() / (tolerances.absolute + tolerances.relative * a.abs().max(b.abs()));
+        assert!(expected > 1.0, "{name}: a difference beyond the tolerance");
+        for norm in [state.error_norm(&moved, &tolerances), moved.error_norm(&state, &tolerances)] {
+            assert!((norm - expected).abs() < 1e-12 * expected, "{name}: {norm} for {expected}");
+        }
+    }
 }
