@@ -8,9 +8,13 @@
 //! were most of what the end of a logged run cost. Nothing here spins or naps: each side
 //! sleeps on a condition variable until the other has done something.
 //!
-//! Order is kept by one rule: the writing thread takes the writer before it lets go of the
-//! queue. Whoever holds the queue therefore knows that every batch already taken from it is
-//! written by the writer's holder before anyone else can take the writer.
+//! Order is kept by one rule, in [`Handover::serve`]: the writing thread takes the writer
+//! before it lets go of the queue it has just taken a batch from. A batch is therefore never
+//! off the queue without the writer held for it, so whoever holds the queue knows that every
+//! batch already taken from it is being written by the writer's holder, who lets the writer go
+//! only once it is written. [`Handover::close`] relies on that: it takes the rest of the queue,
+//! then waits for the writer, and so writes after the writing thread's last batch, never
+//! before it or beside it.
 
 use std::collections::VecDeque;
 use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
@@ -26,7 +30,15 @@ pub(crate) struct Handover<T, W> {
     writer: Mutex<W>,
     /// Batches that may wait before the run waits for the writing thread.
     capacity: usize,
+    /// Called by the writing thread between its taking the writer and its letting go of the
+    /// queue (see [`Handover::serve`]), so that a test can close the hand-over at that instant.
+    #[cfg(test)]
+    in_window: Option<WindowHook<T, W>>,
 }
+
+/// What [`Handover::serve`] calls inside its window, in tests.
+#[cfg(test)]
+type WindowHook<T, W> = Box<dyn Fn(&Handover<T, W>) + Send + Sync>;
 
 struct Queue<T> {
     batches: VecDeque<Vec<T>>,
@@ -60,6 +72,8 @@ impl<T, W> Handover<T, W> {
             room: Condvar::new(),
             writer: Mutex::new(writer),
             capacity: capacity.max(1),
+            #[cfg(test)]
+            in_window: None,
         }
     }
 
@@ -106,8 +120,16 @@ impl<T, W> Handover<T, W> {
             if queue.run_asleep {
                 self.room.notify_one();
             }
-            // The writer before the queue is let go: see the module doc.
+            // The order invariant (see the module doc): the writer is taken before the queue is
+            // let go. Let go first, and a run closing in between would take the rest of the
+            // queue and the still free writer, and write the rest (for the recorder, and the
+            // file's end) before this batch, which would then come out of order, or be lost
+            // after the end. `close` may take the two in either order; this may not.
             let Ok(mut writer) = self.writer.lock() else { return };
+            #[cfg(test)]
+            if let Some(hook) = &self.in_window {
+                hook(self);
+            }
             drop(queue);
             write(&mut writer, &mut batch);
             drop(writer);
@@ -130,6 +152,9 @@ impl<T, W> Handover<T, W> {
         if queue.run_asleep {
             self.room.notify_one();
         }
+        // Letting the queue go before waiting for the writer is safe only because of the rule in
+        // `serve`: any batch the writing thread took before `closed` was set, it took with the
+        // writer, which it holds until that batch is written; none can be taken after.
         drop(queue);
         (self.writer.lock().ok(), rest)
     }
@@ -144,6 +169,7 @@ impl<T, W> Handover<T, W> {
 #[cfg(test)]
 mod tests {
     use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
 
     use super::Handover;
 
@@ -173,6 +199,72 @@ mod tests {
             thread.join().expect("the writing thread ends once closed");
             assert!(handover.hand_over(vec![1]).is_none(), "a closed hand-over takes nothing");
         }
+    }
+
+    /// Issue #37: the run closes at the instant the writing thread has taken a batch from the
+    /// queue and is between its two steps, taking the writer and letting the queue go. If the
+    /// queue is free there (the steps swapped), the hook closes there, as a run would, and
+    /// writes the rest; the writing thread then writes its batch after them. In the right order
+    /// the queue is still held there, a closer would wait for it, and the test closes after.
+    /// Either way every batch must come out once, in order.
+    #[test]
+    fn a_close_inside_the_window_between_writer_and_queue_keeps_the_order() {
+        let closed_in_window = Arc::new(AtomicBool::new(false));
+        let hook_done = Arc::new(AtomicBool::new(false));
+        let mut handover = Handover::new(Vec::<u32>::new(), 4);
+        handover.in_window = Some({
+            let (closed_in_window, hook_done) = (Arc::clone(&closed_in_window), Arc::clone(&hook_done));
+            Box::new(move |handover: &Handover<u32, Vec<u32>>| {
+                if hook_done.load(Ordering::SeqCst) {
+                    return;
+                }
+                close_inside(handover, &closed_in_window);
+                hook_done.store(true, Ordering::SeqCst);
+            })
+        });
+        let handover = Arc::new(handover);
+        // Queued before the thread starts: it takes the first batch with two still queued.
+        for first in [0_u32, 7, 14] {
+            handover.hand_over((first..first + 7).collect());
+        }
+        let thread = {
+            let handover = Arc::clone(&handover);
+            std::thread::spawn(move || handover.serve(|written, batch| written.append(batch)))
+        };
+        // The run closes once the writing thread has been through the window with its first
+        // batch (closing there, or not, with the steps swapped or not).
+        while !hook_done.load(Ordering::SeqCst) {
+            std::thread::yield_now();
+        }
+        let (writer, rest) = handover.close();
+        let mut written = writer.expect("no thread panicked");
+        for mut batch in rest {
+            written.append(&mut batch);
+        }
+        drop(written);
+        thread.join().expect("the writing thread ends once closed");
+        let written = handover.writer().expect("no thread panicked").clone();
+        let closed_in_window = closed_in_window.load(Ordering::SeqCst);
+        assert_eq!(
+            written,
+            (0..21).collect::<Vec<_>>(),
+            "every batch once, in order (closed inside the window: {closed_in_window})"
+        );
+    }
+
+    /// Closes `handover` and writes the rest with its writer, as the run does, if the queue is
+    /// free at this instant; called by the writing thread inside its window. Nothing else holds
+    /// the queue then (the run is waiting for the hook to be done), so it is free exactly if
+    /// the writing thread has let it go already.
+    fn close_inside(handover: &Handover<u32, Vec<u32>>, closed_in_window: &AtomicBool) {
+        let Ok(queue) = handover.queue.try_lock() else { return };
+        drop(queue);
+        let (writer, rest) = handover.close();
+        let mut written = writer.expect("no thread panicked");
+        for mut batch in rest {
+            written.append(&mut batch);
+        }
+        closed_in_window.store(true, Ordering::SeqCst);
     }
 
     /// A full queue makes the run wait for the writing thread, which then takes from it.
