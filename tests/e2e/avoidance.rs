@@ -27,9 +27,9 @@ fn one_trunk_is_passed_on_one_side_without_contact_and_the_vehicle_returns_to_th
     let s = fly(&scenario);
     assert_eq!(s.outcome, Outcome::Delivered);
     assert!(
-        s.min_clearance_vehicle.unwrap() > 0.2
-            && s.min_clearance_load.unwrap() > 0.2
-            && s.min_clearance_cable.unwrap() > 0.2
+        s.clearance.min_clearance_vehicle.unwrap() > 0.2
+            && s.clearance.min_clearance_load.unwrap() > 0.2
+            && s.clearance.min_clearance_cable.unwrap() > 0.2
     );
 }
 
@@ -51,7 +51,7 @@ fn without_avoidance_the_vehicle_hits_the_trunk() {
 #[test]
 fn the_literal_away_reading_of_eq_21_fails_the_mission() {
     let s = with_field("paper-exp2", &[("avoidance.kind", "paper"), ("avoidance.paper_direction", "away")]);
-    assert!(s.forward_speed_loss.is_none_or(|l| l > 0.3), "loss {:?}", s.forward_speed_loss);
+    assert!(s.mission.forward_speed_loss.is_none_or(|l| l > 0.3), "loss {:?}", s.mission.forward_speed_loss);
     assert_ne!(s.outcome, Outcome::Delivered);
 }
 
@@ -62,14 +62,14 @@ fn the_anticipating_field_keeps_more_clearance_and_no_less_speed_than_the_paper_
         let improved = with_field(name, &[("avoidance.kind", "anticipating")]);
         let away = with_field(name, &[("avoidance.kind", "paper"), ("avoidance.paper_direction", "away")]);
         assert_eq!(improved.outcome, Outcome::Delivered, "{name}");
-        let loss = |s: &Summary| s.forward_speed_loss.unwrap_or(1.0);
+        let loss = |s: &Summary| s.mission.forward_speed_loss.unwrap_or(1.0);
         assert!(loss(&improved) <= loss(&paper) + 0.005, "{name}: loss {} vs {}", loss(&improved), loss(&paper));
         assert!(loss(&improved) + 0.2 < loss(&away), "{name}: loss {} vs away {}", loss(&improved), loss(&away));
         assert!(
-            improved.min_clearance_vehicle.unwrap() > paper.min_clearance_vehicle.unwrap(),
+            improved.clearance.min_clearance_vehicle.unwrap() > paper.clearance.min_clearance_vehicle.unwrap(),
             "{name}: clearance {:?} vs {:?}",
-            improved.min_clearance_vehicle,
-            paper.min_clearance_vehicle
+            improved.clearance.min_clearance_vehicle,
+            paper.clearance.min_clearance_vehicle
         );
     }
 }
@@ -80,8 +80,8 @@ fn in_the_forest_at_1_m_per_s_only_the_anticipating_field_delivers() {
     // warning at 1 m/s, too little to step aside at the saturated 1 m/s².
     let improved = fly(&load("forest"));
     assert_eq!(improved.outcome, Outcome::Delivered, "{:?}", improved.reason);
-    assert!(improved.forward_speed_loss.unwrap().abs() < 0.01);
-    assert!(improved.min_clearance_vehicle.unwrap() > 0.2);
+    assert!(improved.mission.forward_speed_loss.unwrap().abs() < 0.01);
+    assert!(improved.clearance.min_clearance_vehicle.unwrap() > 0.2);
     let paper = fly(&load_edited("forest", |t| replace(t, "kind = \"anticipating\"", "kind = \"paper\"")));
     assert_eq!(paper.outcome, Outcome::Collided);
 }
@@ -94,7 +94,7 @@ fn a_lidar_local_map_is_enough_to_pass_the_paper_experiment_3() {
     assert_eq!(lidared.outcome, Outcome::Delivered, "{:?}", lidared.reason);
     let truth = fly(&load("paper-exp3"));
     // The estimated trunks sit within centimetres of the true ones: clearances agree closely.
-    let (a, b) = (lidared.min_clearance_vehicle.unwrap(), truth.min_clearance_vehicle.unwrap());
+    let (a, b) = (lidared.clearance.min_clearance_vehicle.unwrap(), truth.clearance.min_clearance_vehicle.unwrap());
     assert!((a - b).abs() < 0.1, "lidar {a} m vs true map {b} m");
 }
 
@@ -114,7 +114,7 @@ fn a_blind_lidar_sees_nothing_and_the_vehicle_hits_the_trunk() {
 fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     use nalgebra::{Vector2, Vector3};
     use slung::avoidance::{Lidar, LidarParams, RepulsiveField};
-    use slung::control::ForceField;
+    use slung::control::{ForceField, Viewpoint};
     use slung::sim::run::field::FieldAdapter;
 
     let scenario = load("paper-exp2");
@@ -122,22 +122,25 @@ fn a_lidar_map_moves_with_the_position_estimate_and_a_global_map_does_not() {
     let field = || RepulsiveField::new(*scenario.field());
     let lidar = |noise| {
         let params = LidarParams { range_std: noise, beams: 2880, ..LidarParams::default() };
-        Some(Lidar::new(params, 1))
+        vec![Lidar::new(params, 1)]
     };
     // 1 m from the trunk's centre, inside ΔD = 1.1 m; the estimate is 0.3 m closer.
     let truth = Vector3::new(-1.0, 0.05, 1.5);
     let error = Vector3::new(0.3, -0.05, 0.0);
     let (velocity, heading) = (Vector3::new(0.3, 0.0, 0.0), Vector2::x());
-    let global = FieldAdapter::new(field(), forest.clone(), None);
+    let global = FieldAdapter::new(field(), forest.clone(), Vec::new());
     let local = FieldAdapter::new(field(), forest.clone(), lidar(0.0));
-    let exact = global.force(&truth, &velocity, &heading, &truth);
+    let exact = global.force(&truth, &velocity, &heading);
     assert!(exact.norm() > 0.5, "the trunk pushes: {exact}");
-    let with_lidar = local.force(&(truth + error), &velocity, &heading, &truth);
-    assert!((with_lidar - local.force(&truth, &velocity, &heading, &truth)).norm() < 1e-9);
+    // The scan leaves from where the vehicle is; its trunks are placed where it thinks it is.
+    local.sense(&[Viewpoint { measured: truth + error, truth }], &heading);
+    let with_lidar = local.force(&(truth + error), &velocity, &heading);
+    local.sense(&[Viewpoint { measured: truth, truth }], &heading);
+    assert!((with_lidar - local.force(&truth, &velocity, &heading)).norm() < 1e-9);
     // The local map's trunk is a millimetre or two off (tested in its crate), which the steep
     // paper field between Δmin and ΔD turns into a few percent of the push.
     assert!((with_lidar - exact).norm() < 0.05 * exact.norm(), "LIDAR {with_lidar}, exact {exact}");
-    let with_map = global.force(&(truth + error), &velocity, &heading, &truth);
+    let with_map = global.force(&(truth + error), &velocity, &heading);
     assert!((with_map - exact).norm() > exact.norm(), "global map {with_map}, exact {exact}");
 }
 
@@ -168,7 +171,7 @@ fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
         assert_eq!(c.load_ground, s.load_z - bodies.load_radius);
     }
     let logged = clearances.iter().map(|c| c.vehicle).fold(f64::INFINITY, f64::min);
-    let every_step = summary.min_clearance_vehicle.unwrap();
+    let every_step = summary.clearance.min_clearance_vehicle.unwrap();
     // 50 ms between samples at under 0.35 m/s: at most 17.5 mm above.
     assert!(logged >= every_step && logged - every_step < 17.5e-3, "logged {logged} m, every step {every_step} m");
 }
@@ -181,13 +184,21 @@ fn logged_clearances_are_exact_and_their_minimum_meets_the_summarys() {
 fn path_length_and_lateral_acceleration_tell_the_fields_apart_where_speed_cannot() {
     let paper = with_field("paper-exp2", &[("avoidance.kind", "paper")]);
     let anticipating = with_field("paper-exp2", &[("avoidance.kind", "anticipating")]);
-    assert_eq!(paper.forward_speed_loss, anticipating.forward_speed_loss);
-    assert!((paper.cruise_linearity_r2.unwrap() - anticipating.cruise_linearity_r2.unwrap()).abs() < 1e-7);
+    assert_eq!(paper.mission.forward_speed_loss, anticipating.mission.forward_speed_loss);
+    assert!(
+        (paper.mission.cruise_linearity_r2.unwrap() - anticipating.mission.cruise_linearity_r2.unwrap()).abs() < 1e-7
+    );
     let near = |got: Option<f64>, measured: f64| (got.unwrap() - measured).abs() < 0.01 * measured;
-    assert!(near(paper.path_length_ratio, 1.2746) && near(anticipating.path_length_ratio, 1.3074));
-    assert!(near(paper.peak_lateral_acceleration, 0.727) && near(anticipating.peak_lateral_acceleration, 1.181));
+    assert!(near(paper.mission.path_length_ratio, 1.2746) && near(anticipating.mission.path_length_ratio, 1.3074));
+    assert!(
+        near(paper.mission.peak_lateral_acceleration, 0.727)
+            && near(anticipating.mission.peak_lateral_acceleration, 1.181)
+    );
     // The sideways push does not brake: neither lags the reference by more than 7 cm.
-    assert!(paper.max_lag_behind_reference.unwrap() < 0.07 && anticipating.max_lag_behind_reference.unwrap() < 0.07);
+    assert!(
+        paper.mission.max_lag_behind_reference.unwrap() < 0.07
+            && anticipating.mission.max_lag_behind_reference.unwrap() < 0.07
+    );
 }
 
 /// Experiment 3, who pushes when: at every logged sample the paper field is recomputed with

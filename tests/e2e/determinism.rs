@@ -95,20 +95,19 @@ const GOLDEN: [(&str, u64); 12] = [
 /// summary (the model's own coordinates: the log's bytes are checked run against run in `tests/e2e/team.rs`).
 fn team_golden_hash(name: &str) -> u64 {
     let mut hash = 0xcbf2_9ce4_8422_2325;
-    let mut observe = |r: &slung::control::TeamStepRecord<'_>| {
+    let mut observe = slung::control::Watch(|r: &slung::control::StepRecord<'_>| {
         if r.step.is_multiple_of(10) {
-            let s = r.state;
-            let mut values: Vec<f64> = s.load_position.iter().chain(s.load_velocity.iter()).copied().collect();
-            for m in &s.members {
-                values.extend(m.world_from_body.coords.iter());
-                values.extend(m.angular_velocity_body.iter());
-                values.extend(m.cable_direction.iter().chain(m.cable_direction_rate.iter()));
+            let mut values: Vec<f64> = r.load_position.iter().chain(r.load_velocity.iter()).copied().collect();
+            for v in r.vehicles {
+                values.extend(v.world_from_body.coords.iter());
+                values.extend(v.angular_velocity_body.iter());
+                values.extend(v.cable_direction.iter().chain(v.cable_direction_rate.iter()));
             }
             values.iter().for_each(|v| fnv1a(&mut hash, &v.to_le_bytes()));
         }
         std::ops::ControlFlow::Continue(())
-    };
-    let summary = load(name).simulation().team_observer(&mut observe).run().unwrap();
+    });
+    let summary = load(name).simulation().observer(&mut observe).run().unwrap();
     fnv1a(&mut hash, serde_json::to_string(&summary).unwrap().as_bytes());
     hash
 }

@@ -39,7 +39,7 @@ fn the_literal_scenarios_run_to_their_outcomes() {
         // and never reaches the target; the load swings hard.
         let s = literal(name);
         assert_eq!(s.outcome, Outcome::TimedOut, "{name}: {:?}", s.reason);
-        assert!(s.peak_swing_deg > 40.0, "{name}: peak swing {}°", s.peak_swing_deg);
+        assert!(s.motion.peak_swing_deg > 40.0, "{name}: peak swing {}°", s.motion.peak_swing_deg);
     }
 }
 
@@ -66,9 +66,9 @@ fn the_ladder_starts_from_the_literal_system() {
 }
 
 fn cell(s: &Summary) -> String {
-    let time = s.time_to_target_s.map_or("–".to_string(), |t| format!("{t:.1} s"));
-    let clearance = s.min_clearance_vehicle.map_or("–".to_string(), |c| format!("{c:.2} m"));
-    format!("{} · {time} · {clearance} · {:.0}°", s.outcome.as_str(), s.peak_swing_deg)
+    let time = s.mission.time_to_target_s.map_or("–".to_string(), |t| format!("{t:.1} s"));
+    let clearance = s.clearance.min_clearance_vehicle.map_or("–".to_string(), |c| format!("{c:.2} m"));
+    format!("{} · {time} · {clearance} · {:.0}°", s.outcome.as_str(), s.motion.peak_swing_deg)
 }
 
 /// Every point flown on the paper's experiments 2 and 3 and Figure 2: the table in
@@ -125,7 +125,7 @@ fn the_papers_sphere_drag_does_not_settle_the_literal_controller() {
     let with_drag = |area: f64| {
         let scenario = slung::Scenario::from_path(&path).unwrap();
         let scenario = scenario.with_overrides([("load.drag_area", toml::Value::Float(area))]).unwrap();
-        fly(&scenario).swing_settled_2deg_s.unwrap()
+        fly(&scenario).motion.swing_settled_2deg_s.unwrap()
     };
     let sphere = 0.47 * std::f64::consts::PI * 0.05f64.powi(2);
     let (still_air, dragged) = (with_drag(0.0), with_drag(sphere));

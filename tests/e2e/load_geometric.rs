@@ -44,17 +44,17 @@ fn load_geometric_beside_pfl_and_the_se3_baseline_is_the_docs_table() {
             table.push_str(&format!(
                 "| {short} | {name} | {} | {} | {:.1}° | {} | {} |\n",
                 s.outcome.as_str(),
-                cell(s.time_to_target_s, 1),
-                s.peak_swing_deg,
-                cell(s.swing_settled_2deg_s, 2),
-                cell(s.min_clearance_vehicle, 2),
+                cell(s.mission.time_to_target_s, 1),
+                s.motion.peak_swing_deg,
+                cell(s.motion.swing_settled_2deg_s, 2),
+                cell(s.clearance.min_clearance_vehicle, 2),
             ));
             if name.starts_with("load-geometric (") && scenario == "paper-exp1" {
                 assert_eq!(s.outcome, Outcome::Delivered);
-                assert!(s.peak_swing_deg < 1.25 * 2.53, "peak swing {}", s.peak_swing_deg);
+                assert!(s.motion.peak_swing_deg < 1.25 * 2.53, "peak swing {}", s.motion.peak_swing_deg);
             }
             if name.starts_with("load-geometric (") && scenario == "paper-load-stabilisation" {
-                assert!(s.swing_settled_2deg_s.is_some(), "{:?}", s.swing_settled_2deg_s);
+                assert!(s.motion.swing_settled_2deg_s.is_some(), "{:?}", s.motion.swing_settled_2deg_s);
             }
         }
     }
@@ -77,5 +77,5 @@ fn load_geometric_with_the_se3_baselines_attitude_gains_lets_the_swing_grow() {
     );
     assert_eq!(s.outcome, Outcome::Collided, "{:?}", s.reason);
     assert!(s.reason.as_deref().is_some_and(|r| r.contains("load touched the ground")), "{:?}", s.reason);
-    assert!(s.peak_swing_deg > 10.0, "peak swing {}", s.peak_swing_deg);
+    assert!(s.motion.peak_swing_deg > 10.0, "peak swing {}", s.motion.peak_swing_deg);
 }

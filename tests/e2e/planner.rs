@@ -148,7 +148,7 @@ fn the_planner_delivers_the_papers_obstacle_experiments() {
         let scenario = load_edited(name, |t| replace(t, "kind = \"paper\"", "kind = \"lattice_planner\""));
         let s = fly(&scenario);
         assert_eq!(s.outcome, Outcome::Delivered, "{name}: {:?}", s.reason);
-        let clearance = s.min_clearance_vehicle.unwrap();
+        let clearance = s.clearance.min_clearance_vehicle.unwrap();
         assert!(clearance > 0.3, "{name}: clearance {clearance} m");
         let planner = s.planner.unwrap();
         assert_eq!(planner.blocked_replans, 0, "{name}");
@@ -171,7 +171,7 @@ fn the_planner_flies_on_a_lidar_map() {
         replace(&t, "density_per_ha = 400.0", "density_per_ha = 1000.0")
     }));
     assert_eq!(truth.outcome, Outcome::Delivered);
-    assert_ne!(with_lidar.peak_swing_deg, truth.peak_swing_deg, "the LIDAR map should change the run");
+    assert_ne!(with_lidar.motion.peak_swing_deg, truth.motion.peak_swing_deg, "the LIDAR map should change the run");
 }
 
 /// Issue #24: the drone as flown through a dense forest, less ideal in every way at once (the
@@ -236,9 +236,10 @@ fn the_planner_meets_the_dense_forest_targets_on_fresh_forests() {
     let summaries: Vec<_> = rows.iter().map(|r| r.summary.as_ref().expect("every run runs")).collect();
     let delivered: Vec<_> = summaries.iter().filter(|s| s.outcome == Outcome::Delivered).collect();
     let touched = |s: &slung::Summary| {
-        s.min_clearance_load.is_some_and(|c| c <= 0.0) || s.min_clearance_cable.is_some_and(|c| c <= 0.0)
+        s.clearance.min_clearance_load.is_some_and(|c| c <= 0.0)
+            || s.clearance.min_clearance_cable.is_some_and(|c| c <= 0.0)
     };
-    let mut swings: Vec<f64> = delivered.iter().map(|s| s.peak_swing_deg).collect();
+    let mut swings: Vec<f64> = delivered.iter().map(|s| s.motion.peak_swing_deg).collect();
     swings.sort_by(f64::total_cmp);
     let swing_p95 = percentile(&swings, 95.0);
     // Measured: 20 of 20 delivered, swing p95 8.9°.

@@ -14,7 +14,7 @@ use crate::common::{committed_rows_of, fly, load, load_edited, messages_on, root
 
 fn release_of(summary: &Summary) -> ReleaseSummary {
     assert_eq!(summary.outcome, Outcome::Delivered, "{}: {:?}", summary.scenario, summary.reason);
-    summary.release.expect("a release block")
+    summary.release.clone().expect("a release block")
 }
 
 /// Told at the release, the controller drops the load from its model at the same tick: the

@@ -20,12 +20,16 @@ fn every_shipped_scenario_meets_its_success_criteria() {
             summary.outcome,
             summary.reason
         );
-        assert!(summary.first_contact.is_none(), "{name}: contact {:?}", summary.first_contact);
+        assert!(summary.contact.first_contact.is_none(), "{name}: contact {:?}", summary.contact.first_contact);
         // The peak tilt as measured, within 10%: far below the 25° limit the controller
         // enforces (which a bound at the limit could not fail).
         let measured = PEAK_TILT_DEG.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
         let measured = measured.unwrap_or_else(|| panic!("{name}: no measured peak tilt"));
-        assert!((summary.peak_tilt_deg - measured).abs() <= 0.1 * measured, "{name}: tilt {}", summary.peak_tilt_deg);
+        assert!(
+            (summary.motion.peak_tilt_deg - measured).abs() <= 0.1 * measured,
+            "{name}: tilt {}",
+            summary.motion.peak_tilt_deg
+        );
     }
 }
 
@@ -55,9 +59,13 @@ fn paper_exp1_flies_the_line_at_constant_speed_with_little_swing() {
     assert_eq!(s.outcome, Outcome::Delivered);
     // Measured: R² 0.99922, speed loss −2.49% (the ramps' share), peak swing 2.53°, 7 mm from
     // the target; asserted within 1e-4, 10%, 10% and 30%.
-    assert!((s.cruise_linearity_r2.unwrap() - 0.99922).abs() < 1e-4);
-    assert!((s.forward_speed_loss.unwrap() + 0.0249).abs() < 0.1 * 0.0249, "{:?}", s.forward_speed_loss);
-    assert!((s.peak_swing_deg - 2.53).abs() < 0.1 * 2.53, "peak swing {}", s.peak_swing_deg);
+    assert!((s.mission.cruise_linearity_r2.unwrap() - 0.99922).abs() < 1e-4);
+    assert!(
+        (s.mission.forward_speed_loss.unwrap() + 0.0249).abs() < 0.1 * 0.0249,
+        "{:?}",
+        s.mission.forward_speed_loss
+    );
+    assert!((s.motion.peak_swing_deg - 2.53).abs() < 0.1 * 2.53, "peak swing {}", s.motion.peak_swing_deg);
     assert!(s.final_distance_to_target.unwrap() < 1.3 * 0.0070, "{:?}", s.final_distance_to_target);
 }
 
@@ -80,12 +88,12 @@ fn paper_exp3_deviates_left_of_the_first_obstacle_again_near_the_side_pair_then_
     // Measured 6.22° / 1.81° and R² 0.99971; asserted within 10% and 1e-4.
     let near = |got: f64, measured: f64| (got - measured).abs() < 0.1 * measured;
     assert!(
-        near(s.peak_swing_deg, 6.22) && near(s.rms_swing_deg, 1.81),
+        near(s.motion.peak_swing_deg, 6.22) && near(s.motion.rms_swing_deg, 1.81),
         "swing {} / {}",
-        s.peak_swing_deg,
-        s.rms_swing_deg
+        s.motion.peak_swing_deg,
+        s.motion.rms_swing_deg
     );
-    assert!((s.cruise_linearity_r2.unwrap() - 0.99971).abs() < 1e-4);
+    assert!((s.mission.cruise_linearity_r2.unwrap() - 0.99971).abs() < 1e-4);
 }
 
 #[test]
@@ -114,7 +122,7 @@ fn load_stabilisation_brings_the_load_back_under_the_vehicle() {
         // The summary's settling times, at every 1 ms step, fall within the 10 ms between
         // logged samples before the ones read off the samples.
         for (summary_time, sampled) in
-            [(summary.swing_settled_5deg_s, below(5.0)), (summary.swing_settled_2deg_s, below(2.0))]
+            [(summary.motion.swing_settled_5deg_s, below(5.0)), (summary.motion.swing_settled_2deg_s, below(2.0))]
         {
             let summary_time = summary_time.unwrap_or(f64::INFINITY);
             assert!(summary_time <= sampled && sampled - summary_time < 0.0101, "{summary_time} s against {sampled} s");
@@ -262,7 +270,11 @@ fn the_canopy_shelters_the_vehicle_from_the_wind() {
     assert_eq!(sheltered.outcome, Outcome::Delivered, "{:?}", sheltered.reason);
     let open = fly(&load_edited("forest-wind", |t| replace(t, "canopy_height = 15.0", "canopy_height = 0.0")));
     assert_ne!(open.outcome, Outcome::Delivered);
-    assert!(open.max_deviation_left.unwrap() > 5.0, "blown {} m aside", open.max_deviation_left.unwrap());
+    assert!(
+        open.mission.max_deviation_left.unwrap() > 5.0,
+        "blown {} m aside",
+        open.mission.max_deviation_left.unwrap()
+    );
 }
 
 #[test]
@@ -375,13 +387,13 @@ fn the_onboard_attitude_loop_flies_experiment_3_through_an_80_ms_motor_lag() {
     };
     let onboard = fly_with(0.0, true);
     assert_eq!(onboard.outcome, Outcome::Delivered);
-    assert!(onboard.min_clearance_vehicle.unwrap() > 0.35, "{:?}", onboard.min_clearance_vehicle);
+    assert!(onboard.clearance.min_clearance_vehicle.unwrap() > 0.35, "{:?}", onboard.clearance.min_clearance_vehicle);
     let lagged = fly_with(0.08, true);
     assert_eq!(lagged.outcome, Outcome::Delivered, "{:?}", lagged.reason);
-    assert!(lagged.peak_swing_deg < 6.0, "{}°", lagged.peak_swing_deg);
+    assert!(lagged.motion.peak_swing_deg < 6.0, "{}°", lagged.motion.peak_swing_deg);
     let torque_level = fly_with(0.08, false);
     assert_ne!(torque_level.outcome, Outcome::Delivered);
-    assert!(torque_level.peak_swing_deg > 100.0, "{}°", torque_level.peak_swing_deg);
+    assert!(torque_level.motion.peak_swing_deg > 100.0, "{}°", torque_level.motion.peak_swing_deg);
     assert_ne!(fly_with(0.12, true).outcome, Outcome::Delivered);
     // An open-loop schedule has no attitude setpoint for the onboard loop.
     let open = "name = \"o\"\nduration_s = 1.0\n[hover]\nposition = [0.0, 0.0, 1.5]\n[controller]\nkind = \"open_loop\"\n\

@@ -4,7 +4,7 @@
 
 use std::ops::ControlFlow;
 
-use slung::control::TeamStepRecord;
+use slung::control::{StepRecord, Watch};
 use slung::{Outcome, Scenario};
 
 use crate::common::{fly, load, replace, scenario_path, slung, temp_dir};
@@ -29,8 +29,8 @@ fn the_shipped_teams_deliver_with_their_vehicles_apart() {
         assert!(distance > 0.55, "{name}: {distance}");
         let near = |a: f64, b: f64| (a - b).abs() <= 0.02 * b;
         assert!(near(distance, closest), "{name}: closest {distance}");
-        assert!(near(s.peak_swing_deg, swing), "{name}: swing {}", s.peak_swing_deg);
-        assert!(near(s.time_to_target_s.unwrap(), time), "{name}: time {:?}", s.time_to_target_s);
+        assert!(near(s.motion.peak_swing_deg, swing), "{name}: swing {}", s.motion.peak_swing_deg);
+        assert!(near(s.mission.time_to_target_s.unwrap(), time), "{name}: time {:?}", s.mission.time_to_target_s);
         assert_eq!(team.vehicles.len(), if name == "coop-two-exp3" { 2 } else { 3 });
         if name == "coop-forest" {
             // The lattice planner guided it (1,174 replans, measured); it slowed the team to 70%
@@ -48,9 +48,9 @@ fn the_shipped_teams_deliver_with_their_vehicles_apart() {
 fn the_field_takes_two_vehicles_around_experiment_3s_obstacles() {
     let s = fly(&load("coop-two-exp3"));
     let near = |a: Option<f64>, b: f64| a.is_some_and(|a| (a - b).abs() <= 0.05 * b);
-    assert!(near(s.min_clearance_vehicle, 0.236), "{:?}", s.min_clearance_vehicle);
-    assert!(near(s.min_clearance_cable, 0.450), "{:?}", s.min_clearance_cable);
-    assert!(near(s.min_clearance_load, 0.558), "{:?}", s.min_clearance_load);
+    assert!(near(s.clearance.min_clearance_vehicle, 0.236), "{:?}", s.clearance.min_clearance_vehicle);
+    assert!(near(s.clearance.min_clearance_cable, 0.450), "{:?}", s.clearance.min_clearance_cable);
+    assert!(near(s.clearance.min_clearance_load, 0.558), "{:?}", s.clearance.min_clearance_load);
     let text = std::fs::read_to_string(scenario_path("coop-two-exp3")).unwrap();
     let blind = slung::Scenario::from_toml(&crate::common::replace(&text, "kind = \"paper\"", "kind = \"none\""));
     let s = fly(&blind.unwrap());
@@ -88,11 +88,11 @@ fn a_team_on_open_loop_schedules_hangs_still_at_its_closed_form_equilibrium() {
     );
     let scenario = slung::Scenario::from_toml(&text).unwrap_or_else(|e| panic!("{e}"));
     let mut drift: f64 = 0.0;
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        drift = drift.max((r.state.load_position - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm());
+    let mut observe = Watch(|r: &StepRecord<'_>| {
+        drift = drift.max((r.load_position - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm());
         ControlFlow::Continue(())
-    };
-    let s = scenario.simulation().team_observer(&mut observe).run().unwrap();
+    });
+    let s = scenario.simulation().observer(&mut observe).run().unwrap();
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.reason);
     assert!(drift < 1e-9, "the load moved {drift} m");
     for v in &s.team.unwrap().vehicles {
@@ -117,13 +117,21 @@ fn a_teams_log_holds_every_vehicle_and_exports_its_columns() {
     let log = slung::sim::log::reading::LogFile::open(dir.path().join("a.mcap")).unwrap();
     let logged = log.team_rows().unwrap().expect("a team's log");
     let scenario = load("coop-two-exp3");
-    let mut trace = scenario.team_trace().unwrap();
-    scenario.simulation().team_observer(&mut trace).run().unwrap();
+    let mut trace = scenario.trace();
+    scenario.simulation().observer(&mut trace).run().unwrap();
+    let trace = trace.team.expect("a team's trace");
     assert_eq!(logged.columns, trace.columns);
     assert_eq!(logged.rows.len(), trace.rows.len());
     let bits = |rows: &[Vec<f64>]| rows.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert!(bits(&logged.rows) == bits(&trace.rows), "the log's rows are the trace's");
-    assert!(log.states().unwrap().is_empty() && log.clearances().unwrap().is_empty());
+    assert!(log.states().unwrap().is_empty(), "a team's state is on /slung/team");
+    // The clearances of every vehicle, cable and the load, at the scene's rate: their minimum
+    // over the samples bounds the run's from above.
+    let clearances = log.clearances().unwrap();
+    let summary = fly(&scenario);
+    let logged_min = clearances.iter().map(|c| c.vehicle).fold(f64::INFINITY, f64::min);
+    let run_min = summary.clearance.min_clearance_vehicle.unwrap();
+    assert!(logged_min >= run_min && logged_min < run_min + 0.01, "logged {logged_min} m, run {run_min} m");
     let scenes: Vec<foxglove::schemas::SceneUpdate> = crate::common::protobuf_messages_on(&bytes, "/slung/scene");
     let team = scenes.last().unwrap().entities.iter().find(|e| e.id == "team").expect("the team's entity");
     assert_eq!((team.cubes.len(), team.lines.len()), (2, 2), "two vehicles, two cables");
@@ -200,10 +208,15 @@ fn the_pfl_team_flies_the_shipped_teams_with_its_vehicles_apart() {
         assert!(distance > 0.55, "{name} {onboard}: {distance}");
         let near = |a: f64, b: f64| (a - b).abs() <= 0.02 * b;
         assert!(near(distance, closest), "{name} {onboard}: closest {distance}");
-        assert!(near(s.peak_swing_deg, swing), "{name} {onboard}: swing {}", s.peak_swing_deg);
-        assert!(near(s.time_to_target_s.unwrap(), time), "{name} {onboard}: time {:?}", s.time_to_target_s);
+        assert!(near(s.motion.peak_swing_deg, swing), "{name} {onboard}: swing {}", s.motion.peak_swing_deg);
+        assert!(
+            near(s.mission.time_to_target_s.unwrap(), time),
+            "{name} {onboard}: time {:?}",
+            s.mission.time_to_target_s
+        );
         if name == "coop-two-exp3" {
-            let clear = [s.min_clearance_vehicle, s.min_clearance_cable, s.min_clearance_load];
+            let clear =
+                [s.clearance.min_clearance_vehicle, s.clearance.min_clearance_cable, s.clearance.min_clearance_load];
             assert!(clear.iter().all(|c| c.is_some_and(|c| c > 0.2)), "{name} {onboard}: {clear:?}");
         }
     }
@@ -233,10 +246,14 @@ fn the_fan_carries_the_load_between_the_nine_trunks_with_both_laws() {
         assert!(distance > 0.5, "{law} {onboard}: {distance}");
         let near = |a: f64, b: f64, within: f64| (a - b).abs() <= within * b;
         assert!(near(distance, closest, 0.01), "{law} {onboard}: closest {distance}");
-        let vehicle = s.min_clearance_vehicle.unwrap();
+        let vehicle = s.clearance.min_clearance_vehicle.unwrap();
         assert!(near(vehicle, clearance, 0.1), "{law} {onboard}: vehicle clearance {vehicle}");
-        assert!(near(s.peak_swing_deg, swing, 0.02), "{law} {onboard}: swing {}", s.peak_swing_deg);
-        assert!(near(s.time_to_target_s.unwrap(), time, 0.02), "{law} {onboard}: time {:?}", s.time_to_target_s);
+        assert!(near(s.motion.peak_swing_deg, swing, 0.02), "{law} {onboard}: swing {}", s.motion.peak_swing_deg);
+        assert!(
+            near(s.mission.time_to_target_s.unwrap(), time, 0.02),
+            "{law} {onboard}: time {:?}",
+            s.mission.time_to_target_s
+        );
     }
 }
 
@@ -348,12 +365,12 @@ fn a_team_on_elastic_cables_flies_as_on_rigid_ones_after_the_drop() {
     let elastic = fly(&load("coop-three-line").with_overrides(elastic_overrides()).unwrap());
     assert_eq!(elastic.outcome, Outcome::Delivered, "{:?}", elastic.reason);
     let near = |a: f64, b: f64| (a - b).abs() <= 0.01 * b;
-    assert!(near(elastic.time_to_target_s.unwrap(), rigid.time_to_target_s.unwrap()));
+    assert!(near(elastic.mission.time_to_target_s.unwrap(), rigid.mission.time_to_target_s.unwrap()));
     assert!(
-        near(elastic.peak_swing_deg, rigid.peak_swing_deg),
+        near(elastic.motion.peak_swing_deg, rigid.motion.peak_swing_deg),
         "{} vs {}",
-        elastic.peak_swing_deg,
-        rigid.peak_swing_deg
+        elastic.motion.peak_swing_deg,
+        rigid.motion.peak_swing_deg
     );
     let hover = 0.3 * 9.81 / (3.0 * slung_math::cos(25f64.to_radians()));
     for v in &elastic.team.as_ref().unwrap().vehicles {

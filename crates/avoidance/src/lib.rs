@@ -48,7 +48,7 @@ pub use field::{
 };
 pub use forest::Forest;
 pub use generate::{ForestSpec, MAX_GENERATED_TRUNKS};
-pub use lidar::{Hit, Lidar, LidarParams};
+pub use lidar::{Hit, Lidar, LidarParams, merge_local_maps};
 pub use monitor::{Body, BodyGeometry, ClearanceMonitor, Clearances, Contact, Touched};
 pub use obstacle::{BoxObstacle, Obstacle, Trunk};
 pub use planner::{Guided, LatticePlanner, PathPoint, PlannerParams, PlannerStats};

@@ -182,9 +182,62 @@ impl Lidar {
     }
 }
 
+/// The local maps several LIDARs made at one instant (a team's vehicles each scan), as one:
+/// a trunk seen by several appears once, at the mean of the estimates whose circles overlap
+/// (trunks stand apart, so only estimates of one trunk do). One map is returned as it is.
+pub fn merge_local_maps(maps: Vec<Vec<Obstacle>>) -> Vec<Obstacle> {
+    if maps.len() == 1 {
+        return maps.into_iter().next().unwrap_or_default();
+    }
+    // Per trunk: the sum of the centres and radii of its estimates, and their count.
+    let mut merged: Vec<(Vector2<f64>, f64, f64)> = Vec::new();
+    for obstacle in maps.iter().flatten() {
+        let (centre, radius) = (obstacle.centre(), obstacle.footprint_radius());
+        let same =
+            merged.iter_mut().find(|(sum, radii, count)| (sum / *count - centre).norm() < radii / *count + radius);
+        match same {
+            Some((sum, radii, count)) => {
+                *sum += centre;
+                *radii += radius;
+                *count += 1.0;
+            }
+            None => merged.push((centre, radius, 1.0)),
+        }
+    }
+    merged
+        .into_iter()
+        .map(|(sum, radii, count)| Obstacle::Trunk(Trunk { centre: sum / count, radius: radii / count, height: 100.0 }))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_scans_of_one_forest_merge_into_one_estimate_per_trunk() {
+        let forest = Forest::try_new(vec![trunk(3.0, 1.0, 0.25), trunk(-2.0, -2.5, 0.15)], 3.0).unwrap();
+        let (a, b) = (Vector3::new(0.0, 0.0, 1.5), Vector3::new(0.6, -0.4, 1.5));
+        let map = |at: &Vector3<f64>, seed| {
+            let mut lidar = Lidar::new(LidarParams { beams: 1440, ..LidarParams::default() }, seed);
+            let scan = lidar.scan(&forest, at, &Vector2::x());
+            lidar.local_map(&scan, at)
+        };
+        let (first, second) = (map(&a, 1), map(&b, 2));
+        assert_eq!(merge_local_maps(vec![first.clone()]), first, "one map is kept as it is");
+        let merged = merge_local_maps(vec![first.clone(), second.clone()]);
+        assert_eq!(merged.len(), 2, "{merged:?}");
+        for truth in forest.obstacles() {
+            // Each trunk once, at the mean of its two estimates, within their own accuracy.
+            let near = |m: &[Obstacle]| m.iter().copied().find(|o| (o.centre() - truth.centre()).norm() < 0.1).unwrap();
+            let estimate = near(&merged);
+            let (x, y) = (near(&first), near(&second));
+            assert!((estimate.centre() - (x.centre() + y.centre()) / 2.0).norm() < 1e-12, "{estimate:?}");
+            let radius = (x.footprint_radius() + y.footprint_radius()) / 2.0;
+            assert!((estimate.footprint_radius() - radius).abs() < 1e-12);
+            assert!((estimate.centre() - truth.centre()).norm() < 0.06);
+        }
+    }
 
     fn trunk(x: f64, y: f64, r: f64) -> Obstacle {
         Obstacle::Trunk(Trunk { centre: Vector2::new(x, y), radius: r, height: 10.0 })

@@ -43,6 +43,8 @@ pub enum Touched {
     Obstacle(usize),
     /// The ground plane.
     Ground,
+    /// Another vehicle of a team, by its index in the team's order.
+    Vehicle(usize),
 }
 
 /// The first contact of a run.
@@ -54,6 +56,10 @@ pub struct Contact {
     pub body: Body,
     /// With what.
     pub touched: Touched,
+    /// Whose body, in a team: the vehicle's index in the team's order (the load is the team's;
+    /// none for one vehicle).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<usize>,
 }
 
 /// Clearances at one instant, m (∞ where nothing is within the monitor's range).
@@ -72,7 +78,8 @@ pub struct Clearances {
 }
 
 impl Clearances {
-    fn unbounded() -> Self {
+    /// No obstacle and no ground within range: every clearance +∞.
+    pub fn unbounded() -> Self {
         Self {
             vehicle: f64::INFINITY,
             load: f64::INFINITY,
@@ -312,13 +319,13 @@ impl ClearanceMonitor {
             return None;
         }
         let contact = if let Some((body, index)) = touching {
-            Some(Contact { time: t, body, touched: Touched::Obstacle(index) })
+            Some(Contact { time: t, body, touched: Touched::Obstacle(index), vehicle: None })
         } else if self.ground_is_modelled {
             None
         } else if now.vehicle_ground <= 0.0 {
-            Some(Contact { time: t, body: Body::Vehicle, touched: Touched::Ground })
+            Some(Contact { time: t, body: Body::Vehicle, touched: Touched::Ground, vehicle: None })
         } else if now.load_ground <= 0.0 {
-            Some(Contact { time: t, body: Body::Load, touched: Touched::Ground })
+            Some(Contact { time: t, body: Body::Load, touched: Touched::Ground, vehicle: None })
         } else {
             None
         };

@@ -37,7 +37,7 @@ pub fn csv_line(row: &Row) -> String {
     let o = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     let s = row.summary.as_ref();
     let cable = s.and_then(|s| s.cable.as_ref());
-    let contact = s.and_then(|s| s.first_contact);
+    let contact = s.and_then(|s| s.contact.first_contact);
     let release = s.and_then(|s| s.release.as_ref());
     let team = s.and_then(|s| s.team.as_ref());
     let parameters: Vec<String> = row.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect();
@@ -48,17 +48,17 @@ pub fn csv_line(row: &Row) -> String {
         s.map_or("error".into(), |s| s.outcome.as_str().to_string()),
         // The error that stopped the run, or the reason a run diverged (as in runs.jsonl).
         csv_field(&row.failure_reason().unwrap_or_default()),
-        o(s.and_then(|s| s.time_to_target_s)),
-        o(s.and_then(|s| s.forward_speed_loss)),
-        o(s.and_then(|s| s.min_clearance_vehicle)),
-        o(s.and_then(|s| s.min_clearance_load)),
-        o(s.and_then(|s| s.min_clearance_cable)),
-        o(s.map(|s| s.peak_swing_deg)),
-        o(s.map(|s| s.rms_swing_deg)),
-        o(s.and_then(|s| s.swing_settled_5deg_s)),
-        o(s.and_then(|s| s.swing_settled_2deg_s)),
-        o(s.map(|s| s.peak_tilt_deg)),
-        o(s.map(|s| s.rotor_saturation_s)),
+        o(s.and_then(|s| s.mission.time_to_target_s)),
+        o(s.and_then(|s| s.mission.forward_speed_loss)),
+        o(s.and_then(|s| s.clearance.min_clearance_vehicle)),
+        o(s.and_then(|s| s.clearance.min_clearance_load)),
+        o(s.and_then(|s| s.clearance.min_clearance_cable)),
+        o(s.map(|s| s.motion.peak_swing_deg)),
+        o(s.map(|s| s.motion.rms_swing_deg)),
+        o(s.and_then(|s| s.motion.swing_settled_5deg_s)),
+        o(s.and_then(|s| s.motion.swing_settled_2deg_s)),
+        o(s.map(|s| s.motion.peak_tilt_deg)),
+        o(s.map(|s| s.motion.rotor_saturation_s)),
         o(s.and_then(|s| s.final_distance_to_target)),
         // Slack cable and ground: empty for runs whose model has neither.
         o(cable.map(|c| f64::from(c.slack_events))),
@@ -75,9 +75,10 @@ pub fn csv_line(row: &Row) -> String {
         contact.map_or(String::new(), |c| match c.touched {
             Touched::Obstacle(i) => format!("obstacle {i}"),
             Touched::Ground => "ground".into(),
+            Touched::Vehicle(i) => format!("vehicle {i}"),
         }),
-        o(s.and_then(|s| s.swing_at_contact_deg)),
-        o(s.and_then(|s| s.mean_forward_speed)),
+        o(s.and_then(|s| s.contact.swing_at_contact_deg)),
+        o(s.and_then(|s| s.mission.mean_forward_speed)),
         // The lattice planner: empty for runs flown without it.
         o(s.and_then(|s| s.planner).map(|p| p.blocked_replans as f64)),
         o(s.and_then(|s| s.planner).map(|p| p.slowest_rate)),
@@ -136,12 +137,12 @@ impl Aggregate {
         let key = row.summary.as_ref().map_or("error", |s| s.outcome.as_str());
         *self.outcomes.entry(key.to_string()).or_default() += 1;
         if let Some(s) = &row.summary {
-            self.time_to_target.extend(s.time_to_target_s);
-            self.clearance.extend(s.min_clearance_vehicle);
-            self.clearance_load.extend(s.min_clearance_load);
-            self.clearance_cable.extend(s.min_clearance_cable);
-            self.peak_swing.push(s.peak_swing_deg);
-            self.speed_loss.extend(s.forward_speed_loss);
+            self.time_to_target.extend(s.mission.time_to_target_s);
+            self.clearance.extend(s.clearance.min_clearance_vehicle);
+            self.clearance_load.extend(s.clearance.min_clearance_load);
+            self.clearance_cable.extend(s.clearance.min_clearance_cable);
+            self.peak_swing.push(s.motion.peak_swing_deg);
+            self.speed_loss.extend(s.mission.forward_speed_loss);
             if let Some(r) = &s.release {
                 self.landing_error.extend(r.landing_error_m);
                 self.height_excursion.extend(r.vehicle_height_excursion_m);

@@ -103,17 +103,6 @@ impl RunArgs {
         if let Some(path) = &self.summary {
             check_writable(path)?;
         }
-        if scenario.team().is_some() {
-            // A team's run takes no single-vehicle observer: Ctrl-C ends the process at once.
-            let mut simulation = scenario.simulation().seed(seed);
-            if let Some(path) = &self.output {
-                simulation = simulation.log(path);
-            }
-            if let Some(address) = self.live {
-                simulation = simulation.live(slung_sim::log::live::LiveSettings { address, speed: self.speed.0 });
-            }
-            return self.finish(simulation.run().map_err(from_sim)?);
-        }
         let interrupt = Arc::new(AtomicBool::new(false));
         {
             let flag = interrupt.clone();

@@ -27,7 +27,7 @@ impl From<ScenarioError> for BadInput {
 /// (exit 2), anything else an error (exit 1).
 pub fn from_sim(error: SimError) -> anyhow::Error {
     match error {
-        SimError::CreateLog { .. } | SimError::Live { .. } | SimError::NotForTeam { .. } => {
+        SimError::CreateLog { .. } | SimError::Live { .. } | SimError::OtherPlant { .. } => {
             BadInput(error.to_string()).into()
         }
         other => other.into(),

@@ -1,12 +1,11 @@
 //! A team's closed-loop step against one vehicle's: one simulated second (1,000 physics
-//! steps, 30 controller ticks) of a hover under the load-geometric law, for one vehicle on
-//! [`ClosedLoop`] and for three on [`TeamLoop`]. Run: `cargo bench -p slung-control --bench team`.
+//! steps, 30 controller ticks) of a hover under the load-geometric law, for one vehicle and for
+//! three, each on its [`ClosedLoop`]. Run: `cargo bench -p slung-control --bench team`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use slung_control::{
-    ClosedLoop, Flight, Hover, LoadGeometricController, LoadGeometricGains, TeamAvoidance, TeamFormation,
-    TeamLoadGeometric, TeamLoop, Timing,
+    ClosedLoop, Flight, Hover, LoadGeometricController, LoadGeometricGains, TeamFormation, TeamLoadGeometric, Timing,
 };
 use slung_dynamics::{CABLE_LENGTH_L1, SlungLoadModel, State, SystemParams, TeamModel, TeamParams, VehicleParams};
 use std::hint::black_box;
@@ -31,12 +30,10 @@ fn bench(c: &mut Criterion) {
     };
     let formation = TeamFormation::even(3, 40f64.to_radians(), 0.0);
     let start = formation.hover_state(&team, Vector3::new(0.0, 0.0, 1.0));
-    let team_loop = TeamLoop::try_new(TeamModel::try_new(team.clone()).unwrap(), timing).unwrap();
+    let team_loop = ClosedLoop::new(TeamModel::try_new(team.clone()).unwrap(), timing).unwrap();
     let mut controller = TeamLoadGeometric::try_new(team, LoadGeometricGains::default(), formation).unwrap();
     c.bench_function("closed_loop_1s_team_of_3", |b| {
-        b.iter(|| {
-            team_loop.run(black_box(start.clone()), &mut controller, &hover, TeamAvoidance::default(), &mut ()).unwrap()
-        })
+        b.iter(|| team_loop.run(Flight::new(&mut controller, &hover, black_box(start.clone()))).unwrap())
     });
 }
 

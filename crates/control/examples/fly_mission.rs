@@ -17,17 +17,17 @@ struct Printer {
 
 impl Observer for Printer {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        self.peak_swing = self.peak_swing.max(r.state.swing_angle());
+        self.peak_swing = self.peak_swing.max(r.vehicle().swing_angle());
         if r.step.is_multiple_of(1000) {
-            let p = r.state.position;
+            let p = r.vehicle().position;
             println!(
                 "t = {:5.1} s  position = ({:6.3}, {:6.3}, {:5.3}) m  swing = {:5.2}°  tension = {:.3} N",
                 r.time,
                 p.x,
                 p.y,
                 p.z,
-                r.state.swing_angle().to_degrees(),
-                r.derivative.cable_tension
+                r.vehicle().swing_angle().to_degrees(),
+                r.tensions[0]
             );
         }
         ControlFlow::Continue(())

@@ -15,11 +15,13 @@
 //! - [`Release`]: letting the load go, at a time, over the target or as an air drop aimed
 //!   from the measured state ([`DropAim`]), the controller told or noticing it itself
 //!   ([`LoadLossDetector`]);
-//! - [`TeamLoop`] and [`TeamLoadGeometric`]: several vehicles carrying one load, the load
-//!   tracked through the cables held in a [`TeamFormation`] (Lee, Sreenath & Kumar);
-//! - [`ClosedLoop`], which steps plant and controller at their own rates and reports every
-//!   step to an [`Observer`]; an optional [`ForceField`] (the avoidance field) feeds the
-//!   controller's external-force input.
+//! - [`TeamLoadGeometric`] and [`TeamPfl`] behind the [`TeamController`] trait: several
+//!   vehicles carrying one load, the load tracked through the cables held in a
+//!   [`TeamFormation`] (Lee, Sreenath & Kumar), or each vehicle flying its place with the PFL;
+//! - [`ClosedLoop`], one loop for every plant (one vehicle's model, a team's: [`Flown`]), which
+//!   steps plant and controller ([`Pilot`]) at their own rates and reports every step to an
+//!   [`Observer`] ([`StepRecord`]); an optional [`ForceField`] (the avoidance field) feeds the
+//!   controller's external-force input and a [`Guidance`] replaces its reference.
 //!
 //! ```
 //! use nalgebra::Vector3;
@@ -43,9 +45,12 @@ mod closed_loop;
 mod controller;
 mod error;
 mod geometric;
+mod guidance;
 mod load_geometric;
 mod open_loop;
 mod pfl;
+mod pilot;
+mod record;
 mod reference;
 mod release;
 mod sensor;
@@ -53,23 +58,20 @@ mod team;
 mod team_pfl;
 
 pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
-pub use closed_loop::{
-    Acting, ClosedLoop, Divergence, Flight, FlightParts, ForceField, Guidance, LoopError, Observer, Plant, RunEnd,
-    StepRecord, Stepper, Timing,
-};
+pub use closed_loop::{ClosedLoop, Divergence, Flight, FlightParts, LoopError, Physics, Stepper, Timing};
 pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;
 pub use geometric::{GeometricController, GeometricGains};
+pub use guidance::{ForceField, Guidance, Viewpoint};
 pub use load_geometric::{LoadGeometricController, LoadGeometricGains};
 pub use open_loop::{OpenLoopCommand, OpenLoopController, ScheduleEntry};
 pub use pfl::{LoadCompensation, PflController, PflGains, PflVariant, TanhGains, euler_matrix, saturated_acceleration};
+pub use pilot::{Flown, Pilot};
+pub use record::{Motion, Observer, RunEnd, StepRecord, Watch};
 pub use reference::{
     Hover, Mission, MissionParams, MissionPhase, MissionStart, Reference, ReferenceSample, wrap_angle,
 };
 pub use release::{DetectorParams, DropAim, LoadLossDetector, Notice, Release, ReleaseTrigger};
 pub use sensor::{NavigationErrors, Sensor, SensorParams};
-pub use team::{
-    MAX_SPREAD_DEG, TeamAvoidance, TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop,
-    TeamObserver, TeamOpenLoop, TeamRunEnd, TeamStepRecord,
-};
+pub use team::{MAX_SPREAD_DEG, TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamOpenLoop};
 pub use team_pfl::{TeamPfl, VehicleRepulsion};

@@ -50,12 +50,14 @@ pub enum ReleaseTrigger {
 }
 
 /// How the controller learns that the load is gone.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Notice {
     /// Told at the release: it flies its next command without the load.
     Told,
-    /// It must notice the loss from its own measurements.
-    Detected(DetectorParams),
+    /// It must notice the loss from its own measurements: each vehicle's detector, with
+    /// what that vehicle believes (one per vehicle, in the plant's order). A team's
+    /// controller learns it from the first vehicle to notice.
+    Detected(Vec<DetectorParams>),
     /// It never learns (for comparison): it goes on compensating a load that is not there.
     Never,
 }
@@ -310,13 +312,16 @@ const LATE_TICKS: f64 = 3.0;
 #[derive(Debug, Clone)]
 pub(crate) struct ReleaseProgress {
     release: Option<Release>,
-    detector: Option<LoadLossDetector>,
+    /// One per vehicle, for a release that must be noticed.
+    detectors: Vec<LoadLossDetector>,
     /// The physics step the release is set for, once it is.
     scheduled: Option<u64>,
     /// Whether the load has been let go.
     released: bool,
     /// Whether the controller knows.
     noticed: bool,
+    /// Which vehicles know.
+    vehicles_noticed: [bool; slung_dynamics::MAX_TEAM],
     control_period: f64,
 }
 
@@ -324,32 +329,43 @@ impl ReleaseProgress {
     /// The progress of `release` (none: the load is carried throughout) for a controller
     /// ticking every `control_period` s.
     pub(crate) fn new(release: Option<&Release>, control_period: f64) -> Self {
-        let detector = match release.map(|r| r.notice) {
-            Some(Notice::Detected(params)) => Some(LoadLossDetector::new(params, control_period)),
-            _ => None,
+        let detectors = match release.map(|r| &r.notice) {
+            Some(Notice::Detected(params)) => {
+                params.iter().map(|p| LoadLossDetector::new(*p, control_period)).collect()
+            }
+            _ => Vec::new(),
         };
         let scheduled = match release.map(|r| &r.trigger) {
             Some(ReleaseTrigger::AtStep(step)) => Some(*step),
             _ => None,
         };
-        Self { release: release.cloned(), detector, scheduled, released: false, noticed: false, control_period }
+        Self {
+            release: release.cloned(),
+            detectors,
+            scheduled,
+            released: false,
+            noticed: false,
+            vehicles_noticed: [false; slung_dynamics::MAX_TEAM],
+            control_period,
+        }
     }
 
-    /// At a control tick (`step`, `time` s, the `measured` state, physics step `dt` s): sets
-    /// the release step when its trigger fires.
-    pub(crate) fn at_tick(&mut self, step: u64, time: f64, measured: &State, dt: f64) {
+    /// At a control tick (`step`, `time` s, `tracked` the measured state of the body the
+    /// reference is for: the vehicle, or a team's load; physics step `dt` s): sets the release
+    /// step when its trigger fires.
+    pub(crate) fn at_tick(&mut self, step: u64, time: f64, tracked: &State, dt: f64) {
         if self.scheduled.is_some() {
             return;
         }
         let period = self.control_period;
         self.scheduled = match self.release.as_ref().map(|r| &r.trigger) {
             Some(ReleaseTrigger::Hovering { after_s, position, tolerance }) => {
-                (time >= *after_s && (measured.position - position).norm() <= *tolerance).then_some(step)
+                (time >= *after_s && (tracked.position - position).norm() <= *tolerance).then_some(step)
             }
             // A moment just missed is taken now (a noisy prediction may jump past a whole
             // tick); one long past is no drop.
             Some(ReleaseTrigger::InPassing(aim)) => aim
-                .release_in(measured)
+                .release_in(tracked)
                 .filter(|&wait| wait < period && wait > -LATE_TICKS * period)
                 .map(|wait| step + (wait.max(0.0) / dt).round() as u64),
             Some(ReleaseTrigger::AtStep(_)) | None => None,
@@ -363,23 +379,34 @@ impl ReleaseProgress {
         now
     }
 
-    /// At a control tick: whether the controller learns now that the load is gone (once).
-    pub(crate) fn notice(&mut self, time: f64, measured: &State) -> bool {
-        if self.noticed {
+    /// At a control tick, from each vehicle's `measured` state: which vehicles learn now that
+    /// the load is gone (set in `noticed`, once each), and whether the controller learns it now
+    /// (once: at the first vehicle's notice).
+    pub(crate) fn notice(&mut self, time: f64, measured: &[State], noticed: &mut [bool]) -> bool {
+        if self.release.is_none() {
             return false;
         }
-        let now = match self.release.as_ref().map(|r| r.notice) {
-            Some(Notice::Told) => self.released,
-            Some(Notice::Detected(_)) => self.detector.as_mut().is_some_and(|d| d.lost(time, measured)),
-            Some(Notice::Never) | None => false,
-        };
-        self.noticed = now;
+        for (i, vehicle) in measured.iter().enumerate() {
+            if self.vehicles_noticed[i] {
+                continue;
+            }
+            let now = match self.release.as_ref().map(|r| &r.notice) {
+                Some(Notice::Told) => self.released,
+                Some(Notice::Detected(_)) => self.detectors.get_mut(i).is_some_and(|d| d.lost(time, vehicle)),
+                Some(Notice::Never) | None => false,
+            };
+            self.vehicles_noticed[i] = now;
+            noticed[i] = now;
+        }
+        let now = !self.noticed && noticed.iter().any(|&n| n);
+        self.noticed |= now;
         now
     }
 
-    /// At a control tick, after the command: the thrust commanded (N), for the detector.
-    pub(crate) fn commanded(&mut self, thrust: f64, measured: &State) {
-        if let Some(detector) = self.detector.as_mut() {
+    /// At a control tick, after the command: the thrust commanded to vehicle `i` (N), for its
+    /// detector.
+    pub(crate) fn commanded(&mut self, i: usize, thrust: f64, measured: &State) {
+        if let Some(detector) = self.detectors.get_mut(i) {
             detector.commanded(thrust, measured);
         }
     }

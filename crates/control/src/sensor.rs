@@ -276,6 +276,16 @@ impl Sensor {
         Self::new(SensorParams::default(), 0)
     }
 
+    /// Whether the sensor adds nothing and delays nothing: its measurement is the truth.
+    pub fn is_ideal(&self) -> bool {
+        self.params.is_ideal()
+    }
+
+    /// Whether it keeps a history of true states ([`Sensor::record`]): it has a latency.
+    pub fn keeps_history(&self) -> bool {
+        self.params.latency_s > 0.0
+    }
+
     /// Records the true state at time `t`; needed at every physics step when there is latency.
     pub fn record(&mut self, t: f64, truth: &State) {
         if self.params.latency_s > 0.0 {

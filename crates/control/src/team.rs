@@ -29,31 +29,26 @@
 //! F_i = m_i (a_c + g e₃) + μ_i and Σ_i F_i = M (a_c + g e₃): the team carries itself and the
 //! load, and a hover in formation is an exact equilibrium (each tension m_L g / (N cos θ)).
 //!
-//! The loop ([`TeamLoop`]) steps the [`TeamModel`] at the physics rate and the controller at
-//! the control rate, holding each vehicle's rotor forces (saturated at the rotors' limit)
-//! between ticks. A negative tension stops the run naming the cable ([`LoopError::CableSlack`]).
-//! With [`TeamLoop::with_attitude_loop`] every vehicle is flown through the onboard attitude
-//! loop at its own rate, as one vehicle is; with [`TeamLoop::with_wind`] and the model's drag,
-//! in wind and gusts. The team flies ideal sensing and no motor lag.
+//! The load let go ([`TeamController::release_load`]), each vehicle holds its place in the
+//! formation, x_i* = x_Ld − l_i q_i* with q_i* its cable's direction in a hover, as one vehicle
+//! without a load would: F_i = m_i (ẍ_Ld + g e₃ − (k_x e_i + k_v ė_i) / M), e_i = x_i − x_i*, the
+//! team's gains per kilogram.
+//!
+//! A team flies through the one closed loop ([`crate::ClosedLoop`] of a
+//! [`slung_dynamics::TeamModel`]): every vehicle's motors, onboard attitude loop, sensor and
+//! load-loss detector as one vehicle's.
 
-use std::ops::ControlFlow;
-
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
-use slung_dynamics::{
-    Integrator, PerVehicle, RotorAllocation, RotorForces, State, TeamDerivative, TeamInput, TeamModel, TeamParams,
-    TeamState, Wind, WindParams,
-};
+use slung_dynamics::{PerVehicle, RotorAllocation, TeamParams, TeamState};
 
-use crate::ControlError;
-use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
-use crate::closed_loop::{Divergence, LoopError, Timing};
-use crate::closed_loop::{ForceField, Guidance};
+use crate::controller::{ControlOutput, Controller};
+use crate::error::ControlError;
 use crate::geometric::{attitude_torque, thrust_attitude};
 use crate::load_geometric::LoadGeometricGains;
 use crate::open_loop::OpenLoopController;
 use crate::pfl::{limit_tilt, saturated_acceleration};
-use crate::reference::{Reference, ReferenceSample};
+use crate::reference::ReferenceSample;
 
 /// Where each vehicle flies around the load: each cable's spread angle θ_i from the load force
 /// and each vehicle's azimuth (world frame, from +x towards +y). A cone has one θ for every
@@ -115,22 +110,14 @@ impl TeamFormation {
                 }
             })
             .collect();
-        TeamState { load_position, load_velocity: Vector3::zeros(), members }
+        TeamState::new(load_position, Vector3::zeros(), members)
     }
 }
 
-/// Rotor forces for each vehicle, held until the next control tick.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TeamCommand {
-    /// Each vehicle's rotor forces, N (before the rotors' limit).
-    pub rotor_forces: PerVehicle<RotorForces>,
-    /// Each vehicle's desired force F_i, world, N: with an onboard attitude loop, its norm
-    /// is the thrust setpoint.
-    pub desired_forces: PerVehicle<Vector3<f64>>,
-    /// Each vehicle's desired attitude (roll, pitch, yaw, Z-Y-X), rad: an onboard attitude
-    /// loop's setpoint.
-    pub desired_attitudes: PerVehicle<Vector3<f64>>,
-}
+/// Each vehicle's command, in the team's order, held until the next control tick: its rotor
+/// forces (within its rotors' limits), the force and attitude it wants (an onboard attitude
+/// loop's setpoint), whether its rotors were clipped.
+pub type TeamCommand = PerVehicle<ControlOutput>;
 
 /// A controller of a whole team (one law for all the vehicles: it sees every vehicle's state).
 pub trait TeamController {
@@ -143,6 +130,27 @@ pub trait TeamController {
         reference: &ReferenceSample,
         external_force_xy: &Vector2<f64>,
     ) -> TeamCommand;
+
+    /// The load has been let go (told, or noticed by a vehicle): fly without it from the next
+    /// command on. A law that models no load ignores it (the default).
+    fn release_load(&mut self) {}
+}
+
+/// A boxed team controller flies as the one inside.
+impl<T: TeamController + ?Sized> TeamController for Box<T> {
+    fn command(
+        &mut self,
+        t: f64,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> TeamCommand {
+        (**self).command(t, measured, reference, external_force_xy)
+    }
+
+    fn release_load(&mut self) {
+        (**self).release_load();
+    }
 }
 
 /// The load-geometric team controller (module docs).
@@ -154,6 +162,8 @@ pub struct TeamLoadGeometric {
     params: TeamParams,
     allocations: Vec<RotorAllocation>,
     shares: FormationShares,
+    /// Whether the load has been let go: each vehicle then holds its place.
+    released: bool,
 }
 
 /// The cable direction (unit, vehicle to load) that pulls the load with `pull` (N): −μ/|μ|,
@@ -240,7 +250,7 @@ impl TeamLoadGeometric {
         gains.validate()?;
         let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
         let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { gains, formation, params, allocations, shares })
+        Ok(Self { gains, formation, params, allocations, shares, released: false })
     }
 
     /// The formation the cables are held in (fixed: the shares are built from it).
@@ -271,6 +281,67 @@ impl TeamLoadGeometric {
     }
 }
 
+impl TeamLoadGeometric {
+    /// Each vehicle holding its place in a hover formation around the load's `reference`
+    /// (module docs), the load gone.
+    fn hold_places(
+        &self,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> TeamCommand {
+        let p = &self.params;
+        let g = &self.gains;
+        let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
+        let gravity = Vector3::new(0.0, 0.0, p.gravity);
+        let a_field = saturated_acceleration(external_force_xy, total_mass, g.external_acceleration_max);
+        let hover = self.shares.pulls(&(p.load_mass * gravity));
+        (0..measured.members.len())
+            .map(|i| {
+                let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
+                let place = reference.position - l * cable_direction_of(&hover[i]);
+                let e = measured.vehicle_position(i, l) - place;
+                let e_rate = measured.vehicle_velocity(i, l) - reference.velocity;
+                let a_c = reference.acceleration - (g.position * e + g.velocity * e_rate) / total_mass
+                    + Vector3::new(a_field.x, a_field.y, 0.0);
+                let force = limit_tilt(vehicle.mass * (a_c + gravity), g.max_tilt_deg.to_radians());
+                self.vehicle_command(i, measured, reference, force, Vector3::zeros())
+            })
+            .collect()
+    }
+
+    /// Vehicle `i`'s command for the force `force` (world, N) it is to produce, with its
+    /// estimate of its cable's pull on it `cable_force` (world, N).
+    fn vehicle_command(
+        &self,
+        i: usize,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        force: Vector3<f64>,
+        cable_force: Vector3<f64>,
+    ) -> ControlOutput {
+        let (g, vehicle, member) = (&self.gains, &self.params.vehicles[i], &measured.members[i]);
+        let (torque, desired_attitude) = attitude_torque(
+            &force,
+            reference,
+            &member.world_from_body,
+            &member.angular_velocity_body,
+            g.attitude,
+            g.angular_rate,
+            &vehicle.inertia,
+        );
+        let unclipped = self.allocations[i].pseudo_inverse_forces(&force, &torque, &member.world_from_body);
+        let (rotor_forces, saturated) = unclipped.saturated(vehicle.rotor_force_max);
+        ControlOutput {
+            rotor_forces,
+            desired_force_world: force,
+            desired_attitude,
+            estimated_cable_force: cable_force,
+            saturated,
+        }
+    }
+}
+
 impl TeamController for TeamLoadGeometric {
     fn command(
         &mut self,
@@ -279,15 +350,14 @@ impl TeamController for TeamLoadGeometric {
         reference: &ReferenceSample,
         external_force_xy: &Vector2<f64>,
     ) -> TeamCommand {
+        if self.released {
+            return self.hold_places(measured, reference, external_force_xy);
+        }
         let p = &self.params;
         let g = &self.gains;
         let (pulls, a_c) = self.cable_pulls(measured, reference, external_force_xy);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
-        let mut command = TeamCommand {
-            rotor_forces: PerVehicle::new(),
-            desired_forces: PerVehicle::new(),
-            desired_attitudes: PerVehicle::new(),
-        };
+        let mut command = TeamCommand::new();
         for (i, member) in measured.members.iter().enumerate() {
             let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
@@ -299,21 +369,13 @@ impl TeamController for TeamLoadGeometric {
             let pull = mu.dot(&q) + vehicle.mass * l * q_rate.norm_squared();
             let force = vehicle.mass * (a_c + gravity) + pull * q + k_q * e_q + k_omega * q_rate;
             let force = limit_tilt(force, g.max_tilt_deg.to_radians());
-            let (torque, desired_attitude) = attitude_torque(
-                &force,
-                reference,
-                &member.world_from_body,
-                &member.angular_velocity_body,
-                g.attitude,
-                g.angular_rate,
-                &vehicle.inertia,
-            );
-            let rotor_forces = self.allocations[i].pseudo_inverse_forces(&force, &torque, &member.world_from_body);
-            command.rotor_forces.push(rotor_forces);
-            command.desired_forces.push(force);
-            command.desired_attitudes.push(desired_attitude);
+            command.push(self.vehicle_command(i, measured, reference, force, pull * q));
         }
         command
+    }
+
+    fn release_load(&mut self) {
+        self.released = true;
     }
 }
 
@@ -326,322 +388,9 @@ pub struct TeamOpenLoop {
 
 impl TeamController for TeamOpenLoop {
     fn command(&mut self, t: f64, _: &TeamState, _: &ReferenceSample, _: &Vector2<f64>) -> TeamCommand {
-        TeamCommand {
-            rotor_forces: self.schedules.iter().map(|s| s.forces_at(t)).collect(),
-            desired_forces: self.schedules.iter().map(|_| Vector3::zeros()).collect(),
-            desired_attitudes: self.schedules.iter().map(|_| Vector3::zeros()).collect(),
-        }
+        // A schedule reads nothing but the time.
+        let anywhere = slung_dynamics::State::hover(Vector3::zeros());
+        let nothing = (ReferenceSample::default(), Vector2::zeros());
+        self.schedules.iter_mut().map(|s| Controller::command(s, t, &anywhere, &nothing.0, &nothing.1)).collect()
     }
-}
-
-/// One physics step of a team's run, as an observer sees it (the state at the step's start).
-#[derive(Debug, Clone, Copy)]
-pub struct TeamStepRecord<'a> {
-    /// Physics step index.
-    pub step: u64,
-    /// Simulation time, s.
-    pub time: f64,
-    /// True state.
-    pub state: &'a TeamState,
-    /// The model's derivative now, with every cable's tension.
-    pub derivative: &'a TeamDerivative,
-    /// The load's reference now.
-    pub reference: &'a ReferenceSample,
-    /// Each vehicle's rotor forces applied (after the rotors' limit), N.
-    pub applied: &'a [RotorForces],
-    /// Whether any of a vehicle's rotors was clipped at its limit, per vehicle.
-    pub saturated: &'a [bool],
-    /// The avoidance field's push on the team at the last control tick, world, N.
-    pub field_force: &'a Vector2<f64>,
-}
-
-/// Sees every physics step of a team's run; may stop it.
-pub trait TeamObserver {
-    /// Called once per physics step, before it is taken.
-    fn observe(&mut self, record: &TeamStepRecord<'_>) -> ControlFlow<String>;
-}
-
-impl TeamObserver for () {
-    fn observe(&mut self, _: &TeamStepRecord<'_>) -> ControlFlow<String> {
-        ControlFlow::Continue(())
-    }
-}
-
-impl<F: FnMut(&TeamStepRecord<'_>) -> ControlFlow<String>> TeamObserver for F {
-    fn observe(&mut self, record: &TeamStepRecord<'_>) -> ControlFlow<String> {
-        self(record)
-    }
-}
-
-/// How a team's run ended.
-#[derive(Debug, Clone, PartialEq)]
-pub enum TeamRunEnd {
-    /// The full duration was simulated.
-    Completed {
-        /// Final state.
-        state: TeamState,
-    },
-    /// The observer stopped the run.
-    Stopped {
-        /// Time of the stop, s.
-        time: f64,
-        /// The observer's reason.
-        reason: String,
-        /// State at the stop.
-        state: TeamState,
-    },
-}
-
-/// What steers a team around obstacles ([`TeamLoop::run`]): a repulsive field, a local planner
-/// of the load's reference, both or neither (the default).
-#[derive(Default)]
-pub struct TeamAvoidance<'a> {
-    /// The field whose strongest push on the load or a vehicle pushes the team.
-    pub field: Option<&'a dyn ForceField>,
-    /// The local planner that replaces the load's reference.
-    pub guidance: Option<&'a mut dyn Guidance>,
-}
-
-/// A team's closed loop: its model, rotors, integrator and rates (module docs).
-#[derive(Debug, Clone)]
-pub struct TeamLoop {
-    model: TeamModel,
-    timing: Timing,
-    integrator: Integrator,
-    allocations: Vec<RotorAllocation>,
-    onboard: Option<TeamOnboard>,
-    wind: WindParams,
-    wind_seed: u64,
-}
-
-/// Every vehicle's onboard attitude loop: one law, each vehicle's believed inertia.
-#[derive(Debug, Clone)]
-struct TeamOnboard {
-    law: AttitudeLoop,
-    every: u64,
-    inertias: Vec<Matrix3<f64>>,
-}
-
-impl TeamLoop {
-    /// The loop for `model` at `timing`'s rates, integrated with RK4. Fails on rates that do
-    /// not divide each other or rotors that cannot be allocated.
-    pub fn try_new(model: TeamModel, timing: Timing) -> Result<Self, ControlError> {
-        timing.validate()?;
-        let allocations =
-            model.params().vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self {
-            model,
-            timing,
-            integrator: Integrator::Rk4,
-            allocations,
-            onboard: None,
-            wind: WindParams::default(),
-            wind_seed: 0,
-        })
-    }
-
-    /// The same loop in `wind`, its gusts drawn from a stream seeded with `seed` (each run
-    /// starts the stream over). It acts through the model's drag ([`TeamModel::with_drag`]).
-    pub fn with_wind(mut self, wind: WindParams, seed: u64) -> Self {
-        (self.wind, self.wind_seed) = (wind, seed);
-        self
-    }
-
-    /// The same loop with every vehicle flown through `attitude_loop` at its own rate (the
-    /// drone as flown: the team controller's force and attitude become each vehicle's thrust
-    /// and attitude setpoints), each vehicle believed to have the inertia its model has.
-    /// Fails as [`AttitudeLoop::steps_between_updates`] does.
-    pub fn with_attitude_loop(mut self, attitude_loop: AttitudeLoop) -> Result<Self, ControlError> {
-        let every = attitude_loop.steps_between_updates(self.timing.physics_dt, self.timing.control_period)?;
-        let inertias = self.model.params().vehicles.iter().map(|v| v.inertia).collect();
-        self.onboard = Some(TeamOnboard { law: attitude_loop, every, inertias });
-        Ok(self)
-    }
-
-    /// The same loop with another integrator.
-    pub fn with_integrator(mut self, integrator: Integrator) -> Self {
-        self.integrator = integrator;
-        self
-    }
-
-    /// The team's model.
-    pub fn model(&self) -> &TeamModel {
-        &self.model
-    }
-
-    /// The loop's rates and duration.
-    pub fn timing(&self) -> &Timing {
-        &self.timing
-    }
-
-    /// Flies `controller` tracking the load's `reference` from `initial` for the timing's
-    /// duration, reporting every step to `observer`. With a `field`, the team is pushed at each
-    /// control tick by the strongest push the load or a vehicle feels of it (at its position
-    /// and velocity, facing the reference's heading): the formation goes around an obstacle
-    /// as one. With `guidance`, a local planner replaces the load's reference at each control
-    /// tick by one it plans from the load's position and velocity (its body the whole team:
-    /// give the planner the formation's footprint).
-    pub fn run(
-        &self,
-        initial: TeamState,
-        controller: &mut dyn TeamController,
-        reference: &dyn Reference,
-        avoidance: TeamAvoidance<'_>,
-        observer: &mut dyn TeamObserver,
-    ) -> Result<TeamRunEnd, LoopError> {
-        let TeamAvoidance { field, mut guidance } = avoidance;
-        let params = self.model.params();
-        let n = params.vehicles.len();
-        let dt = self.timing.physics_dt;
-        let mut state = initial.projected();
-        let mut input = TeamInput::none(n);
-        let mut wind = (!self.wind.is_calm()).then(|| Wind::new(self.wind, self.wind_seed));
-        let mut applied = vec![RotorForces::default(); n];
-        let mut saturated = vec![false; n];
-        let mut reference_now = reference.sample(0.0);
-        let mut field_force = Vector2::zeros();
-        let mut setpoints = vec![AttitudeSetpoint { thrust: 0.0, attitude: Vector3::zeros(), yaw_rate: 0.0 }; n];
-        let mut derivative = TeamDerivative::default();
-        let mut ticks = 0;
-        for step in 0..self.timing.steps() {
-            let time = step as f64 * dt;
-            if step == self.timing.control_step(ticks) {
-                ticks += 1;
-                reference_now = match guidance.as_deref_mut() {
-                    Some(guidance) => {
-                        let load = State {
-                            position: state.load_position,
-                            velocity: state.load_velocity,
-                            ..State::hover(Vector3::zeros())
-                        };
-                        guidance.guide(time, reference, &load, &state.load_position)
-                    }
-                    None => reference.sample(time),
-                };
-                if let Some(field) = field {
-                    let (s, c) = slung_math::sin_cos(reference_now.yaw);
-                    let heading = Vector2::new(c, s);
-                    // The strongest push any part of the team feels (load or vehicle): a sum
-                    // would cancel for a formation symmetric about an obstacle, and the load
-                    // alone would let the vehicles behind it turn back onto an obstacle it
-                    // has passed.
-                    let load = &state.load_position;
-                    field_force = field.force(load, &state.load_velocity, &heading, load);
-                    for i in 0..n {
-                        let l = params.cable_lengths[i];
-                        let (x, v) = (state.vehicle_position(i, l), state.vehicle_velocity(i, l));
-                        let push = field.force(&x, &v, &heading, &x);
-                        if push.norm_squared() > field_force.norm_squared() {
-                            field_force = push;
-                        }
-                    }
-                }
-                let command = controller.command(time, &state, &reference_now, &field_force);
-                if self.onboard.is_some() {
-                    for (i, setpoint) in setpoints.iter_mut().enumerate() {
-                        *setpoint = AttitudeSetpoint {
-                            thrust: command.desired_forces[i].norm(),
-                            attitude: command.desired_attitudes[i],
-                            yaw_rate: reference_now.yaw_rate,
-                        };
-                    }
-                } else {
-                    for (i, forces) in command.rotor_forces.iter().enumerate() {
-                        self.apply(i, forces, &mut applied, &mut saturated, &mut input);
-                    }
-                }
-            }
-            if let Some(onboard) = &self.onboard
-                && step.is_multiple_of(onboard.every)
-            {
-                // At its own rate only: a new setpoint waits for the next update, as on board.
-                for (i, member) in state.members.iter().enumerate() {
-                    let attitude = State {
-                        world_from_body: member.world_from_body,
-                        angular_velocity_body: member.angular_velocity_body,
-                        ..State::hover(Vector3::zeros())
-                    };
-                    let inertia = &onboard.inertias[i];
-                    let torque = onboard.law.torque(&attitude, &setpoints[i], inertia);
-                    let forces = self.allocations[i].forces_for(setpoints[i].thrust, &torque);
-                    self.apply(i, &forces, &mut applied, &mut saturated, &mut input);
-                }
-            }
-            if let Some(wind) = &wind {
-                // The air at each body now, held over the step (as for one vehicle).
-                for (i, air) in input.air_at_vehicles.iter_mut().enumerate() {
-                    *air = wind.velocity_at(&state.vehicle_position(i, params.cable_lengths[i]));
-                }
-                input.air_at_load = wind.velocity_at(&state.load_position);
-            }
-            self.model.derivative_into(&state, &input, &mut derivative);
-            check_team(&state, &derivative, time, step)?;
-            let record = TeamStepRecord {
-                step,
-                time,
-                state: &state,
-                derivative: &derivative,
-                reference: &reference_now,
-                applied: &applied,
-                saturated: &saturated,
-                field_force: &field_force,
-            };
-            if let ControlFlow::Break(reason) = observer.observe(&record) {
-                return Ok(TeamRunEnd::Stopped { time, reason, state });
-            }
-            if let Some(wind) = &mut wind {
-                wind.advance(dt);
-            }
-            self.model.step_in_place(&self.integrator, &mut state, &input, &derivative, dt).map_err(|e| match e {
-                slung_dynamics::DynamicsError::NonFinite { quantity, .. } => {
-                    LoopError::Diverged(Divergence { quantity, value: f64::NAN, time: time + dt, step: step + 1 })
-                }
-                other => LoopError::Dynamics(other),
-            })?;
-        }
-        Ok(TeamRunEnd::Completed { state })
-    }
-}
-
-impl TeamLoop {
-    /// Vehicle `i`'s rotors asked for `forces`: clipped at their limit, and what they then
-    /// give (its thrust and torque) held in `input`.
-    fn apply(
-        &self,
-        i: usize,
-        forces: &RotorForces,
-        applied: &mut [RotorForces],
-        saturated: &mut [bool],
-        input: &mut TeamInput,
-    ) {
-        let (forces, clipped) = forces.saturated(self.model.params().vehicles[i].rotor_force_max);
-        let (thrust, torque) = self.allocations[i].wrench(&forces);
-        (applied[i], saturated[i], input.thrusts[i], input.torques_body[i]) = (forces, clipped, thrust, torque);
-    }
-}
-
-/// The bounds of the single vehicle's check, per member, and every cable pulling.
-fn check_team(state: &TeamState, derivative: &TeamDerivative, time: f64, step: u64) -> Result<(), LoopError> {
-    let fail = |quantity, value| Err(LoopError::Diverged(Divergence { quantity, value, time, step }));
-    let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
-    if !(finite(&state.load_position) && finite(&state.load_velocity)) {
-        return fail("load state", f64::NAN);
-    }
-    if state.load_velocity.norm_squared() > 1e6 {
-        return fail("load speed", state.load_velocity.norm());
-    }
-    for member in &state.members {
-        if !finite(&member.angular_velocity_body) || !finite(&member.cable_direction_rate) {
-            return fail("vehicle state", f64::NAN);
-        }
-        if member.angular_velocity_body.norm_squared() > 1e6 {
-            return fail("angular speed", member.angular_velocity_body.norm());
-        }
-    }
-    if let Some((cable, tension)) = derivative.slackest()
-        && (tension < 0.0 || tension.is_nan())
-    {
-        return Err(LoopError::CableSlack { cable, tension, time, step });
-    }
-    Ok(())
 }

@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use slung_dynamics::{PerVehicle, RotorAllocation, State, TeamParams, TeamState};
 
 use crate::ControlError;
+use crate::controller::ControlOutput;
 use crate::pfl::{PflGains, PflVariant, commanded_acceleration, rotor_command, saturated_acceleration};
 use crate::reference::ReferenceSample;
 use crate::team::{FormationShares, TeamCommand, TeamController, TeamFormation, cable_direction_of};
@@ -103,6 +104,8 @@ pub struct TeamPfl {
     params: TeamParams,
     allocations: Vec<RotorAllocation>,
     shares: FormationShares,
+    /// Whether the load has been let go: no cable's pull to model, no swing to damp.
+    released: bool,
 }
 
 impl TeamPfl {
@@ -126,7 +129,7 @@ impl TeamPfl {
         repulsion.validate()?;
         let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
         let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { gains, repulsion, formation, params, allocations, shares })
+        Ok(Self { gains, repulsion, formation, params, allocations, shares, released: false })
     }
 
     /// The formation the vehicles fly.
@@ -167,11 +170,7 @@ impl TeamController for TeamPfl {
         let planned = self.planned(reference);
         let positions: PerVehicle<Vector3<f64>> =
             (0..n).map(|i| measured.vehicle_position(i, p.cable_lengths[i])).collect();
-        let mut command = TeamCommand {
-            rotor_forces: PerVehicle::new(),
-            desired_forces: PerVehicle::new(),
-            desired_attitudes: PerVehicle::new(),
-        };
+        let mut command = TeamCommand::new();
         for (i, member) in measured.members.iter().enumerate() {
             let (vehicle, l, (mu, q_d)) = (&p.vehicles[i], p.cable_lengths[i], planned[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
@@ -185,7 +184,7 @@ impl TeamController for TeamPfl {
                 ..State::hover(Vector3::zeros())
             };
             let place = ReferenceSample { position: reference.position - l * q_d, ..*reference };
-            let swing = gains.swing_feedback.then(|| (l * (q - q_d).xy(), l * q_rate.xy()));
+            let swing = (gains.swing_feedback && !self.released).then(|| (l * (q - q_d).xy(), l * q_rate.xy()));
             let mut external = saturated_acceleration(external_force_xy, vehicle.mass, gains.external_acceleration_max);
             for (j, other) in positions.iter().enumerate() {
                 if j != i {
@@ -193,7 +192,11 @@ impl TeamController for TeamPfl {
                 }
             }
             let acceleration = commanded_acceleration(gains, &state, &place, swing, &external);
-            let tension = (p.load_mass / n as f64 * l * q_rate.norm_squared() - mu.dot(&q)).max(0.0);
+            let tension = if self.released {
+                0.0
+            } else {
+                (p.load_mass / n as f64 * l * q_rate.norm_squared() - mu.dot(&q)).max(0.0)
+            };
             let force = vehicle.mass * (acceleration + Vector3::new(0.0, 0.0, p.gravity)) - tension * q;
             let output = rotor_command(
                 gains,
@@ -204,10 +207,12 @@ impl TeamController for TeamPfl {
                 &place,
                 force,
             );
-            command.rotor_forces.push(output.rotor_forces);
-            command.desired_forces.push(output.desired_force_world);
-            command.desired_attitudes.push(output.desired_attitude);
+            command.push(ControlOutput { estimated_cable_force: tension * q, ..output });
         }
         command
+    }
+
+    fn release_load(&mut self) {
+        self.released = true;
     }
 }

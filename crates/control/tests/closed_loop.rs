@@ -4,9 +4,9 @@ use std::ops::ControlFlow;
 
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
-    ClosedLoop, Controller, Flight, GeometricController, GeometricGains, Hover, LoadCompensation, Mission,
-    MissionParams, MissionPhase, MissionStart, Observer, PflController, PflGains, Reference, Sensor, SensorParams,
-    StepRecord, Timing,
+    ClosedLoop, Flight, GeometricController, GeometricGains, Hover, LoadCompensation, Mission, MissionParams,
+    MissionPhase, MissionStart, Observer, PflController, PflGains, Pilot, Reference, Sensor, SensorParams, StepRecord,
+    Timing,
 };
 use slung_dynamics::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, LoadAngles, SlungLoadModel, State, SystemParams};
 
@@ -23,17 +23,17 @@ struct Trace {
 impl Observer for Trace {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
         self.time.push(r.time);
-        self.position.push(r.state.position);
-        self.velocity.push(r.state.velocity);
-        self.swing.push(r.state.swing_angle());
-        self.tilt.push(r.state.tilt_angle());
+        self.position.push(r.vehicle().position);
+        self.velocity.push(r.vehicle().velocity);
+        self.swing.push(r.vehicle().swing_angle());
+        self.tilt.push(r.vehicle().tilt_angle());
         ControlFlow::Continue(())
     }
 }
 
 fn fly(
     params: &SystemParams,
-    controller: &mut dyn Controller,
+    controller: &mut dyn Pilot<SlungLoadModel>,
     reference: &dyn Reference,
     start: State,
     timing: Timing,
@@ -129,7 +129,7 @@ struct MissionFigures {
 fn obstacle_free_mission(
     cable_length: f64,
     control_period: f64,
-    controller: &mut dyn Controller,
+    controller: &mut dyn Pilot<SlungLoadModel>,
     start_xy: Vector2<f64>,
     target_xy: Vector2<f64>,
 ) -> MissionFigures {
@@ -257,7 +257,7 @@ struct Forces(Vec<(u64, [f64; 4])>);
 
 impl Observer for Forces {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        self.0.push((r.step, r.control.rotor_forces.0.into()));
+        self.0.push((r.step, r.controls[0].rotor_forces.0.into()));
         ControlFlow::Continue(())
     }
 }
@@ -274,7 +274,7 @@ fn the_attitude_loop_updates_at_its_own_rate_whatever_the_outer_rate() {
     let inertia = params.vehicle.inertia;
     let closed_loop = ClosedLoop::new(SlungLoadModel::new(params.clone()), timing)
         .unwrap()
-        .with_attitude_loop(slung_control::AttitudeLoop::default(), inertia)
+        .with_attitude_loop(slung_control::AttitudeLoop::default(), &[inertia])
         .unwrap();
     let mut controller = PflController::try_new(params, PflGains::default()).unwrap();
     let mut forces = Forces::default();
@@ -298,7 +298,7 @@ fn an_attitude_loop_rate_that_the_physics_cannot_keep_is_an_error() {
     for (rate_hz, says) in [(1e9, "faster than the physics"), (300.0, "not a whole number of physics steps")] {
         let closed_loop = ClosedLoop::new(SlungLoadModel::new(params.clone()), Timing::default()).unwrap();
         let attitude_loop = slung_control::AttitudeLoop { rate_hz, ..Default::default() };
-        let error = closed_loop.with_attitude_loop(attitude_loop, inertia).unwrap_err();
+        let error = closed_loop.with_attitude_loop(attitude_loop, &[inertia]).unwrap_err();
         assert_eq!(error.key(), Some("controller.attitude_loop.rate_hz"));
         assert!(error.to_string().contains(says), "{error}");
     }

@@ -8,11 +8,11 @@ use std::ops::ControlFlow;
 use approx::assert_relative_eq;
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
-    Hover, LoadGeometricGains, LoopError, Mission, MissionParams, MissionStart, Reference, ReferenceSample,
-    TeamAvoidance, TeamCommand, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop, TeamRunEnd, TeamStepRecord,
-    Timing,
+    ClosedLoop, ControlOutput, Flight, Hover, LoadGeometricGains, LoopError, Mission, MissionParams, MissionStart,
+    Pilot, Reference, ReferenceSample, RunEnd, StepRecord, TeamCommand, TeamController, TeamFormation,
+    TeamLoadGeometric, Timing, Watch,
 };
-use slung_dynamics::{RotorForces, TeamModel, TeamParams, TeamState, VehicleParams};
+use slung_dynamics::{RotorForces, State, TeamModel, TeamParams, TeamState, VehicleParams};
 
 const LOAD_MASS: f64 = 0.3;
 const CABLE: f64 = 0.5;
@@ -43,16 +43,39 @@ fn controller(n: usize) -> TeamLoadGeometric {
     TeamLoadGeometric::try_new(params(n), gains(n), formation(n)).unwrap()
 }
 
-fn team_loop(n: usize, duration: f64) -> TeamLoop {
-    TeamLoop::try_new(TeamModel::try_new(params(n)).unwrap(), Timing { duration, ..Timing::default() }).unwrap()
+fn team_loop(n: usize, duration: f64) -> ClosedLoop<TeamModel> {
+    team_loop_of(params(n), duration)
+}
+
+fn team_loop_of(params: TeamParams, duration: f64) -> ClosedLoop<TeamModel> {
+    ClosedLoop::new(TeamModel::try_new(params).unwrap(), Timing { duration, ..Timing::default() }).unwrap()
+}
+
+/// Flies `controller` from `start` along `reference`, every step shown to `observe`.
+fn fly(
+    team_loop: &ClosedLoop<TeamModel>,
+    start: TeamState,
+    controller: &mut dyn Pilot<TeamModel>,
+    reference: &dyn Reference,
+    observe: impl FnMut(&StepRecord<'_>) -> ControlFlow<String>,
+) -> Result<RunEnd<TeamState>, LoopError> {
+    team_loop.run(Flight::new(controller, reference, start).observer(&mut Watch(observe)))
 }
 
 fn vehicle_positions(state: &TeamState) -> Vec<Vector3<f64>> {
     (0..state.members.len()).map(|i| state.vehicle_position(i, CABLE)).collect()
 }
 
+fn closest(vehicles: &[State]) -> f64 {
+    let p: Vec<Vector3<f64>> = vehicles.iter().map(|v| v.position).collect();
+    closest_of(&p)
+}
+
 fn closest_pair(state: &TeamState) -> f64 {
-    let p = vehicle_positions(state);
+    closest_of(&vehicle_positions(state))
+}
+
+fn closest_of(p: &[Vector3<f64>]) -> f64 {
     let mut closest = f64::INFINITY;
     for i in 0..p.len() {
         for j in i + 1..p.len() {
@@ -71,13 +94,12 @@ fn a_team_hovering_in_formation_holds_the_closed_form_tensions_and_spacing() {
         let start = formation(n).hover_state(&params(n), load);
         let hover = Hover { position: load, yaw: 0.0 };
         let mut tensions = Vec::new();
-        let mut observe = |r: &TeamStepRecord<'_>| {
-            tensions = r.derivative.tensions.to_vec();
+        let observe = |r: &StepRecord<'_>| {
+            tensions = r.tensions.to_vec();
             ControlFlow::Continue(())
         };
-        let end =
-            team_loop(n, 3.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut observe).unwrap();
-        let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+        let end = fly(&team_loop(n, 3.0), start, &mut controller(n), &hover, observe).unwrap();
+        let RunEnd::Completed { state } = end else { panic!("stopped") };
         assert!((state.load_position - load).norm() < 1e-6, "{n}: load drifted {:?}", state.load_position - load);
         let theta = SPREAD_DEG.to_radians();
         for t in &tensions {
@@ -97,21 +119,20 @@ fn a_displaced_team_brings_the_load_home_and_keeps_its_vehicles_apart() {
     let reference = Vector3::new(0.0, 0.0, 1.2);
     let start = formation(n).hover_state(&params(n), reference + Vector3::new(0.6, -0.3, 0.0));
     let hover = Hover { position: reference, yaw: 0.0 };
-    let mut closest = f64::INFINITY;
+    let mut nearest = f64::INFINITY;
     let mut peak_tilt: f64 = 0.0;
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        closest = closest.min(closest_pair(r.state));
-        for m in &r.state.members {
-            peak_tilt = peak_tilt.max(slung_math::acos(m.body_z().z).to_degrees());
+    let observe = |r: &StepRecord<'_>| {
+        nearest = nearest.min(closest(r.vehicles));
+        for v in r.vehicles {
+            peak_tilt = peak_tilt.max(v.tilt_angle().to_degrees());
         }
         ControlFlow::Continue(())
     };
-    let end =
-        team_loop(n, 12.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut observe).unwrap();
-    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    let end = fly(&team_loop(n, 12.0), start, &mut controller(n), &hover, observe).unwrap();
+    let RunEnd::Completed { state } = end else { panic!("stopped") };
     let error = (state.load_position - reference).norm();
     assert!(error < 1e-4, "load error {error} m");
-    assert!(closest > 0.54, "vehicles came within {closest} m");
+    assert!(nearest > 0.54, "vehicles came within {nearest} m");
     assert!(peak_tilt < 20.0, "peak tilt {peak_tilt}°");
 }
 
@@ -124,14 +145,12 @@ fn a_team_carries_the_load_along_the_mission_line() {
     let first = mission.sample(0.0);
     let start = formation(n).hover_state(&params(n), first.position);
     let mut worst: f64 = 0.0;
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        worst = worst.max((r.state.load_position - r.reference.position).norm());
+    let observe = |r: &StepRecord<'_>| {
+        worst = worst.max((r.load_position - r.reference.position).norm());
         ControlFlow::Continue(())
     };
-    let end = team_loop(n, mission.end_time())
-        .run(start, &mut controller(n), &mission, TeamAvoidance::default(), &mut observe)
-        .unwrap();
-    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    let end = fly(&team_loop(n, mission.end_time()), start, &mut controller(n), &mission, observe).unwrap();
+    let RunEnd::Completed { state } = end else { panic!("stopped") };
     let goal = mission.sample(mission.end_time()).position;
     assert!((state.load_position - goal).norm() < 1e-3, "{:?}", state.load_position - goal);
     assert!(worst < 0.03, "worst tracking error {worst} m");
@@ -144,17 +163,14 @@ fn a_cable_that_would_push_stops_the_run_naming_it() {
     struct Flipped;
     impl TeamController for Flipped {
         fn command(&mut self, _: f64, measured: &TeamState, _: &ReferenceSample, _: &Vector2<f64>) -> TeamCommand {
-            TeamCommand {
-                rotor_forces: measured.members.iter().map(|_| RotorForces([2.0; 4].into())).collect(),
-                desired_forces: measured.members.iter().map(|_| Vector3::zeros()).collect(),
-                desired_attitudes: measured.members.iter().map(|_| Vector3::zeros()).collect(),
-            }
+            let thrusting = ControlOutput { rotor_forces: RotorForces([2.0; 4].into()), ..ControlOutput::default() };
+            measured.members.iter().map(|_| thrusting).collect()
         }
     }
     let mut start = formation(3).hover_state(&params(3), Vector3::new(0.0, 0.0, 1.0));
     start.members[1].world_from_body = slung_math::rotation::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
     let hover = Hover { position: Vector3::zeros(), yaw: 0.0 };
-    let error = team_loop(3, 1.0).run(start, &mut Flipped, &hover, TeamAvoidance::default(), &mut ()).unwrap_err();
+    let error = fly(&team_loop(3, 1.0), start, &mut Flipped, &hover, |_| ControlFlow::Continue(())).unwrap_err();
     assert!(matches!(error, LoopError::CableSlack { cable: 1, step: 0, .. }), "{error:?}");
     assert!(error.to_string().contains("cable 1"), "{error}");
 }
@@ -187,13 +203,13 @@ fn a_fan_hovers_with_each_cable_at_its_own_angle() {
     }
     let hover = Hover { position: load, yaw: 0.0 };
     let mut tensions = Vec::new();
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        tensions = r.derivative.tensions.to_vec();
+    let observe = |r: &StepRecord<'_>| {
+        tensions = r.tensions.to_vec();
         ControlFlow::Continue(())
     };
     let mut controller = TeamLoadGeometric::try_new(params(3), gains(3), fan()).unwrap();
-    let end = team_loop(3, 3.0).run(start, &mut controller, &hover, TeamAvoidance::default(), &mut observe).unwrap();
-    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    let end = fly(&team_loop(3, 3.0), start, &mut controller, &hover, observe).unwrap();
+    let RunEnd::Completed { state } = end else { panic!("stopped") };
     assert!((state.load_position - load).norm() < 1e-6, "load drifted {:?}", state.load_position - load);
     let share = LOAD_MASS * 9.81 / 3.0;
     let outer = share / slung_math::cos(65f64.to_radians());
@@ -211,23 +227,21 @@ fn a_fan_hovers_with_each_cable_at_its_own_angle() {
 fn a_fan_carries_the_load_along_the_line_in_file() {
     let mission = Mission::try_new(MissionParams::default(), MissionStart { height: 0.9, yaw: 0.0 }).unwrap();
     let start = fan().hover_state(&params(3), mission.sample(0.0).position);
-    let (mut across, mut worst, mut closest): (f64, f64, f64) = (0.0, 0.0, f64::INFINITY);
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        for p in vehicle_positions(r.state) {
-            across = across.max((p.y - r.state.load_position.y).abs());
+    let (mut across, mut worst, mut nearest): (f64, f64, f64) = (0.0, 0.0, f64::INFINITY);
+    let observe = |r: &StepRecord<'_>| {
+        for v in r.vehicles {
+            across = across.max((v.position.y - r.load_position.y).abs());
         }
-        worst = worst.max((r.state.load_position - r.reference.position).norm());
-        closest = closest.min(closest_pair(r.state));
+        worst = worst.max((r.load_position - r.reference.position).norm());
+        nearest = nearest.min(closest(r.vehicles));
         ControlFlow::Continue(())
     };
     let mut controller = TeamLoadGeometric::try_new(params(3), gains(3), fan()).unwrap();
-    let end = team_loop(3, mission.end_time())
-        .run(start, &mut controller, &mission, TeamAvoidance::default(), &mut observe)
-        .unwrap();
-    assert!(matches!(end, TeamRunEnd::Completed { .. }));
+    let end = fly(&team_loop(3, mission.end_time()), start, &mut controller, &mission, observe).unwrap();
+    assert!(matches!(end, RunEnd::Completed { .. }));
     assert!(across < 0.01, "a vehicle strayed {across} m across the line");
     assert!(worst < 0.05, "worst tracking error {worst} m");
-    assert!(closest > 0.5, "vehicles came within {closest} m");
+    assert!(nearest > 0.5, "vehicles came within {nearest} m");
 }
 
 /// Flown through the AR.Drone's onboard attitude loop at 200 Hz, the team still holds its
@@ -237,31 +251,30 @@ fn a_fan_carries_the_load_along_the_line_in_file() {
 fn a_team_flown_through_the_onboard_attitude_loop_holds_and_returns() {
     let n = 3;
     let onboard = slung_control::AttitudeLoop { rate_hz: 200.0, ..Default::default() };
-    let with_loop = |duration| team_loop(n, duration).with_attitude_loop(onboard).unwrap();
+    let inertias = vec![VehicleParams::ardrone().inertia; n];
+    let with_loop = |duration| team_loop(n, duration).with_attitude_loop(onboard, &inertias).unwrap();
     let load = Vector3::new(0.0, 0.0, 1.0);
     let hover = Hover { position: load, yaw: 0.0 };
     let start = formation(n).hover_state(&params(n), load);
-    let TeamRunEnd::Completed { state } =
-        with_loop(3.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut ()).unwrap()
+    let RunEnd::Completed { state } =
+        fly(&with_loop(3.0), start, &mut controller(n), &hover, |_| ControlFlow::Continue(())).unwrap()
     else {
         panic!("stopped")
     };
     assert!((state.load_position - load).norm() < 1e-6, "drifted {:?}", state.load_position - load);
     let reference = Vector3::new(0.0, 0.0, 1.2);
     let start = formation(n).hover_state(&params(n), reference + Vector3::new(0.6, -0.3, 0.0));
-    let mut closest = f64::INFINITY;
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        closest = closest.min(closest_pair(r.state));
+    let mut nearest = f64::INFINITY;
+    let observe = |r: &StepRecord<'_>| {
+        nearest = nearest.min(closest(r.vehicles));
         ControlFlow::Continue(())
     };
     let hover = Hover { position: reference, yaw: 0.0 };
-    let TeamRunEnd::Completed { state } =
-        with_loop(12.0).run(start, &mut controller(n), &hover, TeamAvoidance::default(), &mut observe).unwrap()
-    else {
+    let RunEnd::Completed { state } = fly(&with_loop(12.0), start, &mut controller(n), &hover, observe).unwrap() else {
         panic!("stopped")
     };
     assert!((state.load_position - reference).norm() < 1e-3, "{:?}", state.load_position - reference);
-    assert!(closest > 0.5, "vehicles came within {closest} m");
+    assert!(nearest > 0.5, "vehicles came within {nearest} m");
     let uneven = slung_control::AttitudeLoop { rate_hz: 300.0, ..Default::default() };
-    assert!(team_loop(n, 1.0).with_attitude_loop(uneven).is_err());
+    assert!(team_loop(n, 1.0).with_attitude_loop(uneven, &inertias).is_err());
 }

@@ -8,8 +8,8 @@ use std::ops::ControlFlow;
 use approx::assert_relative_eq;
 use nalgebra::{Vector2, Vector3};
 use slung_control::{
-    Controller, Hover, PflController, PflGains, ReferenceSample, TeamAvoidance, TeamController, TeamFormation,
-    TeamLoop, TeamPfl, TeamRunEnd, TeamStepRecord, Timing, VehicleRepulsion,
+    ClosedLoop, Controller, Flight, Hover, PflController, PflGains, ReferenceSample, RunEnd, StepRecord,
+    TeamController, TeamFormation, TeamPfl, Timing, VehicleRepulsion, Watch,
 };
 use slung_dynamics::{State, SystemParams, TeamModel, TeamParams, TeamState, VehicleParams};
 
@@ -25,13 +25,17 @@ fn team(n: usize, spread_deg: f64, repulsion: VehicleRepulsion) -> TeamPfl {
     TeamPfl::try_new(params(n, LOAD_MASS), PflGains::default(), formation, repulsion).unwrap()
 }
 
-fn team_loop(n: usize, duration: f64) -> TeamLoop {
+fn team_loop(n: usize, duration: f64) -> ClosedLoop<TeamModel> {
     let model = TeamModel::try_new(params(n, LOAD_MASS)).unwrap();
-    TeamLoop::try_new(model, Timing { duration, ..Timing::default() }).unwrap()
+    ClosedLoop::new(model, Timing { duration, ..Timing::default() }).unwrap()
 }
 
 fn distance(state: &TeamState, i: usize, j: usize) -> f64 {
     (state.vehicle_position(i, CABLE) - state.vehicle_position(j, CABLE)).norm()
+}
+
+fn apart(vehicles: &[State], i: usize, j: usize) -> f64 {
+    (vehicles[i].position - vehicles[j].position).norm()
 }
 
 /// One vehicle, its cable hanging straight down at rest, off its place by 0.3 m and 0.2 m/s:
@@ -80,8 +84,8 @@ fn a_pfl_team_of_one_commands_what_the_single_pfl_does() {
     };
     let place = ReferenceSample { position: reference.position + Vector3::new(0.0, 0.0, CABLE), ..reference };
     let single_command = single.command(0.0, &state, &place, &push);
-    assert_relative_eq!(team_command.rotor_forces[0].0, single_command.rotor_forces.0, epsilon = 1e-12);
-    assert_relative_eq!(team_command.desired_forces[0], single_command.desired_force_world, epsilon = 1e-12);
+    assert_relative_eq!(team_command[0].rotor_forces.0, single_command.rotor_forces.0, epsilon = 1e-12);
+    assert_relative_eq!(team_command[0].desired_force_world, single_command.desired_force_world, epsilon = 1e-12);
 }
 
 /// Hanging in formation at its places (50° out: farther apart than the vehicle field's Δ_D),
@@ -96,11 +100,11 @@ fn a_pfl_team_in_formation_asks_for_the_teams_weight_and_holds() {
         let mut controller = team(n, 50.0, VehicleRepulsion::default());
         let reference = ReferenceSample { position: load, ..Default::default() };
         let command = controller.command(0.0, &start, &reference, &Vector2::zeros());
-        let total: Vector3<f64> = command.desired_forces.iter().sum();
+        let total: Vector3<f64> = command.iter().map(|c| c.desired_force_world).sum();
         let weight = (n as f64 * VehicleParams::ardrone().mass + LOAD_MASS) * 9.81;
         assert_relative_eq!(total, Vector3::new(0.0, 0.0, weight), epsilon = 1e-12);
-        let end = team_loop(n, 5.0).run(start, &mut controller, &hover, TeamAvoidance::default(), &mut ()).unwrap();
-        let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+        let end = team_loop(n, 5.0).run(Flight::new(&mut controller, &hover, start)).unwrap();
+        let RunEnd::Completed { state } = end else { panic!("stopped") };
         assert!((state.load_position - load).norm() < 2e-3, "{n}: {:?}", state.load_position - load);
     }
 }
@@ -115,13 +119,14 @@ fn a_displaced_pfl_team_brings_the_load_home_with_its_vehicles_apart() {
         .hover_state(&params(3, LOAD_MASS), load + Vector3::new(0.4, 0.0, -0.3));
     let hover = Hover { position: load, yaw: 0.0 };
     let mut closest = f64::INFINITY;
-    let mut observe = |r: &TeamStepRecord<'_>| {
-        closest = closest.min(distance(r.state, 0, 1).min(distance(r.state, 1, 2)).min(distance(r.state, 0, 2)));
+    let mut observe = Watch(|r: &StepRecord<'_>| {
+        let v = r.vehicles;
+        closest = closest.min(apart(v, 0, 1).min(apart(v, 1, 2)).min(apart(v, 0, 2)));
         ControlFlow::Continue(())
-    };
+    });
     let mut controller = team(3, 50.0, VehicleRepulsion::default());
-    let end = team_loop(3, 15.0).run(start, &mut controller, &hover, TeamAvoidance::default(), &mut observe).unwrap();
-    let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+    let end = team_loop(3, 15.0).run(Flight::new(&mut controller, &hover, start).observer(&mut observe)).unwrap();
+    let RunEnd::Completed { state } = end else { panic!("stopped") };
     assert!((state.load_position - load).norm() < 0.02, "{:?}", state.load_position - load);
     assert!(closest > 0.55, "{closest}");
 }
@@ -152,9 +157,8 @@ fn the_vehicle_field_holds_two_vehicles_apart_that_their_places_would_bring_toge
     let hover = Hover { position: load, yaw: 0.0 };
     let settle = |repulsion: VehicleRepulsion| {
         let mut controller = team(2, 10.0, repulsion);
-        let end =
-            team_loop(2, 15.0).run(start.clone(), &mut controller, &hover, TeamAvoidance::default(), &mut ()).unwrap();
-        let TeamRunEnd::Completed { state } = end else { panic!("stopped") };
+        let end = team_loop(2, 15.0).run(Flight::new(&mut controller, &hover, start.clone())).unwrap();
+        let RunEnd::Completed { state } = end else { panic!("stopped") };
         distance(&state, 0, 1)
     };
     let without = settle(VehicleRepulsion { max_force: 0.0, ..VehicleRepulsion::default() });

@@ -78,8 +78,7 @@ fn team(n: usize) -> (TeamModel, TeamState, TeamInput) {
             }
         })
         .collect();
-    let state =
-        TeamState { load_position: Vector3::new(0.0, 0.0, 1.0), load_velocity: Vector3::zeros(), members }.projected();
+    let state = TeamState::new(Vector3::new(0.0, 0.0, 1.0), Vector3::zeros(), members).projected();
     let mut input = TeamInput::none(n);
     input.thrusts = vec![(VehicleParams::ardrone().mass + 0.1 / n as f64) * 9.81; n];
     (model, state, input)

@@ -16,7 +16,7 @@ use crate::state::{State, StateDerivative};
 /// A state the integrators can step: a point of ℝⁿ with a manifold to project back on.
 pub trait Integrable: Clone {
     /// Its time derivative (its default value is only storage that a stage overwrites).
-    type Derivative: Clone + Default;
+    type Derivative: Clone + Default + std::fmt::Debug;
 
     /// Overwrites `out` with `self + h Σ wᵢ kᵢ` over `terms` (wᵢ, kᵢ), without projection.
     /// In place, as the derivative is: a team's state and derivative are most of a kilobyte

@@ -18,6 +18,8 @@
 //! - [`Integrator`]: fixed-step Euler / Heun / RK4 and adaptive Dormand–Prince 5(4).
 //! - [`TeamModel`]: several vehicles carrying one load, each on its own rigid or elastic cable
 //!   ([`TeamParams`], [`TeamState`]), the paper's future work.
+//! - [`Plant`]: what a closed loop flies, one vehicle's model or a team's, seen through each
+//!   vehicle's [`State`] and the load.
 //! - Beyond the paper, all off by default: drag and wind ([`DragParams`], [`Wind`]), a cable
 //!   that can go slack ([`CableModel`]) and a ground to rest on ([`GroundParams`]).
 //!
@@ -43,6 +45,7 @@ mod error;
 mod integrator;
 mod model;
 mod params;
+mod plant;
 mod rigid_body;
 mod rotors;
 mod state;
@@ -54,6 +57,7 @@ pub use error::DynamicsError;
 pub use integrator::{DormandPrinceTolerances, Integrable, Integrator};
 pub use model::{Actuation, AirVelocity, Dynamics, ExternalForces, Outputs, SlungLoadModel, StateDerivative};
 pub use params::{CABLE_LENGTH_L1, CABLE_LENGTH_L2, LoadParams, SystemParams, VehicleParams};
+pub use plant::{CableStep, Fault, Plant, VehicleStates, vehicle_states};
 pub use rotors::{MotorLag, RotorAllocation, RotorForces};
 pub use state::{LoadAngles, State};
 pub use team::{

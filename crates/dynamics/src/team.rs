@@ -34,6 +34,12 @@
 //!
 //! For one vehicle these are [`crate::SlungLoadModel`]'s equations, rigid or elastic (tests
 //! hold them to 10⁻¹² of each other).
+//!
+//! **Released** ([`TeamState::load_released`]): no cable joins the load to a vehicle any more,
+//! T_i = 0, and the elastic equations above (with ρ_i the distance) locate each free body, as
+//! for one vehicle. **Ground** ([`TeamModel::with_ground`]): the plane z = 0 pushes back on the
+//! load and each vehicle as on one vehicle's ([`crate::GroundParams`]); a load resting on it
+//! leaves its cables slack, so a team flies it on elastic cables.
 
 use arrayvec::ArrayVec;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -91,11 +97,19 @@ pub struct TeamState {
     pub load_velocity: Vector3<f64>,
     /// The vehicles and their cables, in the order of [`TeamParams::vehicles`].
     pub members: PerVehicle<Member>,
+    /// Whether the load has been let go: no cable pulls it from then on, and each member's
+    /// cable direction and extension only locate the free load from its vehicle.
+    pub load_released: bool,
 }
 
 impl Clone for TeamState {
     fn clone(&self) -> Self {
-        Self { load_position: self.load_position, load_velocity: self.load_velocity, members: self.members.clone() }
+        Self {
+            load_position: self.load_position,
+            load_velocity: self.load_velocity,
+            members: self.members.clone(),
+            load_released: self.load_released,
+        }
     }
 
     /// Copies only the members there are (a derived `clone_from` would move the whole
@@ -104,6 +118,7 @@ impl Clone for TeamState {
         self.load_position = source.load_position;
         self.load_velocity = source.load_velocity;
         self.members.clone_from(&source.members);
+        self.load_released = source.load_released;
     }
 }
 
@@ -112,9 +127,45 @@ impl Member {
     pub fn body_z(&self) -> Vector3<f64> {
         crate::state::body_z(&self.world_from_body)
     }
+
+    /// The member that a vehicle's own state describes: its attitude, rates and its cable to
+    /// the load.
+    pub fn of_vehicle(state: &crate::State) -> Self {
+        Self {
+            world_from_body: state.world_from_body,
+            angular_velocity_body: state.angular_velocity_body,
+            cable_direction: state.cable_direction,
+            cable_direction_rate: state.cable_direction_rate,
+            cable_extension: state.cable_extension,
+            cable_extension_rate: state.cable_extension_rate,
+        }
+    }
 }
 
 impl TeamState {
+    /// The team's load at `load_position` moving at `load_velocity` (m, m/s), carried by
+    /// `members`.
+    pub fn new(load_position: Vector3<f64>, load_velocity: Vector3<f64>, members: PerVehicle<Member>) -> Self {
+        Self { load_position, load_velocity, members, load_released: false }
+    }
+
+    /// Vehicle `i` as one vehicle's model holds it, on a cable of `cable_length` m: its
+    /// position, velocity, attitude and rates, and its cable to the load.
+    pub fn vehicle_state(&self, i: usize, cable_length: f64) -> crate::State {
+        let m = &self.members[i];
+        crate::State {
+            position: self.vehicle_position(i, cable_length),
+            velocity: self.vehicle_velocity(i, cable_length),
+            world_from_body: m.world_from_body,
+            angular_velocity_body: m.angular_velocity_body,
+            cable_direction: m.cable_direction,
+            cable_direction_rate: m.cable_direction_rate,
+            cable_extension: m.cable_extension,
+            cable_extension_rate: m.cable_extension_rate,
+            load_released: self.load_released,
+        }
+    }
+
     /// Vehicle `i`'s position x_L − (l_i + e_i) q_i, m, on a cable of `cable_length` m.
     pub fn vehicle_position(&self, i: usize, cable_length: f64) -> Vector3<f64> {
         let m = &self.members[i];
@@ -207,6 +258,8 @@ pub struct TeamDerivative {
     pub members: PerVehicle<MemberDerivative>,
     /// Each cable's tension T_i, N.
     pub tensions: PerVehicle<f64>,
+    /// Each vehicle's acceleration ẍ_i, world, m/s².
+    pub vehicle_accelerations: PerVehicle<Vector3<f64>>,
 }
 
 impl TeamDerivative {
@@ -226,6 +279,7 @@ pub struct TeamModel {
     inverse_load_mass: f64,
     drag: TeamDrag,
     cable: crate::CableModel,
+    ground: Option<crate::GroundParams>,
 }
 
 /// What the derivative reads of one vehicle and its cable, side by side.
@@ -322,7 +376,7 @@ impl TeamModel {
         let drag =
             TeamDrag { vehicle_drag_areas: vec![0.0; params.vehicles.len()], load_drag_area: 0.0, air_density: 1.225 };
         let cable = crate::CableModel::Rigid;
-        Ok(Self { params, bodies, inverse_load_mass, drag, cable })
+        Ok(Self { params, bodies, inverse_load_mass, drag, cable, ground: None })
     }
 
     /// The same model with every cable `cable`: rigid (the default) or elastic. Fails on the
@@ -344,6 +398,27 @@ impl TeamModel {
     /// How the cables behave.
     pub fn cable(&self) -> crate::CableModel {
         self.cable
+    }
+
+    /// The same model over the ground plane z = 0 (load and vehicles rest on it). Fails on
+    /// rigid cables, which a load resting on the ground would have to push, or ground settings
+    /// out of range.
+    pub fn with_ground(mut self, ground: crate::GroundParams) -> Result<Self, DynamicsError> {
+        if !matches!(self.cable, crate::CableModel::Elastic { .. }) {
+            return Err(DynamicsError::InvalidParameter {
+                name: "cable.model",
+                value: 0.0,
+                reason: "a team over the ground flies on elastic cables: a load resting on the ground leaves them \
+                         slack, which a rigid cable cannot be",
+            });
+        }
+        self.ground = Some(ground);
+        Ok(self)
+    }
+
+    /// The ground, if modelled.
+    pub fn ground(&self) -> Option<&crate::GroundParams> {
+        self.ground.as_ref()
     }
 
     /// The parameters.
@@ -402,20 +477,34 @@ impl TeamModel {
         if d.load_drag_area > 0.0 {
             on_load += drag_force(d.load_drag_area, d.air_density, &(state.load_velocity - input.air_at_load));
         }
+        if let Some(g) = &self.ground {
+            on_load += g.force(g.load_clearance, &state.load_position, &state.load_velocity);
+        }
         let free_load = on_load * self.inverse_load_mass + gravity;
         let mut free = [Vector3::zeros(); MAX_TEAM];
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
             let mut outside = input.on_vehicles[i];
-            if drag_areas[i] > 0.0 {
+            if drag_areas[i] > 0.0 || self.ground.is_some() {
                 let velocity = state.vehicle_velocity(i, body.length);
-                outside += drag_force(drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
+                if drag_areas[i] > 0.0 {
+                    outside += drag_force(drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
+                }
+                if let Some(g) = &self.ground {
+                    outside += g.force(g.vehicle_clearance, &state.vehicle_position(i, body.length), &velocity);
+                }
             }
             free[i] = (input.thrusts[i] * m.body_z() + outside) * body.inverse_mass + gravity;
         }
         out.load_velocity = state.load_velocity;
         out.members.clear();
         out.tensions.clear();
+        out.vehicle_accelerations.clear();
+        if state.load_released {
+            // Free bodies: the elastic cables' equations with no tension are exact for them.
+            self.elastic(state, torques, &free, free_load, (0.0, 0.0), out);
+            return;
+        }
         if let crate::CableModel::Elastic { stiffness, damping } = self.cable {
             self.elastic(state, torques, &free, free_load, (stiffness, damping), out);
             return;
@@ -444,6 +533,7 @@ impl TeamModel {
             let pull = q.dot(&(load_acceleration - free[i])) + centripetal[i];
             out.tensions.push(body.mass * pull);
             let vehicle_acceleration = free[i] + pull * q;
+            out.vehicle_accelerations.push(vehicle_acceleration);
             let (attitude_rate, angular_acceleration_body) = body.rotation(m, &torques[i]);
             out.members.push(MemberDerivative {
                 attitude_rate,
@@ -476,6 +566,7 @@ impl TeamModel {
         out.load_acceleration = load_acceleration;
         for (i, (m, body)) in state.members.iter().zip(&self.bodies).enumerate() {
             let vehicle_acceleration = free[i] + tensions[i] * body.inverse_mass * m.cable_direction;
+            out.vehicle_accelerations.push(vehicle_acceleration);
             let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
             let rho = body.length + m.cable_extension;
             let relative = load_acceleration - vehicle_acceleration;
@@ -532,7 +623,9 @@ impl TeamModel {
             energy += 0.5 * vehicle.mass * state.vehicle_velocity(i, l).norm_squared()
                 + 0.5 * w.dot(&(vehicle.inertia * w))
                 + vehicle.mass * p.gravity * state.vehicle_position(i, l).z;
-            if let crate::CableModel::Elastic { stiffness, .. } = self.cable {
+            if let crate::CableModel::Elastic { stiffness, .. } = self.cable
+                && !state.load_released
+            {
                 let e = state.members[i].cable_extension.max(0.0);
                 energy += 0.5 * stiffness * e * e;
             }
@@ -540,16 +633,31 @@ impl TeamModel {
         energy
     }
 
-    /// Power of thrusts, torques and outside forces, W (rigid cables do no work; an elastic
-    /// cable's spring is in the energy, its damping dissipates).
+    /// Power of thrusts, torques, outside forces, drag and the ground, W (rigid cables do no
+    /// work; an elastic cable's spring is in the energy, its damping dissipates).
     pub fn input_power(&self, state: &TeamState, input: &TeamInput) -> f64 {
         let p = &self.params;
-        let mut power = input.on_load.dot(&state.load_velocity);
+        let d = &self.drag;
+        let mut on_load = input.on_load;
+        if d.load_drag_area > 0.0 {
+            on_load += drag_force(d.load_drag_area, d.air_density, &(state.load_velocity - input.air_at_load));
+        }
+        if let Some(g) = &self.ground {
+            on_load += g.force(g.load_clearance, &state.load_position, &state.load_velocity);
+        }
+        let mut power = on_load.dot(&state.load_velocity);
         for (i, &l) in p.cable_lengths.iter().enumerate() {
             let m = &state.members[i];
             let v = state.vehicle_velocity(i, l);
+            let mut outside = input.on_vehicles[i];
+            if d.vehicle_drag_areas[i] > 0.0 {
+                outside += drag_force(d.vehicle_drag_areas[i], d.air_density, &(v - input.air_at_vehicles[i]));
+            }
+            if let Some(g) = &self.ground {
+                outside += g.force(g.vehicle_clearance, &state.vehicle_position(i, l), &v);
+            }
             power += input.thrusts[i] * m.body_z().dot(&v)
-                + input.on_vehicles[i].dot(&v)
+                + outside.dot(&v)
                 + input.torques_body[i].dot(&m.angular_velocity_body);
         }
         power
@@ -597,6 +705,7 @@ impl Member {
 fn advance_one_term(state: &TeamState, c: f64, k: &TeamDerivative, next: &mut TeamState) {
     next.load_position = state.load_position + c * k.load_velocity;
     next.load_velocity = state.load_velocity + c * k.load_acceleration;
+    next.load_released = state.load_released;
     next.members.clear();
     for (m, d) in state.members.iter().zip(&k.members) {
         let mut member = *m;
@@ -617,6 +726,7 @@ impl Integrable for TeamState {
         }
         next.load_position = self.load_position;
         next.load_velocity = self.load_velocity;
+        next.load_released = self.load_released;
         next.members.clear();
         for (weight, k) in terms {
             let c = weight * h;

@@ -46,6 +46,7 @@ fn three() -> (TeamModel, TeamState, TeamInput) {
         ]
         .into_iter()
         .collect(),
+        load_released: false,
     }
     .projected();
     let mut input = TeamInput::none(3);
@@ -106,6 +107,7 @@ fn a_team_of_one_is_the_single_vehicle_model() {
         }]
         .into_iter()
         .collect(),
+        load_released: false,
     };
     let team_input = TeamInput {
         thrusts: vec![input.thrust],
@@ -154,6 +156,7 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
         load_position: Vector3::new(0.0, 0.0, 1.0),
         load_velocity: Vector3::zeros(),
         members: members.into_iter().collect(),
+        load_released: false,
     };
     let d = model.derivative(&state, &input);
     for t in &d.tensions {
@@ -362,6 +365,7 @@ fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
             }]
             .into_iter()
             .collect(),
+            load_released: false,
         };
         let team_input =
             TeamInput { thrusts: vec![input.thrust], torques_body: vec![input.torque_body], ..TeamInput::none(1) };

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 use slung_sim::log::state::STATE_COLUMNS;
-use slung_sim::log::trace::{TeamTrace, Trace};
+use slung_sim::log::trace::Trace;
 use slung_sim::{Batch, Scenario, ScenarioError, Summary};
 
 use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult};
@@ -139,27 +139,20 @@ impl PyScenario {
         let scenario = self.inner.clone();
         let result = py.detach(move || {
             let mut trace = scenario.trace();
-            let mut team_trace = scenario.team_trace();
-            let simulation = scenario.simulation().seed(seed.unwrap_or(scenario.seed()));
-            // A team's run is traced by the team's observer; one vehicle's by its own.
-            let mut simulation = match &mut team_trace {
-                Some(team) => simulation.team_observer(team),
-                None => simulation.observer(&mut trace),
-            };
+            let mut simulation = scenario.simulation().seed(seed.unwrap_or(scenario.seed())).observer(&mut trace);
             if let Some(path) = log {
                 simulation = simulation.log(path);
             }
             if let Some(address) = live {
                 simulation = simulation.live(slung_sim::log::live::LiveSettings { address, speed });
             }
-            simulation.run().map(|summary| (summary, trace, team_trace))
+            simulation.run().map(|summary| (summary, trace))
         });
-        let (summary, trace, team_trace) = result.map_err(|e| match e {
+        let (summary, trace) = result.map_err(|e| match e {
             slung_sim::SimError::Live { .. } => PyOSError::new_err(e.to_string()),
-            slung_sim::SimError::NotForTeam { .. } => PyValueError::new_err(e.to_string()),
             e => PyRuntimeError::new_err(e.to_string()),
         })?;
-        Ok(PyRun { summary, trace, team_trace })
+        Ok(PyRun { summary, trace })
     }
 
     /// Short name.
@@ -207,9 +200,8 @@ impl PyScenario {
 #[pyclass(name = "Run", module = "slung", frozen)]
 pub struct PyRun {
     summary: Summary,
+    /// What the log would hold: one vehicle's states, or a team's rows, and the events.
     trace: Trace,
-    /// A team's run: its columns instead of `trace`'s states.
-    team_trace: Option<TeamTrace>,
 }
 
 #[pymethods]
@@ -231,7 +223,7 @@ impl PyRun {
     /// `NAME_roll`, `NAME_pitch`, `NAME_yaw` (rad) and `NAME_tension` (N), at `log.rate_hz`.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        if let Some(team) = &self.team_trace {
+        if let Some(team) = &self.trace.team {
             let dict = PyDict::new(py);
             for (index, name) in team.columns.iter().enumerate() {
                 let column: Vec<f64> = team.rows.iter().map(|row| row[index]).collect();
@@ -260,7 +252,7 @@ impl PyRun {
     }
 
     fn __repr__(&self) -> String {
-        let samples = self.team_trace.as_ref().map_or(self.trace.states.len(), |t| t.rows.len());
+        let samples = self.trace.team.as_ref().map_or(self.trace.states.len(), |t| t.rows.len());
         format!("Run({:?}, {}, {samples} samples)", self.summary.scenario, self.outcome())
     }
 }

@@ -130,7 +130,7 @@ impl Scenario {
     pub fn contact_case(&self, seed: u64) -> Result<Option<ContactCase>, SimError> {
         let mut trace = self.trace();
         let summary = self.simulation().seed(seed).observer(&mut trace).run()?;
-        let Some(contact) = summary.first_contact else { return Ok(None) };
+        let Some(contact) = summary.contact.first_contact else { return Ok(None) };
         let Touched::Obstacle(index) = contact.touched else { return Ok(None) };
         let samples: Vec<Sample> = trace
             .states
@@ -142,7 +142,7 @@ impl Scenario {
         let forest = self.forest();
         let canonical = (0..forest.len()).find(|&i| forest.original_index(i) == index).unwrap_or(index);
         let kind = classify(self.obstacles(), canonical, self.field().sensing_range, &samples, contact.time);
-        let swing_deg = summary.swing_at_contact_deg.unwrap_or(f64::NAN);
+        let swing_deg = summary.contact.swing_at_contact_deg.unwrap_or(f64::NAN);
         Ok(Some(ContactCase { time: contact.time, body: contact.body, obstacle: index, swing_deg, kind }))
     }
 }

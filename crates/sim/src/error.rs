@@ -71,15 +71,11 @@ pub enum SimError {
         /// What went wrong.
         message: String,
     },
-    /// Asked of a team's run what only a single vehicle's has (observers of one vehicle's
-    /// steps): nothing was run.
-    #[error(
-        "scenario `{scenario}` flies a team of vehicles: {what} cannot watch it (a team's run takes team observers)"
-    )]
-    NotForTeam {
+    /// A run of one plant was asked of a scenario that flies another (a `Run` of one vehicle
+    /// for a team's scenario, or the reverse): nothing was run.
+    #[error("scenario `{scenario}` flies another plant (one vehicle, or a `[[vehicles]]` team) than the run asked for")]
+    OtherPlant {
         /// The scenario's name.
         scenario: String,
-        /// What was asked.
-        what: &'static str,
     },
 }

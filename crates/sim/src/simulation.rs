@@ -1,7 +1,8 @@
 //! One run of a scenario: [`Simulation`] assembles the parts (plant, controller, reference,
-//! field, sensor), hands them to the closed loop with the observers that make the summary
+//! field, sensors), hands them to the closed loop with the observers that make the summary
 //! (mission metrics, cable events, contact stop), an optional MCAP recorder and any observers
-//! of the caller, and builds the [`Summary`] from what they saw.
+//! of the caller, and builds the [`Summary`] from what they saw: for one vehicle and for a
+//! team alike.
 //!
 //! ```
 //! let scenario = slung_sim::Scenario::from_toml(
@@ -15,12 +16,12 @@
 
 use std::path::PathBuf;
 
-use slung_control::{Observer, TeamObserver};
+use slung_control::Observer;
 
 use crate::error::SimError;
 use crate::log::live::{LiveSettings, Pacer};
 use crate::log::recorder::McapRecorder;
-use crate::run::flight::Run;
+use crate::run::flight::AnyRun;
 use crate::run::summary::Summary;
 use crate::scenario::Scenario;
 
@@ -39,13 +40,12 @@ pub struct Simulation<'a> {
     log: Option<PathBuf>,
     live: Option<LiveSettings>,
     observers: Vec<&'a mut dyn Observer>,
-    team_observers: Vec<&'a mut dyn TeamObserver>,
 }
 
 impl<'a> Simulation<'a> {
     /// A run of `scenario` with its own seed, no log and no extra observer.
     pub fn new(scenario: &'a Scenario) -> Self {
-        Self { scenario, seed: scenario.seed, log: None, live: None, observers: Vec::new(), team_observers: Vec::new() }
+        Self { scenario, seed: scenario.seed, log: None, live: None, observers: Vec::new() }
     }
 
     /// Seeds every random stream of the run from `seed` (see [`crate::run::seeds`]).
@@ -76,22 +76,11 @@ impl<'a> Simulation<'a> {
         self
     }
 
-    /// Reports every physics step of a team's run to `observer` too, after the contact check
-    /// (a single vehicle's run does not call it); it may stop the run (the outcome is then
-    /// [`Outcome::Interrupted`](crate::Outcome::Interrupted)).
-    pub fn team_observer(mut self, observer: &'a mut dyn TeamObserver) -> Self {
-        self.team_observers.push(observer);
-        self
-    }
-
     /// Flies the run and returns its summary. A run that collides, times out or diverges is
     /// not an error: its summary says so. The errors are a log that cannot be created or
     /// written.
     pub fn run(self) -> Result<Summary, SimError> {
-        let Self { scenario, seed, log, live, observers, team_observers } = self;
-        if scenario.team().is_some() && !observers.is_empty() {
-            return Err(SimError::NotForTeam { scenario: scenario.name.clone(), what: "single-vehicle observers" });
-        }
+        let Self { scenario, seed, log, live, observers } = self;
         let mut recorder = match (&log, &live) {
             (log, Some(live)) => Some(McapRecorder::with_live(log.as_deref(), scenario.recorder_setup(seed), live)?),
             (Some(path), None) => Some(McapRecorder::create(path, scenario.recorder_setup(seed))?),
@@ -99,19 +88,9 @@ impl<'a> Simulation<'a> {
         };
         // The pacer goes first, so that the recorder publishes each step on time.
         let mut pacer = live.and_then(|l| l.speed).map(Pacer::new);
-        if let Some(team) = scenario.team() {
-            let mut team_observers: Vec<&mut dyn TeamObserver> = pacer
-                .iter_mut()
-                .map(|p| p as &mut dyn TeamObserver)
-                .chain(recorder.iter_mut().map(|r| r as &mut dyn TeamObserver))
-                .chain(team_observers.into_iter().map(|o| o as &mut dyn TeamObserver))
-                .collect();
-            let summary = crate::run::team::fly(scenario, team, seed, &mut team_observers);
-            return finish(recorder, summary);
-        }
         let mut observers: Vec<&mut dyn Observer> =
             pacer.iter_mut().map(|p| p as &mut dyn Observer).chain(observers).collect();
-        let mut run = Run::new(scenario, seed);
+        let mut run = AnyRun::new(scenario, seed);
         run.fly_to_end(&mut recorder.as_mut(), &mut observers);
         finish(recorder, run.summary(scenario))
     }
@@ -148,6 +127,10 @@ mod tests {
         assert_eq!(summary.outcome, Outcome::Completed, "{:?}", summary.reason);
         // Measured: exactly 0.5 s, 500 physics steps of 1 ms (the switches fall on controller
         // ticks); asserted to the step.
-        assert!((summary.rotor_saturation_s - 0.5).abs() < 1.5e-3, "{} s saturated", summary.rotor_saturation_s);
+        assert!(
+            (summary.motion.rotor_saturation_s - 0.5).abs() < 1.5e-3,
+            "{} s saturated",
+            summary.motion.rotor_saturation_s
+        );
     }
 }

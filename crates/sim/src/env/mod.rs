@@ -628,7 +628,7 @@ pub struct EnvCore {
     base: Scenario,
     /// This episode's scenario.
     scenario: Scenario,
-    run: Run<EnvController>,
+    run: Run<slung_dynamics::SlungLoadModel, EnvController>,
     rng: ChaCha8Rng,
     /// Measures the clearances the reward needs (the run's contact stop makes the rules).
     monitor: ClearanceMonitor,
@@ -648,7 +648,8 @@ impl EnvCore {
     pub fn new(config: EnvConfig) -> Result<Self, EnvError> {
         config.validate()?;
         let base = Scenario::from_toml_named(&config.scenario_toml(), &format!("<{:?} task>", config.task))?;
-        let run = Run::flown_by(&base, 0, Self::controller(&config, &base));
+        let run =
+            Run::flown_by(&base, 0, Self::controller(&config, &base)).map_err(|e| setting("task", e.to_string()))?;
         let mut env = Self {
             monitor: ClearanceMonitor::new(*base.bodies(), config.weights.clearance_margin),
             scenario: base.clone(),
@@ -707,7 +708,7 @@ impl EnvCore {
 
     /// The true state now.
     pub fn state(&self) -> &State {
-        self.run.stepper().plant().state()
+        self.run.stepper().physics().state()
     }
 
     /// The summary of the episode so far (at its end: the run's summary, with its outcome).
@@ -747,7 +748,8 @@ impl EnvCore {
             }
         };
         let scenario = self.base.with_overrides(drawn)?.with_seed(episode_seed);
-        let run = Run::flown_by(&scenario, scenario.seed(), Self::controller(c, &scenario));
+        let run = Run::flown_by(&scenario, scenario.seed(), Self::controller(c, &scenario))
+            .map_err(|e| setting("task", e.to_string()))?;
         self.scenario = scenario;
         self.run = run;
         match self.scenario.mission() {
@@ -822,7 +824,7 @@ impl EnvCore {
     /// be within the reward's margin: the vehicle and its load, on a taut cable, stay within
     /// `vehicle_radius + l + load_radius` of the vehicle's centre.
     fn clearance(&mut self) -> f64 {
-        let s = *self.run.stepper().plant().state();
+        let s = *self.run.stepper().physics().state();
         let g = BodyGeometry::default();
         let l = self.config.cable_length;
         let reach = g.vehicle_radius + l + g.load_radius + self.config.weights.clearance_margin;
@@ -839,9 +841,9 @@ impl EnvCore {
         info.clearance = self.clearance();
         let c = &self.config;
         let w = c.weights;
-        let s = *self.run.stepper().plant().state();
+        let s = *self.run.stepper().physics().state();
         let period = 1.0 / c.control_rate_hz;
-        info.time = self.run.stepper().plant().time();
+        info.time = self.run.stepper().physics().time();
         info.swing_deg = s.swing_angle().to_degrees();
         info.tilt_deg = s.tilt_angle().to_degrees();
         // Each step's share of an episode's whole cost or pay: the shaping terms are capped at 1
@@ -865,7 +867,7 @@ impl EnvCore {
                     || s.position.x > self.target.x + 5.0;
                 let success = self.scenario.success();
                 info.delivered = !self.run.ended()
-                    && Delivery::Vehicle { end: self.target }.reached(
+                    && Delivery::MissionEnd { end: self.target }.reached(
                         &s,
                         success.arrival_tolerance,
                         success.arrival_speed,
@@ -894,7 +896,7 @@ impl EnvCore {
 
     /// The observation now (layout in the module doc).
     pub fn observation(&mut self) -> Vec<f32> {
-        let s = *self.run.stepper().plant().state();
+        let s = *self.run.stepper().physics().state();
         let c = &self.config;
         let euler = s.euler_angles();
         let to_target = self.target - s.position;

@@ -115,9 +115,9 @@ fn an_episode_is_the_run_of_its_scenario_to_the_bit() {
         let summary = env.scenario().simulation().seed(env.seed()).run().unwrap();
         assert_eq!(summary, env.summary());
         // `Simulation::run` is this run flown to its end.
-        let mut run = Run::new(env.scenario(), env.seed());
+        let mut run: Run = Run::new(env.scenario(), env.seed()).unwrap();
         run.fly_to_end(&mut (), &mut ());
-        let (episode, run) = (env.state(), run.stepper().plant().state());
+        let (episode, run) = (env.state(), run.stepper().physics().state());
         assert_eq!(episode.position.map(f64::to_bits), run.position.map(f64::to_bits));
         assert_eq!(episode.cable_direction.map(f64::to_bits), run.cable_direction.map(f64::to_bits));
         assert_eq!(episode.world_from_body.coords.map(f64::to_bits), run.world_from_body.coords.map(f64::to_bits));

@@ -29,7 +29,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
-use slung_control::{Observer, StepRecord, TeamObserver, TeamStepRecord};
+use slung_control::{Observer, StepRecord};
 
 /// Where to serve a live view and how fast to fly.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,12 +139,6 @@ impl Pacer {
 
 impl Observer for Pacer {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        self.pace(r.time)
-    }
-}
-
-impl TeamObserver for Pacer {
-    fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
         self.pace(r.time)
     }
 }

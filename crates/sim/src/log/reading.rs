@@ -11,6 +11,7 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use crate::log::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
 use crate::log::recorder::{EVENT_TOPIC, STATE_TOPIC, TEAM_METADATA, TEAM_TOPIC};
 use crate::log::state::StateMessage;
+use crate::log::wire::decode_team_row;
 use crate::run::events::EventMessage;
 
 /// A log that cannot be used, and why.
@@ -35,21 +36,8 @@ pub enum LogError {
     },
 }
 
-/// A team's logged state: one row per sample, a number per column.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TeamRows {
-    /// The columns' names, `t` (s) first, as [`TeamTrace`](crate::log::trace::TeamTrace)'s.
-    pub columns: Vec<String>,
-    /// The rows, in time order.
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl TeamRows {
-    /// The vehicles' names, in the team's order (from their `NAME_x` columns).
-    pub fn names(&self) -> Vec<String> {
-        self.columns.iter().skip(7).step_by(7).filter_map(|c| c.strip_suffix("_x")).map(String::from).collect()
-    }
-}
+/// A team's logged state: one row per sample, a number per column (the trace's).
+pub use crate::log::trace::TeamTrace as TeamRows;
 
 /// A log whose every CRC checked out.
 #[derive(Debug)]
@@ -228,13 +216,19 @@ impl LogFile {
             .split(',')
             .map(String::from)
             .collect();
-        let rows = self.decoded(TEAM_TOPIC, |_, data| {
-            let object: serde_json::Map<String, serde_json::Value> =
-                serde_json::from_slice(data).map_err(|e| e.to_string())?;
-            columns
-                .iter()
-                .map(|c| object.get(c).and_then(serde_json::Value::as_f64).ok_or_else(|| format!("no number `{c}`")))
-                .collect::<Result<Vec<f64>, String>>()
+        let rows = self.decoded(TEAM_TOPIC, |encoding, data| match encoding {
+            "protobuf" => decode_team_row(data, columns.len()),
+            "json" => {
+                let object: serde_json::Map<String, serde_json::Value> =
+                    serde_json::from_slice(data).map_err(|e| e.to_string())?;
+                columns
+                    .iter()
+                    .map(|c| {
+                        object.get(c).and_then(serde_json::Value::as_f64).ok_or_else(|| format!("no number `{c}`"))
+                    })
+                    .collect::<Result<Vec<f64>, String>>()
+            }
+            other => Err(format!("unknown message encoding {other:?}")),
         })?;
         Ok(Some(TeamRows { columns, rows }))
     }

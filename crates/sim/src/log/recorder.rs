@@ -10,10 +10,11 @@
 //! - `/tf` (`foxglove.FrameTransforms`): `world` → `body`, with the scene.
 //! - `/slung/clearance` ([`ClearanceMessage`], protobuf): exact clearances, with the scene.
 //! - `/slung/events` (JSON, [`EventMessage`]): cable and ground events, in logs that have any.
-//! - a team's log has `/slung/team` (JSON, one number per column of
-//!   [`TeamTrace`](crate::log::trace::TeamTrace)) instead of `/slung/state` and no clearance
-//!   topic; its scene draws every vehicle and cable, and `/tf` has `world` → `NAME` per vehicle.
-//!   The metadata `team` lists the columns.
+//! - a team's log has `/slung/team` (protobuf `slung.TeamState`, one double per column of
+//!   [`TeamTrace`](crate::log::trace::TeamTrace), its schema in the log; or JSON) instead of
+//!   `/slung/state`; its clearances are the nearest of any vehicle, cable and the load; its
+//!   scene draws every vehicle and cable, and `/tf` has `world` → `NAME` per vehicle. The
+//!   metadata `team` lists the columns.
 //! - metadata `scenario` (name, seed, the TOML text) and `summary` (the run's outcome), and the
 //!   scenario file as an attachment.
 
@@ -30,7 +31,7 @@ use foxglove::schemas::{FrameTransforms, SceneUpdate};
 use foxglove::{Encode, RawChannel};
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
-use slung_control::{Observer, StepRecord, TeamObserver, TeamStepRecord};
+use slung_control::{Observer, StepRecord};
 
 use crate::error::SimError;
 use crate::log::clearance::{CLEARANCE_SCHEMA_NAME, CLEARANCE_TOPIC, ClearanceMessage};
@@ -39,7 +40,7 @@ use crate::log::live::{LiveServer, LiveSettings, publish};
 use crate::log::scene::{SceneSample, TeamSceneSample, nanos, static_scene};
 use crate::log::state::{StateMessage, StateSample, steps_between};
 use crate::log::trace::{team_columns, team_row};
-use crate::log::wire::STATE_SCHEMA_NAME;
+use crate::log::wire::{STATE_SCHEMA_NAME, TEAM_SCHEMA_NAME, encode_doubles, team_schema};
 use crate::run::contact::MONITOR_RANGE;
 use crate::run::events::{EventDetector, EventMessage};
 use crate::run::summary::Summary;
@@ -64,8 +65,6 @@ pub const TEAM_METADATA: &str = "team";
 pub struct TeamLogSetup {
     /// The vehicles' names, in the team's order: they name the columns and the frames.
     pub names: Vec<String>,
-    /// Each vehicle's cable length, m (the vehicles hang there from the load).
-    pub cable_lengths: Vec<f64>,
 }
 
 /// What a recorder needs of a run: what to write, how often, and the static scene. Build it
@@ -83,8 +82,6 @@ pub struct RecorderSetup {
     pub settings: LogSettings,
     /// Physics step of the run, s (the rates are counted in steps).
     pub physics_dt: f64,
-    /// Cable length, m (the load hangs there).
-    pub cable_length: f64,
     /// Sizes of vehicle and load, as drawn.
     pub bodies: BodyGeometry,
     /// The obstacles, drawn once and measured for the clearance topic (shared, not copied).
@@ -95,7 +92,7 @@ pub struct RecorderSetup {
     pub start: Vector3<f64>,
     /// Events to log: a detector for runs whose cable can go slack or that have a ground.
     pub events: Option<EventDetector>,
-    /// A team's run: its vehicles (the log is then a team's, [`TeamObserver`]).
+    /// A team's run: its vehicles (the log is then a team's).
     pub team: Option<TeamLogSetup>,
 }
 
@@ -104,16 +101,13 @@ impl Scenario {
     pub fn recorder_setup(&self, seed: u64) -> RecorderSetup {
         let params = &self.params;
         let events = self.has_cable_events().then(|| EventDetector::new(params.ground, self.timing.physics_dt));
-        let team = self
-            .team()
-            .map(|t| TeamLogSetup { names: t.names().to_vec(), cable_lengths: t.params().cable_lengths.clone() });
+        let team = self.team().map(|t| TeamLogSetup { names: t.names().to_vec() });
         RecorderSetup {
             name: self.name.clone(),
             seed,
             source: self.source.clone(),
             settings: self.log,
             physics_dt: self.timing.physics_dt,
-            cable_length: params.load.cable_length,
             bodies: self.bodies,
             forest: Arc::clone(&self.forest),
             line: self.mission().map(|m| (m.params().start, m.params().target, m.params().cruise_height)),
@@ -150,10 +144,9 @@ pub struct McapRecorder {
     live_port: Option<u16>,
     state_every: u64,
     scene_every: u64,
-    cable_length: f64,
     events: Option<EventDetector>,
-    /// A team's cable lengths (a team's log).
-    team_cable_lengths: Option<Vec<f64>>,
+    /// Whether the log is a team's.
+    team: bool,
     /// The first write error; the run is stopped at it and `finish` reports it.
     error: Option<String>,
     /// Moved into place by `finish`: nothing to clean up.
@@ -218,12 +211,13 @@ struct LogWriter {
     scene_channel: usize,
     tf_channel: usize,
     /// None in a team's log.
-    clearance_channel: Option<usize>,
+    clearance_channel: usize,
     /// A team's columns and names (a team's log).
     team: Option<TeamColumns>,
-    /// Measures the logged clearances. It never records a minimum, so its clearances are
-    /// exact (its bounds only skip obstacles that cannot be the nearest).
-    clearances: ClearanceMonitor,
+    /// Measure the logged clearances, one per vehicle (the first also the load's). They never
+    /// record a minimum, so their clearances are exact (their bounds only skip obstacles that
+    /// cannot be the nearest).
+    clearances: Vec<ClearanceMonitor>,
     forest: Arc<Forest>,
     /// Added at the first event, so logs without events have no event channel.
     event_channel: Option<usize>,
@@ -237,9 +231,11 @@ struct LogWriter {
     fail_after: Option<u32>,
 }
 
-/// A team's row keys (`"column":`, written once) and its vehicles' names (the frames).
+/// A team's row keys (`"column":`, written once, for JSON), its field numbers (protobuf) and
+/// its vehicles' names (the frames).
 struct TeamColumns {
     keys: Vec<String>,
+    numbers: Vec<u32>,
     names: Vec<String>,
 }
 
@@ -376,8 +372,7 @@ impl McapRecorder {
         let events = setup.events.take();
         let every = |rate: f64| steps_between(rate, setup.physics_dt);
         let (state_every, scene_every) = (every(setup.settings.rate_hz), every(setup.settings.scene_rate_hz));
-        let cable_length = setup.cable_length;
-        let team_cable_lengths = setup.team.as_ref().map(|t| t.cable_lengths.clone());
+        let team = setup.team.is_some();
         let failed = Arc::new(AtomicBool::new(false));
         let opening = Opening { file, live, setup, fail_after };
         let handover = Arc::new(Handover::new(WriterSlot::Unopened(Box::new(opening)), QUEUE));
@@ -409,9 +404,8 @@ impl McapRecorder {
             live_port,
             state_every,
             scene_every,
-            cable_length,
             events,
-            team_cable_lengths,
+            team,
             error: None,
             completed: false,
         })
@@ -501,53 +495,41 @@ impl McapRecorder {
     }
 
     fn record(&mut self, r: &StepRecord<'_>) -> Result<(), String> {
-        let s = r.state;
-        let load = s.load_position(self.cable_length);
         if let Some(detector) = &mut self.events {
-            let events = detector.update(r, &load);
+            let events = detector.update(r);
             for event in events {
                 self.send(Record::Event(event))?;
             }
         }
         if r.step.is_multiple_of(self.state_every) {
-            self.send(Record::Sample(StateSample::from_step(r, &load)))?;
+            let record =
+                if self.team { Record::TeamRow(team_row(r)) } else { Record::Sample(StateSample::from_step(r)) };
+            self.send(record)?;
         }
         if r.step.is_multiple_of(self.scene_every) {
-            self.send(Record::Scene(SceneSample {
-                time: r.time,
-                vehicle: s.position,
-                attitude: s.world_from_body,
-                load,
-                cable: !s.load_released,
-                reference: r.reference.position,
-                repulsive: *r.field_force,
-            }))?;
-        }
-        Ok(())
-    }
-}
-
-impl McapRecorder {
-    fn record_team(&mut self, r: &TeamStepRecord<'_>) -> Result<(), String> {
-        let Some(lengths) = &self.team_cable_lengths else {
-            return Err("a single vehicle's log cannot record a team's run".into());
-        };
-        let s = r.state;
-        let row = r.step.is_multiple_of(self.state_every).then(|| team_row(r, lengths));
-        let scene = r.step.is_multiple_of(self.scene_every).then(|| TeamSceneSample {
-            time: r.time,
-            vehicles: (0..s.members.len())
-                .map(|i| (s.vehicle_position(i, lengths[i]), s.members[i].world_from_body))
-                .collect(),
-            load: s.load_position,
-            reference: r.reference.position,
-            repulsive: *r.field_force,
-        });
-        if let Some(row) = row {
-            self.send(Record::TeamRow(row))?;
-        }
-        if let Some(scene) = scene {
-            self.send(Record::TeamScene(scene))?;
+            let cables = !r.vehicles[0].load_released;
+            let record = if self.team {
+                Record::TeamScene(TeamSceneSample {
+                    time: r.time,
+                    vehicles: r.vehicles.iter().map(|v| (v.position, v.world_from_body)).collect(),
+                    load: r.load_position,
+                    cables,
+                    reference: r.reference.position,
+                    repulsive: *r.field_force,
+                })
+            } else {
+                let s = &r.vehicles[0];
+                Record::Scene(SceneSample {
+                    time: r.time,
+                    vehicle: s.position,
+                    attitude: s.world_from_body,
+                    load: r.load_position,
+                    cable: cables,
+                    reference: r.reference.position,
+                    repulsive: *r.field_force,
+                })
+            };
+            self.send(record)?;
         }
         Ok(())
     }
@@ -613,11 +595,20 @@ impl LogWriter {
             tf_channel: channels[2],
             clearance_channel,
             // Names are ASCII letters, digits, `_` and `-` (checked): no escaping needed.
-            team: setup.team.as_ref().map(|t| TeamColumns {
-                keys: team_columns(&t.names).iter().map(|c| format!("\"{c}\":")).collect(),
-                names: t.names.clone(),
+            team: setup.team.as_ref().map(|t| {
+                let columns = team_columns(&t.names);
+                TeamColumns {
+                    keys: columns.iter().map(|c| format!("\"{c}\":")).collect(),
+                    numbers: (1..=columns.len() as u32).collect(),
+                    names: t.names.clone(),
+                }
             }),
-            clearances: ClearanceMonitor::new(setup.bodies, MONITOR_RANGE),
+            clearances: (0..setup.team.as_ref().map_or(1, |t| t.names.len()))
+                .map(|i| {
+                    let monitor = ClearanceMonitor::new(setup.bodies, MONITOR_RANGE);
+                    if i == 0 { monitor } else { monitor.without_load() }
+                })
+                .collect(),
             forest: Arc::clone(&setup.forest),
             event_channel: None,
             sequence: 0,
@@ -629,13 +620,13 @@ impl LogWriter {
         })
     }
 
-    /// The outputs with their schemas and channels (state or a team's, scene, tf; clearance,
-    /// not for a team), and the file's metadata and attachment.
+    /// The outputs with their schemas and channels (state or a team's, scene, tf, clearance),
+    /// and the file's metadata and attachment.
     fn open_outputs(
         file: Option<File>,
         live: Option<LiveServer>,
         setup: &RecorderSetup,
-    ) -> Result<(Outputs, [usize; 3], Option<usize>), String> {
+    ) -> Result<(Outputs, [usize; 3], usize), String> {
         let options = mcap::WriteOptions::new()
             .profile("")
             .library(format!("slung {}", env!("CARGO_PKG_VERSION")))
@@ -654,9 +645,16 @@ impl LogWriter {
         };
         let mut outputs = Outputs { file, live, channels: Vec::new() };
         let state_channel = match (&setup.team, setup.settings.encoding) {
-            (Some(team), _) => outputs.add_channel(
+            (Some(team), LogEncoding::Protobuf) => outputs.add_channel(
                 TEAM_TOPIC,
-                "slung.TeamState",
+                TEAM_SCHEMA_NAME,
+                "protobuf",
+                &team_schema(&team_columns(&team.names)),
+                "protobuf",
+            )?,
+            (Some(team), LogEncoding::Json) => outputs.add_channel(
+                TEAM_TOPIC,
+                TEAM_SCHEMA_NAME,
                 "jsonschema",
                 team_json_schema(&team_columns(&team.names)).as_bytes(),
                 "json",
@@ -678,19 +676,15 @@ impl LogWriter {
         };
         let scene_channel = outputs.add_encoded_channel::<SceneUpdate>(SCENE_TOPIC)?;
         let tf_channel = outputs.add_encoded_channel::<FrameTransforms>(TF_TOPIC)?;
-        // A team's clearances are in its summary, per vehicle: its log has no clearance topic.
-        let clearance_channel = match setup.team {
-            Some(_) => None,
-            None => Some(outputs.add_channel(
-                CLEARANCE_TOPIC,
-                CLEARANCE_SCHEMA_NAME,
-                "protobuf",
-                &ClearanceMessage::protobuf_schema(),
-                "protobuf",
-            )?),
-        };
+        let clearance_channel = outputs.add_channel(
+            CLEARANCE_TOPIC,
+            CLEARANCE_SCHEMA_NAME,
+            "protobuf",
+            &ClearanceMessage::protobuf_schema(),
+            "protobuf",
+        )?;
         outputs.throttle_live(state_channel, 1.0 / setup.settings.rate_hz);
-        for channel in [scene_channel, tf_channel].into_iter().chain(clearance_channel) {
+        for channel in [scene_channel, tf_channel, clearance_channel] {
             outputs.throttle_live(channel, 1.0 / setup.settings.scene_rate_hz);
         }
         if let Some(writer) = &mut outputs.file {
@@ -766,21 +760,38 @@ impl LogWriter {
         self.write(channel, message.t)
     }
 
-    /// Writes the clearances, then one scene update and transform.
-    fn scene(&mut self, s: &SceneSample) -> Result<(), String> {
-        let (c, _) = self.clearances.clearances(&self.forest, &s.vehicle, &s.load);
-        let message = ClearanceMessage {
-            t: s.time,
-            vehicle: c.vehicle,
-            load: c.load,
-            cable: c.cable,
-            vehicle_ground: c.vehicle_ground,
-            load_ground: c.load_ground,
+    /// Writes the clearances of every vehicle, its cable and the load at `time`: the nearest
+    /// of any (one vehicle's own).
+    fn clearances(
+        &mut self,
+        time: f64,
+        vehicles: impl Iterator<Item = Vector3<f64>>,
+        load: &Vector3<f64>,
+    ) -> Result<(), String> {
+        let mut message = ClearanceMessage {
+            t: time,
+            vehicle: f64::INFINITY,
+            load: f64::INFINITY,
+            cable: f64::INFINITY,
+            vehicle_ground: f64::INFINITY,
+            load_ground: f64::INFINITY,
         };
+        for (monitor, vehicle) in self.clearances.iter_mut().zip(vehicles) {
+            let (c, _) = monitor.clearances(&self.forest, &vehicle, load);
+            message.vehicle = message.vehicle.min(c.vehicle);
+            message.load = message.load.min(c.load);
+            message.cable = message.cable.min(c.cable);
+            message.vehicle_ground = message.vehicle_ground.min(c.vehicle_ground);
+            message.load_ground = message.load_ground.min(c.load_ground);
+        }
         self.buffer.clear();
         message.encode_protobuf(&mut self.buffer);
-        let clearance_channel = self.clearance_channel.ok_or("a team's log has no clearance topic")?;
-        self.write(clearance_channel, s.time)?;
+        self.write(self.clearance_channel, time)
+    }
+
+    /// Writes the clearances, then one scene update and transform.
+    fn scene(&mut self, s: &SceneSample) -> Result<(), String> {
+        self.clearances(s.time, std::iter::once(s.vehicle), &s.load)?;
         self.static_scene_once(s.time)?;
         self.moving_scene(s.time, &s.update(&self.bodies), &s.transforms())
     }
@@ -795,24 +806,31 @@ impl LogWriter {
         self.write(self.tf_channel, time)
     }
 
-    /// Writes one team row as a JSON object of its columns.
+    /// Writes one team row: protobuf, a double per column, or a JSON object of its columns.
     fn team_row(&mut self, row: &[f64]) -> Result<(), String> {
         let team = self.team.as_ref().ok_or("a single vehicle's log has no team topic")?;
         self.buffer.clear();
-        self.buffer.push(b'{');
-        for (k, (key, value)) in team.keys.iter().zip(row).enumerate() {
-            if k > 0 {
-                self.buffer.push(b',');
+        match self.state_encoding {
+            LogEncoding::Protobuf => encode_doubles(&team.numbers, row, &mut self.buffer),
+            LogEncoding::Json => {
+                self.buffer.push(b'{');
+                for (k, (key, value)) in team.keys.iter().zip(row).enumerate() {
+                    if k > 0 {
+                        self.buffer.push(b',');
+                    }
+                    self.buffer.extend_from_slice(key.as_bytes());
+                    serde_json::to_writer(&mut self.buffer, value).map_err(|e| e.to_string())?;
+                }
+                self.buffer.push(b'}');
             }
-            self.buffer.extend_from_slice(key.as_bytes());
-            serde_json::to_writer(&mut self.buffer, value).map_err(|e| e.to_string())?;
         }
-        self.buffer.push(b'}');
         self.write(self.state_channel, row[0])
     }
 
-    /// Writes (first time only) the static scene, then one team scene update and transforms.
+    /// Writes the clearances, (first time only) the static scene, then one team scene update
+    /// and transforms.
     fn team_scene(&mut self, s: &TeamSceneSample) -> Result<(), String> {
+        self.clearances(s.time, s.vehicles.iter().map(|(p, _)| *p), &s.load)?;
         self.static_scene_once(s.time)?;
         let names = &self.team.as_ref().ok_or("a single vehicle's log has no team")?.names;
         let transforms = s.transforms(names);
@@ -858,10 +876,10 @@ fn team_json_schema(columns: &[String]) -> String {
 impl McapRecorder {
     /// One step's record by `record`, stopping the run at the first error (kept for
     /// `finish` to report): a log missing steps would be a corrupt log.
-    fn observe_with<R>(
+    fn observe_with(
         &mut self,
-        r: &R,
-        record: impl FnOnce(&mut Self, &R) -> Result<(), String>,
+        r: &StepRecord<'_>,
+        record: impl FnOnce(&mut Self, &StepRecord<'_>) -> Result<(), String>,
     ) -> ControlFlow<String> {
         if self.error.is_none()
             && let Err(e) = record(self, r)
@@ -872,12 +890,6 @@ impl McapRecorder {
             None => ControlFlow::Continue(()),
             Some(_) => ControlFlow::Break("the log could not be written".into()),
         }
-    }
-}
-
-impl TeamObserver for McapRecorder {
-    fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
-        self.observe_with(r, Self::record_team)
     }
 }
 

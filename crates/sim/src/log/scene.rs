@@ -65,6 +65,8 @@ pub(crate) struct TeamSceneSample {
     pub vehicles: Vec<(Vector3<f64>, UnitQuaternion<f64>)>,
     /// Load position (world), m.
     pub load: Vector3<f64>,
+    /// Whether cables join the vehicles to the load (not once it is let go).
+    pub cables: bool,
     /// The load's reference position (world), m.
     pub reference: Vector3<f64>,
     /// The team's repulsive push, N (world x–y), drawn at the load.
@@ -207,7 +209,7 @@ impl TeamSceneSample {
             id: "team",
             vehicles: &self.vehicles,
             load: self.load,
-            cables: true,
+            cables: self.cables,
             reference: self.reference,
             push_at: self.load,
             repulsive: self.repulsive,

@@ -123,14 +123,14 @@ pub struct StateSample {
 }
 
 impl StateSample {
-    /// The sample of step `record`, whose load hangs at `load` (world, m).
-    pub fn from_step(record: &StepRecord<'_>, load: &Vector3<f64>) -> Self {
+    /// The sample of step `record` of one vehicle (a team's first).
+    pub fn from_step(record: &StepRecord<'_>) -> Self {
         Self {
             time: record.time,
-            state: *record.state,
-            load: *load,
-            cable_tension: record.derivative.cable_tension,
-            rotor_forces: *record.applied_rotor_forces,
+            state: record.vehicles[0],
+            load: record.load_position,
+            cable_tension: record.tensions[0],
+            rotor_forces: record.applied_rotor_forces[0],
             reference_position: record.reference.position,
             reference_velocity: record.reference.velocity,
             reference_yaw: record.reference.yaw,
@@ -146,9 +146,9 @@ impl StateSample {
 }
 
 impl StateMessage {
-    /// The sample of step `record`, whose load hangs at `load` (world, m).
-    pub fn from_step(record: &StepRecord<'_>, load: &Vector3<f64>) -> Self {
-        StateSample::from_step(record, load).message()
+    /// The sample of step `record` of one vehicle (a team's first).
+    pub fn from_step(record: &StepRecord<'_>) -> Self {
+        StateSample::from_step(record).message()
     }
 
     /// JSON Schema of the message (for Foxglove and other readers), with each column's

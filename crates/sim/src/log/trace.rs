@@ -1,10 +1,11 @@
 //! The log kept in memory: the state samples and the events an MCAP log of the same run would
-//! hold, for a caller that wants arrays rather than a file (the Python package's `run.state`);
-//! a team's run as columns ([`TeamTrace`], the columns of its log's `/slung/team`).
+//! hold, for a caller that wants arrays rather than a file (the Python package's `run.state`):
+//! one vehicle's as [`StateMessage`]s, a team's as the columns of its log's `/slung/team`
+//! ([`TeamTrace`]).
 
 use std::ops::ControlFlow;
 
-use slung_control::{Observer, StepRecord, TeamObserver, TeamStepRecord};
+use slung_control::{Observer, StepRecord};
 
 use crate::log::state::{StateMessage, steps_between};
 use crate::run::events::{EventDetector, EventMessage};
@@ -13,13 +14,38 @@ use crate::scenario::Scenario;
 /// Records the state at the log rate and every cable and ground event.
 #[derive(Debug, Clone)]
 pub struct Trace {
-    cable_length: f64,
     state_every: u64,
     events: Option<EventDetector>,
-    /// The state samples, one per `log.rate_hz`, as logged.
+    /// One vehicle's state samples, one per `log.rate_hz`, as logged (none for a team).
     pub states: Vec<StateMessage>,
+    /// A team's state samples, as logged (none for one vehicle).
+    pub team: Option<TeamTrace>,
     /// The cable and ground events, in time order, as logged.
     pub event_log: Vec<EventMessage>,
+}
+
+/// A team's run at `log.rate_hz`: the load and every vehicle, one column each, named `load_x`,
+/// … and, per vehicle, `NAME_x`, `NAME_y`, `NAME_z`, `NAME_roll`, `NAME_pitch`, `NAME_yaw`
+/// (rad, Z-Y-X) and `NAME_tension` (N).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamTrace {
+    /// The columns' names, `t` (s) first.
+    pub columns: Vec<String>,
+    /// One row per sample, in the columns' order.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl TeamTrace {
+    /// The vehicles' names, in the team's order (from their `NAME_x` columns).
+    pub fn names(&self) -> Vec<String> {
+        self.columns.iter().skip(7).step_by(7).filter_map(|c| c.strip_suffix("_x")).map(String::from).collect()
+    }
+
+    /// The values of column `name`, one per row, if there is such a column.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let index = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|row| row[index]).collect())
+    }
 }
 
 impl Scenario {
@@ -27,54 +53,16 @@ impl Scenario {
     pub fn trace(&self) -> Trace {
         let state_every = steps_between(self.log.rate_hz, self.timing.physics_dt);
         let physics_dt = self.timing.physics_dt;
+        let samples = (self.timing.steps() / state_every) as usize + 1;
+        let team =
+            self.team().map(|t| TeamTrace { columns: team_columns(t.names()), rows: Vec::with_capacity(samples) });
         Trace {
-            cable_length: self.params.load.cable_length,
             state_every,
-            events: self.has_cable_events().then(|| EventDetector::new(self.params.ground, physics_dt)),
-            states: Vec::with_capacity((self.timing.steps() / state_every) as usize + 1),
+            events: self.has_cable_events().then(|| EventDetector::new(self.ground(), physics_dt)),
+            states: if team.is_some() { Vec::new() } else { Vec::with_capacity(samples) },
+            team,
             event_log: Vec::new(),
         }
-    }
-}
-
-impl Observer for Trace {
-    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        let load = r.state.load_position(self.cable_length);
-        if let Some(detector) = &mut self.events {
-            self.event_log.extend(detector.update(r, &load));
-        }
-        if r.step.is_multiple_of(self.state_every) {
-            self.states.push(StateMessage::from_step(r, &load));
-        }
-        ControlFlow::Continue(())
-    }
-}
-
-/// A team's run kept in memory at `log.rate_hz`: the load and every vehicle, one column each,
-/// named `load_x`, … and, per vehicle, `NAME_x`, `NAME_y`, `NAME_z`, `NAME_roll`,
-/// `NAME_pitch`, `NAME_yaw` (rad, Z-Y-X) and `NAME_tension` (N). Pass it to
-/// [`Simulation::team_observer`](crate::Simulation::team_observer); [`Scenario::team_trace`]
-/// makes an empty one.
-#[derive(Debug, Clone)]
-pub struct TeamTrace {
-    cable_lengths: Vec<f64>,
-    every: u64,
-    /// The columns' names, `t` (s) first.
-    pub columns: Vec<String>,
-    /// One row per sample, in the columns' order.
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl Scenario {
-    /// An empty trace of this scenario's team (`None` for a single vehicle: [`Scenario::trace`]).
-    pub fn team_trace(&self) -> Option<TeamTrace> {
-        let team = self.team()?;
-        Some(TeamTrace {
-            cable_lengths: team.params().cable_lengths.clone(),
-            every: steps_between(self.log.rate_hz, self.timing.physics_dt),
-            columns: team_columns(team.names()),
-            rows: Vec::new(),
-        })
     }
 }
 
@@ -90,24 +78,29 @@ pub fn team_columns(names: &[String]) -> Vec<String> {
     columns
 }
 
-/// One row of a team's columns at this step, the vehicles hanging on `cable_lengths` (m).
-pub(crate) fn team_row(r: &TeamStepRecord<'_>, cable_lengths: &[f64]) -> Vec<f64> {
-    let s = r.state;
-    let mut row = Vec::with_capacity(7 + 7 * s.members.len());
+/// One row of a team's columns at this step.
+pub(crate) fn team_row(r: &StepRecord<'_>) -> Vec<f64> {
+    let mut row = Vec::with_capacity(7 + 7 * r.vehicles.len());
     row.push(r.time);
-    row.extend(s.load_position.iter().chain(s.load_velocity.iter()));
-    for (i, m) in s.members.iter().enumerate() {
-        row.extend(s.vehicle_position(i, cable_lengths[i]).iter());
-        let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&m.world_from_body);
-        row.extend([roll, pitch, yaw, r.derivative.tensions[i]]);
+    row.extend(r.load_position.iter().chain(r.load_velocity.iter()));
+    for (vehicle, tension) in r.vehicles.iter().zip(r.tensions) {
+        row.extend(vehicle.position.iter());
+        let (roll, pitch, yaw) = slung_math::rotation::euler_angles(&vehicle.world_from_body);
+        row.extend([roll, pitch, yaw, *tension]);
     }
     row
 }
 
-impl TeamObserver for TeamTrace {
-    fn observe(&mut self, r: &TeamStepRecord<'_>) -> ControlFlow<String> {
-        if r.step.is_multiple_of(self.every) {
-            self.rows.push(team_row(r, &self.cable_lengths));
+impl Observer for Trace {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        if let Some(detector) = &mut self.events {
+            self.event_log.extend(detector.update(r));
+        }
+        if r.step.is_multiple_of(self.state_every) {
+            match &mut self.team {
+                Some(team) => team.rows.push(team_row(r)),
+                None => self.states.push(StateMessage::from_step(r)),
+            }
         }
         ControlFlow::Continue(())
     }

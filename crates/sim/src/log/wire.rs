@@ -106,6 +106,38 @@ pub(crate) fn flat_schema(file: &str, message: &str, names: &[&str], numbers: &[
     FileDescriptorSet { file: vec![file] }.encode_to_vec()
 }
 
+/// Fully qualified name of a team's protobuf state message, the MCAP schema name.
+pub const TEAM_SCHEMA_NAME: &str = "slung.TeamState";
+
+/// A team's state schema: message `slung.TeamState` of `slung/team_state.proto`, one `double`
+/// per column of `columns` numbered from 1 in their order. A column's field is named after it,
+/// made a protobuf identifier (`-` as `_`, a leading digit prefixed with `v`, a repeat given
+/// its number): the log's metadata `team` keeps the columns' own names.
+pub(crate) fn team_schema(columns: &[String]) -> Vec<u8> {
+    let mut names: Vec<String> = Vec::with_capacity(columns.len());
+    for (i, column) in columns.iter().enumerate() {
+        let mut name: String = column.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+        if name.starts_with(|c: char| c.is_ascii_digit()) {
+            name.insert(0, 'v');
+        }
+        if names.contains(&name) {
+            name = format!("{name}_{}", i + 1);
+        }
+        names.push(name);
+    }
+    let numbers: Vec<u32> = (1..=columns.len() as u32).collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    flat_schema("team_state.proto", "TeamState", &names, &numbers)
+}
+
+/// One team row of `columns` numbers from its protobuf encoding: field i + 1 is column i.
+pub(crate) fn decode_team_row(bytes: &[u8], columns: usize) -> Result<Vec<f64>, String> {
+    let numbers: Vec<u32> = (1..=columns as u32).collect();
+    let mut values = vec![0.0; columns];
+    decode_doubles(bytes, &numbers, &mut values)?;
+    Ok(values)
+}
+
 impl StateMessage {
     /// Appends the protobuf encoding of the message to `out`.
     pub fn encode_protobuf(&self, out: &mut Vec<u8>) {

@@ -1,5 +1,6 @@
-//! The contact stop: the observer that ends a run when vehicle, load or cable touches an
-//! obstacle or the ground, or when the vehicle crashes onto a modelled ground.
+//! The contact stop: the observer that ends a run when a vehicle, the load or a cable touches
+//! an obstacle or the ground, when a vehicle crashes onto a modelled ground, or when two of a
+//! team's vehicles touch (their centres closer than two `bodies.vehicle_radius`).
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -8,6 +9,9 @@ use slung_avoidance::{Body, BodyGeometry, ClearanceMonitor, Clearances, Contact,
 use slung_control::{Observer, StepRecord};
 use slung_dynamics::GroundParams;
 
+use crate::run::metrics::load_swing;
+use crate::run::summary::{ClearanceSummary, ContactSummary};
+
 /// Obstacles farther than this from every body are not measured by the monitor, m.
 pub const MONITOR_RANGE: f64 = 5.0;
 
@@ -15,24 +19,45 @@ pub const MONITOR_RANGE: f64 = 5.0;
 /// landed, m/s (a firm landing of a small quadrotor is well under it).
 pub const HARD_LANDING_SPEED: f64 = 1.0;
 
-/// Watches the clearances of vehicle, load and cable and stops the run at the first contact.
+/// Watches the clearances of every vehicle, its cable and the load, and the distances between
+/// vehicles, and stops the run at the first contact.
 pub struct ContactStop {
     forest: Arc<Forest>,
-    monitor: ClearanceMonitor,
+    /// One per vehicle: it and its cable; the first also the load, once for all.
+    monitors: Vec<ClearanceMonitor>,
     ground: Option<GroundParams>,
-    cable_length: f64,
+    vehicle_radius: f64,
+    /// The vehicles' names, for a team's messages (empty for one vehicle).
+    names: Vec<String>,
     contact: Option<Contact>,
-    /// The swing of the cable from the vertical at the first contact, rad.
+    /// The load's swing at the first contact, rad.
     swing_at_contact: Option<f64>,
+    /// The smallest distance between two vehicles' centres so far, m, and the pair.
+    closest: Option<(f64, usize, usize)>,
 }
 
 impl ContactStop {
-    /// A stop for bodies of size `bodies` among `forest`, over `ground` if modelled, with the
-    /// load `cable_length` m below the vehicle.
-    pub fn new(forest: Arc<Forest>, bodies: BodyGeometry, ground: Option<GroundParams>, cable_length: f64) -> Self {
-        let monitor = ClearanceMonitor::new(bodies, MONITOR_RANGE);
-        let monitor = if ground.is_some() { monitor.with_ground_contact() } else { monitor };
-        Self { forest, monitor, ground, cable_length, contact: None, swing_at_contact: None }
+    /// A stop for bodies of size `bodies` among `forest`, over `ground` if modelled, for the
+    /// vehicles `names` (empty: one vehicle).
+    pub fn new(forest: Arc<Forest>, bodies: BodyGeometry, ground: Option<GroundParams>, names: &[String]) -> Self {
+        let vehicles = names.len().max(1);
+        let monitors = (0..vehicles)
+            .map(|i| {
+                let monitor = ClearanceMonitor::new(bodies, MONITOR_RANGE);
+                let monitor = if ground.is_some() { monitor.with_ground_contact() } else { monitor };
+                if i == 0 { monitor } else { monitor.without_load() }
+            })
+            .collect();
+        Self {
+            forest,
+            monitors,
+            ground,
+            vehicle_radius: bodies.vehicle_radius,
+            names: names.to_vec(),
+            contact: None,
+            swing_at_contact: None,
+            closest: None,
+        }
     }
 
     /// The contact that stopped the run, if any.
@@ -40,45 +65,138 @@ impl ContactStop {
         self.contact
     }
 
-    /// The swing of the cable from the vertical when the run stopped at a contact, rad.
+    /// The load's swing from the vertical when the run stopped at a contact, rad.
     pub fn swing_at_contact(&self) -> Option<f64> {
         self.swing_at_contact
     }
 
-    /// The smallest clearances seen so far, m.
+    /// The smallest clearances seen so far, m (of any vehicle, cable, and the load).
     pub fn minimum(&self) -> Clearances {
-        self.monitor.minimum()
+        let mut monitors = self.monitors.iter().map(ClearanceMonitor::minimum);
+        let first = monitors.next().unwrap_or_else(Clearances::unbounded);
+        monitors.fold(first, |a, b| a.min(&b))
+    }
+
+    /// The summary's clearance section.
+    pub fn clearance_summary(&self) -> ClearanceSummary {
+        let min = self.minimum();
+        let finite = |v: f64| v.is_finite().then_some(v);
+        ClearanceSummary {
+            min_clearance_vehicle: finite(min.vehicle),
+            min_clearance_load: finite(min.load),
+            min_clearance_cable: finite(min.cable),
+            min_clearance_load_ground: finite(min.load_ground),
+        }
+    }
+
+    /// The summary's contact section.
+    pub fn contact_summary(&self) -> ContactSummary {
+        ContactSummary { first_contact: self.contact, swing_at_contact_deg: self.swing_at_contact.map(f64::to_degrees) }
+    }
+
+    /// The smallest distance between two vehicles' centres so far (m) and the pair, by their
+    /// index in the team's order (none for one vehicle).
+    pub fn closest_vehicles(&self) -> Option<(f64, usize, usize)> {
+        self.closest
+    }
+
+    /// How vehicle `i`'s `body` is named in a message: one vehicle's body by its kind, a
+    /// team's with its vehicle's name.
+    fn body_name(&self, body: Body, i: usize) -> String {
+        match (self.names.get(i), body) {
+            (None, body) => format!("{body:?}").to_lowercase(),
+            (Some(_), Body::Load) => "the load".into(),
+            (Some(name), Body::Vehicle) => format!("vehicle `{name}`"),
+            (Some(name), Body::Cable) => format!("the cable of `{name}`"),
+        }
+    }
+
+    fn stop(&mut self, contact: Contact, r: &StepRecord<'_>, reason: String) -> ControlFlow<String> {
+        self.contact = Some(contact);
+        self.swing_at_contact = Some(load_swing(r));
+        ControlFlow::Break(reason)
+    }
+
+    /// Stops the run at vehicle `i`'s monitor's `contact`.
+    #[cold]
+    fn obstacle_contact(&mut self, contact: Contact, i: usize, r: &StepRecord<'_>) -> ControlFlow<String> {
+        let what = match contact.touched {
+            Touched::Obstacle(o) => format!("obstacle {o}"),
+            Touched::Ground => "the ground".into(),
+            Touched::Vehicle(j) => format!("vehicle {j}"),
+        };
+        let body = self.body_name(contact.body, i);
+        let mut reason = format!("{body} touched {what} at t = {:.3} s", contact.time);
+        if self.names.is_empty() {
+            reason = reason.to_lowercase();
+        }
+        let contact = Contact { vehicle: (!self.names.is_empty()).then_some(i), ..contact };
+        self.stop(contact, r, reason)
+    }
+
+    /// Stops the run at vehicle `i`'s hard landing.
+    #[cold]
+    fn hard_landing(&mut self, i: usize, r: &StepRecord<'_>) -> ControlFlow<String> {
+        let contact = Contact {
+            time: r.time,
+            body: Body::Vehicle,
+            touched: Touched::Ground,
+            vehicle: (!self.names.is_empty()).then_some(i),
+        };
+        let reason = format!(
+            "{} hit the ground at {:.2} m/s (more than {HARD_LANDING_SPEED} m/s) at t = {:.3} s",
+            self.body_name(Body::Vehicle, i),
+            -r.vehicles[i].velocity.z,
+            r.time
+        );
+        self.stop(contact, r, reason)
+    }
+
+    /// A team's vehicles: the closest two so far, and a stop if they touch.
+    #[inline(never)]
+    fn between_vehicles(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        for (i, a) in r.vehicles.iter().enumerate() {
+            for (j, b) in r.vehicles.iter().enumerate().skip(i + 1) {
+                let distance = (a.position - b.position).norm();
+                if self.closest.is_none_or(|(d, _, _)| distance < d) {
+                    self.closest = Some((distance, i, j));
+                }
+            }
+        }
+        match self.closest {
+            Some((distance, i, j)) if distance < 2.0 * self.vehicle_radius => {
+                let contact =
+                    Contact { time: r.time, body: Body::Vehicle, touched: Touched::Vehicle(j), vehicle: Some(i) };
+                let reason = format!(
+                    "vehicles `{}` and `{}` touched at t = {:.3} s ({distance:.3} m apart, bodies.vehicle_radius = {} m)",
+                    self.names[i], self.names[j], r.time, self.vehicle_radius
+                );
+                self.stop(contact, r, reason)
+            }
+            _ => ControlFlow::Continue(()),
+        }
     }
 }
 
 impl Observer for ContactStop {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        let s = r.state;
         if r.released {
-            self.monitor.drop_cable();
+            self.monitors.iter_mut().for_each(ClearanceMonitor::drop_cable);
         }
-        let load = s.load_position(self.cable_length);
-        if let Some(contact) = self.monitor.update(&self.forest, r.time, &s.position, &load) {
-            self.contact = Some(contact);
-            self.swing_at_contact = Some(s.swing_angle());
-            let what = match contact.touched {
-                Touched::Obstacle(i) => format!("obstacle {i}"),
-                Touched::Ground => "the ground".into(),
-            };
-            return ControlFlow::Break(
-                format!("{:?} touched {what} at t = {:.3} s", contact.body, contact.time).to_lowercase(),
-            );
+        for (i, (monitor, vehicle)) in self.monitors.iter_mut().zip(r.vehicles).enumerate() {
+            if let Some(contact) = monitor.update(&self.forest, r.time, &vehicle.position, &r.load_position) {
+                return self.obstacle_contact(contact, i, r);
+            }
         }
-        if let Some(ground) = &self.ground
-            && s.position.z <= ground.vehicle_clearance
-            && -s.velocity.z > HARD_LANDING_SPEED
-        {
-            self.contact = Some(Contact { time: r.time, body: Body::Vehicle, touched: Touched::Ground });
-            self.swing_at_contact = Some(s.swing_angle());
-            return ControlFlow::Break(format!(
-                "vehicle hit the ground at {:.2} m/s (more than {HARD_LANDING_SPEED} m/s) at t = {:.3} s",
-                -s.velocity.z, r.time
-            ));
+        if let Some(ground) = &self.ground {
+            let clearance = ground.vehicle_clearance;
+            let hard = r.vehicles.iter().position(|v| v.position.z <= clearance && -v.velocity.z > HARD_LANDING_SPEED);
+            if let Some(i) = hard {
+                return self.hard_landing(i, r);
+            }
+        }
+        if r.vehicles.len() > 1 {
+            return self.between_vehicles(r);
         }
         ControlFlow::Continue(())
     }

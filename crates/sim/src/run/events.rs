@@ -6,10 +6,10 @@
 
 use std::ops::ControlFlow;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use slung_control::{Observer, StepRecord};
-use slung_dynamics::GroundParams;
+use slung_dynamics::{GroundParams, MAX_TEAM};
 
 /// What happened to the cable or the load.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -52,7 +52,8 @@ impl EventKind {
     }
 }
 
-/// One cable or ground event: time, kind and, for a jerk, its size.
+/// One cable or ground event: time, kind, for a jerk its size, and in a team's run the vehicle
+/// (or cable) it happened to.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EventMessage {
     /// Simulation time, s: a jerk and a slack onset at their located instants inside the
@@ -64,20 +65,25 @@ pub struct EventMessage {
     pub impulse: f64,
     /// Closing speed before the jerk, m/s (jerks; else 0).
     pub closing_speed: f64,
+    /// In a team's run, the vehicle (and its cable) it happened to, by its index in the team's
+    /// order (the log's metadata `team` names them); none for the load's events and in one
+    /// vehicle's run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<usize>,
 }
 
 impl EventMessage {
     /// JSON Schema of the message.
     pub fn json_schema() -> &'static str {
-        "{\"title\":\"slung.Event\",\"description\":\"Cable, ground and release events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"load_lift_off\",\"load_touch_down\",\"vehicle_lift_off\",\"vehicle_touch_down\",\"release\",\"release_noticed\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"}}}"
+        "{\"title\":\"slung.Event\",\"description\":\"Cable, ground and release events: SI units\",\"type\":\"object\",\"properties\":{\"t\":{\"type\":\"number\"},\"event\":{\"type\":\"string\",\"enum\":[\"slack\",\"jerk\",\"taut\",\"load_lift_off\",\"load_touch_down\",\"vehicle_lift_off\",\"vehicle_touch_down\",\"release\",\"release_noticed\"]},\"impulse\":{\"type\":\"number\"},\"closing_speed\":{\"type\":\"number\"},\"vehicle\":{\"type\":\"integer\",\"description\":\"a team's vehicle, by its index in the team's order\"}}}"
     }
 
-    fn at(t: f64, event: EventKind) -> Self {
-        Self { t, event, impulse: 0.0, closing_speed: 0.0 }
+    fn at(t: f64, event: EventKind, vehicle: Option<usize>) -> Self {
+        Self { t, event, impulse: 0.0, closing_speed: 0.0, vehicle }
     }
 }
 
-/// What the slack-capable cable and the ground did over a run.
+/// What the slack-capable cables and the ground did over a run (a team's: any of its cables).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct CableSummary {
     /// Times the cable went slack.
@@ -100,15 +106,22 @@ pub struct CableSummary {
     pub set_down_distance_to_target: Option<f64>,
 }
 
-/// Whether the cable was slack and the load and the vehicle rested on the ground at a step,
-/// and their heights (m) then.
+/// Whether a vehicle's cable was slack and the vehicle rested on the ground at a step, and
+/// its height (m) then.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct VehicleContacts {
+    slack: bool,
+    on_ground: bool,
+    z: f64,
+}
+
+/// Every vehicle's contacts and whether the load rested on the ground at a step, and its
+/// height (m) then.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Contacts {
-    slack: bool,
+    vehicles: [VehicleContacts; MAX_TEAM],
     load_on_ground: bool,
-    vehicle_on_ground: bool,
     load_z: f64,
-    vehicle_z: f64,
 }
 
 /// Finds the events of each step by comparing it with the one before.
@@ -125,65 +138,89 @@ impl EventDetector {
         Self { ground, physics_dt, previous: None }
     }
 
-    /// The events that step `r` brought (the load at `load`, world m), in time order.
-    pub fn update(&mut self, r: &StepRecord<'_>, load: &Vector3<f64>) -> Vec<EventMessage> {
-        // A released load has no cable to go slack or taut.
-        let now = Contacts {
-            slack: r.state.cable_slack() && !r.state.load_released,
+    /// The events that step `r` brought, in time order.
+    pub fn update(&mut self, r: &StepRecord<'_>) -> Vec<EventMessage> {
+        let n = r.vehicles.len();
+        // A team's events name their vehicle; one vehicle's need not.
+        let who = |i: usize| (n > 1).then_some(i);
+        let load = &r.load_position;
+        let mut now = Contacts {
+            vehicles: [VehicleContacts::default(); MAX_TEAM],
             load_on_ground: self.ground.as_ref().is_some_and(|g| load.z <= g.load_clearance),
-            vehicle_on_ground: self.ground.as_ref().is_some_and(|g| r.state.position.z <= g.vehicle_clearance),
             load_z: load.z,
-            vehicle_z: r.state.position.z,
         };
+        for (contacts, vehicle) in now.vehicles.iter_mut().zip(r.vehicles) {
+            *contacts = VehicleContacts {
+                // A released load has no cable to go slack or taut.
+                slack: vehicle.cable_slack() && !vehicle.load_released,
+                on_ground: self.ground.as_ref().is_some_and(|g| vehicle.position.z <= g.vehicle_clearance),
+                z: vehicle.position.z,
+            };
+        }
         let step_start = r.time - self.physics_dt;
-        let jerk_time = r.jerk.map(|j| step_start + j.time_in_step);
-        let slack_time = r.slack_onset.map(|s| step_start + s);
+        let jerk_time = |i: usize| r.cables[i].jerk.map(|j| step_start + j.time_in_step);
+        let slack_time = |i: usize| r.cables[i].slack_onset.map(|s| step_start + s);
         // Where in the step a height crossed `level`, by linear interpolation (to O(dt²)); not
         // before a jerk in the step (which lifts the load) nor after a slack onset (which a
         // touch-down causes), so that times keep cause before effect.
-        let crossed = |before: f64, after: f64, level: f64| {
+        let crossed = |before: f64, after: f64, level: f64, cables: std::ops::Range<usize>| {
             let fraction = if before == after { 1.0 } else { ((before - level) / (before - after)).clamp(0.0, 1.0) };
-            let t = step_start + self.physics_dt * fraction;
-            let t = jerk_time.map_or(t, |j| t.max(j));
-            slack_time.map_or(t, |s| t.min(s))
+            let mut t = step_start + self.physics_dt * fraction;
+            for i in cables {
+                t = jerk_time(i).map_or(t, |j| t.max(j));
+                t = slack_time(i).map_or(t, |s| t.min(s));
+            }
+            t
         };
         let mut events = Vec::new();
         // Both at the start of the step, where they happen.
         if r.released {
-            events.push(EventMessage::at(r.time, EventKind::Release));
+            events.push(EventMessage::at(r.time, EventKind::Release, None));
         }
-        if r.release_noticed {
-            events.push(EventMessage::at(r.time, EventKind::ReleaseNoticed));
+        for (i, _) in r.release_noticed.iter().enumerate().filter(|(_, noticed)| **noticed) {
+            events.push(EventMessage::at(r.time, EventKind::ReleaseNoticed, who(i)));
         }
-        if let Some(j) = r.jerk {
-            events.push(EventMessage {
-                t: step_start + j.time_in_step,
-                event: EventKind::Jerk,
-                impulse: j.impulse,
-                closing_speed: j.closing_speed,
-            });
+        for (i, cable) in r.cables.iter().enumerate() {
+            if let Some(j) = cable.jerk {
+                events.push(EventMessage {
+                    t: step_start + j.time_in_step,
+                    event: EventKind::Jerk,
+                    impulse: j.impulse,
+                    closing_speed: j.closing_speed,
+                    vehicle: who(i),
+                });
+            }
         }
         if let Some(was) = self.previous {
             // The ground first: a load that touches down makes the cable go slack.
             if let Some(g) = &self.ground {
-                if was.vehicle_on_ground != now.vehicle_on_ground {
-                    let kind =
-                        if now.vehicle_on_ground { EventKind::VehicleTouchDown } else { EventKind::VehicleLiftOff };
-                    events.push(EventMessage::at(crossed(was.vehicle_z, now.vehicle_z, g.vehicle_clearance), kind));
+                for i in 0..n {
+                    let (was, now) = (was.vehicles[i], now.vehicles[i]);
+                    if was.on_ground != now.on_ground {
+                        let kind = if now.on_ground { EventKind::VehicleTouchDown } else { EventKind::VehicleLiftOff };
+                        events.push(EventMessage::at(
+                            crossed(was.z, now.z, g.vehicle_clearance, i..i + 1),
+                            kind,
+                            who(i),
+                        ));
+                    }
                 }
                 if was.load_on_ground != now.load_on_ground {
                     let kind = if now.load_on_ground { EventKind::LoadTouchDown } else { EventKind::LoadLiftOff };
-                    events.push(EventMessage::at(crossed(was.load_z, now.load_z, g.load_clearance), kind));
+                    events.push(EventMessage::at(crossed(was.load_z, now.load_z, g.load_clearance, 0..n), kind, None));
                 }
             }
-            // At its located instant when the model found it (also after a jerk in the same
-            // step, when the cable ends the step slack as it began it).
-            if let Some(t) = slack_time {
-                events.push(EventMessage::at(t, EventKind::Slack));
-            } else if now.slack && !was.slack {
-                events.push(EventMessage::at(r.time, EventKind::Slack));
-            } else if !now.slack && was.slack && r.jerk.is_none() && !r.state.load_released {
-                events.push(EventMessage::at(r.time, EventKind::Taut));
+            for (i, vehicle) in r.vehicles.iter().enumerate() {
+                let (was, now) = (was.vehicles[i], now.vehicles[i]);
+                // At its located instant when the model found it (also after a jerk in the same
+                // step, when the cable ends the step slack as it began it).
+                if let Some(t) = slack_time(i) {
+                    events.push(EventMessage::at(t, EventKind::Slack, who(i)));
+                } else if now.slack && !was.slack {
+                    events.push(EventMessage::at(r.time, EventKind::Slack, who(i)));
+                } else if !now.slack && was.slack && r.cables[i].jerk.is_none() && !vehicle.load_released {
+                    events.push(EventMessage::at(r.time, EventKind::Taut, who(i)));
+                }
             }
         }
         self.previous = Some(now);
@@ -203,17 +240,15 @@ impl EventDetector {
 #[derive(Debug, Clone)]
 pub struct CableEvents {
     detector: EventDetector,
-    cable_length: f64,
     summary: CableSummary,
     load_xy: Vector2<f64>,
 }
 
 impl CableEvents {
-    /// Events of a run with a `cable_length` m cable, this `ground` and physics step, s.
-    pub fn new(cable_length: f64, ground: Option<GroundParams>, physics_dt: f64) -> Self {
+    /// Events of a run over this `ground` (if modelled), with physics step `physics_dt` (s).
+    pub fn new(ground: Option<GroundParams>, physics_dt: f64) -> Self {
         Self {
             detector: EventDetector::new(ground, physics_dt),
-            cable_length,
             summary: CableSummary::default(),
             load_xy: Vector2::zeros(),
         }
@@ -243,14 +278,13 @@ impl CableEvents {
 
 impl Observer for CableEvents {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        let load = r.state.load_position(self.cable_length);
         let s = &mut self.summary;
-        if let Some(j) = r.jerk {
+        for j in r.cables.iter().filter_map(|c| c.jerk) {
             s.jerks += 1;
             s.peak_jerk_impulse = s.peak_jerk_impulse.max(j.impulse);
             s.jerk_energy_lost += j.energy_lost;
         }
-        for event in self.detector.update(r, &load) {
+        for event in self.detector.update(r) {
             match event.event {
                 EventKind::LoadLiftOff => {
                     s.lift_off_s.get_or_insert(event.t);
@@ -265,11 +299,13 @@ impl Observer for CableEvents {
                 | EventKind::ReleaseNoticed => {}
             }
         }
-        if r.state.cable_slack() {
+        if r.vehicles.iter().any(|v| v.cable_slack()) {
             s.slack_s += self.detector.physics_dt;
         }
-        s.peak_tension = s.peak_tension.max(r.derivative.cable_tension);
-        self.load_xy = load.xy();
+        for &tension in r.tensions {
+            s.peak_tension = s.peak_tension.max(tension);
+        }
+        self.load_xy = r.load_position.xy();
         ControlFlow::Continue(())
     }
 }

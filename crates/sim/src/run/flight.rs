@@ -1,91 +1,191 @@
-//! A run of a scenario, assembled once and stepped by its caller: [`Run`].
+//! A run of a scenario, assembled once and stepped by its caller: [`Run`], one for every plant
+//! the scenario may fly ([`Carrier`]: one vehicle, a team).
 
 use std::ops::ControlFlow;
 
+use nalgebra::Vector3;
 use slung_avoidance::{FieldKind, LatticePlanner, Lidar, RepulsiveField};
-use slung_control::{ClosedLoop, Controller, FlightParts, Guidance, LoopError, Observer, RunEnd, Sensor, Stepper};
+use slung_control::{
+    ClosedLoop, Controller, FlightParts, Flown, Guidance, LoopError, Observer, Pilot, RunEnd, Sensor, Stepper,
+    TeamController,
+};
+use slung_dynamics::{SlungLoadModel, TeamModel};
 
+use crate::error::SimError;
 use crate::run::contact::ContactStop;
 use crate::run::events::CableEvents;
 use crate::run::field::{FieldAdapter, PlannerGuidance};
 use crate::run::metrics::{Line, MissionMetrics};
-use crate::run::outcome::{Delivery, LoopEnd, judge};
+use crate::run::outcome::{Delivery, LoopEnd, Outcome, judge};
 use crate::run::release::ReleaseMetrics;
-use crate::run::seeds::{Stream, stream_seed};
-use crate::run::summary::{Ending, Summary};
+use crate::run::seeds::{Stream, stream_seed, vehicle_stream_seed};
+use crate::run::summary::Summary;
+use crate::run::team::TeamMetrics;
 use crate::scenario::{ReferenceSpec, Scenario};
 
+/// What a scenario says of a plant it flies, for a [`Run`] of it.
+pub struct PlantOfScenario<'a, P: Flown> {
+    /// The plant's loop (model, rotors, integrator, timing, onboard loop, release), calm:
+    /// each run adds its gusts.
+    pub closed_loop: &'a ClosedLoop<P>,
+    /// The plant's state at t = 0.
+    pub initial: &'a P::State,
+    /// The reference, of the vehicle or of a team's load.
+    pub reference: &'a ReferenceSpec,
+    /// The vehicles' names (empty for one vehicle).
+    pub names: &'a [String],
+    /// The radius the lattice planner keeps clear of the obstacles around the body it plans
+    /// for: one vehicle's, or a team's footprint around its load, m.
+    pub planner_radius: f64,
+}
+
+/// A plant a scenario can fly: one vehicle, or a team.
+pub trait Carrier: Flown + Clone {
+    /// The scenario's own controller of this plant.
+    type Controller: Pilot<Self>;
+
+    /// What `scenario` says of this plant, if it flies this plant.
+    fn of(scenario: &Scenario) -> Option<PlantOfScenario<'_, Self>>;
+
+    /// A fresh copy of the scenario's controller (each run flies its own).
+    fn controller(scenario: &Scenario) -> Option<Self::Controller>;
+}
+
+impl Carrier for SlungLoadModel {
+    type Controller = Box<dyn Controller + Send + Sync>;
+
+    fn of(scenario: &Scenario) -> Option<PlantOfScenario<'_, Self>> {
+        scenario.team().is_none().then_some(PlantOfScenario {
+            closed_loop: &scenario.closed_loop,
+            initial: &scenario.initial,
+            reference: &scenario.reference,
+            names: &[],
+            planner_radius: scenario.bodies.vehicle_radius,
+        })
+    }
+
+    fn controller(scenario: &Scenario) -> Option<Self::Controller> {
+        scenario.team().is_none().then(|| scenario.controller.boxed())
+    }
+}
+
+impl Carrier for TeamModel {
+    type Controller = Box<dyn TeamController + Send + Sync>;
+
+    fn of(scenario: &Scenario) -> Option<PlantOfScenario<'_, Self>> {
+        let team = scenario.team()?;
+        Some(PlantOfScenario {
+            closed_loop: &team.closed_loop,
+            initial: &team.initial,
+            reference: &team.reference,
+            names: &team.names,
+            planner_radius: team.footprint_radius(&scenario.bodies),
+        })
+    }
+
+    fn controller(scenario: &Scenario) -> Option<Self::Controller> {
+        scenario.team().map(|team| team.controller.boxed())
+    }
+}
+
+/// The observers a run is made of, each filling its section of the summary.
+struct RunObservers {
+    metrics: MissionMetrics,
+    events: Option<CableEvents>,
+    release: Option<ReleaseMetrics>,
+    team: Option<TeamMetrics>,
+    contact: ContactStop,
+}
+
 /// A run of a scenario in flight, owning its parts (controller, reference, field or planner,
-/// sensor, the observers that make the summary, the plant), so that its caller steps it:
+/// sensors, the observers that make the summary, the plant), so that its caller steps it:
 /// [`Simulation::run`](crate::Simulation::run) flies one to its end; a learning environment flies one control period
 /// per action. Both step the same parts in the same order, so they give the same run.
 ///
-/// `C` is the controller: the scenario's own ([`Run::new`]), or one of the caller's
-/// ([`Run::flown_by`], a policy's action interface).
-pub struct Run<C: Controller = Box<dyn Controller + Send + Sync>> {
+/// `P` is the plant: one vehicle ([`SlungLoadModel`]) or a team ([`TeamModel`]). `C` is the
+/// controller: the scenario's own ([`Run::new`]), or one of the caller's ([`Run::flown_by`], a
+/// policy's action interface).
+pub struct Run<P: Carrier = SlungLoadModel, C: Pilot<P> = <P as Carrier>::Controller> {
     seed: u64,
     controller: C,
     reference: ReferenceSpec,
     field: FieldAdapter,
     planner: Option<PlannerGuidance>,
-    sensor: Sensor,
-    metrics: MissionMetrics,
-    events: Option<CableEvents>,
-    release: Option<ReleaseMetrics>,
-    contact: ContactStop,
-    stepper: Stepper<ClosedLoop>,
-    end: Option<Result<RunEnd, LoopError>>,
+    /// One per vehicle, each on its own random stream.
+    sensors: Vec<Sensor>,
+    observers: RunObservers,
+    names: Vec<String>,
+    stepper: Stepper<ClosedLoop<P>, P>,
+    end: Option<Result<RunEnd<P::State>, LoopError>>,
 }
 
-impl Run {
+impl<P: Carrier> Run<P> {
     /// A run of `scenario` flown by its own controller, its random streams seeded from `seed`.
-    pub fn new(scenario: &Scenario, seed: u64) -> Self {
-        Self::flown_by(scenario, seed, scenario.controller.boxed())
+    /// Fails if the scenario flies another plant (a team's scenario is a `Run<TeamModel>`).
+    pub fn new(scenario: &Scenario, seed: u64) -> Result<Self, SimError> {
+        let controller =
+            P::controller(scenario).ok_or_else(|| SimError::OtherPlant { scenario: scenario.name.clone() })?;
+        Self::flown_by(scenario, seed, controller)
     }
 }
 
-impl<C: Controller> Run<C> {
+impl<P: Carrier, C: Pilot<P>> Run<P, C> {
     /// A run of `scenario` whose commands come from `controller` instead of the scenario's.
-    pub fn flown_by(scenario: &Scenario, seed: u64, controller: C) -> Self {
-        let lidar = scenario.lidar.map(|p| Lidar::new(p, stream_seed(seed, Stream::Lidar)));
-        let planning = scenario.field.kind == FieldKind::LatticePlanner;
-        let (field_lidar, planner_lidar) = if planning { (None, lidar) } else { (lidar, None) };
-        let forest = &scenario.forest;
-        let field = FieldAdapter::new(RepulsiveField::new(scenario.field), forest.clone(), field_lidar);
-        let planner = planning.then(|| {
-            let planner = LatticePlanner::new(
-                scenario.field.planner,
-                scenario.bodies.vehicle_radius,
-                scenario.field.sensing_range,
-            );
-            PlannerGuidance::new(planner, forest.clone(), planner_lidar, scenario.field.sensing_range)
+    /// Fails if the scenario flies another plant.
+    pub fn flown_by(scenario: &Scenario, seed: u64, controller: C) -> Result<Self, SimError> {
+        let plant = P::of(scenario).ok_or_else(|| SimError::OtherPlant { scenario: scenario.name.clone() })?;
+        let vehicles = plant.names.len().max(1);
+        // Every vehicle scans with its own LIDAR, on its own noise stream.
+        let lidars = scenario.lidar.map(|p| {
+            (0..vehicles).map(|i| Lidar::new(p, vehicle_stream_seed(seed, Stream::Lidar, i))).collect::<Vec<_>>()
         });
-        let closed_loop = scenario.closed_loop.clone().with_wind(scenario.wind, stream_seed(seed, Stream::Gusts));
-        let params = &scenario.params;
-        let cable_length = params.load.cable_length;
+        let planning = scenario.field.kind == FieldKind::LatticePlanner;
+        let (field_lidars, planner_lidars) = if planning { (None, lidars) } else { (lidars, None) };
+        let forest = &scenario.forest;
+        let field =
+            FieldAdapter::new(RepulsiveField::new(scenario.field), forest.clone(), field_lidars.unwrap_or_default());
+        let planner = planning.then(|| {
+            let planner =
+                LatticePlanner::new(scenario.field.planner, plant.planner_radius, scenario.field.sensing_range);
+            PlannerGuidance::new(
+                planner,
+                forest.clone(),
+                planner_lidars.unwrap_or_default(),
+                scenario.field.sensing_range,
+            )
+        });
+        let closed_loop = plant.closed_loop.clone().with_wind(scenario.wind, stream_seed(seed, Stream::Gusts));
+        let model = closed_loop.model();
+        let ground = slung_dynamics::Plant::ground(model).copied();
         let physics_dt = scenario.timing.physics_dt;
-        let line = scenario.mission().map(Line::of);
-        Self {
-            seed,
-            controller,
-            reference: scenario.reference.clone(),
-            field,
-            planner,
-            sensor: Sensor::new(scenario.sensor, stream_seed(seed, Stream::Sensor)),
-            metrics: MissionMetrics::new(
-                line,
-                scenario.success.arrival_tolerance,
-                physics_dt,
-                scenario.initial.position,
-            ),
-            events: scenario.has_cable_events().then(|| CableEvents::new(cable_length, params.ground, physics_dt)),
+        let line = match plant.reference {
+            ReferenceSpec::Mission(m) => Some(Line::of(m)),
+            ReferenceSpec::Hover(_) => None,
+        };
+        let start = model.tracked(plant.initial).position;
+        let observers = RunObservers {
+            metrics: MissionMetrics::new(line, scenario.success.arrival_tolerance, physics_dt, start),
+            events: scenario.has_cable_events().then(|| CableEvents::new(ground, physics_dt)),
             release: scenario
                 .release()
-                .map(|r| ReleaseMetrics::new(cable_length, scenario.bodies.load_radius, r.target, r.informed)),
-            contact: ContactStop::new(forest.clone(), scenario.bodies, params.ground, cable_length),
-            stepper: closed_loop.into_stepper(scenario.initial),
+                .map(|r| ReleaseMetrics::new(scenario.bodies.load_radius, r.target, r.informed, plant.names)),
+            team: (!plant.names.is_empty()).then(|| TeamMetrics::new(plant.names, physics_dt)),
+            contact: ContactStop::new(forest.clone(), scenario.bodies, ground, plant.names),
+        };
+        let sensors =
+            (0..vehicles).map(|i| Sensor::new(scenario.sensor, vehicle_stream_seed(seed, Stream::Sensor, i))).collect();
+        Ok(Self {
+            seed,
+            controller,
+            reference: plant.reference.clone(),
+            field,
+            planner,
+            sensors,
+            observers,
+            names: plant.names.to_vec(),
+            stepper: closed_loop.into_stepper(plant.initial.clone()),
             end: None,
-        }
+        })
     }
 
     /// The controller (an action interface sets its next command here).
@@ -93,8 +193,8 @@ impl<C: Controller> Run<C> {
         &mut self.controller
     }
 
-    /// The loop being stepped: plant, latest reference and command, tick counts.
-    pub fn stepper(&self) -> &Stepper<ClosedLoop> {
+    /// The loop being stepped: plant, latest reference and commands, tick counts.
+    pub fn stepper(&self) -> &Stepper<ClosedLoop<P>, P> {
         &self.stepper
     }
 
@@ -104,13 +204,13 @@ impl<C: Controller> Run<C> {
     }
 
     /// How the loop ended, once it has.
-    pub fn end(&self) -> Option<&Result<RunEnd, LoopError>> {
+    pub fn end(&self) -> Option<&Result<RunEnd<P::State>, LoopError>> {
         self.end.as_ref()
     }
 
     /// The contact that ended the run, if one did.
     pub fn contact(&self) -> Option<slung_avoidance::Contact> {
-        self.contact.contact()
+        self.observers.contact.contact()
     }
 
     /// Flies one physics step; `log` records it after the metrics and events have counted it
@@ -130,9 +230,9 @@ impl<C: Controller> Run<C> {
     /// end of the run. Returns whether the run has ended. At the last tick of the duration it
     /// also flies the final step, so that a run never waits on a command it will not use.
     pub fn fly_control_period(&mut self) -> bool {
-        let steps = self.stepper.plant().closed_loop().timing().steps();
+        let steps = self.stepper.physics().closed_loop().timing().steps();
         self.fly(&mut (), &mut (), |stepper| {
-            let taken = stepper.plant().steps_taken();
+            let taken = stepper.physics().steps_taken();
             taken >= stepper.next_control_step() && taken < steps
         })
     }
@@ -143,23 +243,22 @@ impl<C: Controller> Run<C> {
         &mut self,
         log: &mut dyn Observer,
         observers: &mut dyn Observer,
-        mut pause: impl FnMut(&Stepper<ClosedLoop>) -> bool,
+        mut pause: impl FnMut(&Stepper<ClosedLoop<P>, P>) -> bool,
     ) -> bool {
         if self.end.is_some() {
             return true;
         }
-        let Self {
-            controller, reference, field, planner, sensor, metrics, events, release, contact, stepper, end, ..
-        } = self;
+        let Self { controller, reference, field, planner, sensors, observers: own, stepper, end, .. } = self;
+        let RunObservers { metrics, events, release, team, contact } = own;
         // The order of the observers is the order of their work at each step: metrics and events
         // count the step, the log records it, then a contact may stop the run.
-        let mut watch = (((metrics, events), release), (log, (contact, observers)));
+        let mut watch = ((((metrics, events), release), team), (log, (contact, observers)));
         let mut parts = FlightParts {
             controller,
             reference: reference.as_reference(),
             field: Some(&*field),
             guidance: planner.as_mut().map(|p| p as &mut dyn Guidance),
-            sensor: Some(sensor),
+            sensors,
             observer: Some(&mut watch),
         };
         loop {
@@ -184,49 +283,117 @@ impl<C: Controller> Run<C> {
     /// The summary of the ended run (of one still in flight: as if it had been stopped now),
     /// with its outcome judged by the rules of [`judge`].
     pub fn summary(&self, scenario: &Scenario) -> Summary {
-        let params = &scenario.params;
-        let metrics = &self.metrics;
+        let o = &self.observers;
+        let model = self.stepper.physics().model();
+        let tracked = |state: &P::State| model.tracked(state);
         let (end, reason, final_position) = match &self.end {
             Some(Ok(RunEnd::Completed { state })) => {
-                (LoopEnd::Completed { position: state.position, speed: state.velocity.norm() }, None, state.position)
+                let body = tracked(state);
+                (LoopEnd::Completed { position: body.position, speed: body.velocity.norm() }, None, body.position)
             }
-            Some(Ok(RunEnd::Stopped { reason, state, .. })) => {
-                (LoopEnd::Stopped { contact: self.contact.contact().is_some() }, Some(reason.clone()), state.position)
-            }
-            Some(Err(LoopError::Diverged(d))) => (LoopEnd::Diverged, Some(d.to_string()), metrics.last_position()),
-            Some(Err(other)) => (LoopEnd::Diverged, Some(other.to_string()), metrics.last_position()),
+            Some(Ok(RunEnd::Stopped { reason, state, .. })) => (
+                LoopEnd::Stopped { contact: o.contact.contact().is_some() },
+                Some(reason.clone()),
+                tracked(state).position,
+            ),
+            Some(Err(LoopError::CableSlack { cable, tension, time, step })) => (
+                LoopEnd::Diverged,
+                Some(format!(
+                    "diverged at t = {time:.4} s (step {step}): the cable of `{}` would push (tension {tension:.3e} N)",
+                    self.names.get(*cable).map_or("?", String::as_str)
+                )),
+                o.metrics.last_position(),
+            ),
+            Some(Err(LoopError::Diverged(d))) => (LoopEnd::Diverged, Some(d.to_string()), o.metrics.last_position()),
+            Some(Err(other)) => (LoopEnd::Diverged, Some(other.to_string()), o.metrics.last_position()),
             None => {
-                let state = self.stepper.plant().state();
-                (LoopEnd::Stopped { contact: false }, Some("still in flight".into()), state.position)
+                let body = tracked(self.stepper.physics().state());
+                (LoopEnd::Stopped { contact: false }, Some("still in flight".into()), body.position)
             }
         };
         let final_state = match &self.end {
-            Some(Ok(RunEnd::Completed { state } | RunEnd::Stopped { state, .. })) => Some(*state),
+            Some(Ok(end)) => Some(end.state()),
             _ => None,
         };
-        let delivery = match (metrics.line(), &self.events) {
+        let ground = slung_dynamics::Plant::ground(model).is_some();
+        let line = o.metrics.line();
+        let delivery = match (line, &o.events) {
             (_, Some(events)) if let Some(target) = scenario.release().and_then(|r| r.target) => {
                 Delivery::LoadReleased {
                     target,
                     load_xy: events.load_xy(),
                     load_on_ground: events.load_on_ground(),
-                    load_speed: final_state.map_or(f64::INFINITY, |s| s.load_velocity(params.load.cable_length).norm()),
+                    load_speed: final_state.map_or(f64::INFINITY, |s| slung_dynamics::Plant::load(model, s).1.norm()),
                 }
             }
-            (Some(line), Some(events)) if params.ground.is_some() && scenario.lands() => Delivery::LoadSetDown {
+            (Some(line), Some(events)) if ground && scenario.lands() => Delivery::LoadSetDown {
                 target: line.target.xy(),
                 load_xy: events.load_xy(),
                 load_on_ground: events.load_on_ground(),
             },
-            (Some(line), _) => Delivery::Vehicle { end: line.end },
+            (Some(line), _) => Delivery::MissionEnd { end: line.end },
             (None, _) => Delivery::NoTarget,
         };
         let success = &scenario.success;
         let outcome = judge(end, delivery, success.arrival_tolerance, success.arrival_speed);
-        let ending = Ending { outcome, reason, final_position };
-        let mut summary = Summary::new(scenario, self.seed, ending, metrics, self.events.as_ref(), &self.contact);
-        summary.planner = self.planner.as_ref().map(PlannerGuidance::summary);
-        summary.release = self.release.as_ref().map(ReleaseMetrics::summary);
-        summary
+        Summary {
+            scenario: scenario.name.clone(),
+            seed: self.seed,
+            outcome,
+            reason,
+            simulated_time_s: o.metrics.last_time(),
+            mission: o.metrics.mission_summary(outcome == Outcome::Collided),
+            clearance: o.contact.clearance_summary(),
+            motion: o.metrics.motion_summary(),
+            final_distance_to_target: line.map(|l| (final_position - l.end).norm()),
+            contact: o.contact.contact_summary(),
+            cable: o.events.as_ref().map(|e| e.summary(line.map(|l| l.target.xy()))),
+            planner: self.planner.as_ref().map(PlannerGuidance::summary),
+            release: o.release.as_ref().map(ReleaseMetrics::summary),
+            team: o.team.as_ref().map(|t| t.summary(o.contact.closest_vehicles())),
+        }
+    }
+}
+
+/// A run of whichever plant a scenario flies: what a caller that takes any scenario holds.
+pub enum AnyRun {
+    /// One vehicle.
+    Vehicle(Box<Run<SlungLoadModel>>),
+    /// A team.
+    Team(Box<Run<TeamModel>>),
+}
+
+impl AnyRun {
+    /// A run of `scenario`, flown by its own controller, seeded from `seed`.
+    pub fn new(scenario: &Scenario, seed: u64) -> Self {
+        match scenario.team() {
+            // Each plant's `Run::new` fails only for a scenario of the other plant.
+            Some(_) => Self::Team(Box::new(Run::new(scenario, seed).unwrap_or_else(|_| unreachable!()))),
+            None => Self::Vehicle(Box::new(Run::new(scenario, seed).unwrap_or_else(|_| unreachable!()))),
+        }
+    }
+
+    /// Flies to the end of the run ([`Run::fly_to_end`]).
+    pub fn fly_to_end(&mut self, log: &mut dyn Observer, observers: &mut dyn Observer) {
+        match self {
+            Self::Vehicle(run) => run.fly_to_end(log, observers),
+            Self::Team(run) => run.fly_to_end(log, observers),
+        }
+    }
+
+    /// The summary ([`Run::summary`]).
+    pub fn summary(&self, scenario: &Scenario) -> Summary {
+        match self {
+            Self::Vehicle(run) => run.summary(scenario),
+            Self::Team(run) => run.summary(scenario),
+        }
+    }
+
+    /// Where the body the mission is for is now (the vehicle; a team's load), m.
+    pub fn tracked_position(&self) -> Vector3<f64> {
+        match self {
+            Self::Vehicle(run) => run.stepper().physics().state().position,
+            Self::Team(run) => run.stepper().physics().state().load_position,
+        }
     }
 }

@@ -1,11 +1,18 @@
-//! Mission metrics, gathered step by step by the [`MissionMetrics`] observer: how the vehicle
-//! followed the desired line (deviation, forward speed, linearity of the cruise, time to
-//! target), how much the load swung and the vehicle tilted, how long the rotors saturated.
+//! Mission metrics, gathered step by step by the [`MissionMetrics`] observer: how the body the
+//! mission is for (the vehicle; a team's load) followed the desired line (deviation, forward
+//! speed, linearity of the cruise, time to target), how much the load swung, how far the
+//! vehicles tilted and how long any vehicle's rotors saturated.
+//!
+//! The swing is the load's angle from the vertical below its vehicles: one vehicle's cable
+//! from the vertical ([`State::swing_angle`](slung_dynamics::State::swing_angle)), a team's
+//! load below its vehicles' centroid, while it hangs.
 
 use std::ops::ControlFlow;
 
 use nalgebra::{Vector2, Vector3};
 use slung_control::{Mission, Observer, Reference, StepRecord};
+
+use crate::run::summary::{MissionSummary, MotionSummary};
 
 /// The straight line of a mission, as the metrics need it.
 #[derive(Debug, Clone, PartialEq)]
@@ -156,7 +163,7 @@ impl MissionMetrics {
         self.last_time
     }
 
-    /// Vehicle position at the last step seen, m.
+    /// Where the body the mission is for was at the last step seen, m.
     pub fn last_position(&self) -> Vector3<f64> {
         self.last_position
     }
@@ -202,7 +209,7 @@ impl MissionMetrics {
         (self.sum_swing_squared / self.swing_samples.max(1) as f64).sqrt()
     }
 
-    /// Largest tilt of the vehicle, rad.
+    /// Largest tilt of any vehicle, rad.
     pub fn peak_tilt(&self) -> f64 {
         slung_math::acos(self.lowest_tilt_cosine.clamp(-1.0, 1.0))
     }
@@ -223,24 +230,85 @@ impl MissionMetrics {
         self.line.as_ref().map(|_| self.peak_lateral_acceleration)
     }
 
-    /// Time with at least one rotor command clipped, s.
+    /// Time with at least one rotor command of a vehicle clipped, s.
     pub fn rotor_saturation_s(&self) -> f64 {
         self.saturated_steps as f64 * self.physics_dt
     }
+
+    /// The summary's mission section; a `collided` run has no speed figure (its cruise ended
+    /// at the obstacle).
+    pub fn mission_summary(&self, collided: bool) -> MissionSummary {
+        let line = self.line();
+        let mean_forward_speed = self.mean_forward_speed().filter(|_| !collided);
+        let deviation = self.max_deviation();
+        MissionSummary {
+            time_to_target_s: self.time_to_target(),
+            commanded_speed: line.map(|l| l.speed),
+            mean_forward_speed,
+            forward_speed_loss: mean_forward_speed.and_then(|v| line.map(|l| 1.0 - v / l.speed)),
+            cruise_linearity_r2: self.cruise_linearity_r2(),
+            max_deviation_left: deviation.map(|d| d.0),
+            max_deviation_right: deviation.map(|d| d.1),
+            max_lag_behind_reference: self.max_lag(),
+            path_length_ratio: self.path_length_ratio(),
+            peak_lateral_acceleration: self.peak_lateral_acceleration(),
+        }
+    }
+
+    /// The summary's motion section.
+    pub fn motion_summary(&self) -> MotionSummary {
+        let settled = self.swing_settled();
+        MotionSummary {
+            peak_swing_deg: self.peak_swing().to_degrees(),
+            rms_swing_deg: self.rms_swing().to_degrees(),
+            swing_settled_5deg_s: settled[0],
+            swing_settled_2deg_s: settled[1],
+            peak_tilt_deg: self.peak_tilt().to_degrees(),
+            rotor_saturation_s: self.rotor_saturation_s(),
+        }
+    }
+}
+
+/// Whether the load hangs from its vehicles at this step: a cable pulls it (one vehicle's taut
+/// and not let go; any of a team's).
+#[inline]
+pub(crate) fn load_hangs(r: &StepRecord<'_>) -> bool {
+    match r.vehicles {
+        [one] => one.cable_pulls_load(),
+        team => team.iter().any(|v| v.cable_pulls_load()),
+    }
+}
+
+/// The load's swing, rad: its angle from the vertical below its vehicles (one vehicle's cable;
+/// a team's load below the vehicles' centroid).
+#[inline]
+pub(crate) fn load_swing(r: &StepRecord<'_>) -> f64 {
+    match r.vehicles {
+        [one] => one.swing_angle(),
+        team => swing_below(team, &r.load_position),
+    }
+}
+
+/// The angle of `load` (m) from the vertical below the centroid of `team`, rad.
+#[inline(never)]
+fn swing_below(team: &[slung_dynamics::State], load: &Vector3<f64>) -> f64 {
+    let centroid = team.iter().map(|v| v.position).sum::<Vector3<f64>>() / team.len() as f64;
+    let below = load - centroid;
+    slung_math::acos((-below.z / below.norm()).clamp(-1.0, 1.0))
 }
 
 impl Observer for MissionMetrics {
     fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
-        let s = r.state;
+        let position = r.tracked.position;
         if self.line.is_some() && self.time_to_target.is_none() {
-            self.path_length += (s.position.xy() - self.last_position.xy()).norm();
+            self.path_length += (position.xy() - self.last_position.xy()).norm();
         }
         self.last_time = r.time;
-        self.last_position = s.position;
+        self.last_position = *position;
         // A slack cable does not swing the load, nor does a released one: its angle says
         // where the load lies.
-        if s.cable_pulls_load() {
-            let swing = s.swing_angle();
+        if load_hangs(r) {
+            let swing = load_swing(r);
             self.peak_swing = self.peak_swing.max(swing);
             for (since, threshold) in self.settled_since.iter_mut().zip(SETTLING_THRESHOLDS_DEG) {
                 if swing >= threshold.to_radians() {
@@ -252,19 +320,21 @@ impl Observer for MissionMetrics {
             self.sum_swing_squared += swing * swing;
             self.swing_samples += 1;
         }
-        self.lowest_tilt_cosine = self.lowest_tilt_cosine.min(s.tilt_cosine());
-        if r.control.saturated {
+        for vehicle in r.vehicles {
+            self.lowest_tilt_cosine = self.lowest_tilt_cosine.min(vehicle.tilt_cosine());
+        }
+        if r.controls.iter().any(|c| c.saturated) {
             self.saturated_steps += 1;
         }
         if let Some(line) = &self.line {
-            let offset = s.position.xy() - line.start;
+            let offset = position.xy() - line.start;
             let along = offset.dot(&line.direction);
             let across = line.direction.perp(&offset);
             self.max_left = self.max_left.max(across);
             self.max_right = self.max_right.max(-across);
             let reference_along = (r.reference.position.xy() - line.start).dot(&line.direction);
             self.max_lag = self.max_lag.max(reference_along - along);
-            let lateral = line.direction.perp(&r.derivative.acceleration.xy());
+            let lateral = line.direction.perp(&r.tracked.acceleration.xy());
             self.peak_lateral_acceleration = self.peak_lateral_acceleration.max(lateral.abs());
             if r.time >= line.cruise_window.0 && r.time <= line.cruise_window.1 {
                 self.fit.add(r.time, along);
@@ -275,7 +345,7 @@ impl Observer for MissionMetrics {
             if self.cruise_passage.1.is_none() && along >= line.cruise_span.1 {
                 self.cruise_passage.1 = Some(r.time);
             }
-            if self.time_to_target.is_none() && (s.position - line.target).norm() <= self.arrival_tolerance {
+            if self.time_to_target.is_none() && (position - line.target).norm() <= self.arrival_tolerance {
                 self.time_to_target = Some(r.time);
             }
         }

@@ -7,8 +7,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
-    /// The vehicle reached the target and stopped there with no contact (a released load:
-    /// the load came to rest on the ground at the target).
+    /// The mission's body (the vehicle; a team's load) reached the target and stopped there
+    /// with no contact (a load set down or released: the load came to rest on the ground at the
+    /// target).
     Delivered,
     /// A run without a target ran its full duration with no contact.
     Completed,
@@ -49,11 +50,12 @@ impl Outcome {
 /// What the rules look at when the loop ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoopEnd {
-    /// The whole duration was flown; the vehicle ends at this position (m) and speed (m/s).
+    /// The whole duration was flown; the body the mission is for (the vehicle; a team's load)
+    /// ends at this position (m) and speed (m/s).
     Completed {
-        /// Final vehicle position, m.
+        /// Its final position, m.
         position: Vector3<f64>,
-        /// Final vehicle speed, m/s.
+        /// Its final speed, m/s.
         speed: f64,
     },
     /// An observer stopped the run; `contact` says whether it was a contact.
@@ -70,8 +72,9 @@ pub enum LoopEnd {
 pub enum Delivery {
     /// A hover or open-loop run: no target, so a full run is "completed".
     NoTarget,
-    /// The vehicle stopped at `end` (m; the target at the final height).
-    Vehicle {
+    /// The body the mission is for (the vehicle; a team's load) stopped at `end` (m; the
+    /// target at the final height).
+    MissionEnd {
         /// Where the mission ends, m.
         end: Vector3<f64>,
     },
@@ -109,7 +112,7 @@ impl Delivery {
     fn arrived(&self, position: Vector3<f64>, speed: f64, arrival_tolerance: f64, arrival_speed: f64) -> bool {
         let at_target = match *self {
             Delivery::NoTarget => return false,
-            Delivery::Vehicle { end } => (position - end).norm() <= arrival_tolerance,
+            Delivery::MissionEnd { end } => (position - end).norm() <= arrival_tolerance,
             Delivery::LoadSetDown { target, load_xy, load_on_ground } => {
                 load_on_ground && (load_xy - target).norm() <= arrival_tolerance
             }
@@ -148,7 +151,7 @@ mod tests {
     fn delivery_needs_the_target_and_a_stop_and_a_contact_is_a_collision() {
         let end = Vector3::new(1.6, 0.0, 1.5);
         let at = |dx: f64, speed: f64| LoopEnd::Completed { position: end + Vector3::new(dx, 0.0, 0.0), speed };
-        let vehicle = Delivery::Vehicle { end };
+        let vehicle = Delivery::MissionEnd { end };
         assert_eq!(judge(at(0.09, 0.05), vehicle, 0.1, 0.1), Outcome::Delivered);
         assert_eq!(judge(at(0.11, 0.05), vehicle, 0.1, 0.1), Outcome::TimedOut);
         assert_eq!(judge(at(0.0, 0.11), vehicle, 0.1, 0.1), Outcome::TimedOut);

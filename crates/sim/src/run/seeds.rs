@@ -46,6 +46,14 @@ pub fn stream_seed(run_seed: u64, stream: Stream) -> u64 {
     }
 }
 
+/// The seed of `stream` for vehicle `vehicle` (in a team's order) in the run seeded
+/// `run_seed`: the first vehicle's is the run's own stream (one vehicle's runs keep their
+/// draws), each other's derived from it.
+pub fn vehicle_stream_seed(run_seed: u64, stream: Stream, vehicle: usize) -> u64 {
+    let seed = stream_seed(run_seed, stream);
+    if vehicle == 0 { seed } else { derive(seed, 0x7EA0 + vehicle) }
+}
+
 /// SplitMix64 of (`seed`, `index`): independent, well-mixed seeds for a batch's replicates
 /// and a run's streams.
 pub fn derive(seed: u64, index: usize) -> u64 {

@@ -1,31 +1,25 @@
-//! The mission summary printed after a run and written as JSON on request.
+//! The mission summary printed after a run and written as JSON on request: a common part (the
+//! run, its outcome and its end) and sections that the run's observers fill, each for what it
+//! watched ([`MissionSummary`] and [`MotionSummary`]: the mission metrics; [`ClearanceSummary`]
+//! and [`ContactSummary`]: the contact stop; the cable events, the planner, the release, a
+//! team's vehicles). This module is data only: the observers import it, not the other way.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_avoidance::Contact;
 
-use crate::run::contact::ContactStop;
-use crate::run::events::{CableEvents, CableSummary};
-use crate::run::metrics::MissionMetrics;
+use crate::run::events::CableSummary;
 use crate::run::outcome::Outcome;
 use crate::run::release::ReleaseSummary;
 use crate::run::team::TeamSummary;
-use crate::scenario::Scenario;
 
-/// How a run ended, as the summary reports it.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Ending {
-    pub(crate) outcome: Outcome,
-    pub(crate) reason: Option<String>,
-    /// Where the vehicle was at the end (at the last good step if the state blew up), m.
-    pub(crate) final_position: Vector3<f64>,
-}
-
-/// Mission metrics of one run. Distances in m, speeds in m/s, times in s, angles in degrees.
-/// `None` where a metric does not apply (no mission, nothing within monitor range).
+/// What one run did. Distances in m, speeds in m/s, times in s, angles in degrees. `None`
+/// where a metric does not apply (no mission, nothing within monitor range). The sections'
+/// fields read as the summary's own in JSON (flattened). In a team's run the mission's figures
+/// are of the load (its reference is the load's), the swing the load's below its vehicles, the
+/// tilt and saturation any vehicle's, the clearances any vehicle's, cable's or the load's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
@@ -38,56 +32,21 @@ pub struct Summary {
     pub reason: Option<String>,
     /// Simulated time, s.
     pub simulated_time_s: f64,
-    /// First time within `arrival_tolerance` of the target, s.
-    pub time_to_target_s: Option<f64>,
-    /// Forward speed asked for during the cruise, m/s.
-    pub commanded_speed: Option<f64>,
-    /// Mean speed along the line over the stretch the reference flies at constant speed,
-    /// timed by the vehicle's own passage of its ends, m/s.
-    pub mean_forward_speed: Option<f64>,
-    /// 1 − mean / commanded, as a fraction.
-    pub forward_speed_loss: Option<f64>,
-    /// R² of a linear fit of along-line position against time over the cruise.
-    pub cruise_linearity_r2: Option<f64>,
-    /// Largest distance left of the line (positive), m.
-    pub max_deviation_left: Option<f64>,
-    /// Largest distance right of the line (positive), m.
-    pub max_deviation_right: Option<f64>,
-    /// Largest distance of the vehicle behind the reference along the line, m.
-    pub max_lag_behind_reference: Option<f64>,
-    /// Horizontal path flown until arrival (or the end) over the line's length.
-    pub path_length_ratio: Option<f64>,
-    /// Largest horizontal acceleration across the line, m/s².
-    pub peak_lateral_acceleration: Option<f64>,
-    /// Smallest vehicle–obstacle clearance, m.
-    pub min_clearance_vehicle: Option<f64>,
-    /// Smallest load–obstacle clearance, m.
-    pub min_clearance_load: Option<f64>,
-    /// Smallest cable–obstacle clearance, m.
-    pub min_clearance_cable: Option<f64>,
-    /// Smallest load–ground clearance, m (`None` for a run that stopped before its first
-    /// step was measured: a divergence at step 0).
-    pub min_clearance_load_ground: Option<f64>,
-    /// Largest swing of the cable from the vertical while taut, degrees.
-    pub peak_swing_deg: f64,
-    /// RMS swing over the run while taut, degrees.
-    pub rms_swing_deg: f64,
-    /// Time from which the swing stayed below 5° to the end, s (0: never above; none: above
-    /// at the end).
-    pub swing_settled_5deg_s: Option<f64>,
-    /// The same for 2°, s.
-    pub swing_settled_2deg_s: Option<f64>,
-    /// Largest tilt of the vehicle, degrees.
-    pub peak_tilt_deg: f64,
-    /// Time with at least one rotor command clipped, s.
-    pub rotor_saturation_s: f64,
+    /// How the mission was flown.
+    #[serde(flatten)]
+    pub mission: MissionSummary,
+    /// How close the bodies came to the obstacles and the ground.
+    #[serde(flatten)]
+    pub clearance: ClearanceSummary,
+    /// How the load swung and the vehicles tilted and saturated.
+    #[serde(flatten)]
+    pub motion: MotionSummary,
     /// Distance from where the mission ends (the target, at the landing height if it lands) at
     /// the end, m.
     pub final_distance_to_target: Option<f64>,
-    /// The first contact, if any.
-    pub first_contact: Option<Contact>,
-    /// The swing of the cable from the vertical at the first contact, degrees.
-    pub swing_at_contact_deg: Option<f64>,
+    /// The first contact.
+    #[serde(flatten)]
+    pub contact: ContactSummary,
     /// Slack-cable and ground events, for runs whose model has them (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cable: Option<CableSummary>,
@@ -97,11 +56,76 @@ pub struct Summary {
     /// What the release did, for runs that let the load go (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub release: Option<ReleaseSummary>,
-    /// Each vehicle and cable of a team, for runs of several vehicles (absent otherwise). The
-    /// fields above then speak of the load (its swing below the vehicles' centroid, its
-    /// distance to the target) and of the worst vehicle (tilt, saturation).
+    /// Each vehicle and cable of a team, for a team's runs (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub team: Option<TeamSummary>,
+}
+
+/// How the body the mission is for (the vehicle; a team's load) flew it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct MissionSummary {
+    /// First time within `arrival_tolerance` of the target, s.
+    pub time_to_target_s: Option<f64>,
+    /// Forward speed asked for during the cruise, m/s.
+    pub commanded_speed: Option<f64>,
+    /// Mean speed along the line over the stretch the reference flies at constant speed,
+    /// timed by the body's own passage of its ends, m/s.
+    pub mean_forward_speed: Option<f64>,
+    /// 1 − mean / commanded, as a fraction.
+    pub forward_speed_loss: Option<f64>,
+    /// R² of a linear fit of along-line position against time over the cruise.
+    pub cruise_linearity_r2: Option<f64>,
+    /// Largest distance left of the line (positive), m.
+    pub max_deviation_left: Option<f64>,
+    /// Largest distance right of the line (positive), m.
+    pub max_deviation_right: Option<f64>,
+    /// Largest distance behind the reference along the line, m.
+    pub max_lag_behind_reference: Option<f64>,
+    /// Horizontal path flown until arrival (or the end) over the line's length.
+    pub path_length_ratio: Option<f64>,
+    /// Largest horizontal acceleration across the line, m/s².
+    pub peak_lateral_acceleration: Option<f64>,
+}
+
+/// The smallest clearances of the run, m.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ClearanceSummary {
+    /// Smallest vehicle–obstacle clearance, m.
+    pub min_clearance_vehicle: Option<f64>,
+    /// Smallest load–obstacle clearance, m.
+    pub min_clearance_load: Option<f64>,
+    /// Smallest cable–obstacle clearance, m.
+    pub min_clearance_cable: Option<f64>,
+    /// Smallest load–ground clearance, m (`None` for a run that stopped before its first
+    /// step was measured: a divergence at step 0).
+    pub min_clearance_load_ground: Option<f64>,
+}
+
+/// How the load swung and the vehicles tilted.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct MotionSummary {
+    /// Largest swing of the load from the vertical below its vehicles while it hangs, degrees.
+    pub peak_swing_deg: f64,
+    /// RMS swing over the run while it hangs, degrees.
+    pub rms_swing_deg: f64,
+    /// Time from which the swing stayed below 5° to the end, s (0: never above; none: above
+    /// at the end).
+    pub swing_settled_5deg_s: Option<f64>,
+    /// The same for 2°, s.
+    pub swing_settled_2deg_s: Option<f64>,
+    /// Largest tilt of a vehicle, degrees.
+    pub peak_tilt_deg: f64,
+    /// Time with at least one rotor command of a vehicle clipped, s.
+    pub rotor_saturation_s: f64,
+}
+
+/// The first contact of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ContactSummary {
+    /// The first contact, if any.
+    pub first_contact: Option<Contact>,
+    /// The load's swing from the vertical at the first contact, degrees.
+    pub swing_at_contact_deg: Option<f64>,
 }
 
 /// What the lattice planner did over a run (`avoidance.kind = "lattice_planner"`).
@@ -121,60 +145,6 @@ fn opt(value: Option<f64>, unit: &str, scale: f64, digits: usize) -> String {
 }
 
 impl Summary {
-    /// The summary of a run of `scenario` with `seed` that ended as `ending`, from what its
-    /// observers saw.
-    pub(crate) fn new(
-        scenario: &Scenario,
-        seed: u64,
-        ending: Ending,
-        metrics: &MissionMetrics,
-        events: Option<&CableEvents>,
-        contact: &ContactStop,
-    ) -> Self {
-        let min = contact.minimum();
-        let finite = |v: f64| v.is_finite().then_some(v);
-        let line = metrics.line();
-        // A collided run has no speed figure: its cruise ended at the trunk.
-        let collided = ending.outcome == Outcome::Collided;
-        let mean_forward_speed = metrics.mean_forward_speed().filter(|_| !collided);
-        let settled = metrics.swing_settled();
-        let deviation = metrics.max_deviation();
-        Self {
-            scenario: scenario.name.clone(),
-            seed,
-            outcome: ending.outcome,
-            reason: ending.reason,
-            simulated_time_s: metrics.last_time(),
-            time_to_target_s: metrics.time_to_target(),
-            commanded_speed: line.map(|l| l.speed),
-            mean_forward_speed,
-            forward_speed_loss: mean_forward_speed.and_then(|v| line.map(|l| 1.0 - v / l.speed)),
-            cruise_linearity_r2: metrics.cruise_linearity_r2(),
-            max_deviation_left: deviation.map(|d| d.0),
-            max_deviation_right: deviation.map(|d| d.1),
-            max_lag_behind_reference: metrics.max_lag(),
-            path_length_ratio: metrics.path_length_ratio(),
-            peak_lateral_acceleration: metrics.peak_lateral_acceleration(),
-            min_clearance_vehicle: finite(min.vehicle),
-            min_clearance_load: finite(min.load),
-            min_clearance_cable: finite(min.cable),
-            min_clearance_load_ground: finite(min.load_ground),
-            peak_swing_deg: metrics.peak_swing().to_degrees(),
-            rms_swing_deg: metrics.rms_swing().to_degrees(),
-            swing_settled_5deg_s: settled[0],
-            swing_settled_2deg_s: settled[1],
-            peak_tilt_deg: metrics.peak_tilt().to_degrees(),
-            rotor_saturation_s: metrics.rotor_saturation_s(),
-            final_distance_to_target: line.map(|l| (ending.final_position - l.end).norm()),
-            first_contact: contact.contact(),
-            swing_at_contact_deg: contact.swing_at_contact().map(f64::to_degrees),
-            cable: events.map(|e| e.summary(line.map(|l| l.target.xy()))),
-            planner: None,
-            release: None,
-            team: None,
-        }
-    }
-
     /// The summary as an aligned two-column table.
     pub fn table(&self) -> String {
         let rows: Vec<(&str, String)> = vec![
@@ -183,37 +153,40 @@ impl Summary {
             ("outcome", self.outcome.as_str().to_string()),
             ("reason", self.reason.clone().unwrap_or_else(|| "—".into())),
             ("simulated time", format!("{:.3} s", self.simulated_time_s)),
-            ("time to target", opt(self.time_to_target_s, "s", 1.0, 2)),
-            ("commanded forward speed", opt(self.commanded_speed, "m/s", 1.0, 3)),
-            ("mean forward speed", opt(self.mean_forward_speed, "m/s", 1.0, 3)),
-            ("forward speed loss", opt(self.forward_speed_loss, "%", 100.0, 2)),
-            ("cruise linearity R²", opt(self.cruise_linearity_r2, "", 1.0, 5)),
+            ("time to target", opt(self.mission.time_to_target_s, "s", 1.0, 2)),
+            ("commanded forward speed", opt(self.mission.commanded_speed, "m/s", 1.0, 3)),
+            ("mean forward speed", opt(self.mission.mean_forward_speed, "m/s", 1.0, 3)),
+            ("forward speed loss", opt(self.mission.forward_speed_loss, "%", 100.0, 2)),
+            ("cruise linearity R²", opt(self.mission.cruise_linearity_r2, "", 1.0, 5)),
             (
                 "max deviation left / right",
                 format!(
                     "{} / {}",
-                    opt(self.max_deviation_left, "m", 1.0, 3),
-                    opt(self.max_deviation_right, "m", 1.0, 3)
+                    opt(self.mission.max_deviation_left, "m", 1.0, 3),
+                    opt(self.mission.max_deviation_right, "m", 1.0, 3)
                 ),
             ),
-            ("max lag behind the reference", opt(self.max_lag_behind_reference, "m", 1.0, 3)),
-            ("path length / line length", opt(self.path_length_ratio, "", 1.0, 4)),
-            ("peak lateral acceleration", opt(self.peak_lateral_acceleration, "m/s²", 1.0, 2)),
-            ("min clearance vehicle", opt(self.min_clearance_vehicle, "m", 1.0, 3)),
-            ("min clearance load", opt(self.min_clearance_load, "m", 1.0, 3)),
-            ("min clearance cable", opt(self.min_clearance_cable, "m", 1.0, 3)),
-            ("min load–ground clearance", opt(self.min_clearance_load_ground, "m", 1.0, 3)),
-            ("peak / RMS load swing", format!("{:.2}° / {:.2}°", self.peak_swing_deg, self.rms_swing_deg)),
+            ("max lag behind the reference", opt(self.mission.max_lag_behind_reference, "m", 1.0, 3)),
+            ("path length / line length", opt(self.mission.path_length_ratio, "", 1.0, 4)),
+            ("peak lateral acceleration", opt(self.mission.peak_lateral_acceleration, "m/s²", 1.0, 2)),
+            ("min clearance vehicle", opt(self.clearance.min_clearance_vehicle, "m", 1.0, 3)),
+            ("min clearance load", opt(self.clearance.min_clearance_load, "m", 1.0, 3)),
+            ("min clearance cable", opt(self.clearance.min_clearance_cable, "m", 1.0, 3)),
+            ("min load–ground clearance", opt(self.clearance.min_clearance_load_ground, "m", 1.0, 3)),
+            (
+                "peak / RMS load swing",
+                format!("{:.2}° / {:.2}°", self.motion.peak_swing_deg, self.motion.rms_swing_deg),
+            ),
             (
                 "swing below 5° / 2° from",
                 format!(
                     "{} / {}",
-                    opt(self.swing_settled_5deg_s, "s", 1.0, 3),
-                    opt(self.swing_settled_2deg_s, "s", 1.0, 3)
+                    opt(self.motion.swing_settled_5deg_s, "s", 1.0, 3),
+                    opt(self.motion.swing_settled_2deg_s, "s", 1.0, 3)
                 ),
             ),
-            ("peak tilt", format!("{:.2}°", self.peak_tilt_deg)),
-            ("rotor saturation time", format!("{:.3} s", self.rotor_saturation_s)),
+            ("peak tilt", format!("{:.2}°", self.motion.peak_tilt_deg)),
+            ("rotor saturation time", format!("{:.3} s", self.motion.rotor_saturation_s)),
             ("final distance to target", opt(self.final_distance_to_target, "m", 1.0, 4)),
         ];
         let mut rows = rows;

@@ -222,6 +222,11 @@ impl Scenario {
         &self.source
     }
 
+    /// The ground, if modelled (`[ground]`).
+    pub fn ground(&self) -> Option<slung_dynamics::GroundParams> {
+        self.params.ground
+    }
+
     /// Whether a run has cable or ground events: its cable can go slack, or it has a ground.
     pub fn has_cable_events(&self) -> bool {
         self.params.load.cable.can_go_slack() || self.params.ground.is_some()

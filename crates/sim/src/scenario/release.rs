@@ -122,14 +122,14 @@ pub(crate) fn build(
     let notice = match (raw.informed, raw.detect) {
         (true, _) => Notice::Told,
         (false, Some(false)) => Notice::Never,
-        (false, Some(true) | None) => Notice::Detected(DetectorParams {
+        (false, Some(true) | None) => Notice::Detected(vec![DetectorParams {
             vehicle_mass: context.believed.vehicle.mass,
             load_mass: context.believed.load.mass,
             gravity: context.believed.gravity,
             threshold: raw.detection_threshold.unwrap_or(DETECTION_THRESHOLD),
             window_s: raw.detection_window_s.unwrap_or(DETECTION_WINDOW_S),
             motor_time_constant: context.believed.vehicle.motor_time_constant,
-        }),
+        }]),
     };
     if raw.wind_known && !when.in_passing() {
         return Err(problem("release.wind_known", "only an air drop aims with the wind"));

@@ -9,7 +9,7 @@ use std::collections::HashSet;
 
 use nalgebra::Vector3;
 use slung_control::{
-    Mission, MissionStart, OpenLoopController, TeamController, TeamFormation, TeamLoadGeometric, TeamLoop,
+    ClosedLoop, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation, TeamLoadGeometric,
     TeamOpenLoop, TeamPfl, Timing, VehicleRepulsion,
 };
 use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamDrag, TeamModel, TeamParams, TeamState};
@@ -30,7 +30,9 @@ pub struct TeamSpec {
     pub(crate) params: TeamParams,
     pub(crate) initial: TeamState,
     pub(crate) controller: TeamControllerSpec,
-    pub(crate) team_loop: TeamLoop,
+    /// The team's loop (model, rotors, integrator, timing, onboard loops), calm: each run adds
+    /// its gusts.
+    pub(crate) closed_loop: ClosedLoop<TeamModel>,
     pub(crate) reference: ReferenceSpec,
 }
 
@@ -48,7 +50,7 @@ pub enum TeamControllerSpec {
 
 impl TeamControllerSpec {
     /// A fresh copy of the controller, boxed.
-    pub fn boxed(&self) -> Box<dyn TeamController + Send> {
+    pub fn boxed(&self) -> Box<dyn TeamController + Send + Sync> {
         match self {
             Self::LoadGeometric(c) => Box::new(c.clone()),
             Self::OpenLoop(c) => Box::new(c.clone()),
@@ -90,9 +92,9 @@ impl TeamSpec {
         farthest + bodies.vehicle_radius.max(bodies.load_radius)
     }
 
-    /// The team's closed loop (model, integrator, timing).
-    pub fn team_loop(&self) -> &TeamLoop {
-        &self.team_loop
+    /// The team's closed loop (model, rotors, integrator, timing, onboard loops).
+    pub fn closed_loop(&self) -> &ClosedLoop<TeamModel> {
+        &self.closed_loop
     }
 
     /// The load's reference.
@@ -196,7 +198,8 @@ impl RawScenario {
                 ));
             }
         }
-        let initial = TeamState { load_position, load_velocity, members };
+        // On the constraint manifold to the last bit, as the integrators leave every step.
+        let initial = TeamState::new(load_position, load_velocity, members).projected();
         let own: Vec<bool> = vehicles.iter().map(|v| v.controller.is_some()).collect();
         let (kind, schedules) = if own.iter().any(|&o| o) {
             if let Some(i) = own.iter().position(|&o| !o) {
@@ -456,15 +459,16 @@ impl TeamParts {
             .and_then(|m| m.with_drag(self.drag.clone()))
             .and_then(|m| m.with_cable(self.cable))
             .map_err(|e| problem(e.key().unwrap_or("load"), e.to_string()))?;
-        let team_loop = TeamLoop::try_new(model, Timing { duration, ..timing })
+        let inertias: Vec<_> = self.params.vehicles.iter().map(|v| v.inertia).collect();
+        let closed_loop = ClosedLoop::new(model, Timing { duration, ..timing })
             .map_err(|e| problem("duration_s", e.to_string()))?
             .with_integrator(integrator);
         // Checked already by the single view's validation, on the same timing.
-        let team_loop = match attitude_loop {
-            Some(law) => {
-                team_loop.with_attitude_loop(law).map_err(|e| library("controller.attitude_loop", e.key(), e))?
-            }
-            None => team_loop,
+        let closed_loop = match attitude_loop {
+            Some(law) => closed_loop
+                .with_attitude_loop(law, &inertias)
+                .map_err(|e| library("controller.attitude_loop", e.key(), e))?,
+            None => closed_loop,
         };
         let controller = match self.kind {
             ControllerKind::OpenLoop => TeamControllerSpec::OpenLoop(TeamOpenLoop { schedules: self.schedules }),
@@ -487,7 +491,14 @@ impl TeamParts {
                 }
             }
         };
-        Ok(TeamSpec { names: self.names, params: self.params, initial: self.initial, controller, team_loop, reference })
+        Ok(TeamSpec {
+            names: self.names,
+            params: self.params,
+            initial: self.initial,
+            controller,
+            closed_loop,
+            reference,
+        })
     }
 
     /// Every vehicle and the load start clear of the obstacles.

@@ -223,7 +223,7 @@ impl RawScenario {
             })?;
             team.check_start(&scenario.forest, &scenario.bodies)?;
             let team = team.build(&self, scenario.timing, scenario.integrator(), &scenario.reference)?;
-            scenario.timing = *team.team_loop.timing();
+            scenario.timing = *team.closed_loop.timing();
             scenario.team = Some(std::sync::Arc::new(team));
             return Ok(scenario);
         }
@@ -323,7 +323,7 @@ impl RawScenario {
                 ));
             }
             Some(attitude_loop) => closed_loop
-                .with_attitude_loop(attitude_loop, believed.vehicle.inertia)
+                .with_attitude_loop(attitude_loop, &[believed.vehicle.inertia])
                 .map_err(|e| library("controller.attitude_loop", e.key(), e))?,
             None => closed_loop,
         };
