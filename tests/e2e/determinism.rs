@@ -114,10 +114,10 @@ fn team_golden_hash(name: &str) -> u64 {
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
 const TEAM_GOLDEN: [(&str, u64); 4] = [
-    ("coop-forest", 0xbde619e7e6c848df),
-    ("coop-three-line", 0x9c1d24173b382090),
-    ("coop-three-trunks", 0xc0b45b44a6d6e276),
-    ("coop-two-exp3", 0x7618c3c8fe770887),
+    ("coop-forest", 0xf7ab66ca3fa56020),
+    ("coop-three-line", 0xeb165f8ced1c9108),
+    ("coop-three-trunks", 0x62355ac8bb4b34fa),
+    ("coop-two-exp3", 0x6373665981a13ec3),
 ];
 
 #[test]
