@@ -89,8 +89,21 @@ pub struct DetectorParams {
     pub motor_time_constant: f64,
 }
 
+/// The longest detection window, s. The detector notices a loss about (1 − threshold) of its
+/// window after it (0.1 s: three ticks), while the vehicle climbs away on the thrust for a
+/// load it no longer carries: a window over 10 s (a hundred times the default, over thirty
+/// times the longest studied) is a detector too slow to matter, and one of 1e12 s asked its
+/// history for 1.7 PB.
+const LONGEST_WINDOW_S: f64 = 10.0;
+
+/// The most control ticks a detector's window spans, whatever it is given: 10 s at 10 kHz
+/// (its history 5.6 MB, summed at each tick). A window that `DetectorParams::validate`
+/// accepts reaches it only with a controller faster than 10 kHz; the detector then averages
+/// over its last 100,000 ticks rather than allocate from an unchecked number.
+const MOST_WINDOW_TICKS: usize = 100_000;
+
 impl DetectorParams {
-    /// Checks the threshold in (0, 1), the window and the masses positive.
+    /// Checks the threshold in (0, 1), the window in (0, 10] s and the masses positive.
     pub fn validate(&self) -> Result<(), ControlError> {
         if !(self.threshold > 0.0 && self.threshold < 1.0) {
             return Err(ControlError::InvalidSetting {
@@ -99,11 +112,11 @@ impl DetectorParams {
                 reason: "must lie strictly between 0 and 1 (a share of the load's weight)",
             });
         }
-        if !(self.window_s.is_finite() && self.window_s > 0.0) {
+        if !(self.window_s.is_finite() && self.window_s > 0.0 && self.window_s <= LONGEST_WINDOW_S) {
             return Err(ControlError::InvalidSetting {
                 name: "release.detection_window_s",
                 value: self.window_s,
-                reason: "must be finite and > 0 s",
+                reason: "must be finite, > 0 s and at most 10 s (a detector slower than that is none)",
             });
         }
         if !(self.motor_time_constant.is_finite() && self.motor_time_constant >= 0.0) {
@@ -229,10 +242,25 @@ pub struct LoadLossDetector {
     control_period: f64,
 }
 
+/// The ticks a window of `window_s` spans at `control_period` (s): rounded, at least one and
+/// at most `MOST_WINDOW_TICKS`, whatever the numbers (a NaN or a negative ratio is one tick).
+fn window_ticks(window_s: f64, control_period: f64) -> usize {
+    let ticks = (window_s / control_period).round();
+    if ticks >= MOST_WINDOW_TICKS as f64 {
+        MOST_WINDOW_TICKS
+    } else if ticks >= 1.0 {
+        // In [1, MOST_WINDOW_TICKS): a whole number that usize holds exactly.
+        ticks as usize
+    } else {
+        1
+    }
+}
+
 impl LoadLossDetector {
-    /// A detector with `params`, for a controller ticking every `control_period` s.
+    /// A detector with `params`, for a controller ticking every `control_period` s. Its window
+    /// spans at least one tick and at most 100,000, whether `params` were validated or not.
     pub fn new(params: DetectorParams, control_period: f64) -> Self {
-        let ticks = ((params.window_s / control_period).round() as usize).max(1);
+        let ticks = window_ticks(params.window_s, control_period);
         Self {
             params,
             ticks,
@@ -515,5 +543,59 @@ mod tests {
         let mean = 5.0 - (0.05 / period) * (1.0 - decay);
         assert_relative_eq!(detector.history.back().unwrap().2.z, mean, epsilon = 1e-12);
         assert_relative_eq!(detector.motors.unwrap(), 5.0 - decay, epsilon = 1e-12);
+    }
+
+    /// Issue #37: `detection_window_s = 1e12` asked for a 1.7 PB history (the process
+    /// aborted) and 1e300 indexed past its end (a panic): validation refuses any window over
+    /// 10 s, with the key and the number.
+    #[test]
+    fn a_detection_window_of_1e12_s_is_refused_with_its_key() {
+        let params = |window_s| DetectorParams {
+            vehicle_mass: 0.38,
+            load_mass: 0.05,
+            gravity: 9.81,
+            threshold: 0.5,
+            window_s,
+            motor_time_constant: 0.0,
+        };
+        for window_s in [1e12, 1e300, 10.000_001, f64::INFINITY, f64::NAN, 0.0, -0.1] {
+            let error = params(window_s).validate().expect_err("refused");
+            assert_eq!(error.key(), Some("release.detection_window_s"), "{window_s}: {error}");
+        }
+        for window_s in [1e-3, 0.1, 0.3, 10.0] {
+            assert!(params(window_s).validate().is_ok(), "{window_s}");
+        }
+    }
+
+    /// Issue #37: a detector built from a window nobody validated neither allocates from it
+    /// nor indexes past its history: it spans at most 100,000 ticks, and at least one.
+    #[test]
+    fn a_detector_built_from_a_window_of_1e300_s_neither_aborts_nor_panics() {
+        let state = State::hover(Vector3::new(0.0, 0.0, 1.5));
+        for (window_s, ticks) in [
+            (1e300, MOST_WINDOW_TICKS),
+            (1e12, MOST_WINDOW_TICKS),
+            (f64::INFINITY, MOST_WINDOW_TICKS),
+            (f64::NAN, 1),
+            (-1.0, 1),
+            (0.0, 1),
+            (0.1, 3),
+        ] {
+            let params = DetectorParams {
+                vehicle_mass: 0.38,
+                load_mass: 0.05,
+                gravity: 9.81,
+                threshold: 0.5,
+                window_s,
+                motor_time_constant: 0.0,
+            };
+            let mut detector = LoadLossDetector::new(params, 1.0 / 30.0);
+            assert_eq!(detector.ticks, ticks, "{window_s}");
+            assert!(detector.history.capacity() <= MOST_WINDOW_TICKS + 1 + 64);
+            for k in 0..5 {
+                assert!(!detector.lost(f64::from(k) / 30.0, &state));
+                detector.commanded(4.0, &state);
+            }
+        }
     }
 }
