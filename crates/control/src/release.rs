@@ -545,6 +545,40 @@ mod tests {
         assert_relative_eq!(detector.motors.unwrap(), 5.0 - decay, epsilon = 1e-12);
     }
 
+    /// Issue #37: a detector that never felt the load (its share under the threshold from the
+    /// start, as for a load resting on the ground under a vehicle that carries only itself)
+    /// reports no loss however long the share stays low; one that felt the load and then
+    /// lost it does.
+    #[test]
+    fn a_load_resting_on_the_ground_from_the_start_is_not_a_loss() {
+        let (m, m_c, g) = (0.38, 0.05, 9.81);
+        let params = DetectorParams {
+            vehicle_mass: m,
+            load_mass: m_c,
+            gravity: g,
+            threshold: 0.5,
+            window_s: 0.1,
+            motor_time_constant: 0.0,
+        };
+        let period = 1.0 / 30.0;
+        let state = State::hover(Vector3::new(0.0, 0.0, 0.9));
+        let mut resting = LoadLossDetector::new(params, period);
+        let mut carried = LoadLossDetector::new(params, period);
+        let (mut resting_lost, mut carried_lost) = (Vec::new(), Vec::new());
+        for k in 0..20 {
+            let t = f64::from(k) * period;
+            // The vehicle hovers on its own weight: the resting load pulls nothing.
+            resting_lost.push(resting.lost(t, &state));
+            resting.commanded(m * g, &state);
+            assert_relative_eq!(resting.last_share().unwrap_or(0.0), 0.0, epsilon = 1e-9);
+            // The same hover, carrying the load for the first ten ticks and not after.
+            carried_lost.push(carried.lost(t, &state));
+            carried.commanded(if k < 10 { (m + m_c) * g } else { m * g }, &state);
+        }
+        assert!(resting_lost.iter().all(|lost| !lost), "{resting_lost:?}");
+        assert_eq!(carried_lost.iter().position(|&lost| lost), Some(13), "{carried_lost:?}");
+    }
+
     /// Issue #37: `detection_window_s = 1e12` asked for a 1.7 PB history (the process
     /// aborted) and 1e300 indexed past its end (a panic): validation refuses any window over
     /// 10 s, with the key and the number.
