@@ -545,6 +545,40 @@ mod tests {
         assert_relative_eq!(detector.motors.unwrap(), 5.0 - decay, epsilon = 1e-12);
     }
 
+    /// The fall in a known wind, against an independent integration of
+    /// m v̇ = −½ ρ C_dA |v − w| (v − w) − m g e₃ (semi-implicit Euler at 10 µs, the touchdown
+    /// interpolated linearly): a 50 g load with C_dA = 0.02 m² let go 3 m up in a
+    /// (−3, 2, 0) m/s wind lands 1.26 m from where it would in still air. The prediction
+    /// agrees to 8 µm (asserted at 0.1 mm); with the wind's sign flipped it is 2.29 m off.
+    #[test]
+    fn a_known_wind_moves_the_predicted_landing_as_an_independent_integration_does() {
+        let wind = Vector3::new(-3.0, 2.0, 0.0);
+        let (position, velocity) = (Vector3::new(0.5, -0.2, 3.0), Vector3::new(1.0, 0.5, 0.3));
+        let windy = DropAim { wind, ..aim(0.02, true) };
+        let independent = |wind: Vector3<f64>| {
+            let (m, k, g, h) = (windy.load_mass, 0.5 * windy.air_density * windy.drag_area, windy.gravity, 1e-5);
+            let (mut p, mut v, mut t) = (position, velocity, 0.0);
+            loop {
+                let u = v - wind;
+                v += (-k * u.norm() * u / m - Vector3::new(0.0, 0.0, g)) * h;
+                let next = p + v * h;
+                if next.z <= windy.touchdown_height {
+                    let s = (p.z - windy.touchdown_height) / (p.z - next.z);
+                    return ((p + (next - p) * s).xy(), t + s * h);
+                }
+                (p, t) = (next, t + h);
+            }
+        };
+        let (landing, fall) = windy.landing(&position, &velocity).unwrap();
+        let (expected, expected_fall) = independent(wind);
+        assert!((landing - expected).norm() < 1e-4, "predicted {landing}, integrated {expected}");
+        assert_relative_eq!(fall, expected_fall, epsilon = 1e-4);
+        // The wind matters here: still air and the flipped wind land far from it.
+        let still = aim(0.02, true).landing(&position, &velocity).unwrap().0;
+        assert!((still - expected).norm() > 1.0, "still air {still}, windy {expected}");
+        assert!((independent(-wind).0 - expected).norm() > 2.0);
+    }
+
     /// Issue #37: a detector that never felt the load (its share under the threshold from the
     /// start, as for a load resting on the ground under a vehicle that carries only itself)
     /// reports no loss however long the share stays low; one that felt the load and then
