@@ -8,7 +8,7 @@ use slung::sim::Batch;
 use slung::sim::log::recorder::EVENT_TOPIC;
 use slung::sim::run::events::{EventKind, EventMessage};
 use slung::sim::run::release::ReleaseSummary;
-use slung::{Outcome, Summary};
+use slung::{Outcome, Scenario, Summary};
 
 use crate::common::{committed_rows_of, fly, load, load_edited, messages_on, root, run_logged, states_of};
 
@@ -270,4 +270,53 @@ fn the_detectors_window_trades_false_alarms_for_delay_and_is_the_docs_table() {
     let docs = std::fs::read_to_string(root().join("docs/reproduction.md")).unwrap();
     assert!(docs.contains(&table), "docs/reproduction.md should hold this table:\n{table}");
     reflies("release-detection", 2);
+}
+
+/// The overrides of studies/air-drop.toml: motion-capture noise, a vehicle drag area and
+/// Dryden gusts of 0.5 m/s.
+fn noisy_gusty(scenario: &Scenario) -> Scenario {
+    let gusts = toml::Value::Array(vec![0.5.into(), 0.5.into(), 0.2.into()]);
+    scenario
+        .with_overrides([
+            ("sensor.position_std", toml::Value::from(0.01)),
+            ("sensor.velocity_std", toml::Value::from(0.02)),
+            ("vehicle.drag_area", toml::Value::from(0.03)),
+            ("environment.wind.gust_std", gusts),
+            ("environment.wind.gust_length", toml::Value::from(30.0)),
+            ("environment.wind.gust_reference_speed", toml::Value::from(4.0)),
+        ])
+        .unwrap()
+}
+
+/// Issue #37: hovering after the take-off, this seed's measured velocity pointed across the
+/// line at 1.40 s with the target abeam 3.2 m off, and the load was let go there (3.24 m
+/// short). Now it is let go while cruising along the line, and delivered.
+#[test]
+fn an_air_drop_never_releases_during_the_take_off() {
+    let scenario = noisy_gusty(&load("air-drop"));
+    let (cruise_start, cruise_end) = scenario.mission().unwrap().cruise_window();
+    let summary = scenario.simulation().seed(11_955_523_188_542_291_088).run().unwrap();
+    let t = summary.release.and_then(|r| r.time_s).unwrap();
+    assert!(t > cruise_start && t < cruise_end, "released at {t} s, cruise from {cruise_start} to {cruise_end} s");
+    let error = release_of(&summary).landing_error_m.unwrap();
+    assert!(error < 0.1, "landing error {error} m");
+}
+
+/// Issue #37: the air-drop study flown in full under batch seed 424242 (the take-off
+/// reproducer is its run 36; run 108, straight above, was let go at 2.40 s): every load, in
+/// both modes, is let go while the vehicle cruises along the line.
+#[test]
+fn an_air_drop_study_under_another_batch_seed_releases_only_while_cruising() {
+    let mut batch = Batch::load(&root().join("studies/air-drop.toml")).unwrap();
+    batch.spec.seed = 424_242;
+    let (cruise_start, cruise_end) = noisy_gusty(&load("air-drop")).mission().unwrap().cruise_window();
+    let mut times = Vec::new();
+    for index in 0..batch.len() {
+        let row = batch.run_one(index, None);
+        let summary = row.summary.as_ref().unwrap();
+        let t = summary.release.and_then(|r| r.time_s);
+        assert!(t.is_some_and(|t| t > cruise_start && t < cruise_end), "run {index}: released at {t:?} s");
+        times.push(t.unwrap());
+    }
+    assert_eq!(times.len(), 200);
 }

@@ -8,9 +8,10 @@
 //! where a load let go now would touch the ground (an RK4 fall at 2 ms, the touchdown
 //! interpolated within its last step). It assumes that until the release the load keeps its
 //! present velocity, so that a release τ s later lands v τ further on; the release is the
-//! physics step at which that landing point reaches the target along the direction of travel.
-//! The vehicle flies its line through the target at cruise speed, so that assumption holds to
-//! the swing of the load.
+//! physics step at which that landing point reaches the target along the direction of travel,
+//! provided it passes within 0.5 m of the target there (a vehicle whose predicted landing
+//! point does not pass over the target is not passing it). The vehicle flies its line through
+//! the target at cruise speed, so that assumption holds to the swing of the load.
 //!
 //! **Noticing the loss.** With the cable's pull T n on the vehicle, m ξ̈ = f b₃ − m g e₃ + T n.
 //! Over a window of control ticks the detector estimates the force the vehicle feels besides
@@ -168,6 +169,15 @@ const LONGEST_FALL: f64 = 30.0;
 /// Below this horizontal speed the vehicle is not passing anything, m/s.
 const PASSING_SPEED: f64 = 0.05;
 
+/// The farthest the target may lie from the track of the predicted landing point for the
+/// vehicle to be passing it, m. On the line, gusts of 0.5 m/s on both bodies put that track
+/// at most 0.16 m off the target at a release (studies/air-drop.toml under batch seeds 1–10,
+/// 2,000 runs, where this was chosen; 0.10 m under its committed seed, 0.013 m in the forest
+/// air drop). Hovering after the take-off, the noise in the measured velocity points
+/// anywhere: across the line it put the target abeam, 3.2 m off the track, and the load was
+/// let go there (issue #37).
+const PASSING_DISTANCE: f64 = 0.5;
+
 impl DropAim {
     /// Where a load at `position` (world, m) moving at `velocity` (m/s), let go now, touches
     /// the ground (x–y, m), and how long it falls (s); `None` if it is on the ground already
@@ -210,16 +220,22 @@ impl DropAim {
     }
 
     /// How long from now (s) the release should come for the load of the `measured` state to
-    /// land on the target, if the vehicle is passing it; negative if that moment has passed.
+    /// land on the target, if the vehicle is passing it (moving at 0.05 m/s or more, with the
+    /// target within 0.5 m of the track its predicted landing point moves along); negative if
+    /// that moment has passed.
     pub fn release_in(&self, measured: &State) -> Option<f64> {
         let position = measured.load_position(self.cable_length);
         let velocity = measured.load_velocity(self.cable_length);
-        let speed = velocity.xy().norm();
+        let (travel, speed) = (velocity.xy(), velocity.xy().norm());
         if speed < PASSING_SPEED {
             return None;
         }
         let landing = if self.lead { self.landing(&position, &velocity)?.0 } else { position.xy() };
-        Some((self.target - landing).dot(&velocity.xy()) / (speed * speed))
+        let wait = (self.target - landing).dot(&travel) / (speed * speed);
+        // Released then, the load lands where its track passes closest to the target: the
+        // wait alone is near zero whenever the target is abeam, however far off.
+        let miss = (self.target - landing - travel * wait).norm();
+        (miss <= PASSING_DISTANCE).then_some(wait)
     }
 }
 
@@ -456,6 +472,29 @@ mod tests {
             wind: Vector3::zeros(),
             gravity: 9.81,
             lead,
+        }
+    }
+
+    /// Issue #37: hovering 3.6 m short of the target, with noise in the measured velocity
+    /// pointing across the line, the target is abeam (the wait is 0) but 3.6 m off the
+    /// predicted track: no release. On the line the track may pass up to 0.5 m off it.
+    #[test]
+    fn a_vehicle_with_the_target_abeam_far_off_its_track_is_not_passing_it() {
+        let mut state = State::hover(Vector3::new(-1.6, 0.0, 1.5));
+        state.velocity = Vector3::new(0.0, 0.06, 0.0);
+        for lead in [true, false] {
+            assert_eq!(aim(0.0, lead).release_in(&state), None, "lead {lead}");
+        }
+        // On the line at 1 m/s, the load straight above a point 0.4 m (0.6 m) beside the
+        // target's: 0.2 s from it, passing (and not).
+        state.velocity = Vector3::new(1.0, 0.0, 0.0);
+        for (offset, passing) in [(0.4, true), (0.6, false), (-0.49, true)] {
+            state.position = Vector3::new(1.8, offset, 1.5);
+            let wait = aim(0.0, false).release_in(&state);
+            assert_eq!(wait.is_some(), passing, "offset {offset} m: {wait:?}");
+            if let Some(wait) = wait {
+                assert_relative_eq!(wait, 0.2, epsilon = 1e-12);
+            }
         }
     }
 
