@@ -320,3 +320,26 @@ fn an_air_drop_study_under_another_batch_seed_releases_only_while_cruising() {
     }
     assert_eq!(times.len(), 200);
 }
+
+/// An air drop into a 3 m/s head wind the vehicle knows (`wind_known`), no noise, with a
+/// load of C_dA = 0.02 m²: the aim waits for the shorter throw and the load lands 0.06 mm
+/// from the target (asserted at 1 cm); aimed for still air it lands 0.19 m short, the drift
+/// the wind gives its 0.37 s fall, and aimed with the wind's sign flipped 0.29 m short.
+#[test]
+fn an_air_drop_aimed_with_a_known_head_wind_lands_on_the_target() {
+    let windy = |known: bool| {
+        load("air-drop")
+            .with_overrides([
+                ("environment.wind.mean", toml::Value::Array(vec![(-3.0).into(), 0.0.into(), 0.0.into()])),
+                ("load.drag_area", toml::Value::from(0.02)),
+                ("release.wind_known", toml::Value::Boolean(known)),
+            ])
+            .unwrap()
+    };
+    let known = fly(&windy(true));
+    let error = known.release.unwrap().landing_error_m.unwrap();
+    assert!(error < 0.01, "landing error {error} m");
+    assert_eq!(known.outcome, Outcome::Delivered);
+    let unknown = fly(&windy(false)).release.unwrap().landing_error_m.unwrap();
+    assert!(unknown > 0.15, "aimed for still air: landing error {unknown} m");
+}
