@@ -10,7 +10,10 @@ use slung::sim::run::events::{EventKind, EventMessage};
 use slung::sim::run::release::ReleaseSummary;
 use slung::{Outcome, Scenario, Summary};
 
-use crate::common::{committed_rows_of, fly, load, load_edited, messages_on, root, run_logged, states_of};
+use crate::common::{
+    committed_rows_of, files_in, fly, load, load_edited, messages_on, root, run_logged, scenario_path, slung,
+    states_of, temp_dir,
+};
 
 fn release_of(summary: &Summary) -> ReleaseSummary {
     assert_eq!(summary.outcome, Outcome::Delivered, "{}: {:?}", summary.scenario, summary.reason);
@@ -342,4 +345,20 @@ fn an_air_drop_aimed_with_a_known_head_wind_lands_on_the_target() {
     assert_eq!(known.outcome, Outcome::Delivered);
     let unknown = fly(&windy(false)).release.unwrap().landing_error_m.unwrap();
     assert!(unknown > 0.15, "aimed for still air: landing error {unknown} m");
+}
+
+/// Issue #37: `detection_window_s = 1e12` aborted the process on a 1.7 PB allocation, 1e300
+/// panicked: both are bad input now (exit code 2), named by their key, and nothing runs.
+#[test]
+fn a_detection_window_of_1e12_s_is_bad_input_not_an_abort() {
+    let dir = temp_dir();
+    let path = scenario_path("release-detected");
+    for window in ["1e12", "1e300"] {
+        let set = format!("release.detection_window_s={window}");
+        let out = slung(dir.path(), &["run", path.to_str().unwrap(), "--set", &set, "-o", "log.mcap", "-q"]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{window}: {stderr}");
+        assert!(stderr.contains("`release.detection_window_s`") && !stderr.contains("panicked"), "{window}: {stderr}");
+        assert!(files_in(dir.path()).is_empty(), "{window}: {:?}", files_in(dir.path()));
+    }
 }
