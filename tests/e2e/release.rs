@@ -299,7 +299,7 @@ fn an_air_drop_never_releases_during_the_take_off() {
     let scenario = noisy_gusty(&load("air-drop"));
     let (cruise_start, cruise_end) = scenario.mission().unwrap().cruise_window();
     let summary = scenario.simulation().seed(11_955_523_188_542_291_088).run().unwrap();
-    let t = summary.release.and_then(|r| r.time_s).unwrap();
+    let t = summary.release.as_ref().and_then(|r| r.time_s).unwrap();
     assert!(t > cruise_start && t < cruise_end, "released at {t} s, cruise from {cruise_start} to {cruise_end} s");
     let error = release_of(&summary).landing_error_m.unwrap();
     assert!(error < 0.1, "landing error {error} m");
@@ -317,7 +317,7 @@ fn an_air_drop_study_under_another_batch_seed_releases_only_while_cruising() {
     for index in 0..batch.len() {
         let row = batch.run_one(index, None);
         let summary = row.summary.as_ref().unwrap();
-        let t = summary.release.and_then(|r| r.time_s);
+        let t = summary.release.as_ref().and_then(|r| r.time_s);
         assert!(t.is_some_and(|t| t > cruise_start && t < cruise_end), "run {index}: released at {t:?} s");
         times.push(t.unwrap());
     }
