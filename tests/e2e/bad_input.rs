@@ -74,3 +74,53 @@ fn a_file_that_is_not_mcap_is_bad_input_for_export_and_inspect() {
     }
     assert_eq!(files_in(dir.path()), vec!["not.mcap"]);
 }
+
+/// `slung check tests/bad/{file}` from the root: exit 2, the message at `file:line:` and naming
+/// `key`. Returns the message.
+fn refused_at(file: &str, line: usize, key: &str) -> String {
+    let out = slung(&crate::common::root(), &["check", &format!("tests/bad/{file}")]);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{file}: {stderr}");
+    assert!(stderr.starts_with(&format!("error: tests/bad/{file}:{line}:")), "{file}: not at line {line}: {stderr}");
+    assert!(stderr.contains(&format!(": `{key}`: ")), "{file}: not at `{key}`: {stderr}");
+    stderr
+}
+
+/// Issue #37: a team's load of no mass was reported at `vehicles[0].mass`.
+#[test]
+fn team_load_mass_zero_is_reported_at_load_mass() {
+    refused_at("team_load_mass_zero_reported_at_load_mass.toml", 6, "load.mass");
+}
+
+/// Issue #37: a team's load mass set to NaN was reported at `vehicles[0].mass`.
+#[test]
+fn team_load_mass_set_to_nan_is_reported_at_load_mass() {
+    let root = crate::common::root();
+    let out = slung(&root, &["run", "scenarios/coop-two-exp3.toml", "--set", "load.mass=nan"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("`load.mass`: NaN is invalid"), "{stderr}");
+    assert!(!stderr.contains("vehicles["), "{stderr}");
+}
+
+/// Issue #37: a team's negative gravity was reported at `load.mass`.
+#[test]
+fn team_negative_gravity_is_reported_at_environment_gravity() {
+    refused_at("team_negative_gravity_reported_at_environment_gravity.toml", 9, "environment.gravity");
+}
+
+/// Issue #37: a team's vehicle's negative motor lag was reported at
+/// `vehicles[1].motor_time_constant` (no such key), on the `[[vehicles]]` header's line.
+#[test]
+fn team_vehicle_motor_time_constant_is_reported_at_its_key_and_line() {
+    refused_at("team_vehicle_motor_time_constant_reported_at_its_key.toml", 27, "vehicles[1].motor_time_constant_s");
+}
+
+/// Issue #37: a team's vehicle below the load was reported at
+/// `controller.formation.spread_deg`, a key the file does not have, with no limit.
+#[test]
+fn team_vehicle_below_the_load_is_reported_at_its_position_with_the_limit() {
+    let message =
+        refused_at("team_vehicle_below_the_load_reported_at_its_position.toml", 29, "vehicles[1].initial.position");
+    assert!(message.contains("below the load") && message.contains("75°"), "{message}");
+}

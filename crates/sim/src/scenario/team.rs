@@ -151,6 +151,13 @@ impl RawScenario {
         finite("initial.load_velocity", &load_velocity)?;
         let (load_position, load_velocity) = (Vector3::from(load_position), Vector3::from(load_velocity));
         let cable = self.cable_model()?;
+        // The load's and the world's parameters at their own keys, before each vehicle is
+        // checked carrying its share of the load.
+        for (key, value) in [("load.mass", self.load.mass), ("environment.gravity", self.environment.gravity)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(problem(key, format!("{value} is invalid: must be finite and > 0")));
+            }
+        }
         // An elastic cable may start stretched or slack; a rigid one on its sphere.
         let elastic = matches!(cable, slung_dynamics::CableModel::Elastic { .. });
         let mut params = TeamParams {
@@ -171,8 +178,12 @@ impl RawScenario {
             let mut alone = SystemParams { vehicle: vehicle.clone(), ..SystemParams::ardrone_paper(l) };
             alone.load.mass = self.load.mass / vehicles.len() as f64;
             alone.validate().map_err(|e| {
-                let field = e.key().and_then(|k| k.strip_prefix("vehicle.")).unwrap_or("mass");
-                problem(key(i, field), e.to_string())
+                // At its scenario key (`vehicle.motor_time_constant_s`), this vehicle's.
+                let mut p = library(&format!("vehicles[{i}]"), e.key(), e);
+                if let Some(field) = p.key.strip_prefix("vehicle.") {
+                    p.key = key(i, field);
+                }
+                p
             })?;
             if v.drag_area.is_some_and(|a| !(a.is_finite() && a >= 0.0)) {
                 return Err(problem(key(i, "drag_area"), "must be finite and >= 0 m²"));
@@ -181,7 +192,7 @@ impl RawScenario {
             params.vehicles.push(vehicle);
             params.cable_lengths.push(l);
         }
-        TeamModel::try_new(params.clone()).map_err(|e| problem("load.mass", e.to_string()))?;
+        TeamModel::try_new(params.clone()).map_err(|e| library("vehicles", e.key(), e))?;
         if let slung_dynamics::CableModel::Elastic { stiffness, .. } = cable {
             // The fastest axial mode: the load bouncing on every cable against the lightest
             // vehicle, ω² ≤ k (N/m_L + 1/m_i) (one vehicle's √(k/μ)). RK4 resolves it only
@@ -473,6 +484,7 @@ impl TeamParts {
         let controller = match self.kind {
             ControllerKind::OpenLoop => TeamControllerSpec::OpenLoop(TeamOpenLoop { schedules: self.schedules }),
             kind => {
+                self.check_formation_start()?;
                 let formation = self.formation_from_start();
                 let formation = match self.spread {
                     Some(spread) => formation.with_spread(spread),
@@ -517,6 +529,43 @@ impl TeamParts {
                 return Err(problem(
                     key(i, "initial.position"),
                     format!("is inside obstacle {o} (with bodies.vehicle_radius)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every vehicle starts above the load, and (without `controller.formation.spread_deg`,
+    /// when the formation is the start's) its cable less than [`slung_control::MAX_SPREAD_DEG`]
+    /// from the vertical: a formation holds its cables up from the load, and a cable only
+    /// pulls.
+    fn check_formation_start(&self) -> Result<(), Problem> {
+        let limit = slung_control::MAX_SPREAD_DEG;
+        let load = self.initial.load_position;
+        for i in 0..self.initial.members.len() {
+            let height = self.initial.vehicle_position(i, self.params.cable_lengths[i]).z - load.z;
+            let up = -self.initial.members[i].cable_direction.z;
+            let from_vertical = slung_math::acos(up.clamp(-1.0, 1.0)).to_degrees();
+            if up <= 1e-9 {
+                let (by, side) =
+                    if height < 0.0 { (format!("{:.3} m ", -height), "below") } else { (String::new(), "level with") };
+                return Err(problem(
+                    key(i, "initial.position"),
+                    format!(
+                        "is {by}{side} the load (initial.load_position): a formation holds every cable above the \
+                         load, less than {limit}° from the vertical, so a vehicle below or level with the load \
+                         cannot fly in one"
+                    ),
+                ));
+            }
+            if self.spread.is_none() && from_vertical >= limit {
+                return Err(problem(
+                    key(i, "initial.position"),
+                    format!(
+                        "its cable starts {from_vertical:.1}° from the vertical, and the formation is the start's: \
+                         a formation holds each cable less than {limit}° from the vertical; start the vehicle \
+                         higher above the load, or set controller.formation.spread_deg"
+                    ),
                 ));
             }
         }

@@ -796,6 +796,38 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("controller.formation"), "{e}");
     }
 
+    /// Two vehicles on 0.5 m cables around a load at (0, 0, 1); `{a}` and `{b}` their positions.
+    fn team(a: &str, b: &str, extra: &str) -> String {
+        format!(
+            "name = \"t\"\nduration_s = 1.0\n[load]\nmass = 0.1\n[hover]\nposition = [0.0, 0.0, 1.0]\n\
+             [initial]\nload_position = [0.0, 0.0, 1.0]\n{extra}\n\
+             [[vehicles]]\nname = \"a\"\ncable_length = 0.5\n[vehicles.initial]\nposition = {a}\n\
+             [[vehicles]]\nname = \"b\"\ncable_length = 0.5\n[vehicles.initial]\nposition = {b}\n"
+        )
+    }
+
+    /// Issue #37: a team's vehicle that no formation can hold (below the load, or its cable 75°
+    /// or more from the vertical) is an error at its position that says the limit, whichever
+    /// team law flies it; a formation given by `spread_deg` holds a low start's cable.
+    #[test]
+    fn a_team_vehicle_outside_the_formations_limit_is_reported_at_its_position() {
+        let above = "[-0.3, 0.0, 1.4]";
+        for kind in ["pfl", "load_geometric"] {
+            let controller = format!("[controller]\nkind = \"{kind}\"");
+            let e = error(&team(above, "[0.0, 0.0, 0.5]", &controller));
+            assert_eq!(e.key.as_deref(), Some("vehicles[1].initial.position"), "{e}");
+            assert!(e.message.contains("0.500 m below the load") && e.message.contains("75°"), "{e}");
+            assert_eq!(e.location.map(|l| l.line), Some(20), "{e}");
+            // 80° from the vertical: above the load, but beyond the limit.
+            let low = "[0.492403876506104, 0.0, 1.086824088833465]";
+            let e = error(&team(low, above, &controller));
+            assert_eq!(e.key.as_deref(), Some("vehicles[0].initial.position"), "{e}");
+            assert!(e.message.contains("80.0° from the vertical") && e.message.contains("75°"), "{e}");
+            Scenario::from_toml(&team(low, above, &format!("{controller}\n[controller.formation]\nspread_deg = 30.0")))
+                .unwrap();
+        }
+    }
+
     #[test]
     fn an_unreadable_file_is_named_without_a_location() {
         let e = Scenario::from_path("/nonexistent/scenario.toml").unwrap_err();
