@@ -124,3 +124,16 @@ fn team_vehicle_below_the_load_is_reported_at_its_position_with_the_limit() {
         refused_at("team_vehicle_below_the_load_reported_at_its_position.toml", 29, "vehicles[1].initial.position");
     assert!(message.contains("below the load") && message.contains("75°"), "{message}");
 }
+
+/// Issue #37: `[release] detection_threshold = 5.0` with `detect = false` was accepted and
+/// ignored (no detector runs to use it); so was a detection window.
+#[test]
+fn release_detector_settings_without_a_detector_are_refused() {
+    for (file, key) in [
+        ("release_detection_threshold_without_a_detector.toml", "release.detection_threshold"),
+        ("release_detection_window_without_a_detector.toml", "release.detection_window_s"),
+    ] {
+        let message = refused_at(file, 13, key);
+        assert!(message.contains("no detector runs"), "{message}");
+    }
+}

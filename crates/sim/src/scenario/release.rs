@@ -119,6 +119,21 @@ pub(crate) fn build(
             return Err(problem(*key, "only an uninformed controller (release.informed = false) detects the loss"));
         }
     }
+    if raw.detect == Some(false) {
+        let given = [
+            ("release.detection_threshold", "threshold", raw.detection_threshold.is_some()),
+            ("release.detection_window_s", "window", raw.detection_window_s.is_some()),
+        ];
+        if let Some((key, what, _)) = given.iter().find(|(_, _, given)| *given) {
+            return Err(problem(
+                *key,
+                format!(
+                    "a {what} for the loss detector, but with release.detect = false no detector runs: remove it, \
+                     or set detect = true"
+                ),
+            ));
+        }
+    }
     let notice = match (raw.informed, raw.detect) {
         (true, _) => Notice::Told,
         (false, Some(false)) => Notice::Never,
@@ -221,6 +236,21 @@ mod tests {
         let m = scenario.mission().unwrap();
         approx::assert_relative_eq!(m.params().target.x, 1.6 + 0.3 + 0.225, epsilon = 1e-12);
         assert_eq!(scenario.release().unwrap().target, Some(nalgebra::Vector2::new(1.6, 0.0)));
+    }
+
+    /// Issue #37: `detection_threshold = 5.0` with `detect = false` was accepted and ignored (a
+    /// threshold for a detector that does not run); so was a window.
+    #[test]
+    fn a_detector_setting_with_detect_false_is_refused() {
+        let grounded = format!("{BASE}[ground]\n");
+        for setting in ["detection_threshold = 5.0", "detection_window_s = 0.2"] {
+            let e = error(&format!(
+                "{grounded}[release]\nwhen = \"at_target\"\ninformed = false\ndetect = false\n{setting}\n"
+            ));
+            let key = format!("release.{}", setting.split(' ').next().unwrap());
+            assert_eq!((e.key.as_deref(), e.location.map(|l| l.line)), (Some(key.as_str()), Some(12)), "{e}");
+            assert!(e.message.contains("no detector runs"), "{e}");
+        }
     }
 
     /// A hover has nowhere to deliver: a timed release there completes the run, with no
