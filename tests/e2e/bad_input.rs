@@ -137,3 +137,10 @@ fn release_detector_settings_without_a_detector_are_refused() {
         assert!(message.contains("no detector runs"), "{message}");
     }
 }
+
+/// Issue #37: `vehicles = []` silently flew the single vehicle.
+#[test]
+fn an_empty_team_is_refused_not_flown_as_a_single_vehicle() {
+    let message = refused_at("team_of_no_vehicles.toml", 5, "vehicles");
+    assert!(message.contains("a team of no vehicles"), "{message}");
+}

@@ -400,7 +400,7 @@ pub(crate) struct RawScenario {
     pub(crate) seed: u64,
     pub(crate) duration_s: Option<f64>,
     pub(crate) vehicle: Option<RawVehicle>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "team")]
     pub(crate) vehicles: Vec<RawTeamVehicle>,
     #[serde(default)]
     pub(crate) load: RawLoad,
@@ -432,4 +432,16 @@ pub(crate) struct RawScenario {
     pub(crate) success: SuccessCriteria,
     pub(crate) lidar: Option<LidarParams>,
     pub(crate) release: Option<RawRelease>,
+}
+
+/// `vehicles`, when the file has it: a team of at least one. Empty, it would be read as no
+/// team, and the single vehicle would fly without a word.
+fn team<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<Vec<RawTeamVehicle>, D::Error> {
+    let vehicles = Vec::<RawTeamVehicle>::deserialize(deserializer)?;
+    if vehicles.is_empty() {
+        return Err(serde::de::Error::custom(
+            "a team of no vehicles: give it [[vehicles]] entries, or remove `vehicles` to fly one vehicle ([vehicle])",
+        ));
+    }
+    Ok(vehicles)
 }

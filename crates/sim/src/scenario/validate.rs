@@ -828,6 +828,15 @@ mod tests {
         }
     }
 
+    /// Issue #37: `vehicles = []` flew the single vehicle; it is an error at `vehicles`.
+    #[test]
+    fn an_empty_team_is_a_located_error_not_a_single_vehicle_run() {
+        let e = error(&format!("vehicles = []\n{HOVER}"));
+        assert_eq!(e.key.as_deref(), Some("vehicles"), "{e}");
+        assert_eq!(e.location, Some(crate::error::Location { line: 1, column: 12 }), "{e}");
+        assert!(e.message.contains("a team of no vehicles"), "{e}");
+    }
+
     #[test]
     fn an_unreadable_file_is_named_without_a_location() {
         let e = Scenario::from_path("/nonexistent/scenario.toml").unwrap_err();
