@@ -144,3 +144,33 @@ fn an_empty_team_is_refused_not_flown_as_a_single_vehicle() {
     let message = refused_at("team_of_no_vehicles.toml", 5, "vehicles");
     assert!(message.contains("a team of no vehicles"), "{message}");
 }
+
+/// Issue #37: an error after `--set` named "NAME (with overrides)" and a line of the
+/// re-serialised TOML. It names the user's file and the override as typed; an error at a key
+/// no override set, the file's line.
+#[test]
+fn an_error_after_set_names_the_file_and_the_override_not_the_reserialised_text() {
+    let root = crate::common::root();
+    let out = slung(&root, &["run", "scenarios/coop-two-exp3.toml", "--set", "load.mass=nan"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        "error: scenarios/coop-two-exp3.toml: --set load.mass=nan: `load.mass`: NaN is invalid: must be finite and > 0\n"
+    );
+    let dir = temp_dir();
+    std::fs::write(
+        dir.path().join("hover.toml"),
+        "name = \"h\"\nduration_s = 1.0\n[hover]\nposition = [0.0, 0.0, 1.5]\n[log]\nrate_hz = 100.0\n",
+    )
+    .unwrap();
+    let out = slung(dir.path(), &["run", "hover.toml", "--set", "physics.dt = 0.003"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.starts_with("error: hover.toml:6:11: `log.rate_hz`: 100 Hz does not divide"), "{stderr}");
+    let out = slung(dir.path(), &["run", "hover.toml", "--set", "physics.dt = 0.003", "--set", "log.rate_hz=7"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.starts_with("error: hover.toml: --set log.rate_hz=7: `log.rate_hz`: 7 Hz does not divide"),
+        "{stderr}"
+    );
+}

@@ -24,6 +24,18 @@ fn load_scenario(path: Option<&Path>) -> Result<Scenario> {
     }
 }
 
+/// A scenario error after `--set`: one at an override names it as typed (`--set
+/// load.mass=nan`), not as the library re-wrote its value.
+fn at_typed_set(mut error: slung_sim::ScenarioError, typed: &[String]) -> BadInput {
+    if let Some(assignment) = &error.assignment {
+        let key_of = |text: &str| text.split_once('=').map(|(key, _)| key.trim().to_string());
+        let key = key_of(assignment);
+        let text = typed.iter().rev().find(|t| key_of(t) == key).map_or(assignment.as_str(), |t| t.trim());
+        error.assignment = Some(format!("--set {text}"));
+    }
+    BadInput::from(error)
+}
+
 /// Writes `text` to `path` through a temporary file, so a crash never leaves half a file.
 fn write_atomically(path: &Path, text: &str) -> Result<()> {
     let temp = slung_sim::log::recorder::temporary_path(path);
@@ -97,7 +109,9 @@ impl RunArgs {
         let scenario = if assignments.is_empty() {
             scenario
         } else {
-            scenario.with_overrides(assignments.iter().map(|(k, v)| (k.as_str(), v.clone()))).map_err(BadInput::from)?
+            scenario
+                .with_overrides(assignments.iter().map(|(k, v)| (k.as_str(), v.clone())))
+                .map_err(|e| at_typed_set(e, &self.overrides))?
         };
         let seed = self.seed.unwrap_or(scenario.seed());
         if let Some(path) = &self.summary {

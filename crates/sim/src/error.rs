@@ -11,18 +11,23 @@ pub struct Location {
 }
 
 /// A scenario that failed to load: the file, where in it (unless the file could not be read
-/// at all), which dotted key, and what is wrong.
+/// at all, or the problem is at an override), which dotted key, and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "{file}{}: {}{message}",
+    "{file}{}{}: {}{message}",
     location.map(|l| format!(":{}:{}", l.line, l.column)).unwrap_or_default(),
+    assignment.as_ref().map(|a| format!(": {a}")).unwrap_or_default(),
     key.as_ref().map(|k| format!("`{k}`: ")).unwrap_or_default()
 )]
 pub struct ScenarioError {
     /// The file as given (or a name for text that came from elsewhere).
     pub file: String,
-    /// Where in the file, when the text could be read.
+    /// Where in the file, when the text could be read and the problem is at a line of it.
     pub location: Option<Location>,
+    /// The override the problem is at ([`Scenario::with_overrides`](crate::Scenario::with_overrides)),
+    /// as `key=value` (`load.mass=nan`; the command line puts what was typed, `--set
+    /// load.mass=nan`): an override is no line of the file, so `location` is then `None`.
+    pub assignment: Option<String>,
     /// Dotted key path (`obstacles[2].radius`), when the problem has one.
     pub key: Option<String>,
     /// What is wrong.
@@ -32,13 +37,19 @@ pub struct ScenarioError {
 impl ScenarioError {
     /// An error about the file as a whole (it cannot be read): no line, no key.
     pub fn unreadable(file: impl Into<String>, error: &std::io::Error) -> Self {
-        Self { file: file.into(), location: None, key: None, message: format!("cannot read: {error}") }
+        Self {
+            file: file.into(),
+            location: None,
+            assignment: None,
+            key: None,
+            message: format!("cannot read: {error}"),
+        }
     }
 
     /// An error at byte `offset` of `source` (the text of `file`).
     pub(crate) fn at(file: &str, source: &str, offset: usize, key: Option<String>, message: String) -> Self {
         let (line, column) = crate::location::line_column(source, offset);
-        Self { file: file.to_string(), location: Some(Location { line, column }), key, message }
+        Self { file: file.to_string(), location: Some(Location { line, column }), assignment: None, key, message }
     }
 }
 

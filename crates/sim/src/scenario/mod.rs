@@ -93,6 +93,17 @@ pub struct Scenario {
     /// describe the team's first vehicle alone with the load, as its shared tables were checked.
     pub(crate) team: Option<std::sync::Arc<TeamSpec>>,
     pub(crate) source: String,
+    /// The file it was read from and that file's text, kept through
+    /// [`Scenario::with_overrides`] (whose `source` is the text re-serialised with the
+    /// overrides): an error after overrides is located in the file the user wrote.
+    pub(crate) origin: std::sync::Arc<Origin>,
+}
+
+/// Where a scenario was read from: the file as errors name it, and its text as written.
+#[derive(Debug, Default)]
+pub(crate) struct Origin {
+    pub(crate) file: String,
+    pub(crate) text: String,
 }
 
 impl Scenario {

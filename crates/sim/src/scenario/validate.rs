@@ -4,6 +4,7 @@
 //! [`Scenario::from_toml_named`] turns that key into file:line:column.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{FieldKind, Forest};
@@ -20,7 +21,7 @@ use crate::error::ScenarioError;
 use crate::location::{path_at, span_of};
 use crate::scenario::release::{ReleaseContext, ReleaseWhen, overflown};
 use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario, RawVehicle};
-use crate::scenario::{ControllerSpec, ReferenceSpec, Scenario};
+use crate::scenario::{ControllerSpec, Origin, ReferenceSpec, Scenario};
 
 impl Scenario {
     /// Reads and validates a scenario file.
@@ -38,39 +39,86 @@ impl Scenario {
 
     /// Validates scenario text; `file` names it in errors.
     pub fn from_toml_named(source: &str, file: &str) -> Result<Self, ScenarioError> {
+        let mut scenario =
+            Self::from_text(source).map_err(|p| ScenarioError::at(file, source, p.offset, p.key, p.message))?;
+        scenario.origin = Arc::new(Origin { file: file.to_string(), text: source.to_string() });
+        Ok(scenario)
+    }
+
+    /// Validates scenario text; a problem is at a byte offset of it.
+    fn from_text(source: &str) -> Result<Self, TextProblem> {
         let raw: RawScenario = toml::from_str(source).map_err(|e| {
             let span = e.span().unwrap_or(0..0);
             let key = if span.is_empty() { None } else { path_at(source, &span) };
-            ScenarioError::at(file, source, span.start, key, e.message().trim().to_string())
+            TextProblem { key, offset: span.start, message: e.message().trim().to_string() }
         })?;
         raw.validate(source).map_err(|p| {
             let span = span_of(source, &p.key).unwrap_or(0..0);
-            ScenarioError::at(file, source, span.start, Some(p.key), p.message)
+            TextProblem { key: Some(p.key), offset: span.start, message: p.message }
         })
     }
 
     /// This scenario with some keys set to other values, validated again. Keys are dotted
     /// paths as in batch files (`mission.forward_speed`, `load.mass`); tables on the way are
-    /// created. Errors name this scenario and the key.
+    /// created. Errors name the file the scenario was read from: a problem at a key an override
+    /// set is at that override ([`ScenarioError::assignment`], `load.mass=nan`), one at a key
+    /// no override set at that key's line in the file (if it has it).
     pub fn with_overrides<'k>(
         &self,
         overrides: impl IntoIterator<Item = (&'k str, toml::Value)>,
     ) -> Result<Self, ScenarioError> {
-        let file = format!("{} (with overrides)", self.name);
-        let fail = |key: Option<&str>, message: String| ScenarioError {
-            file: file.clone(),
-            location: None,
-            key: key.map(String::from),
-            message,
+        let origin = &self.origin;
+        let fail = |key: Option<String>, assignment: Option<String>, message: String| {
+            // At a line of the file only for a key no override set (the text validated is
+            // re-serialised: its lines are not the file's).
+            let span = match (&assignment, &key) {
+                (None, Some(key)) => span_of(&origin.text, key),
+                _ => None,
+            };
+            let location = span.map(|span| {
+                let (line, column) = crate::location::line_column(&origin.text, span.start);
+                crate::error::Location { line, column }
+            });
+            ScenarioError { file: origin.file.clone(), location, assignment, key, message }
         };
-        let mut table: toml::Table =
-            toml::from_str(&self.source).map_err(|e| fail(None, format!("the scenario text no longer parses: {e}")))?;
+        let mut table: toml::Table = toml::from_str(&self.source)
+            .map_err(|e| fail(None, None, format!("the scenario text no longer parses: {e}")))?;
+        let mut assignments: Vec<(&str, String)> = Vec::new();
         for (key, value) in overrides {
-            crate::scenario::overrides::set(&mut table, key, value).map_err(|message| fail(Some(key), message))?;
+            let assignment = format!("{key}={value}");
+            crate::scenario::overrides::set(&mut table, key, value)
+                .map_err(|message| fail(Some(key.to_string()), Some(assignment.clone()), message))?;
+            assignments.push((key, assignment));
         }
-        let text = toml::to_string(&table).map_err(|e| fail(None, e.to_string()))?;
-        Self::from_toml_named(&text, &file)
+        let text = toml::to_string(&table).map_err(|e| fail(None, None, e.to_string()))?;
+        let mut scenario = Self::from_text(&text).map_err(|p| {
+            // The override that set the key (the last, if several did); a problem with no key
+            // is the overrides' (the file was valid without them): at the last.
+            let set = match &p.key {
+                Some(key) => assignments.iter().rev().find(|(set, _)| touches(set, key)),
+                None => assignments.last(),
+            };
+            fail(p.key, set.map(|(_, assignment)| assignment.clone()), p.message)
+        })?;
+        scenario.origin = self.origin.clone();
+        Ok(scenario)
     }
+}
+
+/// Whether an override of key `set` sets `key`: the same key, a key within it (`release` sets
+/// `release.when`), or one it is within.
+fn touches(set: &str, key: &str) -> bool {
+    let within = |inner: &str, outer: &str| {
+        inner.strip_prefix(outer).is_some_and(|rest| rest.is_empty() || rest.starts_with(['.', '[']))
+    };
+    within(key, set) || within(set, key)
+}
+
+/// A problem of scenario text: its dotted key, if it has one, at byte `offset`.
+struct TextProblem {
+    key: Option<String>,
+    offset: usize,
+    message: String,
 }
 
 pub(crate) struct Problem {
@@ -440,6 +488,8 @@ impl RawScenario {
             release,
             team: None,
             source: source.to_string(),
+            // The caller knows the file: `from_toml_named` sets it, `with_overrides` keeps it.
+            origin: Arc::default(),
         })
     }
 
@@ -766,6 +816,31 @@ mod tests {
         assert_eq!(e.key.as_deref(), Some("load.mass"));
         let e = scenario.with_overrides([("name.first", toml::Value::Integer(1))]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("name.first"));
+    }
+
+    /// Issue #37: an error after overrides named "NAME (with overrides)" and a line of the
+    /// re-serialised text. It names the file: at the override for a key an override set, at
+    /// the file's line for a key none did, through overrides of overrides alike.
+    #[test]
+    fn an_error_after_overrides_names_the_file_and_the_override_not_the_reserialised_text() {
+        let text = format!("{HOVER}[log]\nrate_hz = 100.0\n");
+        let scenario = Scenario::from_toml_named(&text, "u.toml").unwrap();
+        let e = scenario.with_overrides([("load.mass", toml::Value::Float(f64::NAN))]).unwrap_err();
+        assert_eq!((e.location, e.assignment.as_deref()), (None, Some("load.mass=nan")), "{e}");
+        assert_eq!(e.to_string(), "u.toml: load.mass=nan: `load.mass`: NaN is invalid: must be finite and > 0");
+        let faster = scenario.with_overrides([("controller.rate_hz", toml::Value::Float(50.0))]).unwrap();
+        for scenario in [&scenario, &faster] {
+            // 1/0.003 s is no multiple of the file's 100 Hz log rate: at the file's line 6.
+            let e = scenario.with_overrides([("physics.dt", toml::Value::Float(0.003))]).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some("log.rate_hz"), "{e}");
+            assert_eq!(
+                (e.location, e.assignment.as_deref()),
+                (Some(crate::error::Location { line: 6, column: 11 }), None)
+            );
+            assert!(e.to_string().starts_with("u.toml:6:11: `log.rate_hz`: 100 Hz does not divide"), "{e}");
+        }
+        let e = scenario.with_overrides([("release", toml::Value::Integer(1))]).unwrap_err();
+        assert_eq!((e.key.as_deref(), e.assignment.as_deref()), (Some("release"), Some("release=1")), "{e}");
     }
 
     /// A wind with no drag to act through is an error at the wind's table, not a still-air
