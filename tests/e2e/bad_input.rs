@@ -174,3 +174,13 @@ fn an_error_after_set_names_the_file_and_the_override_not_the_reserialised_text(
         "{stderr}"
     );
 }
+
+/// Issue #37: `[release] detection_window_s = 1e12` aborted the run (an allocation of 1.7 PB)
+/// and `1e300` panicked, while `slung check` said ok to both.
+#[test]
+fn release_detection_windows_of_1e12_and_1e300_s_are_refused_by_check() {
+    for file in ["release_detection_window_of_1e12_s.toml", "release_detection_window_of_1e300_s.toml"] {
+        let message = refused_at(file, 12, "release.detection_window_s");
+        assert!(message.contains("at most the run's duration (5 s)"), "{message}");
+    }
+}

@@ -100,7 +100,8 @@ const DETECTION_THRESHOLD: f64 = 0.5;
 const DETECTION_WINDOW_S: f64 = 0.1;
 
 /// The release of `raw` (`when` as [`RawRelease::when`] read it), checked against the
-/// scenario. The detector's ranges are checked by the closed loop that takes the release.
+/// scenario: the detector's window within the run here, its other ranges by the closed loop
+/// that takes the release.
 pub(crate) fn build(
     raw: &RawRelease,
     when: ReleaseWhen,
@@ -133,6 +134,21 @@ pub(crate) fn build(
                 ),
             ));
         }
+    }
+    // The detector keeps the window's ticks: a window longer than the run never fills (and an
+    // absurd one, 1e12 s, would be an allocation of petabytes).
+    if let Some(window) = raw.detection_window_s
+        && !(window.is_finite() && window > 0.0 && window <= context.duration)
+    {
+        let window = if window.abs() < 1e6 { window.to_string() } else { format!("{window:e}") };
+        return Err(problem(
+            "release.detection_window_s",
+            format!(
+                "{window} s is invalid: must be finite, > 0 and at most the run's duration ({} s): the force is \
+                 estimated over the window, and a window longer than the run never fills",
+                context.duration
+            ),
+        ));
     }
     let notice = match (raw.informed, raw.detect) {
         (true, _) => Notice::Told,
@@ -251,6 +267,29 @@ mod tests {
             assert_eq!((e.key.as_deref(), e.location.map(|l| l.line)), (Some(key.as_str()), Some(12)), "{e}");
             assert!(e.message.contains("no detector runs"), "{e}");
         }
+    }
+
+    /// Issue #37: a detection window of 1e12 s aborted the run (an allocation of 1.7 PB) and
+    /// one of 1e300 s panicked, and `slung check` said ok to both: a window must be finite,
+    /// > 0 and within the run.
+    #[test]
+    fn a_detection_window_longer_than_the_run_is_refused() {
+        let text = format!("duration_s = 5.0\n{BASE}[ground]\n");
+        for window in ["1e12", "1e300", "inf", "nan", "0.0", "-0.1", "5.001"] {
+            let e = error(&format!(
+                "{text}[release]\nwhen = \"at_target\"\ninformed = false\ndetection_window_s = {window}\n"
+            ));
+            assert_eq!(
+                (e.key.as_deref(), e.location.map(|l| l.line)),
+                (Some("release.detection_window_s"), Some(12)),
+                "{e}"
+            );
+            assert!(e.message.contains("at most the run's duration (5 s)"), "{e}");
+        }
+        Scenario::from_toml(&format!(
+            "{text}[release]\nwhen = {{ time_s = 2.0 }}\ninformed = false\ndetection_window_s = 5.0\n"
+        ))
+        .unwrap();
     }
 
     /// A hover has nowhere to deliver: a timed release there completes the run, with no
