@@ -145,6 +145,9 @@ impl LoopError {
     }
 }
 
+/// No vehicle learns of a release between control ticks.
+const NOT_NOTICED: [bool; MAX_TEAM] = [false; MAX_TEAM];
+
 /// The closed loop's fixed parts: the plant, its vehicles' rotors, the integrator, the rates,
 /// the wind, the onboard attitude loop and the release. Build it with [`ClosedLoop::new`],
 /// adjust it with the `with_*` methods, fly it with [`ClosedLoop::run`].
@@ -436,7 +439,10 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
         if released {
             model.release(&mut physics.state);
         }
-        noticed[..n].fill(false);
+        // Only a tick may bring a notice, and only its step shows it (`NOT_NOTICED` between).
+        if control_tick {
+            noticed[..n].fill(false);
+        }
         if let Some(measured) = measured {
             let truth = model.vehicle_states(&physics.state, &mut physics.views);
             let mut viewpoints = [Viewpoint { measured: Vector3::zeros(), truth: Vector3::zeros() }; MAX_TEAM];
@@ -450,9 +456,9 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             };
             *field_force = field.map_or(Vector2::zeros(), |f| model.field_force(f, &measured, reference, viewpoints));
             if release.notice(time, &measured_views[..n], &mut noticed[..n]) {
-                controller.release_load();
+                controller.lose_load();
             }
-            controller.command(time, &measured, reference, field_force, &mut controls[..n]);
+            controller.commands(time, &measured, reference, field_force, &mut controls[..n]);
             for (i, control) in controls[..n].iter().enumerate() {
                 release.commanded(i, control.rotor_forces.0.sum(), &measured_views[i]);
                 setpoints[i] = AttitudeSetpoint {
@@ -497,7 +503,6 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             load_position,
             load_velocity,
             tracked: model.tracked_motion(state, derivative),
-            accelerations: model.accelerations(derivative),
             tensions: model.tensions(derivative),
             controls: &controls[..n],
             applied_rotor_forces: &applied[..n],
@@ -506,7 +511,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             field_force,
             control_tick,
             released,
-            release_noticed: &noticed[..n],
+            release_noticed: if control_tick { &noticed[..n] } else { &NOT_NOTICED[..n] },
         };
         if let Some(observer) = observer.as_deref_mut()
             && let ControlFlow::Break(reason) = observer.observe(&record)
@@ -667,6 +672,12 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
                 model.set_air_at_vehicle(&mut self.input, i, wind.velocity_at(&vehicle.position));
             }
             model.set_air_at_load(&mut self.input, wind.velocity_at(&load));
+        }
+        // Each stepped state was checked finite by the integrator; the first is checked here.
+        if step == 0
+            && let Some(quantity) = self.state.first_non_finite()
+        {
+            return Err(LoopError::Diverged(Divergence { quantity, value: f64::NAN, time, step }));
         }
         model.derivative_into(&self.state, &self.input, &mut self.derivative);
         model.check(&self.state, &self.derivative).map_err(|fault| LoopError::of_fault(fault, time, step))

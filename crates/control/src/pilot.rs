@@ -17,8 +17,9 @@ use crate::team::TeamController;
 pub trait Pilot<P: Plant + ?Sized> {
     /// Each vehicle's command at time `t` (s), written over `out` (one per vehicle), from the
     /// `measured` state, the `reference` and the avoidance field's push `external_force_xy`
-    /// (world x–y, N).
-    fn command(
+    /// (world x–y, N). (Named apart from the controllers' own `command`, so that importing
+    /// both traits leaves a controller's calls unambiguous.)
+    fn commands(
         &mut self,
         t: f64,
         measured: &P::State,
@@ -28,12 +29,12 @@ pub trait Pilot<P: Plant + ?Sized> {
     );
 
     /// The load has been let go (told, or noticed): fly without it from the next command on.
-    fn release_load(&mut self);
+    fn lose_load(&mut self);
 }
 
 impl<C: Controller + ?Sized> Pilot<SlungLoadModel> for C {
     #[inline]
-    fn command(
+    fn commands(
         &mut self,
         t: f64,
         measured: &State,
@@ -44,13 +45,13 @@ impl<C: Controller + ?Sized> Pilot<SlungLoadModel> for C {
         out[0] = Controller::command(self, t, measured, reference, external_force_xy);
     }
 
-    fn release_load(&mut self) {
+    fn lose_load(&mut self) {
         Controller::release_load(self);
     }
 }
 
 impl<C: TeamController + ?Sized> Pilot<TeamModel> for C {
-    fn command(
+    fn commands(
         &mut self,
         t: f64,
         measured: &TeamState,
@@ -62,7 +63,7 @@ impl<C: TeamController + ?Sized> Pilot<TeamModel> for C {
         out.copy_from_slice(&command);
     }
 
-    fn release_load(&mut self) {
+    fn lose_load(&mut self) {
         TeamController::release_load(self);
     }
 }

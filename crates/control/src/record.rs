@@ -27,8 +27,6 @@ pub struct StepRecord<'a> {
     pub load_velocity: Vector3<f64>,
     /// The true motion of the body the reference is for: the vehicle, or a team's load.
     pub tracked: Motion<'a>,
-    /// Each vehicle's acceleration under the applied rotor forces, world, m/s².
-    pub accelerations: &'a [Vector3<f64>],
     /// Each cable's tension, N.
     pub tensions: &'a [f64],
     /// Each vehicle's latest command (held between ticks).

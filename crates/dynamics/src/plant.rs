@@ -135,9 +135,6 @@ pub trait Plant {
     /// Each cable's tension, N, from a derivative.
     fn tensions<'a>(&self, derivative: &'a <Self::State as Integrable>::Derivative) -> &'a [f64];
 
-    /// Each vehicle's acceleration, world, m/s², from a derivative.
-    fn accelerations<'a>(&self, derivative: &'a <Self::State as Integrable>::Derivative) -> &'a [Vector3<f64>];
-
     /// The same state with the load let go: no cable joins it to a vehicle from now on.
     fn release(&self, state: &mut Self::State);
 
@@ -145,7 +142,9 @@ pub trait Plant {
     /// with the true state `truth`: the state the controller is handed.
     fn measured(&self, truth: &Self::State, measured: &[State]) -> Self::State;
 
-    /// Whether `state` with its `derivative` is still within the model's validity.
+    /// Whether `state` with its `derivative` is still within the model's validity: its
+    /// speeds, distances and tensions. Its finiteness is not looked at again: the integrators
+    /// check every state they step ([`Integrable::first_non_finite`]), the loop the first.
     fn check(&self, state: &Self::State, derivative: &<Self::State as Integrable>::Derivative) -> Result<(), Fault>;
 }
 
@@ -233,11 +232,6 @@ impl Plant for SlungLoadModel {
         std::slice::from_ref(&derivative.cable_tension)
     }
 
-    #[inline]
-    fn accelerations<'a>(&self, derivative: &'a StateDerivative) -> &'a [Vector3<f64>] {
-        std::slice::from_ref(&derivative.acceleration)
-    }
-
     fn release(&self, state: &mut State) {
         *state = state.released();
     }
@@ -250,9 +244,6 @@ impl Plant for SlungLoadModel {
     #[inline]
     fn check(&self, state: &State, derivative: &StateDerivative) -> Result<(), Fault> {
         let fail = |quantity, value| Err(Fault::Quantity { quantity, value });
-        if let Some(quantity) = state.first_non_finite() {
-            return fail(quantity, f64::NAN);
-        }
         // Squared norms: no square root at every step for bounds that are almost never reached.
         if state.velocity.norm_squared() > MAX_SPEED * MAX_SPEED {
             return fail("speed", state.velocity.norm());
@@ -361,10 +352,6 @@ impl Plant for TeamModel {
         &derivative.tensions
     }
 
-    fn accelerations<'a>(&self, derivative: &'a TeamDerivative) -> &'a [Vector3<f64>] {
-        &derivative.vehicle_accelerations
-    }
-
     fn release(&self, state: &mut TeamState) {
         state.load_released = true;
     }
@@ -390,17 +377,10 @@ impl Plant for TeamModel {
 
     fn check(&self, state: &TeamState, derivative: &TeamDerivative) -> Result<(), Fault> {
         let fail = |quantity, value| Err(Fault::Quantity { quantity, value });
-        let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
-        if !(finite(&state.load_position) && finite(&state.load_velocity)) {
-            return fail("load state", f64::NAN);
-        }
         if state.load_velocity.norm_squared() > MAX_SPEED * MAX_SPEED {
             return fail("load speed", state.load_velocity.norm());
         }
         for member in &state.members {
-            if !finite(&member.angular_velocity_body) || !finite(&member.cable_direction_rate) {
-                return fail("vehicle state", f64::NAN);
-            }
             if member.angular_velocity_body.norm_squared() > MAX_ANGULAR_SPEED * MAX_ANGULAR_SPEED {
                 return fail("angular speed", member.angular_velocity_body.norm());
             }

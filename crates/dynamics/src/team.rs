@@ -258,8 +258,6 @@ pub struct TeamDerivative {
     pub members: PerVehicle<MemberDerivative>,
     /// Each cable's tension T_i, N.
     pub tensions: PerVehicle<f64>,
-    /// Each vehicle's acceleration ẍ_i, world, m/s².
-    pub vehicle_accelerations: PerVehicle<Vector3<f64>>,
 }
 
 impl TeamDerivative {
@@ -499,7 +497,6 @@ impl TeamModel {
         out.load_velocity = state.load_velocity;
         out.members.clear();
         out.tensions.clear();
-        out.vehicle_accelerations.clear();
         if state.load_released {
             // Free bodies: the elastic cables' equations with no tension are exact for them.
             self.elastic(state, torques, &free, free_load, (0.0, 0.0), out);
@@ -533,7 +530,6 @@ impl TeamModel {
             let pull = q.dot(&(load_acceleration - free[i])) + centripetal[i];
             out.tensions.push(body.mass * pull);
             let vehicle_acceleration = free[i] + pull * q;
-            out.vehicle_accelerations.push(vehicle_acceleration);
             let (attitude_rate, angular_acceleration_body) = body.rotation(m, &torques[i]);
             out.members.push(MemberDerivative {
                 attitude_rate,
@@ -566,7 +562,6 @@ impl TeamModel {
         out.load_acceleration = load_acceleration;
         for (i, (m, body)) in state.members.iter().zip(&self.bodies).enumerate() {
             let vehicle_acceleration = free[i] + tensions[i] * body.inverse_mass * m.cable_direction;
-            out.vehicle_accelerations.push(vehicle_acceleration);
             let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
             let rho = body.length + m.cable_extension;
             let relative = load_acceleration - vehicle_acceleration;

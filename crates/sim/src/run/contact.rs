@@ -32,7 +32,8 @@ pub struct ContactStop {
     contact: Option<Contact>,
     /// The load's swing at the first contact, rad.
     swing_at_contact: Option<f64>,
-    /// The smallest distance between two vehicles' centres so far, m, and the pair.
+    /// The smallest squared distance between two vehicles' centres so far, m², and the pair
+    /// (squared: no square root per pair and step).
     closest: Option<(f64, usize, usize)>,
 }
 
@@ -97,7 +98,7 @@ impl ContactStop {
     /// The smallest distance between two vehicles' centres so far (m) and the pair, by their
     /// index in the team's order (none for one vehicle).
     pub fn closest_vehicles(&self) -> Option<(f64, usize, usize)> {
-        self.closest
+        self.closest.map(|(squared, i, j)| (squared.sqrt(), i, j))
     }
 
     /// How vehicle `i`'s `body` is named in a message: one vehicle's body by its kind, a
@@ -157,14 +158,16 @@ impl ContactStop {
     fn between_vehicles(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
         for (i, a) in r.vehicles.iter().enumerate() {
             for (j, b) in r.vehicles.iter().enumerate().skip(i + 1) {
-                let distance = (a.position - b.position).norm();
-                if self.closest.is_none_or(|(d, _, _)| distance < d) {
-                    self.closest = Some((distance, i, j));
+                let squared = (a.position - b.position).norm_squared();
+                if self.closest.is_none_or(|(d, _, _)| squared < d) {
+                    self.closest = Some((squared, i, j));
                 }
             }
         }
+        let touching = 2.0 * self.vehicle_radius;
         match self.closest {
-            Some((distance, i, j)) if distance < 2.0 * self.vehicle_radius => {
+            Some((squared, i, j)) if squared < touching * touching => {
+                let distance = squared.sqrt();
                 let contact =
                     Contact { time: r.time, body: Body::Vehicle, touched: Touched::Vehicle(j), vehicle: Some(i) };
                 let reason = format!(

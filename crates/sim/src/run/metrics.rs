@@ -320,10 +320,15 @@ impl Observer for MissionMetrics {
             self.sum_swing_squared += swing * swing;
             self.swing_samples += 1;
         }
-        for vehicle in r.vehicles {
-            self.lowest_tilt_cosine = self.lowest_tilt_cosine.min(vehicle.tilt_cosine());
-        }
-        if r.controls.iter().any(|c| c.saturated) {
+        // One vehicle's without a loop: this runs at every physics step.
+        let (lowest, saturated) = match (r.vehicles, r.controls) {
+            ([vehicle], [control]) => (vehicle.tilt_cosine(), control.saturated),
+            (vehicles, controls) => {
+                (vehicles.iter().map(|v| v.tilt_cosine()).fold(1.0, f64::min), controls.iter().any(|c| c.saturated))
+            }
+        };
+        self.lowest_tilt_cosine = self.lowest_tilt_cosine.min(lowest);
+        if saturated {
             self.saturated_steps += 1;
         }
         if let Some(line) = &self.line {
