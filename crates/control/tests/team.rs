@@ -278,3 +278,82 @@ fn a_team_flown_through_the_onboard_attitude_loop_holds_and_returns() {
     let uneven = slung_control::AttitudeLoop { rate_hz: 300.0, ..Default::default() };
     assert!(team_loop(n, 1.0).with_attitude_loop(uneven, &inertias).is_err());
 }
+
+/// Three unequal vehicles (0.30, 0.38 and 0.50 kg, on 0.5, 0.7 and 0.9 m cables, the lightest
+/// with the lightest inertia): hanging in formation at rest they stay put to 10⁻⁶ m, each
+/// cable at m_L g / (N cos θ), which only holds if the law gives each vehicle its own mass and
+/// cable (one vehicle's for all drifts the load by centimetres within a second); and a
+/// start 0.25 m off comes home within 1 mm in 15 s with the vehicles apart.
+#[test]
+fn a_team_of_unequal_vehicles_on_unequal_cables_holds_and_returns() {
+    let masses = [0.30, 0.38, 0.50];
+    let lengths = [0.5, 0.7, 0.9];
+    let vehicles: Vec<VehicleParams> = masses
+        .iter()
+        .map(|&m| {
+            let ardrone = VehicleParams::ardrone();
+            VehicleParams { mass: m, inertia: ardrone.inertia * (m / ardrone.mass), ..ardrone }
+        })
+        .collect();
+    let team = TeamParams { vehicles, cable_lengths: lengths.to_vec(), load_mass: LOAD_MASS, gravity: 9.81 };
+    let law = |team: &TeamParams| TeamLoadGeometric::try_new(team.clone(), gains(3), formation(3)).unwrap();
+    let load = Vector3::new(0.0, 0.0, 1.0);
+    let start = formation(3).hover_state(&team, load);
+    let hover = Hover { position: load, yaw: 0.0 };
+    let mut tensions = Vec::new();
+    let observe = |r: &StepRecord<'_>| {
+        tensions = r.tensions.to_vec();
+        ControlFlow::Continue(())
+    };
+    let end = fly(&team_loop_of(team.clone(), 3.0), start, &mut law(&team), &hover, observe).unwrap();
+    let RunEnd::Completed { state } = end else { panic!("stopped") };
+    assert!((state.load_position - load).norm() < 1e-6, "the load drifted {:?}", state.load_position - load);
+    let share = LOAD_MASS * 9.81 / (3.0 * slung_math::cos(SPREAD_DEG.to_radians()));
+    for t in &tensions {
+        assert_relative_eq!(*t, share, max_relative = 1e-6);
+    }
+    let reference = Vector3::new(0.0, 0.0, 1.2);
+    let start = formation(3).hover_state(&team, reference + Vector3::new(0.2, -0.15, 0.0));
+    let mut nearest = f64::INFINITY;
+    let observe = |r: &StepRecord<'_>| {
+        nearest = nearest.min(closest(r.vehicles));
+        ControlFlow::Continue(())
+    };
+    let hover = Hover { position: reference, yaw: 0.0 };
+    let end = fly(&team_loop_of(team.clone(), 15.0), start, &mut law(&team), &hover, observe).unwrap();
+    let RunEnd::Completed { state } = end else { panic!("stopped") };
+    assert!((state.load_position - reference).norm() < 1e-3, "{:?}", state.load_position - reference);
+    assert!(nearest > 0.4, "vehicles came within {nearest} m");
+}
+
+/// The same unequal team at its formation's hover directions, each cable swinging (q̇_i across
+/// q_i): along its cable, each vehicle asks for its own weight, its cable's share μ_i and that
+/// cable's centripetal pull m_i l_i |q̇_i|², its own mass and length (a law reading another
+/// vehicle's length or mass there is off by centinewtons).
+#[test]
+fn each_vehicle_of_an_unequal_team_pulls_its_own_cables_centripetal_force() {
+    let masses = [0.30, 0.38, 0.50];
+    let lengths = [0.5, 0.7, 0.9];
+    let vehicles: Vec<VehicleParams> =
+        masses.iter().map(|&m| VehicleParams { mass: m, ..VehicleParams::ardrone() }).collect();
+    let team = TeamParams { vehicles, cable_lengths: lengths.to_vec(), load_mass: LOAD_MASS, gravity: 9.81 };
+    let mut law = TeamLoadGeometric::try_new(team.clone(), gains(3), formation(3)).unwrap();
+    let load = Vector3::new(0.0, 0.0, 1.0);
+    let mut state = formation(3).hover_state(&team, load);
+    for (k, member) in state.members.iter_mut().enumerate() {
+        let q = member.cable_direction;
+        member.cable_direction_rate =
+            q.cross(&Vector3::new(0.3 + 0.2 * k as f64, -0.2, 0.1)) * (2.0 / (1.0 + k as f64));
+    }
+    let reference = ReferenceSample { position: load, ..ReferenceSample::default() };
+    let (pulls, a_c) = law.cable_pulls(&state, &reference, &Vector2::zeros());
+    let command = law.command(0.0, &state, &reference, &Vector2::zeros());
+    for (i, member) in state.members.iter().enumerate() {
+        let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
+        let own = masses[i] * (a_c + Vector3::new(0.0, 0.0, 9.81));
+        let along = (command[i].desired_force_world - own).dot(&q) - pulls[i].dot(&q);
+        let centripetal = masses[i] * lengths[i] * q_rate.norm_squared();
+        assert!(centripetal > 0.01, "vehicle {i}: {centripetal} N");
+        assert_relative_eq!(along, centripetal, max_relative = 1e-9);
+    }
+}
