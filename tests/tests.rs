@@ -16,6 +16,8 @@
 //!   the committed spreads;
 //! - `team`: several vehicles carrying one load: the shipped teams, an open-loop equilibrium,
 //!   what a team's run refuses;
+//! - `team_features`: every single-vehicle feature flies a team: motor lag, the floor, the
+//!   release, sensors, LIDAR, the controller's beliefs, Ctrl-C;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
 //! - `corrupt_logs`: corrupt, truncated and bit-flipped logs refused by every reader;
 //! - `embedding`: a crate that depends on `slung` alone gets no command-line crate;
@@ -55,5 +57,7 @@ mod release;
 mod scenarios;
 #[path = "e2e/team.rs"]
 mod team;
+#[path = "e2e/team_features.rs"]
+mod team_features;
 #[path = "e2e/trust.rs"]
 mod trust;

@@ -164,7 +164,18 @@ pub struct TeamLoadGeometric {
     shares: FormationShares,
     /// Whether the load has been let go: each vehicle then holds its place.
     released: bool,
+    /// Over a ground, the height of the load's centre resting on it, m
+    /// ([`TeamLoadGeometric::with_ground`]).
+    ground_rest: Option<f64>,
+    /// Whether the load's reference has left the ground (take-off flown; a landing sets down).
+    lifted: bool,
 }
+
+/// A load's reference this far above its resting height has left the ground, m.
+const LIFTED: f64 = 0.05;
+
+/// Set down, each cable is held this fraction of its length short of taut.
+const SET_DOWN_SLACK: f64 = 0.1;
 
 /// The cable direction (unit, vehicle to load) that pulls the load with `pull` (N): −μ/|μ|,
 /// straight down for no pull.
@@ -250,7 +261,16 @@ impl TeamLoadGeometric {
         gains.validate()?;
         let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
         let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { gains, formation, params, allocations, shares, released: false })
+        Ok(Self { gains, formation, params, allocations, shares, released: false, ground_rest: None, lifted: false })
+    }
+
+    /// The same law over a ground on which the load rests with its centre `rest_height` m up
+    /// (module docs): a vehicle whose cable is slack flies to where it would be taut, and once
+    /// the load's reference has left the ground and come back to it, the team sets the load
+    /// down and hovers over it, its cables slack.
+    pub fn with_ground(mut self, rest_height: f64) -> Self {
+        self.ground_rest = Some(rest_height);
+        self
     }
 
     /// The formation the cables are held in (fixed: the shares are built from it).
@@ -290,24 +310,42 @@ impl TeamLoadGeometric {
         reference: &ReferenceSample,
         external_force_xy: &Vector2<f64>,
     ) -> TeamCommand {
+        let hover = self.shares.pulls(&(self.params.load_mass * Vector3::new(0.0, 0.0, self.params.gravity)));
+        (0..measured.members.len())
+            .map(|i| {
+                let place = reference.position - self.params.cable_lengths[i] * cable_direction_of(&hover[i]);
+                self.fly_to(
+                    i,
+                    measured,
+                    reference,
+                    (place, reference.velocity, reference.acceleration),
+                    external_force_xy,
+                )
+            })
+            .collect()
+    }
+
+    /// Vehicle `i` flown to `place` (world: position, m; velocity, m/s; acceleration, m/s²)
+    /// as one vehicle alone would be, with the team's gains per kilogram, pushed by the field.
+    fn fly_to(
+        &self,
+        i: usize,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        (place, velocity, acceleration): (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+        external_force_xy: &Vector2<f64>,
+    ) -> ControlOutput {
         let p = &self.params;
         let g = &self.gains;
         let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
-        let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let a_field = saturated_acceleration(external_force_xy, total_mass, g.external_acceleration_max);
-        let hover = self.shares.pulls(&(p.load_mass * gravity));
-        (0..measured.members.len())
-            .map(|i| {
-                let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
-                let place = reference.position - l * cable_direction_of(&hover[i]);
-                let e = measured.vehicle_position(i, l) - place;
-                let e_rate = measured.vehicle_velocity(i, l) - reference.velocity;
-                let a_c = reference.acceleration - (g.position * e + g.velocity * e_rate) / total_mass
-                    + Vector3::new(a_field.x, a_field.y, 0.0);
-                let force = limit_tilt(vehicle.mass * (a_c + gravity), g.max_tilt_deg.to_radians());
-                self.vehicle_command(i, measured, reference, force, Vector3::zeros())
-            })
-            .collect()
+        let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
+        let e = measured.vehicle_position(i, l) - place;
+        let e_rate = measured.vehicle_velocity(i, l) - velocity;
+        let a_c = acceleration - (g.position * e + g.velocity * e_rate) / total_mass
+            + Vector3::new(a_field.x, a_field.y, 0.0);
+        let force = limit_tilt(vehicle.mass * (a_c + Vector3::new(0.0, 0.0, p.gravity)), g.max_tilt_deg.to_radians());
+        self.vehicle_command(i, measured, reference, force, Vector3::zeros())
     }
 
     /// Vehicle `i`'s command for the force `force` (world, N) it is to produce, with its
@@ -358,11 +396,33 @@ impl TeamController for TeamLoadGeometric {
         let (pulls, a_c) = self.cable_pulls(measured, reference, external_force_xy);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let mut command = TeamCommand::new();
+        if let Some(rest) = self.ground_rest {
+            let on_ground = reference.position.z <= rest + LIFTED;
+            self.lifted |= !on_ground;
+            if self.lifted && on_ground {
+                // Landed: set the load down where it is and hover over it, every cable slack.
+                let still = (Vector3::zeros(), Vector3::zeros());
+                for (i, mu) in pulls.iter().enumerate() {
+                    let held = (1.0 - SET_DOWN_SLACK) * p.cable_lengths[i];
+                    let place = measured.load_position - held * cable_direction_of(mu);
+                    command.push(self.fly_to(i, measured, reference, (place, still.0, still.1), external_force_xy));
+                }
+                return command;
+            }
+        }
         for (i, member) in measured.members.iter().enumerate() {
             let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
             let mu = pulls[i];
             let q_c = cable_direction_of(&mu);
+            if self.ground_rest.is_some() && member.cable_extension < 0.0 {
+                // Slack (the load resting, the team taking off): fly to where this cable would be
+                // taut along the direction the law wants, moving with the load.
+                let place = measured.load_position - l * q_c;
+                let target = (place, measured.load_velocity, Vector3::zeros());
+                command.push(self.fly_to(i, measured, reference, target, external_force_xy));
+                continue;
+            }
             let e_q = q.cross(&q.cross(&q_c));
             let (k_q, k_omega) = g.cable_gains(vehicle.mass, l);
             // q̇_c = 0, as for one vehicle (`crate::load_geometric`).

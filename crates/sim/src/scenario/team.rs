@@ -9,13 +9,17 @@ use std::collections::HashSet;
 
 use nalgebra::Vector3;
 use slung_control::{
-    ClosedLoop, Mission, MissionStart, OpenLoopController, TeamController, TeamFormation, TeamLoadGeometric,
-    TeamOpenLoop, TeamPfl, Timing, VehicleRepulsion,
+    ClosedLoop, DetectorParams, DropAim, Mission, MissionStart, Notice, OpenLoopController, Release, ReleaseTrigger,
+    TeamController, TeamFormation, TeamLoadGeometric, TeamOpenLoop, TeamPfl, Timing, VehicleRepulsion,
 };
-use slung_dynamics::{Integrator, MAX_TEAM, Member, SystemParams, TeamDrag, TeamModel, TeamParams, TeamState};
+use slung_dynamics::{
+    GroundParams, Integrator, MAX_TEAM, Member, SystemParams, TeamDrag, TeamModel, TeamParams, TeamState,
+};
 
 use crate::scenario::ReferenceSpec;
-use crate::scenario::schema::{ControllerKind, RawCableModel, RawInitial, RawScenario, RawTeamVehicle};
+use crate::scenario::schema::{
+    ControllerKind, ControllerModel, RawCableModel, RawInitial, RawScenario, RawTeamVehicle,
+};
 use crate::scenario::validate::{Problem, finite, library, open_loop, problem, vehicle_params};
 
 /// How far a vehicle may start off its cable's sphere, m (and its relative velocity along its
@@ -38,7 +42,6 @@ pub struct TeamSpec {
 
 /// A team's controller, built (each run flies a fresh copy).
 #[derive(Debug, Clone)]
-#[expect(clippy::large_enum_variant, reason = "one per scenario: boxing would buy nothing")]
 pub enum TeamControllerSpec {
     /// The load tracked through the cables held in a formation.
     LoadGeometric(TeamLoadGeometric),
@@ -301,7 +304,6 @@ impl RawScenario {
         if let Some((key, _)) = single_start.iter().find(|(_, given)| *given) {
             return not_for_a_team(key, "each vehicle starts from its own [vehicles.initial]");
         }
-        let not_yet = |key: &str| Err(problem(key, "a team does not fly with this yet"));
         if self.cable.model == RawCableModel::Hybrid {
             return Err(problem(
                 "cable.model",
@@ -309,20 +311,12 @@ impl RawScenario {
                  cable's (not for a team yet)",
             ));
         }
-        if self.ground.is_some() {
-            return not_yet("ground");
-        }
-        if self.release.is_some() {
-            return not_yet("release");
-        }
-        if self.lidar.is_some() {
-            return not_yet("lidar");
-        }
-        if !self.sensor.is_ideal() {
-            return not_yet("sensor");
-        }
-        if self.controller.model != Default::default() {
-            return not_yet("controller.model");
+        if self.ground.is_some() && self.cable.model != RawCableModel::Elastic {
+            return Err(problem(
+                "ground",
+                "a team over the ground flies on elastic cables ([cable] model = \"elastic\"): a load resting on \
+                 the ground leaves its cables slack, which a rigid cable cannot be",
+            ));
         }
         if !self.controller.schedule.is_empty() {
             return not_for_a_team("controller.schedule", "each vehicle has its own [[vehicles.controller.schedule]]");
@@ -418,6 +412,51 @@ fn member(
     })
 }
 
+/// What the team's build takes from the shared tables' check on the single view.
+pub(crate) struct Shared<'a> {
+    pub(crate) timing: Timing,
+    pub(crate) integrator: Integrator,
+    /// The single view's reference (its first vehicle's), rebuilt for the load.
+    pub(crate) reference: &'a ReferenceSpec,
+    /// The single view's release, rebuilt for the team.
+    pub(crate) release: Option<&'a Release>,
+    pub(crate) ground: Option<GroundParams>,
+    pub(crate) arrival_tolerance: f64,
+}
+
+/// The single view's `release` for the team believed to be `believed`, whose load flies
+/// `mission`: each vehicle its own detector (its own mass and motors, its share of the load's
+/// weight, what a formation's cable pulls up with), the trigger on the load (its hover over the
+/// target, its fall in an air drop: the tracked body is the load, its cable of no length).
+fn team_release(single: &Release, mission: Option<&Mission>, believed: &TeamParams, tolerance: f64) -> Release {
+    let n = believed.vehicles.len();
+    let notice = match &single.notice {
+        Notice::Detected(template) => Notice::Detected(
+            believed
+                .vehicles
+                .iter()
+                .map(|v| DetectorParams {
+                    vehicle_mass: v.mass,
+                    load_mass: believed.load_mass / n as f64,
+                    motor_time_constant: v.motor_time_constant,
+                    ..template[0]
+                })
+                .collect(),
+        ),
+        other => other.clone(),
+    };
+    let trigger = match (&single.trigger, mission) {
+        (ReleaseTrigger::Hovering { position, .. }, Some(m)) => {
+            ReleaseTrigger::Hovering { after_s: m.arrival_time() + m.params().hold_s, position: *position, tolerance }
+        }
+        (ReleaseTrigger::InPassing(aim), _) => {
+            ReleaseTrigger::InPassing(DropAim { cable_length: 0.0, load_mass: believed.load_mass, ..*aim })
+        }
+        (other, _) => other.clone(),
+    };
+    Release { trigger, notice }
+}
+
 /// Vehicle `i`'s open-loop schedule.
 fn schedule(
     i: usize,
@@ -442,38 +481,57 @@ fn schedule(
 
 impl TeamParts {
     /// The team, built with the scenario's controller tables and what the shared tables' check
-    /// made: the timing, the integrator, and the reference (the single view's, rebuilt to
-    /// start at the load).
-    pub(crate) fn build(
-        self,
-        raw: &RawScenario,
-        timing: Timing,
-        integrator: Integrator,
-        reference: &ReferenceSpec,
-    ) -> Result<TeamSpec, Problem> {
+    /// made (`shared`: the timing, the integrator, the reference, rebuilt to start at the load,
+    /// the release, rebuilt for the team's load and vehicles, and the ground).
+    pub(crate) fn build(self, raw: &RawScenario, shared: Shared<'_>) -> Result<TeamSpec, Problem> {
         let (gains, pfl_gains) = (raw.controller.load_geometric, raw.pfl_gains());
         let (attitude_loop, duration_s) = (raw.controller.attitude_loop, raw.duration_s);
-        let reference = match reference {
+        let reference = match shared.reference {
             ReferenceSpec::Mission(m) => ReferenceSpec::Mission(
                 Mission::try_new(m.params().clone(), MissionStart { height: self.initial.load_position.z, yaw: 0.0 })
                     .map_err(|e| problem("mission", e.to_string()))?,
             ),
             ReferenceSpec::Hover(h) => ReferenceSpec::Hover(*h),
         };
-        // Without a duration, the load's mission and 2 s (the single vehicle's rule, on the
-        // load's own take-off).
-        let duration = match (duration_s, &reference) {
-            (None, ReferenceSpec::Mission(m)) => m.end_time() + 2.0,
-            _ => timing.duration,
+        let mission = match &reference {
+            ReferenceSpec::Mission(m) => Some(m),
+            ReferenceSpec::Hover(_) => None,
         };
-        let model = TeamModel::try_new(self.params.clone())
+        // Without a duration, the load's mission and 2 s (the single vehicle's rule, on the
+        // load's own take-off); released over the target once the hold is over, 5 s more for
+        // the load to fall and the vehicles to settle (the single vehicle's rule too).
+        let duration = match (duration_s, mission) {
+            (None, Some(m)) => {
+                let flown = m.end_time() + 2.0;
+                match shared.release.map(|r| &r.trigger) {
+                    Some(ReleaseTrigger::Hovering { .. }) => flown.max(m.arrival_time() + m.params().hold_s + 5.0),
+                    _ => flown,
+                }
+            }
+            _ => shared.timing.duration,
+        };
+        let believed = self.believed(&raw.controller.model);
+        let mut model = TeamModel::try_new(self.params.clone())
             .and_then(|m| m.with_drag(self.drag.clone()))
             .and_then(|m| m.with_cable(self.cable))
             .map_err(|e| problem(e.key().unwrap_or("load"), e.to_string()))?;
-        let inertias: Vec<_> = self.params.vehicles.iter().map(|v| v.inertia).collect();
-        let closed_loop = ClosedLoop::new(model, Timing { duration, ..timing })
+        if let Some(ground) = shared.ground {
+            let lightest = self.params.vehicles.iter().map(|v| v.mass).fold(self.params.load_mass, f64::min);
+            ground
+                .validate(lightest, self.params.gravity, shared.timing.physics_dt)
+                .map_err(|e| library("ground", e.key(), e))?;
+            model = model.with_ground(ground).map_err(|e| problem("ground", e.to_string()))?;
+        }
+        let inertias: Vec<_> = believed.vehicles.iter().map(|v| v.inertia).collect();
+        let closed_loop = ClosedLoop::new(model, Timing { duration, ..shared.timing })
             .map_err(|e| problem("duration_s", e.to_string()))?
-            .with_integrator(integrator);
+            .with_integrator(shared.integrator);
+        let closed_loop = match shared.release {
+            Some(release) => closed_loop
+                .with_release(team_release(release, mission, &believed, shared.arrival_tolerance))
+                .map_err(|e| library("release", e.key(), e))?,
+            None => closed_loop,
+        };
         // Checked already by the single view's validation, on the same timing.
         let closed_loop = match attitude_loop {
             Some(law) => closed_loop
@@ -492,14 +550,16 @@ impl TeamParts {
                 };
                 if kind == ControllerKind::Pfl {
                     TeamControllerSpec::Pfl(
-                        TeamPfl::try_new(self.params.clone(), pfl_gains, formation, self.repulsion)
+                        TeamPfl::try_new(believed, pfl_gains, formation, self.repulsion)
                             .map_err(|e| library("controller.pfl", e.key(), e))?,
                     )
                 } else {
-                    TeamControllerSpec::LoadGeometric(
-                        TeamLoadGeometric::try_new(self.params.clone(), gains, formation)
-                            .map_err(|e| problem("controller.load_geometric", e.to_string()))?,
-                    )
+                    let law = TeamLoadGeometric::try_new(believed, gains, formation)
+                        .map_err(|e| problem("controller.load_geometric", e.to_string()))?;
+                    TeamControllerSpec::LoadGeometric(match shared.ground {
+                        Some(ground) => law.with_ground(ground.load_clearance),
+                        None => law,
+                    })
                 }
             }
         };
@@ -511,6 +571,28 @@ impl TeamParts {
             closed_loop,
             reference,
         })
+    }
+
+    /// What the team's controller believes (`[controller.model]`): its vehicles' mass, cable
+    /// length and inertia (one value for every vehicle) and the load's mass, where given; the
+    /// plant's otherwise. The values were checked on the single view.
+    fn believed(&self, model: &ControllerModel) -> TeamParams {
+        let mut believed = self.params.clone();
+        for vehicle in &mut believed.vehicles {
+            if let Some(m) = model.vehicle_mass {
+                vehicle.mass = m;
+            }
+            if let Some(j) = model.inertia_diagonal {
+                vehicle.inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(j));
+            }
+        }
+        if let Some(l) = model.cable_length {
+            believed.cable_lengths.fill(l);
+        }
+        if let Some(m) = model.load_mass {
+            believed.load_mass = m;
+        }
+        believed
     }
 
     /// Every vehicle and the load start clear of the obstacles.
@@ -546,6 +628,12 @@ impl TeamParts {
             let height = self.initial.vehicle_position(i, self.params.cable_lengths[i]).z - load.z;
             let up = -self.initial.members[i].cable_direction.z;
             let from_vertical = slung_math::acos(up.clamp(-1.0, 1.0)).to_degrees();
+            // A slack cable of a formation given its spread holds nothing yet: a vehicle standing
+            // on the ground beside its load climbs into its place.
+            let slack = self.initial.members[i].cable_extension < 0.0;
+            if slack && self.spread.is_some() {
+                continue;
+            }
             if up <= 1e-9 {
                 let (by, side) =
                     if height < 0.0 { (format!("{:.3} m ", -height), "below") } else { (String::new(), "level with") };

@@ -270,7 +270,15 @@ impl RawScenario {
                 p
             })?;
             team.check_start(&scenario.forest, &scenario.bodies)?;
-            let team = team.build(&self, scenario.timing, scenario.integrator(), &scenario.reference)?;
+            let shared = crate::scenario::team::Shared {
+                timing: scenario.timing,
+                integrator: scenario.integrator(),
+                reference: &scenario.reference,
+                release: scenario.closed_loop.release(),
+                ground: scenario.params.ground,
+                arrival_tolerance: scenario.success.arrival_tolerance,
+            };
+            let team = team.build(&self, shared)?;
             scenario.timing = *team.closed_loop.timing();
             scenario.team = Some(std::sync::Arc::new(team));
             return Ok(scenario);
