@@ -169,6 +169,9 @@ pub struct TeamLoadGeometric {
     ground_rest: Option<f64>,
     /// Whether the load's reference has left the ground (take-off flown; a landing sets down).
     lifted: bool,
+    /// Per vehicle, whether its cable has been taut since the take-off: from then on the
+    /// cable law flies it (a cable slack for a moment in flight is no take-off).
+    taut: Vec<bool>,
 }
 
 /// A load's reference this far above its resting height has left the ground, m.
@@ -261,13 +264,25 @@ impl TeamLoadGeometric {
         gains.validate()?;
         let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
         let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { gains, formation, params, allocations, shares, released: false, ground_rest: None, lifted: false })
+        let taut = vec![false; params.vehicles.len()];
+        Ok(Self {
+            gains,
+            formation,
+            params,
+            allocations,
+            shares,
+            released: false,
+            ground_rest: None,
+            lifted: false,
+            taut,
+        })
     }
 
     /// The same law over a ground on which the load rests with its centre `rest_height` m up
-    /// (module docs): a vehicle whose cable is slack flies to where it would be taut, and once
-    /// the load's reference has left the ground and come back to it, the team sets the load
-    /// down and hovers over it, its cables slack.
+    /// (module docs): a vehicle whose cable has been slack since the start flies to where it
+    /// would be taut (the cable law flies it once it has been), and once the load's reference
+    /// has left the ground and come back to it, the team sets the load down and hovers over it,
+    /// its cables slack.
     pub fn with_ground(mut self, rest_height: f64) -> Self {
         self.ground_rest = Some(rest_height);
         self
@@ -415,9 +430,10 @@ impl TeamController for TeamLoadGeometric {
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
             let mu = pulls[i];
             let q_c = cable_direction_of(&mu);
-            if self.ground_rest.is_some() && member.cable_extension < 0.0 {
-                // Slack (the load resting, the team taking off): fly to where this cable would be
-                // taut along the direction the law wants, moving with the load.
+            self.taut[i] |= member.cable_extension >= 0.0;
+            if self.ground_rest.is_some() && !self.taut[i] {
+                // Slack since the start (the load resting, the team taking off): fly to where
+                // this cable would be taut along the direction the law wants, moving with the load.
                 let place = measured.load_position - l * q_c;
                 let target = (place, measured.load_velocity, Vector3::zeros());
                 command.push(self.fly_to(i, measured, reference, target, external_force_xy));
