@@ -8,7 +8,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
+use slung_sim::log::reading::TeamRows;
 use slung_sim::log::state::STATE_COLUMNS;
+use slung_sim::run::events::EventMessage;
 use slung_sim::{Outcome, Scenario};
 
 use crate::error::{BadInput, BatchPartial, RunFailed, from_sim, read_log};
@@ -203,7 +205,8 @@ pub struct ExportArgs {
     /// docs/foxglove-layout.json).
     #[arg(long, value_name = "OUT.json")]
     pub layout: Option<PathBuf>,
-    /// Also write the cable and ground events (`/slung/events`) as CSV here.
+    /// Also write the cable and ground events (`/slung/events`) as CSV here (a team's log adds
+    /// a column `vehicle`: the name of the vehicle a per-vehicle event happened to).
     #[arg(long, value_name = "EVENTS.csv")]
     pub events: Option<PathBuf>,
 }
@@ -212,16 +215,14 @@ impl ExportArgs {
     /// Writes the CSV.
     pub fn run(&self) -> Result<()> {
         let log = read_log(&self.log)?;
+        let team = log.team_rows().map_err(BadInput::from)?;
         if let Some(path) = &self.events {
             let events = log.events().map_err(BadInput::from)?;
-            let mut text = String::from("t,event,impulse,closing_speed\n");
-            for e in &events {
-                text.push_str(&format!("{},{},{},{}\n", e.t, e.event.as_str(), e.impulse, e.closing_speed));
-            }
+            let names = team.as_ref().map(TeamRows::names);
+            let text = events_csv(&self.log, &events, names.as_deref())?;
             write_atomically(path, &text)?;
             eprintln!("wrote {} events to {}", events.len(), path.display());
         }
-        let team = log.team_rows().map_err(BadInput::from)?;
         if let Some(path) = &self.layout {
             let Some(team) = &team else {
                 return Err(BadInput(format!(
@@ -256,6 +257,39 @@ impl ExportArgs {
         eprintln!("wrote {} rows × {} columns to {}", rows.len(), columns.len(), csv.display());
         Ok(())
     }
+}
+
+/// The events as CSV, `t,event,impulse,closing_speed`; with a team's vehicles' `names`, a
+/// column `vehicle` more: the name of the vehicle a per-vehicle event happened to, empty for
+/// the load's. An event naming a vehicle the team does not have is a corrupt log.
+fn events_csv(log: &Path, events: &[EventMessage], names: Option<&[String]>) -> Result<String, BadInput> {
+    let mut text = String::from(if names.is_some() {
+        "t,event,impulse,closing_speed,vehicle\n"
+    } else {
+        "t,event,impulse,closing_speed\n"
+    });
+    for e in events {
+        text.push_str(&format!("{},{},{},{}", e.t, e.event.as_str(), e.impulse, e.closing_speed));
+        if let Some(names) = names {
+            let name = match e.vehicle {
+                None => "",
+                Some(i) => names.get(i).ok_or_else(|| {
+                    BadInput(format!(
+                        "{}: the {} event at t = {} s is of vehicle {i}, and the team has {} ({})",
+                        log.display(),
+                        e.event.as_str(),
+                        e.t,
+                        names.len(),
+                        names.join(", ")
+                    ))
+                })?,
+            };
+            text.push(',');
+            text.push_str(name);
+        }
+        text.push('\n');
+    }
+    Ok(text)
 }
 
 /// Show what a log holds.
