@@ -9,8 +9,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use nalgebra::Vector2;
 use slung_sim::log::reading::TeamRows;
+use slung_sim::log::recorder::TEAM_METADATA;
 use slung_sim::log::state::STATE_COLUMNS;
 use slung_sim::run::events::EventMessage;
+use slung_sim::run::team::TeamSummary;
 use slung_sim::{Outcome, Scenario};
 
 use crate::error::{BadInput, BatchPartial, RunFailed, from_sim, read_log};
@@ -300,14 +302,17 @@ pub struct InspectArgs {
 }
 
 impl InspectArgs {
-    /// Prints topics, counts, duration, the scenario and the outcome.
+    /// Prints topics, counts, duration, the scenario and the outcome; for a team's log, its
+    /// vehicles and what each did.
     pub fn run(&self) -> Result<()> {
         let log = read_log(&self.log)?;
+        let names = log.team_rows().map_err(BadInput::from)?.map(|team| team.names());
         let summary = log.summary();
         if let Some(stats) = &summary.stats {
             println!(
-                "{}: {} messages, {:.3} s of simulated time",
+                "{}: {}{} messages, {:.3} s of simulated time",
                 self.log.display(),
+                if names.is_some() { "a team's log, " } else { "" },
                 stats.message_count,
                 (stats.message_end_time.saturating_sub(stats.message_start_time)) as f64 * 1e-9
             );
@@ -333,7 +338,14 @@ impl InspectArgs {
                     if let Some(reason) = record.metadata.get("reason").filter(|r| r.as_str() != "null") {
                         println!("reason: {reason}");
                     }
+                    if let Some(team) = record.metadata.get("team") {
+                        print_team_summary(team);
+                    }
                 }
+                TEAM_METADATA => match &names {
+                    Some(names) => println!("team: {} vehicles: {}", names.len(), names.join(", ")),
+                    None => println!("metadata: {TEAM_METADATA}"),
+                },
                 other => println!("metadata: {other}"),
             }
         }
@@ -342,6 +354,24 @@ impl InspectArgs {
         }
         Ok(())
     }
+}
+
+/// Prints what each vehicle of a team did, from the summary's `team` (JSON text).
+fn print_team_summary(json: &str) {
+    let team: TeamSummary = match serde_json::from_str(json) {
+        Ok(team) => team,
+        Err(e) => return println!("team: {json} (not a team's summary: {e})"),
+    };
+    for v in &team.vehicles {
+        println!(
+            "  {}: tension {:.3} to {:.3} N, slack {:.3} s, peak tilt {:.2}°, rotors saturated {:.3} s",
+            v.name, v.min_tension_n, v.max_tension_n, v.slack_s, v.peak_tilt_deg, v.rotor_saturation_s
+        );
+    }
+    if let (Some([a, b]), Some(distance)) = (&team.closest_pair, team.min_vehicle_distance_m) {
+        println!("  closest vehicles: {a} and {b}, {distance:.3} m apart");
+    }
+    println!("  peak load tracking error: {:.4} m", team.peak_load_tracking_error_m);
 }
 
 /// Recover the complete chunks of an unfinished log.
@@ -622,7 +652,8 @@ pub struct PlotArgs {
 }
 
 impl PlotArgs {
-    /// Writes top view, positions, load angles, speed/clearance/rotor forces.
+    /// Writes top view, positions, load angles, speed/clearance/rotor forces (a team's: top
+    /// view, heights, load tracking, tilt, clearances, a tension per cable).
     pub fn run(&self) -> Result<()> {
         let run = crate::plot::LoggedRun::read(&self.log)?;
         let files = crate::plot::plot_run(&run, &self.output)?;
@@ -634,7 +665,7 @@ impl PlotArgs {
 /// Overlay several runs in one set of figures.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// The MCAP logs (the first one's obstacles are drawn).
+    /// The MCAP logs (the first one's obstacles are drawn): all single vehicles' or all teams'.
     #[arg(required = true)]
     pub logs: Vec<PathBuf>,
     /// Directory for the figures.
