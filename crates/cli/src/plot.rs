@@ -783,7 +783,7 @@ pub fn plot_comparison(runs: &[LoggedRun], dir: &Path, window: Option<(f64, f64)
                             Some(sampled(label, color(i), false, &team.t, v.tension.iter().copied()))
                         })
                         .collect();
-                    time_panel(panel, &format!("cable tension of each team's vehicle {}", k + 1), "tension [N]", &s)?;
+                    time_panel(panel, &format!("cable tension, vehicle {} of each team", k + 1), "tension [N]", &s)?;
                 }
                 Ok(())
             }));
