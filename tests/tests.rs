@@ -7,11 +7,13 @@
 //! - `batch`: batches independent of threads and shards, partial failures reported;
 //! - `cable`: the slack cable and the ground: lift-off, set-down, events, taut runs unchanged;
 //! - `bad_input`: the corpus of broken scenarios in `tests/bad/` and bad output paths;
-//! - `export`: CSV equals what was logged;
+//! - `export`: CSV equals what was logged, a team's events name their vehicle; `inspect` of a
+//!   team's log;
 //! - `load_geometric`: the field's standard load controller beside PFL and the SE(3) baseline;
 //! - `planner`: the lattice planner's dense-forest study and its targets, on a LIDAR map, on
 //!   the paper's experiments;
-//! - `plots`: `plot` and `compare` write SVG and PNG figures;
+//! - `plots`: `plot` and `compare` write SVG and PNG figures, a single vehicle's and a team's,
+//!   each series the logged one;
 //! - `release`: delivery by release: at hover told or noticing, the air drop, their log and
 //!   the committed spreads;
 //! - `team`: several vehicles carrying one load: the shipped teams, an open-loop equilibrium,

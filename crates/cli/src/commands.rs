@@ -695,3 +695,37 @@ impl CompareArgs {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use slung_sim::run::events::EventKind;
+
+    use super::*;
+
+    fn event(t: f64, event: EventKind, vehicle: Option<usize>) -> EventMessage {
+        EventMessage { t, event, impulse: 0.0, closing_speed: 0.0, vehicle }
+    }
+
+    /// A team's events CSV names each per-vehicle event's vehicle and leaves the load's empty;
+    /// one vehicle's has no such column; an event of a vehicle the team does not have is bad
+    /// input naming the log and the team.
+    #[test]
+    fn a_teams_events_name_their_vehicle_and_the_loads_none() {
+        let log = Path::new("team.mcap");
+        let events = [
+            event(0.5, EventKind::Slack, Some(1)),
+            event(2.25, EventKind::LoadTouchDown, None),
+            event(3.0, EventKind::Taut, Some(0)),
+        ];
+        let names = ["front".to_string(), "back".to_string()];
+        let team = events_csv(log, &events, Some(&names)).unwrap();
+        assert_eq!(
+            team,
+            "t,event,impulse,closing_speed,vehicle\n0.5,slack,0,0,back\n2.25,load_touch_down,0,0,\n3,taut,0,0,front\n"
+        );
+        let single = events_csv(log, &events[1..2], None).unwrap();
+        assert_eq!(single, "t,event,impulse,closing_speed\n2.25,load_touch_down,0,0\n");
+        let e = events_csv(log, &[event(1.0, EventKind::Jerk, Some(2))], Some(&names)).unwrap_err().0;
+        assert!(e.starts_with("team.mcap: ") && e.contains("vehicle 2") && e.contains("front, back"), "{e}");
+    }
+}
