@@ -336,3 +336,29 @@ fn compare_overlays_teams_and_refuses_a_team_beside_a_single_vehicle() {
         assert!(!d.join("mixed").exists(), "nothing written");
     }
 }
+
+/// A team's JSON log (`log.encoding = "json"`) exports the same CSV and draws the same figures,
+/// byte for byte, as its protobuf log: the encoding changes nothing a reader sees.
+#[test]
+fn a_teams_json_log_exports_and_plots_as_its_protobuf_log() {
+    let dir = temp_dir();
+    let d = dir.path();
+    let scenario = scenario_path("coop-two-exp3");
+    for (log, set) in [("protobuf", "log.encoding=\"protobuf\""), ("json", "log.encoding=\"json\"")] {
+        let mcap = format!("{log}.mcap");
+        let out = slung(d, &["run", scenario.to_str().unwrap(), "-o", &mcap, "-q", "--set", set]);
+        assert!(out.status.success(), "{log}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = slung(d, &["export", &mcap, "--csv", &format!("{log}.csv")]);
+        assert!(out.status.success(), "{log}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(slung(d, &["plot", &mcap, "-o", log]).status.success(), "{log}");
+    }
+    let read = |name: &str| std::fs::read(d.join(name)).unwrap();
+    assert_ne!(read("protobuf.mcap"), read("json.mcap"), "two encodings");
+    assert_eq!(read("protobuf.csv"), read("json.csv"));
+    let figures = files_in(&d.join("protobuf"));
+    assert_eq!(files_in(&d.join("json")), figures);
+    assert_eq!(figures.len(), 14);
+    for name in figures.iter().filter(|n| n.ends_with(".svg")) {
+        assert!(read(&format!("protobuf/{name}")) == read(&format!("json/{name}")), "{name}");
+    }
+}
