@@ -37,7 +37,7 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 const PEAK_TILT_DEG: [(&str, f64); 17] = [
     ("air-drop", 3.77),
     ("coop-forest", 14.22),
-    ("coop-ground-set-down", 10.32),
+    ("coop-ground-set-down", 10.08),
     ("coop-three-line", 9.74),
     ("coop-three-trunks", 12.93),
     ("coop-two-exp3", 9.45),

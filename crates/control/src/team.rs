@@ -169,9 +169,10 @@ pub struct TeamLoadGeometric {
     ground_rest: Option<f64>,
     /// Whether the load's reference has left the ground (take-off flown; a landing sets down).
     lifted: bool,
-    /// Per vehicle, whether its cable has been taut since the take-off: from then on the
-    /// cable law flies it (a cable slack for a moment in flight is no take-off).
-    taut: Vec<bool>,
+    /// Whether every cable has been taut since the take-off began: until then each vehicle
+    /// flies to its taut place and the load waits on the ground, so that no vehicle lifts it
+    /// alone; from then on the cable law flies them all.
+    all_taut: bool,
 }
 
 /// A load's reference this far above its resting height has left the ground, m.
@@ -179,6 +180,10 @@ const LIFTED: f64 = 0.05;
 
 /// Set down, each cable is held this fraction of its length short of taut.
 const SET_DOWN_SLACK: f64 = 0.1;
+
+/// Taking off, a cable measured within this of its length counts as taut: the vehicles fly to
+/// their taut places to the measurement's few millimetres, m.
+const TAUT_MARGIN: f64 = 1e-3;
 
 /// The cable direction (unit, vehicle to load) that pulls the load with `pull` (N): −μ/|μ|,
 /// straight down for no pull.
@@ -264,7 +269,6 @@ impl TeamLoadGeometric {
         gains.validate()?;
         let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
         let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
-        let taut = vec![false; params.vehicles.len()];
         Ok(Self {
             gains,
             formation,
@@ -274,15 +278,16 @@ impl TeamLoadGeometric {
             released: false,
             ground_rest: None,
             lifted: false,
-            taut,
+            all_taut: false,
         })
     }
 
     /// The same law over a ground on which the load rests with its centre `rest_height` m up
-    /// (module docs): a vehicle whose cable has been slack since the start flies to where it
-    /// would be taut (the cable law flies it once it has been), and once the load's reference
-    /// has left the ground and come back to it, the team sets the load down and hovers over it,
-    /// its cables slack.
+    /// (module docs): taking off, each vehicle flies to where its cable is taut until every
+    /// cable is (the cable law's pull would draw a vehicle on a slack cable towards the load,
+    /// and the first taut would lift the load alone), and once the load's reference has left
+    /// the ground and come back to it, the team sets the load down and hovers over it, its
+    /// cables slack.
     pub fn with_ground(mut self, rest_height: f64) -> Self {
         self.ground_rest = Some(rest_height);
         self
@@ -412,6 +417,18 @@ impl TeamController for TeamLoadGeometric {
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let mut command = TeamCommand::new();
         if let Some(rest) = self.ground_rest {
+            self.all_taut |= measured.members.iter().all(|m| m.cable_extension >= -TAUT_MARGIN);
+            if !self.all_taut {
+                // Taking off: each vehicle to where its cable is taut along the direction the law
+                // wants, moving with the load, the law's pull held back (it would draw a vehicle on
+                // a slack cable towards the load) until every cable is taut.
+                for (i, mu) in pulls.iter().enumerate() {
+                    let place = measured.load_position - p.cable_lengths[i] * cable_direction_of(mu);
+                    let target = (place, measured.load_velocity, Vector3::zeros());
+                    command.push(self.fly_to(i, measured, reference, target, external_force_xy));
+                }
+                return command;
+            }
             let on_ground = reference.position.z <= rest + LIFTED;
             self.lifted |= !on_ground;
             if self.lifted && on_ground {
@@ -430,15 +447,6 @@ impl TeamController for TeamLoadGeometric {
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);
             let mu = pulls[i];
             let q_c = cable_direction_of(&mu);
-            self.taut[i] |= member.cable_extension >= 0.0;
-            if self.ground_rest.is_some() && !self.taut[i] {
-                // Slack since the start (the load resting, the team taking off): fly to where
-                // this cable would be taut along the direction the law wants, moving with the load.
-                let place = measured.load_position - l * q_c;
-                let target = (place, measured.load_velocity, Vector3::zeros());
-                command.push(self.fly_to(i, measured, reference, target, external_force_xy));
-                continue;
-            }
             let e_q = q.cross(&q.cross(&q_c));
             let (k_q, k_omega) = g.cable_gains(vehicle.mass, l);
             // q̇_c = 0, as for one vehicle (`crate::load_geometric`).
