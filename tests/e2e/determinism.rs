@@ -114,7 +114,7 @@ fn team_golden_hash(name: &str) -> u64 {
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
 const TEAM_GOLDEN: [(&str, u64); 5] = [
-    ("coop-forest", 0xf7ab66ca3fa56020),
+    ("coop-forest", 0x892c14d402046605),
     ("coop-ground-set-down", 0xe29598c2a9f880c1),
     ("coop-three-line", 0xeb165f8ced1c9108),
     ("coop-three-trunks", 0x62355ac8bb4b34fa),

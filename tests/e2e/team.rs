@@ -300,13 +300,14 @@ fn a_crosswind_pushes_a_team_through_its_drag() {
 /// tuned on): the load-geometric team delivers at least 95 of the 100 forests, neither law
 /// touches a trunk or diverges in any, and no two vehicles ever come within 0.5 m. Every run
 /// that is not delivered was stopped by the planner (its rate κ brought to 0, the team's
-/// footprint finding no way through) or ended at the target still moving.
+/// footprint finding no way through), and the same five forests stop both.
 #[test]
 fn the_team_meets_the_forest_target_on_the_committed_study() {
     let text = std::fs::read_to_string(crate::common::root().join("studies/results/coop-forest/runs.jsonl")).unwrap();
     let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(rows.len(), 200);
     let mut delivered = std::collections::BTreeMap::<String, usize>::new();
+    let mut stopped = std::collections::BTreeMap::<String, Vec<u64>>::new();
     for row in &rows {
         let s = &row["summary"];
         let (group, outcome) = (row["group"].as_str().unwrap(), s["outcome"].as_str().unwrap());
@@ -316,13 +317,13 @@ fn the_team_meets_the_forest_target_on_the_committed_study() {
         if outcome == "delivered" {
             *delivered.entry(group.to_string()).or_default() += 1;
         } else {
-            let stopped = s["planner"]["slowest_rate"].as_f64().unwrap() < 0.01;
-            let at_target = s["final_distance_to_target"].as_f64().unwrap() < 0.2;
-            assert!(stopped || at_target, "run {}: {s}", row["run"]);
+            assert!(s["planner"]["slowest_rate"].as_f64().unwrap() < 0.01, "run {}: {s}", row["run"]);
+            stopped.entry(group.to_string()).or_default().push(row["run"].as_u64().unwrap() % 100);
         }
     }
     assert_eq!(delivered["controller.kind=\"load_geometric\""], 95);
-    assert_eq!(delivered["controller.kind=\"pfl\""], 93);
+    assert_eq!(delivered["controller.kind=\"pfl\""], 95);
+    assert_eq!(stopped["controller.kind=\"load_geometric\""], stopped["controller.kind=\"pfl\""]);
 }
 
 /// CI's share of the study: the first two forests of each law, flown again, give the

@@ -8,6 +8,7 @@
 use std::collections::HashSet;
 
 use nalgebra::Vector3;
+use slung_avoidance::FieldKind;
 use slung_control::{
     ClosedLoop, DetectorParams, DropAim, Mission, MissionStart, Notice, OpenLoopController, Release, ReleaseTrigger,
     TeamController, TeamFormation, TeamLoadGeometric, TeamOpenLoop, TeamPfl, Timing, VehicleRepulsion,
@@ -20,7 +21,7 @@ use crate::scenario::ReferenceSpec;
 use crate::scenario::schema::{
     ControllerKind, ControllerModel, RawCableModel, RawInitial, RawScenario, RawTeamVehicle,
 };
-use crate::scenario::validate::{Problem, finite, library, open_loop, problem, vehicle_params};
+use crate::scenario::validate::{Problem, finite, library, mission_duration, open_loop, problem, vehicle_params};
 
 /// How far a vehicle may start off its cable's sphere, m (and its relative velocity along its
 /// cable, m/s): the rigid cable holds it exactly.
@@ -497,17 +498,13 @@ impl TeamParts {
             ReferenceSpec::Mission(m) => Some(m),
             ReferenceSpec::Hover(_) => None,
         };
-        // Without a duration, the load's mission and 2 s (the single vehicle's rule, on the
-        // load's own take-off); released over the target once the hold is over, 5 s more for
-        // the load to fall and the vehicles to settle (the single vehicle's rule too).
+        // Without a duration, the single vehicle's rule on the load's own mission.
         let duration = match (duration_s, mission) {
-            (None, Some(m)) => {
-                let flown = m.end_time() + 2.0;
-                match shared.release.map(|r| &r.trigger) {
-                    Some(ReleaseTrigger::Hovering { .. }) => flown.max(m.arrival_time() + m.params().hold_s + 5.0),
-                    _ => flown,
-                }
-            }
+            (None, Some(m)) => mission_duration(
+                m,
+                raw.avoidance.kind == FieldKind::LatticePlanner,
+                matches!(shared.release.map(|r| &r.trigger), Some(ReleaseTrigger::Hovering { .. })),
+            ),
             _ => shared.timing.duration,
         };
         let believed = self.believed(&raw.controller.model);

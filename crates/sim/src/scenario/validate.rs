@@ -344,21 +344,12 @@ impl RawScenario {
         };
         let duration = match (self.duration_s, &reference) {
             (Some(d), _) => d,
-            // A planner may slow down: it gets the time of the mission flown at 80% of its
-            // schedule (issue #17's floor on the mean speed).
-            (None, ReferenceSpec::Mission(m)) if self.avoidance.kind == FieldKind::LatticePlanner => {
-                m.end_time() / 0.8 + 2.0
-            }
-            (None, ReferenceSpec::Mission(m)) => m.end_time() + 2.0,
+            (None, ReferenceSpec::Mission(m)) => mission_duration(
+                m,
+                self.avoidance.kind == FieldKind::LatticePlanner,
+                release_when == Some(ReleaseWhen::AtTarget),
+            ),
             (None, ReferenceSpec::Hover(_)) => return Err(problem("duration_s", "required without a [mission]")),
-        };
-        // Released over the target once the hold is over, the load needs time to fall and the
-        // vehicle to settle (2 s is the target; 5 s leaves room).
-        let duration = match (self.duration_s, release_when, &reference) {
-            (None, Some(ReleaseWhen::AtTarget), ReferenceSpec::Mission(m)) => {
-                duration.max(m.arrival_time() + m.params().hold_s + 5.0)
-            }
-            _ => duration,
         };
         let timing = Timing { physics_dt, control_period: 1.0 / rate, duration };
         // The plant's loop, built once: it checks the timing and the rotor geometry.
@@ -762,6 +753,15 @@ impl RawScenario {
         }
         Ok(forest)
     }
+}
+
+/// A mission's run without a `duration_s`: the mission and 2 s. A planner may slow down: it
+/// gets the time of the mission flown at 80% of its schedule (issue #17's floor on the mean
+/// speed). Released over the target once the hold is over, the load needs time to fall and
+/// the vehicles to settle (2 s is the target; 5 s leaves room).
+pub(crate) fn mission_duration(mission: &Mission, planner: bool, released_at_target: bool) -> f64 {
+    let flown = if planner { mission.end_time() / 0.8 } else { mission.end_time() } + 2.0;
+    if released_at_target { flown.max(mission.arrival_time() + mission.params().hold_s + 5.0) } else { flown }
 }
 
 #[cfg(test)]
