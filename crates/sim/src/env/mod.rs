@@ -78,8 +78,8 @@
 //! policies over seeded forests.
 //!
 //! An episode terminates on delivery (the forest task: within `arrival_tolerance` of the
-//! target, slower than `arrival_speed`, the delivery rule of a run's outcome applied at every
-//! step), on contact (vehicle, load or cable with a trunk, or with the ground at z = 0: the
+//! target, slower than `arrival_speed`: the run's outcome, judged after every control period as
+//! if the run ended there, [`Run::end_if_delivered`]), on contact (vehicle, load or cable with a trunk, or with the ground at z = 0: the
 //! run's contact stop), on numerical divergence (the run's checks), or on leaving the area (the
 //! task's own bound: more than 3 m beyond the forest's sides, 5 m above the cruise height or
 //! beyond the line's ends; 10 m from the hover point), and is truncated at `time_limit_s`,
@@ -91,12 +91,12 @@ use nalgebra::{Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
-use slung_control::{ControlOutput, Controller, PflController, ReferenceSample, RunEnd, wrap_angle};
+use slung_control::{ControlOutput, Controller, PflController, ReferenceSample, wrap_angle};
 use slung_dynamics::{RotorForces, State};
 
 use crate::error::ScenarioError;
 use crate::run::flight::Run;
-use crate::run::outcome::Delivery;
+use crate::run::outcome::Outcome;
 use crate::run::summary::Summary;
 use crate::scenario::{ControllerSpec, Scenario};
 
@@ -525,7 +525,7 @@ impl EnvConfig {
 pub struct StepInfo {
     /// Simulation time, s.
     pub time: f64,
-    /// Reached the target and stopped there (forest task).
+    /// The run delivered (its outcome: at the target, slower than the arrival speed).
     pub delivered: bool,
     /// Vehicle, load or cable touched a trunk or the ground.
     pub collided: bool,
@@ -711,7 +711,9 @@ impl EnvCore {
         self.run.stepper().physics().state()
     }
 
-    /// The summary of the episode so far (at its end: the run's summary, with its outcome).
+    /// The run's summary of the episode, judged by the run's rules: an episode that ended
+    /// delivered, collided or diverged says so; one in flight, or ended by leaving the area
+    /// (the task's bound, no rule of a run), says interrupted ("still in flight").
     pub fn summary(&self) -> Summary {
         self.run.summary(&self.scenario)
     }
@@ -811,12 +813,15 @@ impl EnvCore {
             EnvController::Scenario(_) => {}
         }
         self.run.fly_control_period();
-        let mut info = StepInfo::default();
-        match self.run.end() {
-            Some(Err(_)) => info.diverged = true,
-            Some(Ok(RunEnd::Stopped { .. })) => info.collided = self.run.contact().is_some(),
-            _ => {}
-        }
+        // The task is done when the run has delivered: the episode, and the run, end there.
+        self.run.end_if_delivered(&self.scenario);
+        let outcome = self.run.ended().then(|| self.run.summary(&self.scenario).outcome);
+        let info = StepInfo {
+            delivered: outcome == Some(Outcome::Delivered),
+            collided: outcome == Some(Outcome::Collided),
+            diverged: outcome == Some(Outcome::Diverged),
+            ..StepInfo::default()
+        };
         Ok(self.finish_step(info))
     }
 
@@ -865,13 +870,6 @@ impl EnvCore {
                     || s.position.z > c.cruise_height + 5.0
                     || s.position.x < self.start.x - 5.0
                     || s.position.x > self.target.x + 5.0;
-                let success = self.scenario.success();
-                info.delivered = !self.run.ended()
-                    && Delivery::MissionEnd { end: self.target }.reached(
-                        &s,
-                        success.arrival_tolerance,
-                        success.arrival_speed,
-                    );
             }
             Task::Hover => {
                 // Linear out to the area's edge, so that a policy far from the point still

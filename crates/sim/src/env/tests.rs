@@ -2,6 +2,7 @@
 //! rewards' ranking of outcomes, an episode as the run of its scenario.
 
 use super::*;
+use crate::run::outcome::Outcome;
 
 fn rollout(env: &mut EnvCore, seed: u64, steps: usize) -> Vec<(Vec<f32>, f64)> {
     env.reset(Some(seed)).unwrap();
@@ -254,4 +255,45 @@ fn the_attitude_interface_flies_through_the_onboard_loop() {
     let roll = env.state().euler_angles().x.to_degrees();
     assert!((roll - 10.0).abs() < 0.5, "roll {roll}°");
     assert!(env.state().velocity.y < -0.3, "{}", env.state().velocity);
+}
+
+/// Regression (issue #37): an episode that ended on delivery had a summary saying
+/// "interrupted": the environment ended it by a delivery rule of its own at every step, the
+/// run still in flight. The run now judges (`Run::end_if_delivered`, the rules of `judge`) and
+/// ends there: the summary says delivered, as does the step's info, and the run of the
+/// episode's scenario with the episode's length as its duration delivers in the same state,
+/// to the bit.
+#[test]
+fn a_delivered_episodes_summary_says_delivered_not_interrupted() {
+    let mut config = EnvConfig::forest();
+    config.set_name("action", "scenario").unwrap();
+    config.set_name("avoidance", "anticipating").unwrap();
+    let mut env = EnvCore::new(config.clone()).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut last = env.step(&[]).unwrap();
+    while !(last.terminated || last.truncated) {
+        last = env.step(&[]).unwrap();
+    }
+    assert!(last.terminated && last.info.delivered, "{:?}", last.info);
+    let summary = env.summary();
+    assert_eq!((summary.outcome, summary.reason.as_deref()), (Outcome::Delivered, None));
+    let length = last.info.time;
+    assert!(length < 45.0, "delivered at {length} s, well before the 60 s limit");
+    // The run of the episode's scenario to that instant: delivered, in the same state.
+    let scenario = env.scenario().with_overrides([("duration_s", length.into())]).unwrap();
+    let mut run: Run = Run::new(&scenario, env.seed()).unwrap();
+    run.fly_to_end(&mut (), &mut ());
+    let ran = run.summary(&scenario);
+    assert_eq!((ran.outcome, ran.final_distance_to_target), (Outcome::Delivered, summary.final_distance_to_target));
+    assert_eq!(run.stepper().physics().state().position.map(f64::to_bits), env.state().position.map(f64::to_bits));
+    // An episode whose time limit ends at that instant is that run: delivered, not truncated.
+    config.set("time_limit_s", length).unwrap();
+    let mut env = EnvCore::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut last = env.step(&[]).unwrap();
+    while !(last.terminated || last.truncated) {
+        last = env.step(&[]).unwrap();
+    }
+    assert!(last.terminated && !last.truncated && last.info.delivered, "{:?}", last.info);
+    assert_eq!(env.summary(), ran);
 }

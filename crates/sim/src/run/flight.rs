@@ -280,6 +280,25 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
         }
     }
 
+    /// Ends the run now if it has delivered, judged as it stands: the rules of [`judge`] with
+    /// the run's own delivery, as [`Run::summary`] applies them, as if the duration ended at
+    /// this step. Returns whether it did; then the run has ended and its summary says
+    /// delivered. A learning environment ends its episode here, when the task is done; a run
+    /// that has ended, or has not delivered, is left as it was.
+    pub fn end_if_delivered(&mut self, scenario: &Scenario) -> bool {
+        if self.end.is_some() {
+            return false;
+        }
+        // `summary` itself judges, so that there is one rule: the run is ended for the
+        // judgement and resumed if it has not delivered.
+        self.end = Some(Ok(RunEnd::Completed { state: self.stepper.physics().state().clone() }));
+        if self.summary(scenario).outcome == Outcome::Delivered {
+            return true;
+        }
+        self.end = None;
+        false
+    }
+
     /// The summary of the ended run (of one still in flight: as if it had been stopped now),
     /// with its outcome judged by the rules of [`judge`].
     pub fn summary(&self, scenario: &Scenario) -> Summary {

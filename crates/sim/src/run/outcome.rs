@@ -101,14 +101,9 @@ pub enum Delivery {
 }
 
 impl Delivery {
-    /// Whether a vehicle in `state` has delivered, with the arrival tolerance (m) and speed
-    /// (m/s): at `end`, slower than the speed (a landing's load set down within the
-    /// tolerance). The rule [`judge`] applies at the end of a run, and a learning environment
-    /// at every step.
-    pub fn reached(&self, state: &slung_dynamics::State, arrival_tolerance: f64, arrival_speed: f64) -> bool {
-        self.arrived(state.position, state.velocity.norm(), arrival_tolerance, arrival_speed)
-    }
-
+    /// Whether the body the mission is for, at `position` (m) and `speed` (m/s), has delivered
+    /// with the arrival tolerance (m) and speed (m/s): at `end`, slower than the speed (a
+    /// landing's load set down within the tolerance). The rule of [`judge`].
     fn arrived(&self, position: Vector3<f64>, speed: f64, arrival_tolerance: f64, arrival_speed: f64) -> bool {
         let at_target = match *self {
             Delivery::NoTarget => return false,
