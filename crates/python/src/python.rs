@@ -15,7 +15,7 @@ use slung_sim::log::state::STATE_COLUMNS;
 use slung_sim::log::trace::Trace;
 use slung_sim::{Batch, Scenario, ScenarioError, Summary};
 
-use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult};
+use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult, Task};
 
 create_exception!(
     slung,
@@ -279,24 +279,19 @@ fn batch(py: Python<'_>, spec_path: PathBuf, threads: Option<usize>) -> PyResult
     to_python(py, &rows)
 }
 
-fn env_config(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<EnvConfig> {
-    let mut config = match task {
-        "forest" => EnvConfig::forest(),
-        "hover" => EnvConfig::hover(),
-        other => return Err(PyValueError::new_err(format!("unknown task `{other}` (forest, hover)"))),
-    };
+/// The settings of an environment for `task` from its keywords: each is a setting of the
+/// environment, a keyword of the task's scenario or a key of the scenario itself
+/// (`EnvConfig::set`), its value as TOML.
+fn env_config(py: Python<'_>, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<EnvConfig> {
+    let names = || Task::NAMES.map(|(n, _)| n).join(", ");
+    let task =
+        Task::from_name(task).ok_or_else(|| PyValueError::new_err(format!("unknown task `{task}` ({})", names())))?;
+    let mut config = EnvConfig::new(task);
     if let Some(settings) = settings {
         for (key, value) in settings.iter() {
             let key: String = key.extract()?;
-            let set = match value.extract::<String>() {
-                Ok(name) => config.set_name(&key, &name),
-                Err(_) => {
-                    let value: f64 =
-                        value.extract().map_err(|_| PyValueError::new_err(format!("`{key}` needs a number")))?;
-                    config.set(&key, value)
-                }
-            };
-            set.map_err(value_error)?;
+            let value = to_toml(&key, &value)?;
+            config.set(&key, value).map_err(|e| env_error(py, e))?;
         }
     }
     Ok(config)
@@ -353,17 +348,19 @@ fn top_view<'py>(py: Python<'py>, core: &EnvCore, size: usize) -> PyResult<Bound
     Ok(array.into_pyarray(py))
 }
 
-/// An environment error as Python's ValueError (a setting, a scenario that does not validate,
-/// a forest too dense to grow) or RuntimeError (a step out of turn).
-fn value_error(error: EnvError) -> PyErr {
+/// An environment error as Python's ValueError (a setting; a scenario that does not validate
+/// with the settings, as ScenarioError, a ValueError naming the key and the keyword) or
+/// RuntimeError (a step out of turn).
+fn env_error(py: Python<'_>, error: EnvError) -> PyErr {
     match error {
         EnvError::Finished => PyRuntimeError::new_err(error.to_string()),
+        EnvError::Scenario(e) => scenario_error(py, &e),
         other => PyValueError::new_err(other.to_string()),
     }
 }
 
 fn check_action(core: &EnvCore, action: &[f64]) -> PyResult<()> {
-    let size = core.config().action.size();
+    let size = core.config().settings.action.size();
     if size > 0 && action.len() != size {
         return Err(PyValueError::new_err(format!("an action has {size} numbers, not {}", action.len())));
     }
@@ -381,15 +378,15 @@ impl PyEnvCore {
     /// An environment for `task` ("forest" or "hover") with settings overridden by name.
     #[new]
     #[pyo3(signature = (task, **settings))]
-    fn new(task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let core = EnvCore::new(env_config(task, settings)?).map_err(value_error)?;
+    fn new(py: Python<'_>, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let core = EnvCore::new(env_config(py, task, settings)?).map_err(|e| env_error(py, e))?;
         Ok(Self { core })
     }
 
     /// Starts an episode; returns the first observation (float32).
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        Ok(PyArray1::from_vec(py, self.core.reset(seed).map_err(value_error)?))
+        Ok(PyArray1::from_vec(py, self.core.reset(seed).map_err(|e| env_error(py, e))?))
     }
 
     /// Flies one action; returns (observation, reward, terminated, truncated, info).
@@ -402,7 +399,7 @@ impl PyEnvCore {
         let action = action.as_slice()?;
         check_action(&self.core, action)?;
         let StepResult { observation, reward, terminated, truncated, info } =
-            self.core.step(action).map_err(value_error)?;
+            self.core.step(action).map_err(|e| env_error(py, e))?;
         Ok((PyArray1::from_vec(py, observation), reward, terminated, truncated, info_dict(py, &info)?))
     }
 
@@ -422,19 +419,27 @@ impl PyEnvCore {
     /// `rotor_forces`, 0 for `scenario`).
     #[getter]
     fn action_size(&self) -> usize {
-        self.core.config().action.size()
+        self.core.config().settings.action.size()
     }
 
-    /// Actions per second, Hz.
+    /// Actions per second, Hz (the scenario's `controller.rate_hz`).
     #[getter]
     fn control_rate_hz(&self) -> f64 {
-        self.core.config().control_rate_hz
+        1.0 / self.core.scenario().timing().control_period
     }
 
-    /// Episode length, s.
+    /// Episode length, s (the scenario's `duration_s`).
     #[getter]
     fn time_limit_s(&self) -> f64 {
-        self.core.config().time_limit_s
+        self.core.scenario().timing().duration
+    }
+
+    /// The run's summary of the episode (a dict, as `Run.summary`): at its end, its outcome by
+    /// the run's rules (`delivered`, `collided`, …); in flight, or after leaving the area,
+    /// `interrupted`.
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_python(py, &self.core.summary())
     }
 
     /// This episode's scenario as TOML text: `slung run` of it with `seed` flies the episode
@@ -464,13 +469,13 @@ impl PyVecEnvCore {
     /// `num_envs` environments for `task`, with the same settings.
     #[new]
     #[pyo3(signature = (num_envs, task, **settings))]
-    fn new(num_envs: usize, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(py: Python<'_>, num_envs: usize, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }
-        let config = env_config(task, settings)?;
+        let config = env_config(py, task, settings)?;
         let cores = (0..num_envs).map(|_| EnvCore::new(config.clone())).collect::<Result<Vec<_>, _>>();
-        Ok(Self { cores: cores.map_err(value_error)?, pending_reset: vec![false; num_envs] })
+        Ok(Self { cores: cores.map_err(|e| env_error(py, e))?, pending_reset: vec![false; num_envs] })
     }
 
     /// Resets every sub-environment; sub-environment i is seeded `seed + i`.
@@ -479,7 +484,7 @@ impl PyVecEnvCore {
         let d = self.cores[0].config().observation_size();
         let mut out = Vec::with_capacity(self.cores.len() * d);
         for (i, core) in self.cores.iter_mut().enumerate() {
-            out.extend(core.reset(seed.map(|s| s.wrapping_add(i as u64))).map_err(value_error)?);
+            out.extend(core.reset(seed.map(|s| s.wrapping_add(i as u64))).map_err(|e| env_error(py, e))?);
         }
         self.pending_reset.fill(false);
         let array =
@@ -503,7 +508,7 @@ impl PyVecEnvCore {
     )> {
         let actions = actions.as_array();
         let n = self.cores.len();
-        let size = self.cores[0].config().action.size();
+        let size = self.cores[0].config().settings.action.size();
         if actions.shape()[0] != n || (size > 0 && actions.shape()[1] != size) {
             return Err(PyValueError::new_err(format!(
                 "actions must have shape ({n}, {size}), not {:?}",
@@ -544,7 +549,7 @@ impl PyVecEnvCore {
             (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
         let mut infos = Vec::with_capacity(n);
         for result in results {
-            let r = result.map_err(value_error)?;
+            let r = result.map_err(|e| env_error(py, e))?;
             observations.extend(r.observation);
             rewards.push(r.reward);
             terminated.push(r.terminated);
@@ -577,7 +582,7 @@ impl PyVecEnvCore {
     /// Numbers in one action.
     #[getter]
     fn action_size(&self) -> usize {
-        self.cores[0].config().action.size()
+        self.cores[0].config().settings.action.size()
     }
 
     /// The top view of sub-environment `index`.

@@ -5,7 +5,7 @@
 use nalgebra::Vector2;
 use slung_avoidance::Obstacle;
 
-use crate::env::EnvCore;
+use crate::env::episode::EnvCore;
 
 /// Half the side of the window, m.
 const HALF_WINDOW: f64 = 6.0;
@@ -55,7 +55,7 @@ pub fn top_view(env: &EnvCore, size: usize) -> Vec<u8> {
         }
     }
     // The load hangs below the vehicle: drawn over it, as seen from above.
-    let load = state.load_position(env.config().cable_length);
+    let load = state.load_position(env.scenario().params().load.cable_length);
     disk(&mut image, centre, 0.26, [31, 60, 180]);
     disk(&mut image, load.xy(), 0.05, [214, 39, 40]);
     image

@@ -1,7 +1,12 @@
 //! The environments' tests: reproducibility, the physics of each action interface, the
-//! rewards' ranking of outcomes, an episode as the run of its scenario.
+//! rewards' ranking of outcomes, an episode as the run of its scenario, a task as its
+//! scenario file plus overrides.
 
-use super::*;
+use crate::env::action::ActionInterface;
+use crate::env::episode::{EnvCore, StepInfo};
+use crate::env::error::EnvError;
+use crate::env::task::{EnvConfig, LINE_OVERHANG, Task};
+use crate::run::flight::Run;
 use crate::run::outcome::Outcome;
 
 fn rollout(env: &mut EnvCore, seed: u64, steps: usize) -> Vec<(Vec<f32>, f64)> {
@@ -43,7 +48,7 @@ fn the_controller_realises_the_commanded_acceleration() {
     // No trunks: full forward action (3 m/s²). Once the attitude has tilted (a few tenths
     // of a second), the vehicle accelerates at the command exactly, load or no load.
     let mut config = EnvConfig::forest();
-    config.density_per_ha = 0.0;
+    config.set("density_per_ha", 0.0).unwrap();
     let mut env = EnvCore::new(config).unwrap();
     env.reset(Some(0)).unwrap();
     let mut speed_at = Vec::new();
@@ -65,7 +70,7 @@ fn the_controller_realises_the_commanded_acceleration() {
 #[test]
 fn a_finished_episode_refuses_steps_and_bad_settings_are_named() {
     let mut config = EnvConfig::hover();
-    config.time_limit_s = 0.1;
+    config.set("time_limit_s", 0.1).unwrap();
     let mut env = EnvCore::new(config).unwrap();
     env.reset(Some(0)).unwrap();
     let mut last = env.step(&[0.0; 3]).unwrap();
@@ -76,9 +81,17 @@ fn a_finished_episode_refuses_steps_and_bad_settings_are_named() {
     assert_eq!(env.step(&[0.0; 3]).unwrap_err(), EnvError::Finished);
     assert!(env.step(&[f64::NAN, 0.0, 0.0]).is_err());
     let mut config = EnvConfig::forest();
-    assert_eq!(config.set("lenght", 3.0).unwrap_err().to_string(), "`lenght`: unknown setting");
+    let unknown = config.set("lenght", 3.0).unwrap_err().to_string();
+    assert!(unknown.starts_with("`lenght`: unknown setting (the forest task's: action, "), "{unknown}");
+    assert!(unknown.contains(", length, "), "the known settings are listed: {unknown}");
+    let other = EnvConfig::hover().set("length", 20.0).unwrap_err().to_string();
+    assert_eq!(other, "`length`: a setting of the forest task, not of the hover task");
+    let kind = config.set("action", 2.0).unwrap_err().to_string();
+    assert_eq!(kind, "`action`: = 2.0: one of acceleration, attitude, rotor_forces, scenario");
+    // The load would start below the ground: the scenario's rule, at the keyword as given.
     config.set("cruise_height", 0.4).unwrap();
-    assert!(EnvCore::new(config).err().unwrap().to_string().contains("cruise_height"));
+    let low = EnvCore::new(config).err().unwrap().to_string();
+    assert!(low.contains("cruise_height=0.4: `initial.position`: the load would start"), "{low}");
 }
 
 /// A forest that cannot be grown is an error naming the density and how many trunks
@@ -104,7 +117,7 @@ fn an_episode_is_the_run_of_its_scenario_to_the_bit() {
     let mut hover = EnvConfig::hover();
     hover.set("time_limit_s", 8.0).unwrap();
     for (mut config, seed, collides) in [(dense, 3, true), (hover, 4, false)] {
-        config.set_name("action", "scenario").unwrap();
+        config.set("action", "scenario").unwrap();
         let mut env = EnvCore::new(config).unwrap();
         env.reset(Some(seed)).unwrap();
         let mut last = env.step(&[]).unwrap();
@@ -143,13 +156,15 @@ fn episode(env: &mut EnvCore, seed: u64, policy: &dyn Fn(&EnvCore) -> Vec<f64>) 
 /// Flies straight along the line at the task's speed and stops at the target, holding the
 /// line and the height with a PD law, blind to the trunks.
 fn fly_straight(env: &EnvCore) -> Vec<f64> {
-    let (s, c) = (env.state(), env.config());
+    let (s, scales) = (env.state(), env.config().settings.scales);
+    let line = env.scenario().mission().unwrap().params();
     let (kp, kd) = (2.0, 2.5);
     let to_go = env.line().1.x - s.position.x;
-    let ax = 2.0 * (c.forward_speed.min(0.5 * to_go) - s.velocity.x);
+    let ax = 2.0 * (line.forward_speed.min(0.5 * to_go) - s.velocity.x);
     let ay = -kp * s.position.y - kd * s.velocity.y;
-    let az = -kp * (s.position.z - c.cruise_height) - kd * s.velocity.z;
-    vec![ax / c.max_horizontal_acceleration, ay / c.max_horizontal_acceleration, az / c.max_vertical_acceleration]
+    let az = -kp * (s.position.z - line.cruise_height) - kd * s.velocity.z;
+    let (h, v) = (scales.max_horizontal_acceleration, scales.max_vertical_acceleration);
+    vec![ax / h, ay / h, az / v]
 }
 
 /// The rewards rank outcomes as a user does (issue #27), on scripted policies over seeded
@@ -160,8 +175,8 @@ fn fly_straight(env: &EnvCore) -> Vec<f64> {
 fn rewards_rank_delivery_above_safety_above_crashing() {
     let seeds = 0..8;
     let mut delivering = EnvConfig::forest();
-    delivering.set_name("action", "scenario").unwrap();
-    delivering.set_name("avoidance", "anticipating").unwrap();
+    delivering.set("action", "scenario").unwrap();
+    delivering.set("avoidance", "anticipating").unwrap();
     let mut delivering = EnvCore::new(delivering).unwrap();
     let mut env = EnvCore::new(EnvConfig::forest()).unwrap();
     let (mut delivered, mut crashed, mut safe) = (Vec::new(), Vec::new(), Vec::new());
@@ -208,8 +223,8 @@ fn hover_rewards_holding_above_crashing() {
 fn every_interface_hovers_on_the_zero_action() {
     for (name, interface) in ActionInterface::NAMES {
         let mut config = EnvConfig::hover();
-        config.initial_swing_deg = 0.0;
-        config.set_name("action", name).unwrap();
+        config.settings.initial_swing_deg = 0.0;
+        config.set("action", name).unwrap();
         let mut env = EnvCore::new(config).unwrap();
         env.reset(Some(0)).unwrap();
         let start = env.state().position;
@@ -227,8 +242,8 @@ fn every_interface_hovers_on_the_zero_action() {
 #[test]
 fn full_rotor_forces_climb_at_half_g() {
     let mut config = EnvConfig::hover();
-    config.initial_swing_deg = 0.0;
-    config.set_name("action", "rotor_forces").unwrap();
+    config.settings.initial_swing_deg = 0.0;
+    config.set("action", "rotor_forces").unwrap();
     let mut env = EnvCore::new(config).unwrap();
     env.reset(Some(0)).unwrap();
     for _ in 0..15 {
@@ -244,10 +259,10 @@ fn full_rotor_forces_climb_at_half_g() {
 #[test]
 fn the_attitude_interface_flies_through_the_onboard_loop() {
     let mut config = EnvConfig::hover();
-    config.initial_swing_deg = 0.0;
-    config.set_name("action", "attitude").unwrap();
-    assert!(config.scenario_toml().contains("[controller.attitude_loop]"));
+    config.settings.initial_swing_deg = 0.0;
+    config.set("action", "attitude").unwrap();
     let mut env = EnvCore::new(config).unwrap();
+    assert!(env.scenario().source().contains("[controller.attitude_loop]"));
     env.reset(Some(0)).unwrap();
     for _ in 0..15 {
         env.step(&[0.0, 0.4, 0.0, 0.0]).unwrap();
@@ -266,8 +281,8 @@ fn the_attitude_interface_flies_through_the_onboard_loop() {
 #[test]
 fn a_delivered_episodes_summary_says_delivered_not_interrupted() {
     let mut config = EnvConfig::forest();
-    config.set_name("action", "scenario").unwrap();
-    config.set_name("avoidance", "anticipating").unwrap();
+    config.set("action", "scenario").unwrap();
+    config.set("avoidance", "anticipating").unwrap();
     let mut env = EnvCore::new(config.clone()).unwrap();
     env.reset(Some(0)).unwrap();
     let mut last = env.step(&[]).unwrap();
@@ -296,4 +311,93 @@ fn a_delivered_episodes_summary_says_delivered_not_interrupted() {
     }
     assert!(last.terminated && !last.truncated && last.info.delivered, "{:?}", last.info);
     assert_eq!(env.summary(), ran);
+}
+
+/// A task is its scenario file plus overrides: the defaults fly the file as it stands, and
+/// each keyword sets the scenario keys of `Task::keywords`, which the file has (so a keyword
+/// edits the file's value, never adds a table of defaults beside it).
+#[test]
+fn a_task_is_its_scenario_file_plus_overrides() {
+    for (_, task) in Task::NAMES {
+        let file = task.scenario().unwrap();
+        let env = EnvCore::new(EnvConfig::new(task)).unwrap();
+        let table: toml::Table = toml::from_str(task.scenario_text()).unwrap();
+        assert_eq!(env.scenario().params(), file.params());
+        assert_eq!(env.scenario().timing(), file.timing());
+        for (keyword, keys) in task.keywords() {
+            for (key, _) in keys {
+                let mut value = Some(&table);
+                let mut parts = key.split('.').peekable();
+                while let Some(part) = parts.next() {
+                    let (name, index) = part.split_once('[').map_or((part, None), |(n, i)| (n, i.strip_suffix(']')));
+                    let item = value.and_then(|t| t.get(name));
+                    let item = match index {
+                        Some(i) => item.and_then(|a| a.as_array()).and_then(|a| a.get(i.parse::<usize>().unwrap())),
+                        None => item,
+                    };
+                    assert!(item.is_some(), "{}: `{keyword}` sets `{key}`, which the file lacks", task.file());
+                    value = if parts.peek().is_some() { item.and_then(toml::Value::as_table) } else { None };
+                }
+            }
+        }
+    }
+    // The forest task's line overhangs its forest by LINE_OVERHANG at both ends, as `length` keeps it.
+    let forest: toml::Table = toml::from_str(Task::Forest.scenario_text()).unwrap();
+    let x = |key: &str, table: &str| forest[table][key][0].as_float().unwrap();
+    assert_eq!(x("start", "mission"), x("area_min", "forest") - LINE_OVERHANG);
+    assert_eq!(x("target", "mission"), x("area_max", "forest") + LINE_OVERHANG);
+
+    let mut config = EnvConfig::forest();
+    for (keyword, value) in [
+        ("load_mass", toml::Value::from(0.1)),
+        ("length", 20.into()),
+        ("width", 8.0.into()),
+        ("cruise_height", 2.0.into()),
+        ("time_limit_s", 5.0.into()),
+        ("control_rate_hz", 50.0.into()),
+        ("swing_damping", 1.into()),
+        ("mission.forward_acceleration", 0.4.into()),
+    ] {
+        config.set(keyword, value).unwrap();
+    }
+    let env = EnvCore::new(config).unwrap();
+    let s = env.scenario();
+    let line = s.mission().unwrap().params();
+    assert_eq!((s.params().load.mass, line.target.x, line.cruise_height), (0.1, 23.0, 2.0));
+    assert_eq!((s.initial().position.z, line.forward_acceleration), (2.0, 0.4));
+    assert_eq!((s.timing().duration, s.timing().control_period), (5.0, 1.0 / 50.0));
+    assert!(s.source().contains("swing_feedback = true"), "{}", s.source());
+    assert!(env.forest().obstacles().iter().all(|o| o.centre().x <= 20.0 && o.centre().y.abs() <= 4.0));
+    assert!(!env.forest().is_empty());
+}
+
+/// A setting that the scenario refuses is the scenario's located error, at the keyword as
+/// given; one that makes another key wrong names the settings; one of the environment's own
+/// names its keyword.
+#[test]
+fn a_bad_setting_is_the_scenarios_error_at_the_keyword_given() {
+    let error = |settings: &[(&str, toml::Value)]| {
+        let mut config = EnvConfig::forest();
+        for (keyword, value) in settings {
+            config.set(keyword, value.clone()).unwrap();
+        }
+        EnvCore::new(config).err().unwrap()
+    };
+    let nan = error(&[("load_mass", f64::NAN.into())]);
+    assert!(matches!(&nan, EnvError::Scenario(e) if e.key.as_deref() == Some("load.mass")), "{nan:?}");
+    assert_eq!(
+        nan.to_string(),
+        "<forest task: scenarios/tasks/forest.toml>: load_mass=nan: `load.mass`: NaN is invalid: must be finite and > 0"
+    );
+    let kind = error(&[("avoidance", "antcipating".into())]).to_string();
+    assert!(kind.contains("avoidance=\"antcipating\": `avoidance.kind`: unknown variant `antcipating`"), "{kind}");
+    // The physics step stays 1 ms: longer than a 2 kHz controller's period, at physics.dt.
+    let fast = error(&[("forward_speed", 2.0.into()), ("control_rate_hz", 2000.0.into())]).to_string();
+    assert!(fast.contains("with forward_speed=2.0, control_rate_hz=2000.0: `physics.dt`:"), "{fast}");
+    assert_eq!(
+        error(&[("thrust_range", 1.5.into())]).to_string(),
+        "`thrust_range`: = 1.5: at most 1 (no negative thrust)"
+    );
+    let pfl = error(&[("controller.kind", "geometric".into())]).to_string();
+    assert!(pfl.starts_with("`action`: the acceleration interface is realised by the PFL controller"), "{pfl}");
 }
