@@ -181,9 +181,7 @@ impl Clearance {
     pub(crate) fn new(bodies: BodyGeometry, cable_length: f64, margin: f64) -> Self {
         // The vehicle and its load, on a taut cable, stay within `vehicle_radius + l +
         // load_radius` of the vehicle's centre.
-        // The reach of the default bodies, as the environment has always had it.
-        let default = BodyGeometry::default();
-        let reach = default.vehicle_radius + cable_length + default.load_radius + margin;
+        let reach = bodies.vehicle_radius + cable_length + bodies.load_radius + margin;
         Self { monitor: ClearanceMonitor::new(bodies, margin), cable_length, reach, near: Vec::new() }
     }
 

@@ -313,6 +313,52 @@ fn a_delivered_episodes_summary_says_delivered_not_interrupted() {
     assert_eq!(env.summary(), ran);
 }
 
+/// Regression (issue #37): the reward's clearance was looked for within a reach of the default
+/// bodies and the configuration's cable, not the task scenario's bodies and the plant's cable:
+/// a trunk within the margin of a larger vehicle, or of a load swung out on a longer cable,
+/// was not seen (clearance ∞, no penalty). A trunk's surface lies 1.9 m beside the vehicle's
+/// centre (cruising at 3 m, clear of the ground); the default reach is 0.26 + 0.873 + 0.05 +
+/// 0.5 = 1.68 m.
+#[test]
+fn the_rewards_clearance_uses_the_scenarios_bodies_and_cable() {
+    let mut trunk = toml::Table::new();
+    trunk.insert("shape".into(), "trunk".into());
+    trunk.insert("centre".into(), toml::Value::Array(vec![(-3.0).into(), 2.1.into()]));
+    trunk.insert("radius".into(), 0.2.into());
+    trunk.insert("height".into(), 15.0.into());
+    let first_step = |settings: &[(&str, toml::Value)]| {
+        let mut config = EnvConfig::forest();
+        config.set("density_per_ha", 0.0).unwrap();
+        config.set("cruise_height", 3.0).unwrap();
+        config.set("obstacles", toml::Value::Array(vec![trunk.clone().into()])).unwrap();
+        for (key, value) in settings {
+            config.set(key, value.clone()).unwrap();
+        }
+        let mut env = EnvCore::new(config).unwrap();
+        env.reset(Some(0)).unwrap();
+        let step = env.step(&[0.0; 3]).unwrap();
+        assert!(!step.terminated, "{:?}", step.info);
+        (step, *env.state())
+    };
+    // A vehicle of radius 1.5 m (the scenario's `bodies.vehicle_radius`): 0.4 m from the trunk,
+    // within the 0.5 m margin, and the reward pays 20 (1 − 0.4/0.5) / 1800 for it.
+    let (step, _) = first_step(&[("bodies.vehicle_radius", 1.5.into())]);
+    assert!((step.info.clearance - 0.4).abs() < 0.01, "{:?}", step.info);
+    let clearance_term = 20.0 * (1.0 - step.info.clearance / 0.5) / 1800.0;
+    assert!(step.reward < -0.9 * clearance_term, "reward {}", step.reward);
+    // The load swung 60° towards the trunk on a 2 m cable: 1.73 m out, 0.12 m from it.
+    let swung = [
+        ("cable_length", 2.0.into()),
+        ("initial.load_angles_deg", toml::Value::Array(vec![0.0.into(), (-60.0).into()])),
+    ];
+    let (step, state) = first_step(&swung);
+    let load = state.load_position(2.0);
+    assert!(load.y > 1.7, "{load}");
+    assert!((step.info.clearance - (1.9 - load.y - 0.05)).abs() < 1e-9, "{:?} load {load}", step.info);
+    // Neither: the default vehicle, its load hanging, is 1.64 m from the trunk.
+    assert_eq!(first_step(&[]).0.info.clearance, f64::INFINITY);
+}
+
 /// A task is its scenario file plus overrides: the defaults fly the file as it stands, and
 /// each keyword sets the scenario keys of `Task::keywords`, which the file has (so a keyword
 /// edits the file's value, never adds a table of defaults beside it).
