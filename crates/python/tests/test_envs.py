@@ -183,3 +183,33 @@ def test_an_episode_flown_by_the_scenario_controller_is_the_run_of_its_scenario(
     run = slung.Scenario.from_toml(core.scenario_toml).run(seed=core.seed)
     assert run.outcome == "collided"
     assert run.summary["simulated_time_s"] == pytest.approx(info["time"], abs=1e-9)
+
+
+def test_a_delivered_episodes_summary_says_delivered_not_interrupted():
+    # Regression (issue #37): the episode ended on a delivery rule of the environment's own
+    # while the run flew on, and its summary said "interrupted". The run now judges.
+    core = EnvCore("forest", action="scenario", avoidance="anticipating")
+    core.reset(seed=0)
+    while True:
+        _, reward, terminated, truncated, info = core.step(np.zeros(0))
+        if terminated or truncated:
+            break
+    assert terminated and info["delivered"] and reward > 100.0
+    assert core.summary["outcome"] == "delivered" and core.summary["reason"] is None
+
+
+def test_settings_are_overrides_of_the_task_scenario_and_errors_name_the_keyword():
+    core = EnvCore("forest", load_mass=0.1, length=20, swing_damping=True, **{"mission.forward_acceleration": 0.4})
+    scenario = slung.Scenario.from_toml(core.scenario_toml)
+    assert "mass = 0.1" in core.scenario_toml and "forward_acceleration = 0.4" in core.scenario_toml
+    assert "swing_feedback = true" in core.scenario_toml and scenario.name == "env-forest"
+    assert core.time_limit_s == 60.0 and core.control_rate_hz == pytest.approx(30.0)
+    with pytest.raises(ValueError, match=r"^`lenght`: unknown setting \(the forest task's: action, "):
+        EnvCore("forest", lenght=20)
+    with pytest.raises(ValueError, match=r"^`length`: a setting of the forest task, not of the hover task$"):
+        EnvCore("hover", length=20)
+    with pytest.raises(slung.ScenarioError, match=r"load_mass=nan: `load.mass`: NaN is invalid") as error:
+        SlungEnv("forest", load_mass=float("nan"))
+    assert error.value.key == "load.mass" and isinstance(error.value, ValueError)
+    with pytest.raises(ValueError, match=r"^`action`: = \"thrust\": one of acceleration, attitude"):
+        gym.make("slung/Hover-v0", action="thrust")

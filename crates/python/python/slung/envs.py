@@ -5,6 +5,22 @@
 (next-step autoreset, Gymnasium's default). Both are registered as ``slung/Forest-v0`` and
 ``slung/Hover-v0``.
 
+A task is a scenario file (``scenarios/tasks/forest.toml``, ``hover.toml``, built in) plus the
+settings. A setting that is a scenario parameter is an override of that file by dotted key,
+checked by the scenario: ``load_mass`` sets ``load.mass``, ``cable_length`` ``load.cable_length``,
+``physics_dt`` ``physics.dt``, ``control_rate_hz`` ``controller.rate_hz``, ``time_limit_s``
+``duration_s``, ``swing_damping`` ``controller.pfl.swing_feedback``, ``sensing_range``
+``avoidance.sensing_range``, ``avoidance`` ``avoidance.kind``, ``cruise_height`` the mission's (or
+the hover point's) height and the start's; the forest task's ``forward_speed``,
+``arrival_tolerance``, ``arrival_speed``, ``density_per_ha``, ``min_gap``, ``length`` and ``width``
+set ``mission.*``, ``success.*`` and ``forest.*`` (docs/learning.md has the table). A key of the
+scenario itself is a setting too: ``SlungEnv("forest", **{"mission.forward_acceleration":
+0.5})``. The environment's own settings are ``action`` and its scales, the reward's weights,
+``nearest_trunks`` and ``initial_swing_deg``. An unknown setting raises ``ValueError`` naming it;
+one the scenario refuses raises ``slung.ScenarioError`` (a ``ValueError``) naming the key and the
+setting as given (``load_mass=nan: `load.mass`: ...``); a forest too dense to grow names the
+density and how many trunks fitted.
+
 Action (``Box(-1, 1, (n,))``), held for one controller period (30 Hz) while the physics runs
 at 1 kHz, by the ``action`` setting; each hovers, near enough, on the zero action:
 
@@ -23,10 +39,10 @@ at 1 kHz, by the ``action`` setting; each hovers, near enough, on the zero actio
   flies the mission (a baseline); with ``avoidance="anticipating"`` it flies the forest with
   slung's field and delivers.
 
-Each episode is a run of the task's scenario (``EnvCore.scenario_toml``), flown by the same
-core as ``slung run``: the same model, controller, forest generator, contact and delivery
-rules. A forest too dense to grow raises ``ValueError`` naming the density and how many trunks
-fitted.
+Each episode is a run of the task's scenario with the settings (``EnvCore.scenario_toml``, the
+episode's forest seed or initial swing drawn in), flown by the same core as ``slung run``: the
+same model, controller, forest generator, contact and delivery rules. Its end is the run's
+(``EnvCore.summary``, as ``Run.summary``: ``delivered``, ``collided``, ...).
 
 Observation (``Box(-inf, inf, (19 + 4 K,), float32)``, K = ``nearest_trunks`` = 8): height;
 velocity (3); roll, pitch, yaw relative to the line; body rates (3); cable direction and its
@@ -37,16 +53,16 @@ Reward, with keyword weights, each what its term can add to or take from a whole
 the steps in ``time_limit_s``; the shaping terms capped at 1 per step). Forest:
 ``reward_progress * dx / L`` per step (100 for flying the whole line, paid back when flying
 back), ``- (reward_swing * min((swing/15°)², 1) + reward_tilt * min((tilt/25°)², 1) +
-reward_clearance * max(0, 1 - clearance/clearance_margin)) / N`` (10, 5, 20), ``+
-reward_delivery`` (100) on arrival (within ``arrival_tolerance`` of the target, slower than
-``arrival_speed``), ``- reward_collision`` (200) on contact (trunks, or the ground at z = 0),
-leaving the area or divergence. Hover: ``reward_position * (1 - |p - p_hover| / 10 m) / N``
-per step (100 for holding the point throughout) with the same swing and tilt terms, ``-
-reward_collision`` on a crash. So a delivery scores at least 163, an episode that stays safely
-in place at least -35, and one that crashes at most -86 (hover: holding >= -15, crashing <=
--100). Terminated on delivery, contact, leaving the area or divergence; truncated at
-``time_limit_s`` (60 s forest, 15 s hover). ``reset(seed=...)`` grows a new seeded forest
-(hover: a new initial swing).
+reward_clearance * max(0, 1 - clearance/clearance_margin)) / N`` (10, 5, 20; the clearance of
+the scenario's bodies), ``+ reward_delivery`` (100) when the run delivers (within
+``arrival_tolerance`` of the target, slower than ``arrival_speed``), ``- reward_collision`` (200)
+on contact (trunks, or the ground at z = 0), leaving the area or divergence. Hover:
+``reward_position * (1 - |p - p_hover| / 10 m) / N`` per step (100 for holding the point
+throughout) with the same swing and tilt terms, ``- reward_collision`` on a crash. So a delivery
+scores at least 163, an episode that stays safely in place at least -35, and one that crashes
+at most -86 (hover: holding >= -15, crashing <= -100). Terminated on delivery, contact, leaving
+the area or divergence; truncated at ``time_limit_s`` (60 s forest, 15 s hover).
+``reset(seed=...)`` grows a new seeded forest (hover: a new initial swing).
 """
 
 from __future__ import annotations
@@ -78,7 +94,7 @@ class SlungEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": _RENDER_FPS}
 
-    def __init__(self, task: str = "forest", render_mode: str | None = None, **settings: float) -> None:
+    def __init__(self, task: str = "forest", render_mode: str | None = None, **settings: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.task = task
@@ -110,7 +126,7 @@ class SlungVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": _RENDER_FPS, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, task: str = "forest", render_mode: str | None = None, **settings: float) -> None:
+    def __init__(self, num_envs: int, task: str = "forest", render_mode: str | None = None, **settings: Any) -> None:
         self.num_envs = num_envs
         self.render_mode = render_mode
         self._core = VecEnvCore(num_envs, task, **settings)
