@@ -26,7 +26,7 @@
 //! let scenario = slung_sim::Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-exp2.toml"))?;
 //! let summary = scenario.simulation().seed(7).run()?;
 //! assert_eq!(summary.outcome, slung_sim::Outcome::Delivered);
-//! assert!(summary.min_clearance_vehicle.unwrap() > 0.0);
+//! assert!(summary.clearance.min_clearance_vehicle.unwrap() > 0.0);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

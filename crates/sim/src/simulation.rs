@@ -11,7 +11,7 @@
 //! .unwrap();
 //! let summary = scenario.simulation().seed(3).run().unwrap();
 //! assert_eq!(summary.outcome, slung_sim::Outcome::Completed);
-//! assert!(summary.peak_tilt_deg < 0.1);
+//! assert!(summary.motion.peak_tilt_deg < 0.1);
 //! ```
 
 use std::path::PathBuf;
