@@ -3,7 +3,9 @@
 //! built once: [`Scenario::from_path`], [`Scenario::from_toml`]), errors located at file, line
 //! and key, and dotted-key [`overrides`].
 
+mod build;
 pub mod overrides;
+mod problem;
 pub mod release;
 pub mod schema;
 pub mod team;

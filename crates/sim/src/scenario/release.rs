@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 use slung_control::{DetectorParams, DropAim, Mission, MissionParams, Notice, Release, ReleaseTrigger};
 use slung_dynamics::{SystemParams, WindParams};
 
+use crate::scenario::problem::{Problem, problem};
 use crate::scenario::schema::{RawRelease, RawReleaseWhen, SuccessCriteria};
-use crate::scenario::validate::{Problem, problem};
 
 /// When the load is let go.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

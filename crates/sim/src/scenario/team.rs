@@ -18,10 +18,11 @@ use slung_dynamics::{
 };
 
 use crate::scenario::ReferenceSpec;
+use crate::scenario::build::{mission_duration, open_loop, vehicle_params};
+use crate::scenario::problem::{Problem, finite, library, problem};
 use crate::scenario::schema::{
     ControllerKind, ControllerModel, RawCableModel, RawInitial, RawScenario, RawTeamVehicle,
 };
-use crate::scenario::validate::{Problem, finite, library, mission_duration, open_loop, problem, vehicle_params};
 
 /// How far a vehicle may start off its cable's sphere, m (and its relative velocity along its
 /// cable, m/s): the rigid cable holds it exactly.

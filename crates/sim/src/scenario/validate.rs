@@ -9,18 +9,18 @@ use std::sync::Arc;
 use nalgebra::{Vector2, Vector3};
 use slung_avoidance::{FieldKind, Forest};
 use slung_control::{
-    ClosedLoop, GeometricController, Hover, LoadGeometricController, Mission, MissionStart, OpenLoopController,
-    PflController, Timing,
+    ClosedLoop, GeometricController, Hover, LoadGeometricController, Mission, MissionStart, PflController, Timing,
 };
 use slung_dynamics::{
-    CableModel, DragParams, GroundParams, Integrator, LoadAngles, SlungLoadModel, State, SystemParams, VehicleParams,
-    WindParams,
+    CableModel, DragParams, GroundParams, Integrator, LoadAngles, SlungLoadModel, State, SystemParams, WindParams,
 };
 
 use crate::error::ScenarioError;
 use crate::location::{path_at, span_of};
+use crate::scenario::build::{mission_duration, open_loop, vehicle_params};
+use crate::scenario::problem::{Problem, finite, library, problem};
 use crate::scenario::release::{ReleaseContext, ReleaseWhen, overflown};
-use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario, RawVehicle};
+use crate::scenario::schema::{ControllerKind, ControllerModel, RawCableModel, RawScenario};
 use crate::scenario::{ControllerSpec, Origin, ReferenceSpec, Scenario};
 
 impl Scenario {
@@ -121,37 +121,6 @@ struct TextProblem {
     message: String,
 }
 
-pub(crate) struct Problem {
-    pub(crate) key: String,
-    pub(crate) message: String,
-}
-
-pub(crate) fn problem(key: impl Into<String>, message: impl Into<String>) -> Problem {
-    Problem { key: key.into(), message: message.into() }
-}
-
-pub(crate) fn finite(key: &str, values: &[f64]) -> Result<(), Problem> {
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(_) => Err(problem(key, "must be finite (no NaN or inf)")),
-        None => Ok(()),
-    }
-}
-
-/// Scenario keys whose library parameter has another name (the libraries name a parameter
-/// by its field; the file may name it with its unit or under another table).
-const KEY_ALIASES: [(&str, &str); 3] = [
-    ("gravity", "environment.gravity"),
-    ("vehicle.inertia", "vehicle.inertia_diagonal"),
-    ("vehicle.motor_time_constant", "vehicle.motor_time_constant_s"),
-];
-
-/// The scenario key of a library parameter.
-fn scenario_key(library_key: &str) -> &str {
-    KEY_ALIASES.iter().find(|(from, _)| *from == library_key).map_or(library_key, |(_, to)| to)
-}
-
-/// A library error as a problem: at the parameter it names (its key, carried as data), else
-/// at `table`, the part of the scenario that was being built.
 impl ControllerModel {
     /// The plant's parameters with what the controller believes instead, checked.
     fn believed(&self, plant: &SystemParams) -> Result<SystemParams, Problem> {
@@ -182,67 +151,6 @@ impl ControllerModel {
         }
         Ok(believed)
     }
-}
-
-pub(crate) fn library(table: &str, key: Option<&'static str>, error: impl std::fmt::Display) -> Problem {
-    let message = error.to_string();
-    // The located error names the key already: a library message that opens with it
-    // ("parameter `load.mass` = 0 is invalid: …") keeps only what follows ("0 is invalid: …").
-    let message = key
-        .and_then(|key| {
-            ["field parameter ", "parameter ", ""]
-                .iter()
-                .find_map(|opening| message.strip_prefix(&format!("{opening}`{key}` = ")))
-        })
-        .map_or_else(|| message.clone(), str::to_string);
-    problem(key.map_or(table, scenario_key), message)
-}
-
-/// The open-loop controller of `schedule` for `vehicle`; a bad entry is an error at
-/// `{table}.schedule[i]` (`table`: `controller`, or a team's `vehicles[i].controller`).
-pub(crate) fn open_loop(
-    vehicle: &VehicleParams,
-    schedule: &[slung_control::ScheduleEntry],
-    table: &str,
-) -> Result<OpenLoopController, Problem> {
-    OpenLoopController::try_new(vehicle, schedule).map_err(|e| {
-        let index = match &e {
-            slung_control::ControlError::BadSchedule { index, .. } => *index,
-            _ => 0,
-        };
-        problem(format!("{table}.schedule[{index}]"), e.to_string())
-    })
-}
-
-/// A vehicle's parameters from its `table`'s keys (`vehicle`, or a team's `vehicles[i]`): the
-/// preset, then each key given.
-pub(crate) fn vehicle_params(v: &RawVehicle, table: &str) -> Result<VehicleParams, Problem> {
-    let mut vehicle = match v.preset.as_deref() {
-        None | Some("ardrone2") => VehicleParams::ardrone(),
-        Some("crazyflie2") => VehicleParams::crazyflie2(),
-        Some(other) => {
-            return Err(problem(
-                format!("{table}.preset"),
-                format!("unknown preset `{other}` (known: ardrone2, crazyflie2)"),
-            ));
-        }
-    };
-    let overrides: [Option<(f64, &mut f64)>; 6] = [
-        v.mass.map(|x| (x, &mut vehicle.mass)),
-        v.arm_length.map(|x| (x, &mut vehicle.arm_length)),
-        v.yaw_moment_per_thrust.map(|x| (x, &mut vehicle.yaw_moment_per_thrust)),
-        v.thrust_coefficient.map(|x| (x, &mut vehicle.thrust_coefficient)),
-        v.rotor_force_max.map(|x| (x, &mut vehicle.rotor_force_max)),
-        v.motor_time_constant_s.map(|x| (x, &mut vehicle.motor_time_constant)),
-    ];
-    for (value, field) in overrides.into_iter().flatten() {
-        *field = value;
-    }
-    if let Some(d) = v.inertia_diagonal {
-        finite(&format!("{table}.inertia_diagonal"), &d)?;
-        vehicle.inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(d));
-    }
-    Ok(vehicle)
 }
 
 impl RawScenario {
@@ -753,15 +661,6 @@ impl RawScenario {
         }
         Ok(forest)
     }
-}
-
-/// A mission's run without a `duration_s`: the mission and 2 s. A planner may slow down: it
-/// gets the time of the mission flown at 80% of its schedule (issue #17's floor on the mean
-/// speed). Released over the target once the hold is over, the load needs time to fall and
-/// the vehicles to settle (2 s is the target; 5 s leaves room).
-pub(crate) fn mission_duration(mission: &Mission, planner: bool, released_at_target: bool) -> f64 {
-    let flown = if planner { mission.end_time() / 0.8 } else { mission.end_time() } + 2.0;
-    if released_at_target { flown.max(mission.arrival_time() + mission.params().hold_s + 5.0) } else { flown }
 }
 
 #[cfg(test)]
