@@ -113,8 +113,9 @@ fn team_golden_hash(name: &str) -> u64 {
 }
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
-const TEAM_GOLDEN: [(&str, u64); 5] = [
+const TEAM_GOLDEN: [(&str, u64); 6] = [
     ("coop-forest", 0x892c14d402046605),
+    ("coop-forest-ground", 0x7c7c0ead837a0a78),
     ("coop-ground-set-down", 0xe29598c2a9f880c1),
     ("coop-three-line", 0xeb165f8ced1c9108),
     ("coop-three-trunks", 0x62355ac8bb4b34fa),

@@ -34,9 +34,10 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 }
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
-const PEAK_TILT_DEG: [(&str, f64); 17] = [
+const PEAK_TILT_DEG: [(&str, f64); 18] = [
     ("air-drop", 3.77),
     ("coop-forest", 14.22),
+    ("coop-forest-ground", 21.06),
     ("coop-ground-set-down", 10.08),
     ("coop-three-line", 9.74),
     ("coop-three-trunks", 12.93),

@@ -216,3 +216,49 @@ fn ctrl_c_ends_a_teams_run_with_its_log_finished() {
     let text = String::from_utf8_lossy(&inspect.stdout);
     assert!(text.contains("outcome: interrupted"), "{text}");
 }
+
+/// The team as flown, floor to floor (`studies/coop-forest-ground.toml`: coop-forest-ground
+/// through 100 forests of batch seed 2021; tuned on seed 11's). Committed: 96 delivered, each
+/// set down within 5 mm of the target and lifted once every cable is taut, with no jerk; none
+/// touches a trunk, and no two vehicles come within 0.5 m. The four others were stopped by the
+/// planner (κ → 0), their team's footprint finding no way through on the LIDAR map.
+#[test]
+fn the_team_as_flown_meets_the_forest_target_on_the_committed_study() {
+    let text =
+        std::fs::read_to_string(crate::common::root().join("studies/results/coop-forest-ground/runs.jsonl")).unwrap();
+    let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(rows.len(), 100);
+    let mut delivered = 0;
+    for row in &rows {
+        let (run, s) = (&row["run"], &row["summary"]);
+        assert!(s["first_contact"].is_null(), "run {run}: {}", s["first_contact"]);
+        assert!(s["team"]["min_vehicle_distance_m"].as_f64().unwrap() > 0.5, "run {run}");
+        assert!(s["min_clearance_vehicle"].as_f64().unwrap() > 0.1, "run {run}");
+        match s["outcome"].as_str().unwrap() {
+            "delivered" => {
+                delivered += 1;
+                let cable = &s["cable"];
+                assert!(cable["set_down_distance_to_target"].as_f64().unwrap() < 0.005, "run {run}: {cable}");
+                assert_eq!(cable["jerks"], 0, "run {run}");
+                assert!(cable["lift_off_s"].as_f64().unwrap() > 3.0, "run {run}: {cable}");
+            }
+            "timed_out" => assert!(s["planner"]["slowest_rate"].as_f64().unwrap() < 0.01, "run {run}: {s}"),
+            other => panic!("run {run}: {other}"),
+        }
+    }
+    assert_eq!(delivered, 96);
+}
+
+/// CI's share of that study: a delivered forest and a stopped one, flown again, give the
+/// committed rows exactly.
+#[test]
+fn the_coop_forest_ground_study_reproduces_its_committed_rows() {
+    let root = crate::common::root();
+    let batch = slung::sim::Batch::load(&root.join("studies/coop-forest-ground.toml")).unwrap();
+    let text = std::fs::read_to_string(root.join("studies/results/coop-forest-ground/runs.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), batch.len());
+    for index in [0, 8] {
+        assert_eq!(slung_cli::batch::csv_line(&batch.run_one(index, None)), rows[index], "run {index}");
+    }
+}

@@ -56,6 +56,15 @@ async def first_state_message(port: int, topic: str = "/slung/state"):
                 return channels, state, subscription, timestamp, frame[13:]
 
 
+def decode(channel: dict, name: str, payload: bytes):
+    """Decodes `payload` with the `FileDescriptorSet` the server advertised on `channel`."""
+    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+    pool = descriptor_pool.DescriptorPool()
+    for f in files.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name)).FromString(payload)
+
+
 def live_first_message(slung_cli, scenario: str, topic: str):
     """Flies `scenario` live at 4x real time and returns what `first_state_message` got of
     `topic`, once the run has ended well."""
@@ -81,11 +90,7 @@ def test_a_live_run_serves_its_state_to_a_headless_foxglove_client(slung_cli):
     assert state["encoding"] == "protobuf" and state["schemaName"] == "slung.State"
     assert channels["/slung/scene"]["schemaName"] == "foxglove.SceneUpdate"
     assert subscription == 7
-    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(state["schema"]))
-    pool = descriptor_pool.DescriptorPool()
-    for f in files.file:
-        pool.Add(f)
-    message = message_factory.GetMessageClass(pool.FindMessageTypeByName("slung.State")).FromString(payload)
+    message = decode(state, "slung.State", payload)
     # Stamped with the simulated time, as in the log; experiment 1 starts at rest at 1.1 m.
     assert timestamp == round(message.t * 1e9)
     assert 0.0 <= message.t < 20.0
@@ -96,12 +101,12 @@ def test_a_live_team_serves_its_rows_with_every_vehicle(slung_cli):
     channels, team, _, timestamp, payload = live_first_message(slung_cli, "coop-two-exp3.toml", "/slung/team")
     assert {"/slung/team", "/slung/scene", "/tf"} <= set(channels)
     assert "/slung/state" not in channels
-    assert team["encoding"] == "json" and team["schemaName"] == "slung.TeamState"
-    row = json.loads(payload)
-    assert timestamp == round(row["t"] * 1e9)
+    assert team["encoding"] == "protobuf" and team["schemaName"] == "slung.TeamState"
+    message = decode(team, "slung.TeamState", payload)
+    assert timestamp == round(message.t * 1e9)
     # Each vehicle on its 0.873 m cable from the load.
     for name in ("front", "back"):
-        offset = [row[f"{name}_{a}"] - row[f"load_{a}"] for a in "xyz"]
+        offset = [getattr(message, f"{name}_{a}") - getattr(message, f"load_{a}") for a in "xyz"]
         assert abs(sum(d * d for d in offset) ** 0.5 - 0.873) < 1e-9
 
 
