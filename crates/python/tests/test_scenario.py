@@ -175,6 +175,22 @@ def test_a_release_is_in_the_summary_and_the_load_falls_in_the_state(tmp_path, s
     assert json.loads((tmp_path / "s.json").read_text())["release"] == release
 
 
+def test_a_teams_events_name_their_vehicle():
+    # coop-ground-set-down: each vehicle lifts off and its cable goes taut before the load leaves
+    # the floor; the load's own events name no vehicle. The times are the summary's.
+    run = slung.Scenario.from_path(SCENARIOS / "coop-ground-set-down.toml").run()
+    assert run.outcome == "delivered"
+    cable = run.summary["cable"]
+    load = {e["event"]: e["t"] for e in run.events if "vehicle" not in e}
+    assert load == {"load_lift_off": cable["lift_off_s"], "load_touch_down": cable["set_down_s"]}
+    for vehicle in range(3):
+        own = [e for e in run.events if e.get("vehicle") == vehicle]
+        first = {kind: min(e["t"] for e in own if e["event"] == kind) for kind in ("vehicle_lift_off", "taut")}
+        assert first["vehicle_lift_off"] <= first["taut"] < cable["lift_off_s"], own
+        assert own[-1]["event"] == "slack" and own[-1]["t"] > cable["set_down_s"]
+    assert sum(e["event"] == "slack" for e in run.events) == cable["slack_events"]
+
+
 def test_a_team_runs_from_python_with_a_column_per_vehicle(tmp_path, slung_cli):
     path = SCENARIOS / "coop-two-exp3.toml"
     run = slung.Scenario.from_path(path).run()

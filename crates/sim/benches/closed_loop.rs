@@ -61,11 +61,11 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
 
-    // Issue #25's team: coop-forest's three vehicles through the 400/ha forest at 1 m/s with
-    // the lattice planner, 117.4 s simulated, without the log.
+    // A team: coop-forest's three vehicles through the 400/ha forest at 1 m/s with the lattice
+    // planner, 146.25 s simulated (the mission at 80% of its schedule and 2 s), without the log.
     let team = Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/coop-forest.toml")).unwrap();
     assert_eq!(team.simulation().seed(0).run().unwrap().outcome, Outcome::Delivered);
-    let mut group = c.benchmark_group("coop_forest_117s");
+    let mut group = c.benchmark_group("coop_forest");
     group.sample_size(10);
     group.bench_function("no_log", |b| b.iter(|| team.simulation().seed(0).run().unwrap()));
     group.finish();
