@@ -524,19 +524,24 @@ mod tests {
         assert_eq!(aim(0.0, true).release_in(&state), None);
     }
 
+    /// An AR.Drone's detector (0.38 kg) of a 50 g load: threshold 0.5, a 0.1 s window, no lag.
+    fn ar_drone_detector() -> DetectorParams {
+        DetectorParams {
+            vehicle_mass: 0.38,
+            load_mass: 0.05,
+            gravity: 9.81,
+            threshold: 0.5,
+            window_s: 0.1,
+            motor_time_constant: 0.0,
+        }
+    }
+
     /// The share is the load's weight over its weight while it hangs in hover, and none once
     /// the vehicle accelerates up at m_c g / m under the same thrust.
     #[test]
     fn the_detector_feels_the_load_and_its_loss() {
-        let (m, m_c, g) = (0.38, 0.05, 9.81);
-        let params = DetectorParams {
-            vehicle_mass: m,
-            load_mass: m_c,
-            gravity: g,
-            threshold: 0.5,
-            window_s: 0.1,
-            motor_time_constant: 0.0,
-        };
+        let params = ar_drone_detector();
+        let (m, m_c, g) = (params.vehicle_mass, params.load_mass, params.gravity);
         let period = 1.0 / 30.0;
         let mut detector = LoadLossDetector::new(params, period);
         let mut state = State::hover(Vector3::new(0.0, 0.0, 1.5));
@@ -624,15 +629,8 @@ mod tests {
     /// lost it does.
     #[test]
     fn a_load_resting_on_the_ground_from_the_start_is_not_a_loss() {
-        let (m, m_c, g) = (0.38, 0.05, 9.81);
-        let params = DetectorParams {
-            vehicle_mass: m,
-            load_mass: m_c,
-            gravity: g,
-            threshold: 0.5,
-            window_s: 0.1,
-            motor_time_constant: 0.0,
-        };
+        let params = ar_drone_detector();
+        let (m, m_c, g) = (params.vehicle_mass, params.load_mass, params.gravity);
         let period = 1.0 / 30.0;
         let state = State::hover(Vector3::new(0.0, 0.0, 0.9));
         let mut resting = LoadLossDetector::new(params, period);
