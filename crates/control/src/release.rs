@@ -655,14 +655,7 @@ mod tests {
     /// 10 s, with the key and the number.
     #[test]
     fn a_detection_window_of_1e12_s_is_refused_with_its_key() {
-        let params = |window_s| DetectorParams {
-            vehicle_mass: 0.38,
-            load_mass: 0.05,
-            gravity: 9.81,
-            threshold: 0.5,
-            window_s,
-            motor_time_constant: 0.0,
-        };
+        let params = |window_s| DetectorParams { window_s, ..ar_drone_detector() };
         for window_s in [1e12, 1e300, 10.000_001, f64::INFINITY, f64::NAN, 0.0, -0.1] {
             let error = params(window_s).validate().expect_err("refused");
             assert_eq!(error.key(), Some("release.detection_window_s"), "{window_s}: {error}");
@@ -686,14 +679,7 @@ mod tests {
             (0.0, 1),
             (0.1, 3),
         ] {
-            let params = DetectorParams {
-                vehicle_mass: 0.38,
-                load_mass: 0.05,
-                gravity: 9.81,
-                threshold: 0.5,
-                window_s,
-                motor_time_constant: 0.0,
-            };
+            let params = DetectorParams { window_s, ..ar_drone_detector() };
             let mut detector = LoadLossDetector::new(params, 1.0 / 30.0);
             assert_eq!(detector.ticks, ticks, "{window_s}");
             assert!(detector.history.capacity() <= MOST_WINDOW_TICKS + 1 + 64);

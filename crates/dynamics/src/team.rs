@@ -471,13 +471,7 @@ impl TeamModel {
         let (torques, drag_areas) = (&input.torques_body[..n], &self.drag.vehicle_drag_areas[..n]);
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
         let d = &self.drag;
-        let mut on_load = input.on_load;
-        if d.load_drag_area > 0.0 {
-            on_load += drag_force(d.load_drag_area, d.air_density, &(state.load_velocity - input.air_at_load));
-        }
-        if let Some(g) = &self.ground {
-            on_load += g.force(g.load_clearance, &state.load_position, &state.load_velocity);
-        }
+        let on_load = self.force_on_load(state, input);
         let free_load = on_load * self.inverse_load_mass + gravity;
         let mut free = [Vector3::zeros(); MAX_TEAM];
         for i in 0..n {
@@ -628,10 +622,10 @@ impl TeamModel {
         energy
     }
 
-    /// Power of thrusts, torques, outside forces, drag and the ground, W (rigid cables do no
-    /// work; an elastic cable's spring is in the energy, its damping dissipates).
-    pub fn input_power(&self, state: &TeamState, input: &TeamInput) -> f64 {
-        let p = &self.params;
+    /// Every force on the load but its cables' and gravity: the input's, its drag and the
+    /// ground's, N (world).
+    #[inline]
+    fn force_on_load(&self, state: &TeamState, input: &TeamInput) -> Vector3<f64> {
         let d = &self.drag;
         let mut on_load = input.on_load;
         if d.load_drag_area > 0.0 {
@@ -640,6 +634,15 @@ impl TeamModel {
         if let Some(g) = &self.ground {
             on_load += g.force(g.load_clearance, &state.load_position, &state.load_velocity);
         }
+        on_load
+    }
+
+    /// Power of thrusts, torques, outside forces, drag and the ground, W (rigid cables do no
+    /// work; an elastic cable's spring is in the energy, its damping dissipates).
+    pub fn input_power(&self, state: &TeamState, input: &TeamInput) -> f64 {
+        let p = &self.params;
+        let d = &self.drag;
+        let on_load = self.force_on_load(state, input);
         let mut power = on_load.dot(&state.load_velocity);
         for (i, &l) in p.cable_lengths.iter().enumerate() {
             let m = &state.members[i];
