@@ -198,7 +198,7 @@ impl EnvCore {
         self.run.fly_control_period();
         // The task is done when the run has delivered: the episode, and the run, end there.
         self.run.end_if_delivered(&self.scenario);
-        let outcome = self.run.ended().then(|| self.run.summary(&self.scenario).outcome);
+        let outcome = self.run.ended().then(|| self.run.outcome(&self.scenario));
         let info = StepInfo {
             delivered: outcome == Some(Outcome::Delivered),
             collided: outcome == Some(Outcome::Collided),

@@ -289,10 +289,10 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
         if self.end.is_some() {
             return false;
         }
-        // `summary` itself judges, so that there is one rule: the run is ended for the
+        // The summary's own judgement, so that there is one rule: the run is ended for the
         // judgement and resumed if it has not delivered.
         self.end = Some(Ok(RunEnd::Completed { state: self.stepper.physics().state().clone() }));
-        if self.summary(scenario).outcome == Outcome::Delivered {
+        if self.outcome(scenario) == Outcome::Delivered {
             return true;
         }
         self.end = None;
@@ -302,6 +302,35 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
     /// The summary of the ended run (of one still in flight: as if it had been stopped now),
     /// with its outcome judged by the rules of [`judge`].
     pub fn summary(&self, scenario: &Scenario) -> Summary {
+        let o = &self.observers;
+        let (outcome, reason, final_position) = self.judged(scenario);
+        let line = o.metrics.line();
+        Summary {
+            scenario: scenario.name.clone(),
+            seed: self.seed,
+            outcome,
+            reason,
+            simulated_time_s: o.metrics.last_time(),
+            mission: o.metrics.mission_summary(outcome == Outcome::Collided),
+            clearance: o.contact.clearance_summary(),
+            motion: o.metrics.motion_summary(),
+            final_distance_to_target: line.map(|l| (final_position - l.end).norm()),
+            contact: o.contact.contact_summary(),
+            cable: o.events.as_ref().map(|e| e.summary(line.map(|l| l.target.xy()))),
+            planner: self.planner.as_ref().map(PlannerGuidance::summary),
+            release: o.release.as_ref().map(ReleaseMetrics::summary),
+            team: o.team.as_ref().map(|t| t.summary(o.contact.closest_vehicles())),
+        }
+    }
+
+    /// The run's outcome as it stands: [`Run::summary`]'s, without the rest of the summary.
+    pub fn outcome(&self, scenario: &Scenario) -> Outcome {
+        self.judged(scenario).0
+    }
+
+    /// The run's outcome as it stands by the rules of [`judge`], with the reason and where the
+    /// tracked body ended (m): what [`Run::summary`] reports of them.
+    fn judged(&self, scenario: &Scenario) -> (Outcome, Option<String>, Vector3<f64>) {
         let o = &self.observers;
         let model = self.stepper.physics().model();
         let tracked = |state: &P::State| model.tracked(state);
@@ -354,23 +383,7 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
             (None, _) => Delivery::NoTarget,
         };
         let success = &scenario.success;
-        let outcome = judge(end, delivery, success.arrival_tolerance, success.arrival_speed);
-        Summary {
-            scenario: scenario.name.clone(),
-            seed: self.seed,
-            outcome,
-            reason,
-            simulated_time_s: o.metrics.last_time(),
-            mission: o.metrics.mission_summary(outcome == Outcome::Collided),
-            clearance: o.contact.clearance_summary(),
-            motion: o.metrics.motion_summary(),
-            final_distance_to_target: line.map(|l| (final_position - l.end).norm()),
-            contact: o.contact.contact_summary(),
-            cable: o.events.as_ref().map(|e| e.summary(line.map(|l| l.target.xy()))),
-            planner: self.planner.as_ref().map(PlannerGuidance::summary),
-            release: o.release.as_ref().map(ReleaseMetrics::summary),
-            team: o.team.as_ref().map(|t| t.summary(o.contact.closest_vehicles())),
-        }
+        (judge(end, delivery, success.arrival_tolerance, success.arrival_speed), reason, final_position)
     }
 }
 
@@ -405,14 +418,6 @@ impl AnyRun {
         match self {
             Self::Vehicle(run) => run.summary(scenario),
             Self::Team(run) => run.summary(scenario),
-        }
-    }
-
-    /// Where the body the mission is for is now (the vehicle; a team's load), m.
-    pub fn tracked_position(&self) -> Vector3<f64> {
-        match self {
-            Self::Vehicle(run) => run.stepper().physics().state().position,
-            Self::Team(run) => run.stepper().physics().state().load_position,
         }
     }
 }
