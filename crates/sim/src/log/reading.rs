@@ -11,7 +11,7 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use crate::log::clearance::{CLEARANCE_TOPIC, ClearanceMessage};
 use crate::log::recorder::{EVENT_TOPIC, STATE_TOPIC, TEAM_METADATA, TEAM_TOPIC};
 use crate::log::state::StateMessage;
-use crate::log::wire::decode_team_row;
+use crate::log::wire::{decode_team_row, team_field_numbers};
 use crate::run::events::EventMessage;
 
 /// A log that cannot be used, and why.
@@ -216,8 +216,9 @@ impl LogFile {
             .split(',')
             .map(String::from)
             .collect();
+        let numbers = team_field_numbers(columns.len());
         let rows = self.decoded(TEAM_TOPIC, |encoding, data| match encoding {
-            "protobuf" => decode_team_row(data, columns.len()),
+            "protobuf" => decode_team_row(data, &numbers),
             "json" => {
                 let object: serde_json::Map<String, serde_json::Value> =
                     serde_json::from_slice(data).map_err(|e| e.to_string())?;

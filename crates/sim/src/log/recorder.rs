@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 use foxglove::schemas::{FrameTransforms, SceneUpdate};
 use foxglove::{Encode, RawChannel};
 use nalgebra::{Vector2, Vector3};
-use slung_avoidance::{BodyGeometry, ClearanceMonitor, Forest};
+use slung_avoidance::{BodyGeometry, ClearanceMonitor, Clearances, Forest};
 use slung_control::{Observer, StepRecord};
 
 use crate::error::SimError;
@@ -40,8 +40,8 @@ use crate::log::live::{LiveServer, LiveSettings, publish};
 use crate::log::scene::{SceneSample, TeamSceneSample, nanos, static_scene};
 use crate::log::state::{StateMessage, StateSample, steps_between};
 use crate::log::trace::{team_columns, team_row};
-use crate::log::wire::{STATE_SCHEMA_NAME, TEAM_SCHEMA_NAME, encode_doubles, team_schema};
-use crate::run::contact::MONITOR_RANGE;
+use crate::log::wire::{STATE_SCHEMA_NAME, TEAM_SCHEMA_NAME, encode_doubles, team_field_numbers, team_schema};
+use crate::run::contact::vehicle_monitors;
 use crate::run::events::{EventDetector, EventMessage};
 use crate::run::summary::Summary;
 use crate::scenario::Scenario;
@@ -599,16 +599,11 @@ impl LogWriter {
                 let columns = team_columns(&t.names);
                 TeamColumns {
                     keys: columns.iter().map(|c| format!("\"{c}\":")).collect(),
-                    numbers: (1..=columns.len() as u32).collect(),
+                    numbers: team_field_numbers(columns.len()),
                     names: t.names.clone(),
                 }
             }),
-            clearances: (0..setup.team.as_ref().map_or(1, |t| t.names.len()))
-                .map(|i| {
-                    let monitor = ClearanceMonitor::new(setup.bodies, MONITOR_RANGE);
-                    if i == 0 { monitor } else { monitor.without_load() }
-                })
-                .collect(),
+            clearances: vehicle_monitors(setup.bodies, setup.team.as_ref().map_or(1, |t| t.names.len())),
             forest: Arc::clone(&setup.forest),
             event_channel: None,
             sequence: 0,
@@ -768,22 +763,18 @@ impl LogWriter {
         vehicles: impl Iterator<Item = Vector3<f64>>,
         load: &Vector3<f64>,
     ) -> Result<(), String> {
-        let mut message = ClearanceMessage {
+        let c =
+            self.clearances.iter_mut().zip(vehicles).fold(Clearances::unbounded(), |nearest, (monitor, vehicle)| {
+                nearest.min(&monitor.clearances(&self.forest, &vehicle, load).0)
+            });
+        let message = ClearanceMessage {
             t: time,
-            vehicle: f64::INFINITY,
-            load: f64::INFINITY,
-            cable: f64::INFINITY,
-            vehicle_ground: f64::INFINITY,
-            load_ground: f64::INFINITY,
+            vehicle: c.vehicle,
+            load: c.load,
+            cable: c.cable,
+            vehicle_ground: c.vehicle_ground,
+            load_ground: c.load_ground,
         };
-        for (monitor, vehicle) in self.clearances.iter_mut().zip(vehicles) {
-            let (c, _) = monitor.clearances(&self.forest, &vehicle, load);
-            message.vehicle = message.vehicle.min(c.vehicle);
-            message.load = message.load.min(c.load);
-            message.cable = message.cable.min(c.cable);
-            message.vehicle_ground = message.vehicle_ground.min(c.vehicle_ground);
-            message.load_ground = message.load_ground.min(c.load_ground);
-        }
         self.buffer.clear();
         message.encode_protobuf(&mut self.buffer);
         self.write(self.clearance_channel, time)

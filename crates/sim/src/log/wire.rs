@@ -125,16 +125,20 @@ pub(crate) fn team_schema(columns: &[String]) -> Vec<u8> {
         }
         names.push(name);
     }
-    let numbers: Vec<u32> = (1..=columns.len() as u32).collect();
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
-    flat_schema("team_state.proto", "TeamState", &names, &numbers)
+    flat_schema("team_state.proto", "TeamState", &names, &team_field_numbers(columns.len()))
 }
 
-/// One team row of `columns` numbers from its protobuf encoding: field i + 1 is column i.
-pub(crate) fn decode_team_row(bytes: &[u8], columns: usize) -> Result<Vec<f64>, String> {
-    let numbers: Vec<u32> = (1..=columns as u32).collect();
-    let mut values = vec![0.0; columns];
-    decode_doubles(bytes, &numbers, &mut values)?;
+/// The protobuf field numbers of a team's `columns` columns: field i + 1 is column i.
+pub(crate) fn team_field_numbers(columns: usize) -> Vec<u32> {
+    (1..=columns as u32).collect()
+}
+
+/// One team row from its protobuf encoding, a number per field of `numbers`
+/// ([`team_field_numbers`]).
+pub(crate) fn decode_team_row(bytes: &[u8], numbers: &[u32]) -> Result<Vec<f64>, String> {
+    let mut values = vec![0.0; numbers.len()];
+    decode_doubles(bytes, numbers, &mut values)?;
     Ok(values)
 }
 

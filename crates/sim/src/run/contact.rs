@@ -37,18 +37,25 @@ pub struct ContactStop {
     closest: Option<(f64, usize, usize)>,
 }
 
+/// One clearance monitor per vehicle (its body and cable), the first also of the load: the
+/// load is one body, measured once.
+pub(crate) fn vehicle_monitors(bodies: BodyGeometry, vehicles: usize) -> Vec<ClearanceMonitor> {
+    (0..vehicles)
+        .map(|i| {
+            let monitor = ClearanceMonitor::new(bodies, MONITOR_RANGE);
+            if i == 0 { monitor } else { monitor.without_load() }
+        })
+        .collect()
+}
+
 impl ContactStop {
     /// A stop for bodies of size `bodies` among `forest`, over `ground` if modelled, for the
     /// vehicles `names` (empty: one vehicle).
     pub fn new(forest: Arc<Forest>, bodies: BodyGeometry, ground: Option<GroundParams>, names: &[String]) -> Self {
-        let vehicles = names.len().max(1);
-        let monitors = (0..vehicles)
-            .map(|i| {
-                let monitor = ClearanceMonitor::new(bodies, MONITOR_RANGE);
-                let monitor = if ground.is_some() { monitor.with_ground_contact() } else { monitor };
-                if i == 0 { monitor } else { monitor.without_load() }
-            })
-            .collect();
+        let mut monitors = vehicle_monitors(bodies, names.len().max(1));
+        if ground.is_some() {
+            monitors = monitors.into_iter().map(ClearanceMonitor::with_ground_contact).collect();
+        }
         Self {
             forest,
             monitors,
@@ -64,11 +71,6 @@ impl ContactStop {
     /// The contact that stopped the run, if any.
     pub fn contact(&self) -> Option<Contact> {
         self.contact
-    }
-
-    /// The load's swing from the vertical when the run stopped at a contact, rad.
-    pub fn swing_at_contact(&self) -> Option<f64> {
-        self.swing_at_contact
     }
 
     /// The smallest clearances seen so far, m (of any vehicle, cable, and the load).
