@@ -260,29 +260,9 @@ impl<P: Plant> ClosedLoop<P> {
         &self.timing
     }
 
-    /// The same loop flown for `duration` s.
-    pub fn with_duration(mut self, duration: f64) -> Result<Self, ControlError> {
-        let timing = Timing { duration, ..self.timing };
-        timing.validate()?;
-        self.timing = timing;
-        Ok(self)
-    }
-
     /// The integration method.
     pub fn integrator(&self) -> Integrator {
         self.integrator
-    }
-
-    /// The physical half of the loop, ready to step from `initial`: motor lags, rotor limits,
-    /// wind, integrator and the model's validity checks, without controller or reference: for
-    /// a caller that chooses the rotor forces itself, step by step. [`Stepper`] is built on it.
-    pub fn physics(&self, initial: P::State) -> Physics<&Self, P> {
-        Physics::new(self, initial)
-    }
-
-    /// [`ClosedLoop::physics`], owning the loop (for a caller that keeps it).
-    pub fn into_physics(self, initial: P::State) -> Physics<Self, P> {
-        Physics::new(self, initial)
     }
 }
 
@@ -491,7 +471,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
                 (control.rotor_forces, control.saturated) = (forces, clipped);
             }
         }
-        physics.actuate_each(&controls[..n])?;
+        physics.actuate(&controls[..n])?;
         let Physics { closed_loop, state, views, derivative, applied, cables, .. } = physics;
         let cl: &ClosedLoop<P> = (*closed_loop).borrow();
         let model = &cl.model;
@@ -528,8 +508,8 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
 
 /// The physical half of a [`ClosedLoop`] being stepped: the plant's state, each vehicle's
 /// motor lag, the wind, what acts on the plant and its derivative now, each cable's latest
-/// events. Each physics step is [`Physics::actuate`] (what acts on the plant now, checked)
-/// then [`Physics::advance`] (one integrator step).
+/// events. Each physics step is its actuation (what acts on the plant now, checked) then one
+/// integrator step.
 #[derive(Debug, Clone)]
 pub struct Physics<L: Borrow<ClosedLoop<P>>, P: Plant = SlungLoadModel> {
     closed_loop: L,
@@ -550,12 +530,18 @@ pub struct Physics<L: Borrow<ClosedLoop<P>>, P: Plant = SlungLoadModel> {
 
 impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
     fn new(closed_loop: L, initial: P::State) -> Self {
-        let input = closed_loop.borrow().model.idle_input();
-        let mut physics = Self {
+        let cl = closed_loop.borrow();
+        let vehicles = cl.model.vehicles();
+        let lags = std::array::from_fn(|i| {
+            MotorLag::new(vehicles.get(i).map_or(0.0, |v| v.motor_time_constant), RotorForces::default())
+        });
+        let wind = (!cl.wind.is_calm()).then(|| Wind::new(cl.wind, cl.wind_seed));
+        let input = cl.model.idle_input();
+        Self {
             closed_loop,
             state: initial,
-            lags: std::array::from_fn(|_| MotorLag::new(0.0, RotorForces::default())),
-            wind: None,
+            lags,
+            wind,
             step: 0,
             input,
             derivative: Default::default(),
@@ -563,28 +549,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
             cables: [CableStep::default(); MAX_TEAM],
             views: vehicle_states(),
             motors_started: false,
-        };
-        physics.restart_from_here();
-        physics
-    }
-
-    /// Starts the plant over from `initial` at t = 0: the motors to be set by the first
-    /// command, the gusts from the start of their stream (another flight on the same loop).
-    pub fn restart(&mut self, initial: P::State) {
-        self.state = initial;
-        self.restart_from_here();
-    }
-
-    fn restart_from_here(&mut self) {
-        let cl = self.closed_loop.borrow();
-        for (lag, vehicle) in self.lags.iter_mut().zip(cl.model.vehicles()) {
-            *lag = MotorLag::new(vehicle.motor_time_constant, RotorForces::default());
         }
-        self.wind = (!cl.wind.is_calm()).then(|| Wind::new(cl.wind, cl.wind_seed));
-        self.input = cl.model.idle_input();
-        self.step = 0;
-        self.cables = [CableStep::default(); MAX_TEAM];
-        self.motors_started = false;
     }
 
     /// The loop this plant belongs to.
@@ -612,40 +577,17 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
         self.step as f64 * self.closed_loop.borrow().timing.physics_dt
     }
 
-    /// Each cable's located events during the last step.
-    pub fn last_cable_steps(&self) -> &[CableStep] {
-        &self.cables[..self.model().vehicle_count()]
-    }
-
-    /// The rotor forces applied to each vehicle during the current step, N.
-    pub fn applied_rotor_forces(&self) -> &[RotorForces] {
-        &self.applied[..self.model().vehicle_count()]
-    }
-
-    /// The model's derivative now, under what acts on the plant.
-    pub fn derivative(&self) -> &<P::State as Integrable>::Derivative {
-        &self.derivative
-    }
-
-    /// What each vehicle's `commanded` rotor forces (N, one per vehicle) do now, through its
-    /// motor lag (which this advances by one step) and its rotor limits, with the wind at every
-    /// body; fails if the state has left the model's validity.
-    pub fn actuate(&mut self, commanded: &[RotorForces]) -> Result<(), LoopError> {
-        self.actuate_with(|i| commanded[i])
-    }
-
-    fn actuate_each(&mut self, controls: &[ControlOutput]) -> Result<(), LoopError> {
-        self.actuate_with(|i| controls[i].rotor_forces)
-    }
-
+    /// What each vehicle's commanded rotor forces (`controls`, one per vehicle) do now, through
+    /// its motor lag (which this advances by one step) and its rotor limits, with the wind at
+    /// every body; fails if the state has left the model's validity.
     #[inline]
-    fn actuate_with(&mut self, commanded: impl Fn(usize) -> RotorForces) -> Result<(), LoopError> {
+    fn actuate(&mut self, controls: &[ControlOutput]) -> Result<(), LoopError> {
         let (step, time) = (self.step, self.time());
         let cl: &ClosedLoop<P> = self.closed_loop.borrow();
         let model = &cl.model;
         let dt = cl.timing.physics_dt;
-        for i in 0..model.vehicle_count() {
-            let commanded = commanded(i);
+        for (i, control) in controls.iter().enumerate() {
+            let commanded = control.rotor_forces;
             let limit = model.vehicles()[i].rotor_force_max;
             let lag = &mut self.lags[i];
             if !self.motors_started {
@@ -683,9 +625,9 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
         model.check(&self.state, &self.derivative).map_err(|fault| LoopError::of_fault(fault, time, step))
     }
 
-    /// One physics step under what [`Physics::actuate`] found acting (its derivative is the
-    /// integrator's first stage).
-    pub fn advance(&mut self) -> Result<(), LoopError> {
+    /// One physics step under what `actuate` found acting (its derivative is the integrator's
+    /// first stage).
+    fn advance(&mut self) -> Result<(), LoopError> {
         let (time, step) = (self.time(), self.step);
         let cl: &ClosedLoop<P> = self.closed_loop.borrow();
         let dt = cl.timing.physics_dt;

@@ -62,19 +62,9 @@ pub struct Motion<'a> {
 }
 
 impl StepRecord<'_> {
-    /// The number of vehicles.
-    pub fn vehicle_count(&self) -> usize {
-        self.vehicles.len()
-    }
-
     /// The first vehicle's true state: for one vehicle, the plant's state.
     pub fn vehicle(&self) -> &State {
         &self.vehicles[0]
-    }
-
-    /// Whether any of vehicle `i`'s rotor commands is clipped at its limits.
-    pub fn saturated(&self, i: usize) -> bool {
-        self.controls[i].saturated
     }
 }
 

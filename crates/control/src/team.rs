@@ -331,17 +331,29 @@ impl TeamLoadGeometric {
         external_force_xy: &Vector2<f64>,
     ) -> TeamCommand {
         let hover = self.shares.pulls(&(self.params.load_mass * Vector3::new(0.0, 0.0, self.params.gravity)));
-        (0..measured.members.len())
-            .map(|i| {
-                let place = reference.position - self.params.cable_lengths[i] * cable_direction_of(&hover[i]);
-                self.fly_to(
-                    i,
-                    measured,
-                    reference,
-                    (place, reference.velocity, reference.acceleration),
-                    external_force_xy,
-                )
-            })
+        let around = (reference.position, reference.velocity, reference.acceleration);
+        self.fly_to_places(measured, reference, &hover, around, 1.0, external_force_xy)
+    }
+
+    /// Every vehicle flown to its place `reach` of its cable's length from `anchor` (world:
+    /// position, m; velocity, m/s; acceleration, m/s²), along the cable direction that pulls
+    /// the load with `pulls`, moving as the anchor does.
+    fn fly_to_places(
+        &self,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        pulls: &[Vector3<f64>],
+        (anchor, velocity, acceleration): (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+        reach: f64,
+        external_force_xy: &Vector2<f64>,
+    ) -> TeamCommand {
+        let lengths = &self.params.cable_lengths;
+        let place = |i: usize, mu| anchor - (reach * lengths[i]) * cable_direction_of(mu);
+        let target = |i, mu| (place(i, mu), velocity, acceleration);
+        pulls
+            .iter()
+            .enumerate()
+            .map(|(i, mu)| self.fly_to(i, measured, reference, target(i, mu), external_force_xy))
             .collect()
     }
 
@@ -415,33 +427,24 @@ impl TeamController for TeamLoadGeometric {
         let g = &self.gains;
         let (pulls, a_c) = self.cable_pulls(measured, reference, external_force_xy);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
-        let mut command = TeamCommand::new();
         if let Some(rest) = self.ground_rest {
             self.all_taut |= measured.members.iter().all(|m| m.cable_extension >= -TAUT_MARGIN);
             if !self.all_taut {
                 // Taking off: each vehicle to where its cable is taut along the direction the law
                 // wants, moving with the load, the law's pull held back (it would draw a vehicle on
                 // a slack cable towards the load) until every cable is taut.
-                for (i, mu) in pulls.iter().enumerate() {
-                    let place = measured.load_position - p.cable_lengths[i] * cable_direction_of(mu);
-                    let target = (place, measured.load_velocity, Vector3::zeros());
-                    command.push(self.fly_to(i, measured, reference, target, external_force_xy));
-                }
-                return command;
+                let with_load = (measured.load_position, measured.load_velocity, Vector3::zeros());
+                return self.fly_to_places(measured, reference, &pulls, with_load, 1.0, external_force_xy);
             }
             let on_ground = reference.position.z <= rest + LIFTED;
             self.lifted |= !on_ground;
             if self.lifted && on_ground {
                 // Landed: set the load down where it is and hover over it, every cable slack.
-                let still = (Vector3::zeros(), Vector3::zeros());
-                for (i, mu) in pulls.iter().enumerate() {
-                    let held = (1.0 - SET_DOWN_SLACK) * p.cable_lengths[i];
-                    let place = measured.load_position - held * cable_direction_of(mu);
-                    command.push(self.fly_to(i, measured, reference, (place, still.0, still.1), external_force_xy));
-                }
-                return command;
+                let still = (measured.load_position, Vector3::zeros(), Vector3::zeros());
+                return self.fly_to_places(measured, reference, &pulls, still, 1.0 - SET_DOWN_SLACK, external_force_xy);
             }
         }
+        let mut command = TeamCommand::new();
         for (i, member) in measured.members.iter().enumerate() {
             let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
             let (q, q_rate) = (member.cable_direction, member.cable_direction_rate);

@@ -10,7 +10,7 @@
 
 use nalgebra::Vector3;
 
-use crate::contact::{CableJerk, CableModel, GroundParams};
+use crate::contact::{CableJerk, GroundParams};
 use crate::error::DynamicsError;
 use crate::integrator::{Integrable, Integrator};
 use crate::model::{Actuation, Dynamics, SlungLoadModel};
@@ -79,15 +79,6 @@ pub trait Plant {
 
     /// Each vehicle's parameters.
     fn vehicles(&self) -> &[VehicleParams];
-
-    /// Each vehicle's cable length, m.
-    fn cable_lengths(&self) -> &[f64];
-
-    /// The load's mass, kg.
-    fn load_mass(&self) -> f64;
-
-    /// How the cables behave.
-    fn cable(&self) -> CableModel;
 
     /// The ground, if modelled.
     fn ground(&self) -> Option<&GroundParams>;
@@ -159,18 +150,6 @@ impl Plant for SlungLoadModel {
 
     fn vehicles(&self) -> &[VehicleParams] {
         std::slice::from_ref(&self.params().vehicle)
-    }
-
-    fn cable_lengths(&self) -> &[f64] {
-        std::slice::from_ref(&self.params().load.cable_length)
-    }
-
-    fn load_mass(&self) -> f64 {
-        self.params().load.mass
-    }
-
-    fn cable(&self) -> CableModel {
-        self.params().load.cable
     }
 
     fn ground(&self) -> Option<&GroundParams> {
@@ -283,18 +262,6 @@ impl Plant for TeamModel {
 
     fn vehicles(&self) -> &[VehicleParams] {
         &self.params().vehicles
-    }
-
-    fn cable_lengths(&self) -> &[f64] {
-        &self.params().cable_lengths
-    }
-
-    fn load_mass(&self) -> f64 {
-        self.params().load_mass
-    }
-
-    fn cable(&self) -> CableModel {
-        TeamModel::cable(self)
     }
 
     fn ground(&self) -> Option<&GroundParams> {
