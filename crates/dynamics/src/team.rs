@@ -470,22 +470,17 @@ impl TeamModel {
         let bodies = &self.bodies[..n];
         let (torques, drag_areas) = (&input.torques_body[..n], &self.drag.vehicle_drag_areas[..n]);
         let gravity = Vector3::new(0.0, 0.0, -p.gravity);
-        let d = &self.drag;
         let on_load = self.force_on_load(state, input);
         let free_load = on_load * self.inverse_load_mass + gravity;
         let mut free = [Vector3::zeros(); MAX_TEAM];
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
-            let mut outside = input.on_vehicles[i];
-            if drag_areas[i] > 0.0 || self.ground.is_some() {
-                let velocity = state.vehicle_velocity(i, body.length);
-                if drag_areas[i] > 0.0 {
-                    outside += drag_force(drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
-                }
-                if let Some(g) = &self.ground {
-                    outside += g.force(g.vehicle_clearance, &state.vehicle_position(i, body.length), &velocity);
-                }
-            }
+            // Without drag or ground, the vehicle's velocity is not needed.
+            let outside = if drag_areas[i] > 0.0 || self.ground.is_some() {
+                self.force_on_vehicle(state, input, i, &state.vehicle_velocity(i, body.length))
+            } else {
+                input.on_vehicles[i]
+            };
             free[i] = (input.thrusts[i] * m.body_z() + outside) * body.inverse_mass + gravity;
         }
         out.load_velocity = state.load_velocity;
@@ -637,23 +632,36 @@ impl TeamModel {
         on_load
     }
 
+    /// The outside force on vehicle `i` moving at `velocity` (m/s): the input's, its drag and
+    /// the ground's, N.
+    fn force_on_vehicle(
+        &self,
+        state: &TeamState,
+        input: &TeamInput,
+        i: usize,
+        velocity: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let d = &self.drag;
+        let mut outside = input.on_vehicles[i];
+        if d.vehicle_drag_areas[i] > 0.0 {
+            outside += drag_force(d.vehicle_drag_areas[i], d.air_density, &(velocity - input.air_at_vehicles[i]));
+        }
+        if let Some(g) = &self.ground {
+            outside += g.force(g.vehicle_clearance, &state.vehicle_position(i, self.bodies[i].length), velocity);
+        }
+        outside
+    }
+
     /// Power of thrusts, torques, outside forces, drag and the ground, W (rigid cables do no
     /// work; an elastic cable's spring is in the energy, its damping dissipates).
     pub fn input_power(&self, state: &TeamState, input: &TeamInput) -> f64 {
         let p = &self.params;
-        let d = &self.drag;
         let on_load = self.force_on_load(state, input);
         let mut power = on_load.dot(&state.load_velocity);
         for (i, &l) in p.cable_lengths.iter().enumerate() {
             let m = &state.members[i];
             let v = state.vehicle_velocity(i, l);
-            let mut outside = input.on_vehicles[i];
-            if d.vehicle_drag_areas[i] > 0.0 {
-                outside += drag_force(d.vehicle_drag_areas[i], d.air_density, &(v - input.air_at_vehicles[i]));
-            }
-            if let Some(g) = &self.ground {
-                outside += g.force(g.vehicle_clearance, &state.vehicle_position(i, l), &v);
-            }
+            let outside = self.force_on_vehicle(state, input, i, &v);
             power += input.thrusts[i] * m.body_z().dot(&v)
                 + outside.dot(&v)
                 + input.torques_body[i].dot(&m.angular_velocity_body);
