@@ -362,9 +362,7 @@ pub(crate) struct ReleaseProgress {
     scheduled: Option<u64>,
     /// Whether the load has been let go.
     released: bool,
-    /// Whether the controller knows.
-    noticed: bool,
-    /// Which vehicles know.
+    /// Which vehicles know (the controller knows once one does).
     vehicles_noticed: [bool; slung_dynamics::MAX_TEAM],
     control_period: f64,
 }
@@ -388,7 +386,6 @@ impl ReleaseProgress {
             detectors,
             scheduled,
             released: false,
-            noticed: false,
             vehicles_noticed: [false; slung_dynamics::MAX_TEAM],
             control_period,
         }
@@ -430,6 +427,7 @@ impl ReleaseProgress {
         if self.release.is_none() {
             return false;
         }
+        let controller_knew = self.vehicles_noticed.contains(&true);
         for (i, vehicle) in measured.iter().enumerate() {
             if self.vehicles_noticed[i] {
                 continue;
@@ -442,9 +440,7 @@ impl ReleaseProgress {
             self.vehicles_noticed[i] = now;
             noticed[i] = now;
         }
-        let now = !self.noticed && noticed.iter().any(|&n| n);
-        self.noticed |= now;
-        now
+        !controller_knew && noticed.contains(&true)
     }
 
     /// At a control tick, after the command: the thrust commanded to vehicle `i` (N), for its
