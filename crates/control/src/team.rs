@@ -107,6 +107,7 @@ impl TeamFormation {
                     cable_direction_rate: Vector3::zeros(),
                     cable_extension: 0.0,
                     cable_extension_rate: 0.0,
+                    cable_cut: false,
                 }
             })
             .collect();

@@ -129,6 +129,10 @@ pub trait Plant {
     /// The same state with the load let go: no cable joins it to a vehicle from now on.
     fn release(&self, state: &mut Self::State);
 
+    /// The same state with vehicle `i`'s cable cut (it snapped): it joins that vehicle to the
+    /// load no more; the others carry the load (one vehicle's: the load is let go).
+    fn cut_cable(&self, state: &mut Self::State, i: usize);
+
     /// The state measured as `measured` says each vehicle's is (each vehicle's own sensor),
     /// with the true state `truth`: the state the controller is handed.
     fn measured(&self, truth: &Self::State, measured: &[State]) -> Self::State;
@@ -212,6 +216,10 @@ impl Plant for SlungLoadModel {
     }
 
     fn release(&self, state: &mut State) {
+        *state = state.released();
+    }
+
+    fn cut_cable(&self, state: &mut State, _: usize) {
         *state = state.released();
     }
 
@@ -323,6 +331,10 @@ impl Plant for TeamModel {
         state.load_released = true;
     }
 
+    fn cut_cable(&self, state: &mut TeamState, i: usize) {
+        state.cut_cable(i);
+    }
+
     /// Each vehicle's own measurement of itself and of its cable (attitude, rates, cable
     /// direction and extension), and the load where the vehicles see it on average: each
     /// sees it at the far end of its measured cable, x̂_i + (l_i + ê_i) n̂_i.
@@ -337,7 +349,15 @@ impl Plant for TeamModel {
         TeamState {
             load_position: load_position / n,
             load_velocity: load_velocity / n,
-            members: measured.iter().map(crate::team::Member::of_vehicle).collect(),
+            // A cut cable is cut whatever the sensors say.
+            members: measured
+                .iter()
+                .zip(&truth.members)
+                .map(|(view, m)| crate::team::Member {
+                    cable_cut: m.cable_cut,
+                    ..crate::team::Member::of_vehicle(view)
+                })
+                .collect(),
             load_released: truth.load_released,
         }
     }
@@ -358,7 +378,7 @@ impl Plant for TeamModel {
             return Err(Fault::CablePushes { cable, tension });
         }
         let lengths = &self.params().cable_lengths;
-        for (member, &l) in state.members.iter().zip(lengths) {
+        for (member, &l) in state.members.iter().zip(lengths).filter(|(m, _)| !m.cable_cut) {
             let distance = l + member.cable_extension;
             if distance < MIN_LOAD_DISTANCE_FRACTION * l {
                 return fail("vehicle-to-load distance (a slack load reached its vehicle)", distance);

@@ -40,6 +40,11 @@
 //! for one vehicle. **Ground** ([`TeamModel::with_ground`]): the plane z = 0 pushes back on the
 //! load and each vehicle as on one vehicle's ([`crate::GroundParams`]); a load resting on it
 //! leaves its cables slack, so a team flies it on elastic cables.
+//!
+//! **A cut cable** ([`Member::cable_cut`], [`TeamModel::cut_cable`]): cable i no longer joins
+//! vehicle i to the load, T_i = 0; the free body's coordinates follow the elastic equations
+//! above with no tension, as after a release, and the other cables carry the load (their rigid
+//! constraints solved without it).
 
 use arrayvec::ArrayVec;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -86,6 +91,9 @@ pub struct Member {
     pub cable_extension: f64,
     /// Its time derivative ė_i, m/s.
     pub cable_extension_rate: f64,
+    /// Whether the cable has been cut (it snapped): it pulls neither body from then on, and
+    /// its direction and extension only locate the load from the vehicle.
+    pub cable_cut: bool,
 }
 
 /// The state of a team, world frame (z up).
@@ -138,6 +146,7 @@ impl Member {
             cable_direction_rate: state.cable_direction_rate,
             cable_extension: state.cable_extension,
             cable_extension_rate: state.cable_extension_rate,
+            cable_cut: false,
         }
     }
 }
@@ -162,8 +171,16 @@ impl TeamState {
             cable_direction_rate: m.cable_direction_rate,
             cable_extension: m.cable_extension,
             cable_extension_rate: m.cable_extension_rate,
-            load_released: self.load_released,
+            // A vehicle whose cable is cut carries nothing, as after a release.
+            load_released: self.load_released || m.cable_cut,
         }
+    }
+
+    /// The same state with cable `i` cut (module docs); with every cable cut, the load is let
+    /// go.
+    pub fn cut_cable(&mut self, i: usize) {
+        self.members[i].cable_cut = true;
+        self.load_released |= self.members.iter().all(|m| m.cable_cut);
     }
 
     /// Vehicle `i`'s position x_L − (l_i + e_i) q_i, m, on a cable of `cable_length` m.
@@ -502,6 +519,9 @@ impl TeamModel {
         let mut centripetal = [0.0; MAX_TEAM];
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
+            if m.cable_cut {
+                continue;
+            }
             let q = m.cable_direction;
             let mq = body.mass * q;
             let [xx, xy, xz, yy, yz, zz] = &mut mass;
@@ -514,6 +534,11 @@ impl TeamModel {
         out.load_acceleration = load_acceleration;
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
+            if m.cable_cut {
+                out.tensions.push(0.0);
+                out.members.push(free_member(m, body, &free[i], &load_acceleration, &torques[i]));
+                continue;
+            }
             let q = m.cable_direction;
             // T_i / m_i, from the constraint q_i·(ẍ_L − ẍ_i) = −l_i |q̇_i|².
             let pull = q.dot(&(load_acceleration - free[i])) + centripetal[i];
@@ -543,7 +568,13 @@ impl TeamModel {
         (stiffness, damping): (f64, f64),
         out: &mut TeamDerivative,
     ) {
-        let tension = |m: &Member| elastic_tension(stiffness, damping, m.cable_extension, m.cable_extension_rate);
+        let tension = |m: &Member| {
+            if m.cable_cut {
+                0.0
+            } else {
+                elastic_tension(stiffness, damping, m.cable_extension, m.cable_extension_rate)
+            }
+        };
         out.tensions.extend(state.members.iter().map(tension));
         let tensions = &out.tensions;
         let pull: Vector3<f64> = state.members.iter().zip(tensions).map(|(m, &t)| t * m.cable_direction).sum();
@@ -551,22 +582,7 @@ impl TeamModel {
         out.load_acceleration = load_acceleration;
         for (i, (m, body)) in state.members.iter().zip(&self.bodies).enumerate() {
             let vehicle_acceleration = free[i] + tensions[i] * body.inverse_mass * m.cable_direction;
-            let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
-            let rho = body.length + m.cable_extension;
-            let relative = load_acceleration - vehicle_acceleration;
-            let extension_acceleration = q.dot(&relative) + rho * q_rate.norm_squared();
-            let (attitude_rate, angular_acceleration_body) = body.rotation(m, &torques[i]);
-            out.members.push(MemberDerivative {
-                attitude_rate,
-                angular_acceleration_body,
-                cable_direction_rate: q_rate,
-                cable_direction_acceleration: (relative
-                    - extension_acceleration * q
-                    - 2.0 * m.cable_extension_rate * q_rate)
-                    / rho,
-                cable_extension_rate: m.cable_extension_rate,
-                cable_extension_acceleration: extension_acceleration,
-            });
+            out.members.push(free_member(m, body, &vehicle_acceleration, &load_acceleration, &torques[i]));
         }
     }
 
@@ -609,6 +625,7 @@ impl TeamModel {
                 + vehicle.mass * p.gravity * state.vehicle_position(i, l).z;
             if let crate::CableModel::Elastic { stiffness, .. } = self.cable
                 && !state.load_released
+                && !state.members[i].cable_cut
             {
                 let e = state.members[i].cable_extension.max(0.0);
                 energy += 0.5 * stiffness * e * e;
@@ -704,6 +721,34 @@ impl Member {
         self.cable_direction_rate += c * d.cable_direction_acceleration;
         self.cable_extension += c * d.cable_extension_rate;
         self.cable_extension_rate += c * d.cable_extension_acceleration;
+    }
+}
+
+/// The derivative of member `m` whose vehicle accelerates at `vehicle_acceleration` and the
+/// load at `load_acceleration` (m/s², the cable's pull in both if it pulls), its rotors
+/// giving `torque` (N·m, body): its cable's coordinates as the elastic equations have them
+/// (module docs).
+#[inline(always)]
+fn free_member(
+    m: &Member,
+    body: &Body,
+    vehicle_acceleration: &Vector3<f64>,
+    load_acceleration: &Vector3<f64>,
+    torque: &Vector3<f64>,
+) -> MemberDerivative {
+    let (q, q_rate) = (m.cable_direction, m.cable_direction_rate);
+    let rho = body.length + m.cable_extension;
+    let relative = load_acceleration - vehicle_acceleration;
+    let extension_acceleration = q.dot(&relative) + rho * q_rate.norm_squared();
+    let (attitude_rate, angular_acceleration_body) = body.rotation(m, torque);
+    MemberDerivative {
+        attitude_rate,
+        angular_acceleration_body,
+        cable_direction_rate: q_rate,
+        cable_direction_acceleration: (relative - extension_acceleration * q - 2.0 * m.cable_extension_rate * q_rate)
+            / rho,
+        cable_extension_rate: m.cable_extension_rate,
+        cable_extension_acceleration: extension_acceleration,
     }
 }
 

@@ -29,6 +29,7 @@ fn member(direction: Vector3<f64>, rate: Vector3<f64>, attitude: UnitQuaternion<
         cable_direction_rate: rate,
         cable_extension: 0.0,
         cable_extension_rate: 0.0,
+        cable_cut: false,
     }
 }
 
@@ -103,6 +104,7 @@ fn a_team_of_one_is_the_single_vehicle_model() {
             cable_direction: state.cable_direction,
             cable_direction_rate: state.cable_direction_rate,
             cable_extension: 0.0,
+            cable_cut: false,
             cable_extension_rate: 0.0,
         }]
         .into_iter()
@@ -145,6 +147,7 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
             angular_velocity_body: Vector3::zeros(),
             cable_direction: q,
             cable_direction_rate: Vector3::zeros(),
+            cable_cut: false,
             cable_extension: 0.0,
             cable_extension_rate: 0.0,
         }
@@ -359,6 +362,7 @@ fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
                 world_from_body: state.world_from_body,
                 angular_velocity_body: state.angular_velocity_body,
                 cable_direction: n,
+                cable_cut: false,
                 cable_direction_rate: n_rate,
                 cable_extension: extension,
                 cable_extension_rate: rate,
@@ -514,4 +518,60 @@ fn the_team_step_error_reads_every_coordinate() {
             assert!((norm - expected).abs() < 1e-12 * expected, "{name}: {norm} for {expected}");
         }
     }
+}
+
+/// A cut cable: the team of three with cable 2 cut flies as the team of the other two (an
+/// independent formulation: its own 3 × 3 solve) to 10⁻¹², vehicle 2 with no thrust falls
+/// ballistically (x₀ + v₀ t − ½ g t² e₃) to 10⁻⁹, and the energy still grows by the thrusts' work.
+#[test]
+fn a_cut_cable_leaves_the_others_carrying_the_load_and_its_vehicle_free() {
+    let (model, mut state, mut input) = three();
+    input.thrusts[2] = 0.0;
+    let l2 = model.params().cable_lengths[2];
+    let (x0, v0) = (state.vehicle_position(2, l2), state.vehicle_velocity(2, l2));
+    state.cut_cable(2);
+    assert!(!state.load_released, "two cables still carry it");
+    let pair = team(&[0.5, 0.6]);
+    let mut pair_state = state.clone();
+    pair_state.members.truncate(2);
+    pair_state.members.iter_mut().for_each(|m| assert!(!m.cable_cut));
+    let pair_input = TeamInput {
+        thrusts: input.thrusts[..2].to_vec(),
+        torques_body: input.torques_body[..2].to_vec(),
+        ..TeamInput::none(2)
+    };
+    let t = 0.5;
+    let after = fly(&model, state.clone(), &input, t, 1e-3);
+    let pair_after = fly(&pair, pair_state, &pair_input, t, 1e-3);
+    assert!((after.load_position - state.load_position).norm() > 0.05, "a test that moves");
+    assert_relative_eq!(after.load_position, pair_after.load_position, epsilon = 1e-12);
+    for i in 0..2 {
+        let l = model.params().cable_lengths[i];
+        assert_relative_eq!(after.vehicle_position(i, l), pair_after.vehicle_position(i, l), epsilon = 1e-12);
+    }
+    let ballistic = x0 + v0 * t - 0.5 * 9.81 * t * t * Vector3::z();
+    assert_relative_eq!(after.vehicle_position(2, l2), ballistic, epsilon = 1e-9);
+    assert_eq!(model.derivative(&after, &input).tensions[2], 0.0);
+    let (gained, work) = energy_and_work(&model, &mut state, &input, 1e-3, 1000);
+    assert!(gained.abs() > 0.5, "{gained} J");
+    assert_relative_eq!(gained, work, epsilon = 1e-6);
+    // Cutting the last two lets the load go.
+    let mut all = after;
+    all.cut_cable(0);
+    all.cut_cable(1);
+    assert!(all.load_released);
+}
+
+/// An elastic team's cut cable pulls no more: the load and vehicle 2 then fall apart freely
+/// (zero tension, whatever its stretch), and the spring's energy leaves the total.
+#[test]
+fn a_cut_elastic_cable_pulls_no_more() {
+    let (model, mut state, input) = three_elastic(200.0, 1.0);
+    state.members[2].cable_extension = 0.01;
+    let stretched = model.derivative(&state, &input).tensions[2];
+    assert!(stretched > 1.0, "{stretched} N");
+    let before = model.mechanical_energy(&state);
+    state.cut_cable(2);
+    assert_eq!(model.derivative(&state, &input).tensions[2], 0.0);
+    assert_relative_eq!(before - model.mechanical_energy(&state), 0.5 * 200.0 * 0.01 * 0.01, epsilon = 1e-12);
 }
