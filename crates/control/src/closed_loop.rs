@@ -7,10 +7,11 @@
 //!
 //! Each physics step, in order: every vehicle's sensor records the truth; at a control tick
 //! each measures its vehicle, the release's trigger looks at the measured state, the load is
-//! let go if due, the reference is sampled (or planned), the field pushes, the controller is
-//! told (or its vehicles notice) that the load is gone, and it commands every vehicle; each
-//! onboard loop at its rate; each vehicle's motors, rotor limits and allocation; the wind at
-//! every body; the model's derivative and its validity; the observer; the integrator.
+//! let go if due, the faults due strike (the told controller is informed), the reference is
+//! sampled (or planned), the field pushes, the controller is told (or its vehicles notice)
+//! that the load is gone, and it commands every vehicle; each onboard loop at its rate; each
+//! vehicle's motors, rotor limits (a failed rotor's too) and allocation; the wind and any gust
+//! at every body; the model's derivative and its validity; the observer; the integrator.
 
 use std::borrow::Borrow;
 use std::ops::ControlFlow;
@@ -25,6 +26,7 @@ use slung_dynamics::{
 use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
 use crate::controller::ControlOutput;
 use crate::error::ControlError;
+use crate::fault::{FaultEffects, FaultKind, FaultProgress, InjectedFault};
 use crate::guidance::{ForceField, Guidance, Viewpoint};
 use crate::pilot::{Flown, Pilot};
 use crate::record::{Observer, RunEnd, StepRecord};
@@ -164,6 +166,8 @@ pub struct ClosedLoop<P: Plant = SlungLoadModel> {
     attitude_loop: Option<OnboardLoop>,
     /// When the load is let go, if it is.
     release: Option<Release>,
+    /// What breaks during the run.
+    faults: Vec<InjectedFault>,
 }
 
 /// An attitude loop as flown on every vehicle: its law, how many physics steps apart it runs,
@@ -190,6 +194,7 @@ impl<P: Plant> ClosedLoop<P> {
             wind_seed: 0,
             attitude_loop: None,
             release: None,
+            faults: Vec::new(),
         })
     }
 
@@ -243,6 +248,49 @@ impl<P: Plant> ClosedLoop<P> {
         }
         self.release = Some(release);
         Ok(self)
+    }
+
+    /// The same loop with `faults` striking during the run. Fails on a fault of a vehicle or
+    /// rotor the plant does not have, or a factor, ramp or gust out of range.
+    pub fn with_faults(mut self, faults: &[InjectedFault]) -> Result<Self, ControlError> {
+        let n = self.model.vehicle_count();
+        let bad = |name, value: f64| Err(ControlError::InvalidParameter { name, value });
+        for fault in faults {
+            if let Some(v) = fault.kind.vehicle()
+                && v >= n
+            {
+                return bad("faults.vehicle (an index into the plant's vehicles)", v as f64);
+            }
+            match fault.kind {
+                FaultKind::Rotor { rotor, force_factor, ramp_s, .. } => {
+                    if rotor >= 4 {
+                        return bad("faults.rotor (0-3)", rotor as f64);
+                    }
+                    if !(0.0..=1.0).contains(&force_factor) {
+                        return bad("faults.force_factor (in [0, 1])", force_factor);
+                    }
+                    if !(ramp_s.is_finite() && ramp_s >= 0.0) {
+                        return bad("faults.ramp_s (finite, >= 0 s)", ramp_s);
+                    }
+                }
+                FaultKind::Gust { velocity, duration_s } => {
+                    if let Some(&v) = velocity.iter().find(|v| !v.is_finite()) {
+                        return bad("faults.speed (finite)", v);
+                    }
+                    if let Some(d) = duration_s.filter(|d| !(d.is_finite() && *d > 0.0)) {
+                        return bad("faults.duration_s (finite, > 0 s)", d);
+                    }
+                }
+                FaultKind::CableSnap { .. } | FaultKind::VehicleStop { .. } => {}
+            }
+        }
+        self.faults = faults.to_vec();
+        Ok(self)
+    }
+
+    /// What breaks during the run.
+    pub fn faults(&self) -> &[InjectedFault] {
+        &self.faults
     }
 
     /// When the load is let go, if it is.
@@ -314,14 +362,20 @@ pub struct Stepper<L: Borrow<ClosedLoop<P>>, P: Flown = SlungLoadModel> {
     measured: VehicleStates,
     /// Which vehicles learnt at this step that the load is gone.
     noticed: [bool; MAX_TEAM],
+    faults: FaultProgress,
+    /// The faults that struck at this step, by index.
+    struck: Vec<usize>,
 }
 
 impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
     fn new(closed_loop: L, initial: P::State) -> Self {
         let cl = closed_loop.borrow();
         let release = ReleaseProgress::new(cl.release.as_ref(), cl.timing.control_period);
+        let faults = FaultProgress::new(&cl.faults);
         Self {
             release,
+            faults,
+            struck: Vec::new(),
             physics: Physics::new(closed_loop, initial),
             controls: [ControlOutput::default(); MAX_TEAM],
             setpoints: [AttitudeSetpoint::default(); MAX_TEAM],
@@ -384,6 +438,8 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             release,
             measured: measured_views,
             noticed,
+            faults,
+            struck,
         } = self;
         let cl: &ClosedLoop<P> = physics.closed_loop.borrow();
         let model = &cl.model;
@@ -413,11 +469,18 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
         });
         if let Some(measured) = &measured {
             release.at_tick(step, time, &model.tracked(measured), timing.physics_dt);
+            if faults.waits_along() {
+                faults.at_tick(step, &model.tracked(measured));
+            }
         }
         // Let go at the start of the step, before anything acts on it: the release is exact.
         let released = release.release_now(step);
         if released {
             model.release(&mut physics.state);
+        }
+        // Faults strike there too (a run without any skips them at one test).
+        if faults.any() {
+            strike(faults, struck, step, time, model, &mut physics.state, &mut physics.effects, &mut **controller);
         }
         // Only a tick may bring a notice, and only its step shows it (`NOT_NOTICED` between).
         if control_tick {
@@ -492,6 +555,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             control_tick,
             released,
             release_noticed: if control_tick { &noticed[..n] } else { &NOT_NOTICED[..n] },
+            faults_struck: struck,
         };
         if let Some(observer) = observer.as_deref_mut()
             && let ControlFlow::Break(reason) = observer.observe(&record)
@@ -503,6 +567,33 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
         }
         physics.advance()?;
         Ok(ControlFlow::Continue(()))
+    }
+}
+
+/// The faults due at `step` (`time` s) strike: written over `struck` by index, each doing to
+/// `state` and `effects` what it does, the controller told of those it is to be.
+#[cold]
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn strike<P: Flown>(
+    faults: &mut FaultProgress,
+    struck: &mut Vec<usize>,
+    step: u64,
+    time: f64,
+    model: &P,
+    state: &mut P::State,
+    effects: &mut Option<Box<FaultEffects>>,
+    controller: &mut dyn Pilot<P>,
+) {
+    faults.due(step, struck);
+    for &i in struck.iter() {
+        let fault = faults.fault(i);
+        if let Some(cable) = effects.get_or_insert_default().strike(&fault.kind, time) {
+            model.cut_cable(state, cable);
+        }
+        if fault.told {
+            controller.fault(&fault.kind);
+        }
     }
 }
 
@@ -523,6 +614,8 @@ pub struct Physics<L: Borrow<ClosedLoop<P>>, P: Plant = SlungLoadModel> {
     cables: [CableStep; MAX_TEAM],
     /// Room for the vehicles' states, for a plant that does not hold them as such.
     views: VehicleStates,
+    /// What the faults struck so far do: rotor limits, a gust (none before the first).
+    effects: Option<Box<FaultEffects>>,
     /// Whether the motors have run: the first command sets their forces, so that a vehicle
     /// started in the air is trimmed rather than falling while its motors spin up.
     motors_started: bool,
@@ -548,6 +641,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
             applied: [RotorForces::default(); MAX_TEAM],
             cables: [CableStep::default(); MAX_TEAM],
             views: vehicle_states(),
+            effects: None,
             motors_started: false,
         }
     }
@@ -606,14 +700,24 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
             self.applied[i] = applied;
         }
         self.motors_started = true;
-        if let Some(wind) = &self.wind {
+        let effects = self.effects.as_deref();
+        if let Some(effects) = effects {
+            effects.limit_rotors(model, &cl.allocations, &mut self.input, &mut self.applied, time);
+        }
+        let gust = effects.and_then(|e| e.gust_at(time));
+        if self.wind.is_some() || gust.is_some() {
             // The air at each body now, held over the step.
+            let wind = self.wind.as_ref();
+            let air = |at: &Vector3<f64>| {
+                let wind = wind.map_or_else(Vector3::zeros, |w| w.velocity_at(at));
+                gust.map_or(wind, |g| wind + g)
+            };
             let (load, _) = model.load(&self.state);
             let vehicles = model.vehicle_states(&self.state, &mut self.views);
             for (i, vehicle) in vehicles.iter().enumerate() {
-                model.set_air_at_vehicle(&mut self.input, i, wind.velocity_at(&vehicle.position));
+                model.set_air_at_vehicle(&mut self.input, i, air(&vehicle.position));
             }
-            model.set_air_at_load(&mut self.input, wind.velocity_at(&load));
+            model.set_air_at_load(&mut self.input, air(&load));
         }
         // Each stepped state was checked finite by the integrator; the first is checked here.
         if step == 0

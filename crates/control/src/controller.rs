@@ -36,6 +36,10 @@ pub trait Controller {
     /// The load has been let go (told at the release, or noticed): from the next command on,
     /// fly without it. A controller that models no load ignores it (the default).
     fn release_load(&mut self) {}
+
+    /// `fault` has struck (the controller is told): from the next command on, fly with it. A
+    /// controller with no response to it ignores it (the default).
+    fn fault(&mut self, _fault: &crate::FaultKind) {}
 }
 
 /// A boxed controller flies as the one inside (a scenario's controller chosen at run time).
@@ -52,5 +56,9 @@ impl<T: Controller + ?Sized> Controller for Box<T> {
 
     fn release_load(&mut self) {
         (**self).release_load();
+    }
+
+    fn fault(&mut self, fault: &crate::FaultKind) {
+        (**self).fault(fault);
     }
 }

@@ -6,6 +6,7 @@ use nalgebra::{Vector2, Vector3};
 use slung_dynamics::{Integrable, Plant, SlungLoadModel, State, StateDerivative, TeamDerivative, TeamModel, TeamState};
 
 use crate::controller::{ControlOutput, Controller};
+use crate::fault::FaultKind;
 use crate::guidance::{ForceField, Viewpoint, heading};
 use crate::record::Motion;
 use crate::reference::ReferenceSample;
@@ -30,6 +31,9 @@ pub trait Pilot<P: Plant + ?Sized> {
 
     /// The load has been let go (told, or noticed): fly without it from the next command on.
     fn lose_load(&mut self);
+
+    /// `fault` has struck and the controller is told (see [`crate::FaultKind`]).
+    fn fault(&mut self, fault: &FaultKind);
 }
 
 impl<C: Controller + ?Sized> Pilot<SlungLoadModel> for C {
@@ -48,6 +52,10 @@ impl<C: Controller + ?Sized> Pilot<SlungLoadModel> for C {
     fn lose_load(&mut self) {
         Controller::release_load(self);
     }
+
+    fn fault(&mut self, fault: &FaultKind) {
+        Controller::fault(self, fault);
+    }
 }
 
 impl<C: TeamController + ?Sized> Pilot<TeamModel> for C {
@@ -65,6 +73,10 @@ impl<C: TeamController + ?Sized> Pilot<TeamModel> for C {
 
     fn lose_load(&mut self) {
         TeamController::release_load(self);
+    }
+
+    fn fault(&mut self, fault: &FaultKind) {
+        TeamController::fault(self, fault);
     }
 }
 

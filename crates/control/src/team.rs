@@ -107,7 +107,6 @@ impl TeamFormation {
                     cable_direction_rate: Vector3::zeros(),
                     cable_extension: 0.0,
                     cable_extension_rate: 0.0,
-                    cable_cut: false,
                 }
             })
             .collect();
@@ -135,6 +134,10 @@ pub trait TeamController {
     /// The load has been let go (told, or noticed by a vehicle): fly without it from the next
     /// command on. A law that models no load ignores it (the default).
     fn release_load(&mut self) {}
+
+    /// `fault` has struck (the law is told): from the next command on, fly with it. A law
+    /// with no response to it ignores it (the default).
+    fn fault(&mut self, _fault: &crate::FaultKind) {}
 }
 
 /// A boxed team controller flies as the one inside.
@@ -151,6 +154,10 @@ impl<T: TeamController + ?Sized> TeamController for Box<T> {
 
     fn release_load(&mut self) {
         (**self).release_load();
+    }
+
+    fn fault(&mut self, fault: &crate::FaultKind) {
+        (**self).fault(fault);
     }
 }
 
@@ -174,6 +181,19 @@ pub struct TeamLoadGeometric {
     /// flies to its taut place and the load waits on the ground, so that no vehicle lifts it
     /// alone; from then on the cable law flies them all.
     all_taut: bool,
+    /// The vehicles lost to a fault the law was told of, each as it was lost.
+    lost: [Option<Lost>; slung_dynamics::MAX_TEAM],
+    /// The shares over the vehicles that carry the load, once one is lost.
+    carriers: Option<(FormationShares, PerVehicle<usize>)>,
+}
+
+/// How a vehicle was lost to the team (module docs, "Faults").
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Lost {
+    /// Its cable snapped: it holds the place it is first commanded at after the fault.
+    Snapped(Option<Vector3<f64>>),
+    /// Its rotors stopped: it hangs on its cable, a weight the others carry with the load.
+    Stopped,
 }
 
 /// A load's reference this far above its resting height has left the ground, m.
@@ -280,6 +300,8 @@ impl TeamLoadGeometric {
             ground_rest: None,
             lifted: false,
             all_taut: false,
+            lost: [None; slung_dynamics::MAX_TEAM],
+            carriers: None,
         })
     }
 
@@ -309,7 +331,7 @@ impl TeamLoadGeometric {
     ) -> (PerVehicle<Vector3<f64>>, Vector3<f64>) {
         let p = &self.params;
         let g = &self.gains;
-        let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
+        let total_mass = self.flying_mass();
         let e_x = measured.load_position - reference.position;
         let e_v = measured.load_velocity - reference.velocity;
         // The field's push, as for one vehicle: a saturated acceleration of the whole team.
@@ -317,8 +339,50 @@ impl TeamLoadGeometric {
         let a_c = reference.acceleration - (g.position * e_x + g.velocity * e_v) / total_mass
             + Vector3::new(a_field.x, a_field.y, 0.0);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
-        let load_force = p.load_mass * (a_c + gravity);
-        (self.shares.pulls(&load_force), a_c)
+        let load_force = self.carried_mass() * (a_c + gravity);
+        let pulls = match &self.carriers {
+            None => self.shares.pulls(&load_force),
+            Some((shares, carriers)) => {
+                let mut pulls: PerVehicle<Vector3<f64>> = (0..p.vehicles.len()).map(|_| Vector3::zeros()).collect();
+                for (&i, pull) in carriers.iter().zip(shares.pulls(&load_force)) {
+                    pulls[i] = pull;
+                }
+                pulls
+            }
+        };
+        (pulls, a_c)
+    }
+
+    /// The mass the law moves, kg: the load's and every vehicle's still joined to it.
+    fn flying_mass(&self) -> f64 {
+        let p = &self.params;
+        let joined = |i: &usize| !matches!(self.lost[*i], Some(Lost::Snapped(_)));
+        p.load_mass + (0..p.vehicles.len()).filter(joined).map(|i| p.vehicles[i].mass).sum::<f64>()
+    }
+
+    /// The mass the cables that carry hold up, kg: the load's and each stopped vehicle's
+    /// hanging from it.
+    fn carried_mass(&self) -> f64 {
+        let p = &self.params;
+        let stopped = (0..p.vehicles.len()).filter(|&i| self.lost[i] == Some(Lost::Stopped));
+        stopped.fold(p.load_mass, |mass, i| mass + p.vehicles[i].mass)
+    }
+
+    /// Each lost vehicle's command over `command`: a stopped one's rotors off, a snapped one
+    /// holding its place.
+    fn command_lost(&mut self, command: &mut TeamCommand, measured: &TeamState, reference: &ReferenceSample) {
+        for i in 0..command.len() {
+            match self.lost[i] {
+                None => {}
+                Some(Lost::Stopped) => command[i] = ControlOutput::default(),
+                Some(Lost::Snapped(hold)) => {
+                    let place = hold.unwrap_or_else(|| measured.vehicle_position(i, self.params.cable_lengths[i]));
+                    self.lost[i] = Some(Lost::Snapped(Some(place)));
+                    let target = (place, Vector3::zeros(), Vector3::zeros());
+                    command[i] = self.fly_to(i, measured, reference, target, &Vector2::zeros());
+                }
+            }
+        }
     }
 }
 
@@ -370,7 +434,7 @@ impl TeamLoadGeometric {
     ) -> ControlOutput {
         let p = &self.params;
         let g = &self.gains;
-        let total_mass = p.load_mass + p.vehicles.iter().map(|v| v.mass).sum::<f64>();
+        let total_mass = self.flying_mass();
         let a_field = saturated_acceleration(external_force_xy, total_mass, g.external_acceleration_max);
         let (vehicle, l) = (&p.vehicles[i], p.cable_lengths[i]);
         let e = measured.vehicle_position(i, l) - place;
@@ -421,6 +485,44 @@ impl TeamController for TeamLoadGeometric {
         reference: &ReferenceSample,
         external_force_xy: &Vector2<f64>,
     ) -> TeamCommand {
+        let mut command = self.carry(measured, reference, external_force_xy);
+        if self.carriers.is_some() {
+            self.command_lost(&mut command, measured, reference);
+        }
+        command
+    }
+
+    fn release_load(&mut self) {
+        self.released = true;
+    }
+
+    /// A vehicle lost (its cable snapped, its rotors stopped): the others share the load (and
+    /// a stopped vehicle's weight) in the formation without it.
+    fn fault(&mut self, fault: &crate::FaultKind) {
+        let Some(i) = fault.lost_vehicle().filter(|&i| i < self.params.vehicles.len() && self.lost[i].is_none()) else {
+            return;
+        };
+        self.lost[i] = Some(match fault {
+            crate::FaultKind::VehicleStop { .. } => Lost::Stopped,
+            _ => Lost::Snapped(None),
+        });
+        let carriers: PerVehicle<usize> = (0..self.params.vehicles.len()).filter(|&j| self.lost[j].is_none()).collect();
+        let formation = TeamFormation {
+            azimuths: carriers.iter().map(|&j| self.formation.azimuths[j]).collect(),
+            spreads: carriers.iter().map(|&j| self.formation.spreads[j]).collect(),
+        };
+        self.carriers = Some((FormationShares::unchecked(&formation), carriers));
+    }
+}
+
+impl TeamLoadGeometric {
+    /// The commands of the vehicles that carry the load (a lost vehicle's is overwritten).
+    fn carry(
+        &mut self,
+        measured: &TeamState,
+        reference: &ReferenceSample,
+        external_force_xy: &Vector2<f64>,
+    ) -> TeamCommand {
         if self.released {
             return self.hold_places(measured, reference, external_force_xy);
         }
@@ -429,7 +531,12 @@ impl TeamController for TeamLoadGeometric {
         let (pulls, a_c) = self.cable_pulls(measured, reference, external_force_xy);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         if let Some(rest) = self.ground_rest {
-            self.all_taut |= measured.members.iter().all(|m| m.cable_extension >= -TAUT_MARGIN);
+            let lost = &self.lost;
+            self.all_taut |= measured
+                .members
+                .iter()
+                .enumerate()
+                .all(|(i, m)| lost[i].is_some() || m.cable_extension >= -TAUT_MARGIN);
             if !self.all_taut {
                 // Taking off: each vehicle to where its cable is taut along the direction the law
                 // wants, moving with the load, the law's pull held back (it would draw a vehicle on
@@ -460,10 +567,6 @@ impl TeamController for TeamLoadGeometric {
             command.push(self.vehicle_command(i, measured, reference, force, pull * q));
         }
         command
-    }
-
-    fn release_load(&mut self) {
-        self.released = true;
     }
 }
 

@@ -75,7 +75,6 @@ fn team(n: usize) -> (TeamModel, TeamState, TeamInput) {
                 cable_direction_rate: Vector3::new(0.1 * s, -0.1 * c, 0.0),
                 cable_extension: 0.0,
                 cable_extension_rate: 0.0,
-                cable_cut: false,
             }
         })
         .collect();

@@ -61,6 +61,6 @@ pub use plant::{CableStep, Fault, Plant, VehicleStates, vehicle_states};
 pub use rotors::{MotorLag, RotorAllocation, RotorForces};
 pub use state::{LoadAngles, State};
 pub use team::{
-    MAX_TEAM, Member, MemberDerivative, PerVehicle, TeamDerivative, TeamDrag, TeamInput, TeamModel, TeamParams,
-    TeamState,
+    CutCables, MAX_TEAM, Member, MemberDerivative, PerVehicle, TeamDerivative, TeamDrag, TeamInput, TeamModel,
+    TeamParams, TeamState,
 };

@@ -349,16 +349,10 @@ impl Plant for TeamModel {
         TeamState {
             load_position: load_position / n,
             load_velocity: load_velocity / n,
-            // A cut cable is cut whatever the sensors say.
-            members: measured
-                .iter()
-                .zip(&truth.members)
-                .map(|(view, m)| crate::team::Member {
-                    cable_cut: m.cable_cut,
-                    ..crate::team::Member::of_vehicle(view)
-                })
-                .collect(),
+            members: measured.iter().map(crate::team::Member::of_vehicle).collect(),
             load_released: truth.load_released,
+            // A cut cable is cut whatever the sensors say.
+            cut_cables: truth.cut_cables,
         }
     }
 
@@ -378,7 +372,8 @@ impl Plant for TeamModel {
             return Err(Fault::CablePushes { cable, tension });
         }
         let lengths = &self.params().cable_lengths;
-        for (member, &l) in state.members.iter().zip(lengths).filter(|(m, _)| !m.cable_cut) {
+        let joined = state.members.iter().zip(lengths).enumerate().filter(|(i, _)| !state.cut_cables.contains(*i));
+        for (_, (member, &l)) in joined {
             let distance = l + member.cable_extension;
             if distance < MIN_LOAD_DISTANCE_FRACTION * l {
                 return fail("vehicle-to-load distance (a slack load reached its vehicle)", distance);

@@ -41,7 +41,7 @@
 //! load and each vehicle as on one vehicle's ([`crate::GroundParams`]); a load resting on it
 //! leaves its cables slack, so a team flies it on elastic cables.
 //!
-//! **A cut cable** ([`Member::cable_cut`], [`TeamModel::cut_cable`]): cable i no longer joins
+//! **A cut cable** ([`TeamState::cut_cables`], [`TeamState::cut_cable`]): cable i no longer joins
 //! vehicle i to the load, T_i = 0; the free body's coordinates follow the elastic equations
 //! above with no tension, as after a release, and the other cables carry the load (their rigid
 //! constraints solved without it).
@@ -91,9 +91,6 @@ pub struct Member {
     pub cable_extension: f64,
     /// Its time derivative ė_i, m/s.
     pub cable_extension_rate: f64,
-    /// Whether the cable has been cut (it snapped): it pulls neither body from then on, and
-    /// its direction and extension only locate the load from the vehicle.
-    pub cable_cut: bool,
 }
 
 /// The state of a team, world frame (z up).
@@ -108,6 +105,42 @@ pub struct TeamState {
     /// Whether the load has been let go: no cable pulls it from then on, and each member's
     /// cable direction and extension only locate the free load from its vehicle.
     pub load_released: bool,
+    /// Which cables have been cut (they snapped), by vehicle: each pulls neither body from
+    /// then on, its direction and extension only locating the load from its vehicle.
+    pub cut_cables: CutCables,
+}
+
+/// A set of a team's cables, by vehicle index (< [`MAX_TEAM`]): those cut.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CutCables(u8);
+
+impl CutCables {
+    /// Whether cable `i` is in the set.
+    #[inline]
+    pub fn contains(self, i: usize) -> bool {
+        self.0 & (1 << i) != 0
+    }
+
+    /// Puts cable `i` in the set.
+    pub fn insert(&mut self, i: usize) {
+        self.0 |= 1 << i;
+    }
+
+    /// Takes cable `i` out of the set.
+    pub fn remove(&mut self, i: usize) {
+        self.0 &= !(1 << i);
+    }
+
+    /// Whether no cable is in the set (one test, whatever the team's size).
+    #[inline]
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// How many cables are in the set.
+    pub fn len(self) -> usize {
+        self.0.count_ones() as usize
+    }
 }
 
 impl Clone for TeamState {
@@ -117,6 +150,7 @@ impl Clone for TeamState {
             load_velocity: self.load_velocity,
             members: self.members.clone(),
             load_released: self.load_released,
+            cut_cables: self.cut_cables,
         }
     }
 
@@ -127,6 +161,7 @@ impl Clone for TeamState {
         self.load_velocity = source.load_velocity;
         self.members.clone_from(&source.members);
         self.load_released = source.load_released;
+        self.cut_cables = source.cut_cables;
     }
 }
 
@@ -146,7 +181,6 @@ impl Member {
             cable_direction_rate: state.cable_direction_rate,
             cable_extension: state.cable_extension,
             cable_extension_rate: state.cable_extension_rate,
-            cable_cut: false,
         }
     }
 }
@@ -155,7 +189,7 @@ impl TeamState {
     /// The team's load at `load_position` moving at `load_velocity` (m, m/s), carried by
     /// `members`.
     pub fn new(load_position: Vector3<f64>, load_velocity: Vector3<f64>, members: PerVehicle<Member>) -> Self {
-        Self { load_position, load_velocity, members, load_released: false }
+        Self { load_position, load_velocity, members, load_released: false, cut_cables: CutCables::default() }
     }
 
     /// Vehicle `i` as one vehicle's model holds it, on a cable of `cable_length` m: its
@@ -172,15 +206,15 @@ impl TeamState {
             cable_extension: m.cable_extension,
             cable_extension_rate: m.cable_extension_rate,
             // A vehicle whose cable is cut carries nothing, as after a release.
-            load_released: self.load_released || m.cable_cut,
+            load_released: self.load_released | self.cut_cables.contains(i),
         }
     }
 
     /// The same state with cable `i` cut (module docs); with every cable cut, the load is let
     /// go.
     pub fn cut_cable(&mut self, i: usize) {
-        self.members[i].cable_cut = true;
-        self.load_released |= self.members.iter().all(|m| m.cable_cut);
+        self.cut_cables.insert(i);
+        self.load_released |= self.cut_cables.len() == self.members.len();
     }
 
     /// Vehicle `i`'s position x_L − (l_i + e_i) q_i, m, on a cable of `cable_length` m.
@@ -512,6 +546,44 @@ impl TeamModel {
             self.elastic(state, torques, &free, free_load, (stiffness, damping), out);
             return;
         }
+        // Monomorphised twice: a team with no cable cut pays no test per cable.
+        if !state.cut_cables.is_empty() {
+            self.rigid_with_cuts(state, torques, &free, free_load, out);
+        } else {
+            self.rigid::<false>(state, torques, &free, free_load, out);
+        }
+    }
+
+    /// [`TeamModel::rigid`] with cables cut, out of the way of the common case.
+    #[cold]
+    #[inline(never)]
+    fn rigid_with_cuts(
+        &self,
+        state: &TeamState,
+        torques: &[Vector3<f64>],
+        free: &[Vector3<f64>; MAX_TEAM],
+        free_load: Vector3<f64>,
+        out: &mut TeamDerivative,
+    ) {
+        self.rigid::<true>(state, torques, free, free_load, out);
+    }
+
+    /// The derivative with rigid cables (module docs) into `out`, given the vehicles' torques
+    /// and each body's acceleration without the cables; with `CUTS`, the cut cables' vehicles
+    /// as free bodies.
+    #[inline(always)]
+    fn rigid<const CUTS: bool>(
+        &self,
+        state: &TeamState,
+        torques: &[Vector3<f64>],
+        free: &[Vector3<f64>; MAX_TEAM],
+        free_load: Vector3<f64>,
+        out: &mut TeamDerivative,
+    ) {
+        let p = &self.params;
+        let members = &state.members[..];
+        let n = members.len();
+        let bodies = &self.bodies[..n];
         // The load's effective mass M = m_L I + Σ m_i q_i q_iᵀ (its upper triangle, row by row)
         // and M ẍ_L = m_L a_L + Σ m_i q_i (q_i·a_i − l_i |q̇_i|²): one 3 × 3 solve whatever N.
         let mut mass = [p.load_mass, 0.0, 0.0, p.load_mass, 0.0, p.load_mass];
@@ -519,7 +591,7 @@ impl TeamModel {
         let mut centripetal = [0.0; MAX_TEAM];
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
-            if m.cable_cut {
+            if CUTS && state.cut_cables.contains(i) {
                 continue;
             }
             let q = m.cable_direction;
@@ -534,7 +606,7 @@ impl TeamModel {
         out.load_acceleration = load_acceleration;
         for i in 0..n {
             let (m, body) = (&members[i], &bodies[i]);
-            if m.cable_cut {
+            if CUTS && state.cut_cables.contains(i) {
                 out.tensions.push(0.0);
                 out.members.push(free_member(m, body, &free[i], &load_acceleration, &torques[i]));
                 continue;
@@ -568,14 +640,15 @@ impl TeamModel {
         (stiffness, damping): (f64, f64),
         out: &mut TeamDerivative,
     ) {
-        let tension = |m: &Member| {
-            if m.cable_cut {
+        let cut = state.cut_cables;
+        let tension = |(i, m): (usize, &Member)| {
+            if cut.contains(i) {
                 0.0
             } else {
                 elastic_tension(stiffness, damping, m.cable_extension, m.cable_extension_rate)
             }
         };
-        out.tensions.extend(state.members.iter().map(tension));
+        out.tensions.extend(state.members.iter().enumerate().map(tension));
         let tensions = &out.tensions;
         let pull: Vector3<f64> = state.members.iter().zip(tensions).map(|(m, &t)| t * m.cable_direction).sum();
         let load_acceleration = free_load - pull * self.inverse_load_mass;
@@ -625,7 +698,7 @@ impl TeamModel {
                 + vehicle.mass * p.gravity * state.vehicle_position(i, l).z;
             if let crate::CableModel::Elastic { stiffness, .. } = self.cable
                 && !state.load_released
-                && !state.members[i].cable_cut
+                && !state.cut_cables.contains(i)
             {
                 let e = state.members[i].cable_extension.max(0.0);
                 energy += 0.5 * stiffness * e * e;
@@ -757,6 +830,7 @@ fn advance_one_term(state: &TeamState, c: f64, k: &TeamDerivative, next: &mut Te
     next.load_position = state.load_position + c * k.load_velocity;
     next.load_velocity = state.load_velocity + c * k.load_acceleration;
     next.load_released = state.load_released;
+    next.cut_cables = state.cut_cables;
     next.members.clear();
     for (m, d) in state.members.iter().zip(&k.members) {
         let mut member = *m;
@@ -778,6 +852,7 @@ impl Integrable for TeamState {
         next.load_position = self.load_position;
         next.load_velocity = self.load_velocity;
         next.load_released = self.load_released;
+        next.cut_cables = self.cut_cables;
         next.members.clear();
         for (weight, k) in terms {
             let c = weight * h;

@@ -29,7 +29,6 @@ fn member(direction: Vector3<f64>, rate: Vector3<f64>, attitude: UnitQuaternion<
         cable_direction_rate: rate,
         cable_extension: 0.0,
         cable_extension_rate: 0.0,
-        cable_cut: false,
     }
 }
 
@@ -48,6 +47,7 @@ fn three() -> (TeamModel, TeamState, TeamInput) {
         .into_iter()
         .collect(),
         load_released: false,
+        cut_cables: Default::default(),
     }
     .projected();
     let mut input = TeamInput::none(3);
@@ -104,12 +104,12 @@ fn a_team_of_one_is_the_single_vehicle_model() {
             cable_direction: state.cable_direction,
             cable_direction_rate: state.cable_direction_rate,
             cable_extension: 0.0,
-            cable_cut: false,
             cable_extension_rate: 0.0,
         }]
         .into_iter()
         .collect(),
         load_released: false,
+        cut_cables: Default::default(),
     };
     let team_input = TeamInput {
         thrusts: vec![input.thrust],
@@ -147,7 +147,6 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
             angular_velocity_body: Vector3::zeros(),
             cable_direction: q,
             cable_direction_rate: Vector3::zeros(),
-            cable_cut: false,
             cable_extension: 0.0,
             cable_extension_rate: 0.0,
         }
@@ -160,6 +159,7 @@ fn two_vehicles_holding_a_load_share_its_weight_over_the_cosine() {
         load_velocity: Vector3::zeros(),
         members: members.into_iter().collect(),
         load_released: false,
+        cut_cables: Default::default(),
     };
     let d = model.derivative(&state, &input);
     for t in &d.tensions {
@@ -362,7 +362,6 @@ fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
                 world_from_body: state.world_from_body,
                 angular_velocity_body: state.angular_velocity_body,
                 cable_direction: n,
-                cable_cut: false,
                 cable_direction_rate: n_rate,
                 cable_extension: extension,
                 cable_extension_rate: rate,
@@ -370,6 +369,7 @@ fn an_elastic_team_of_one_is_the_single_vehicle_elastic_model() {
             .into_iter()
             .collect(),
             load_released: false,
+            cut_cables: Default::default(),
         };
         let team_input =
             TeamInput { thrusts: vec![input.thrust], torques_body: vec![input.torque_body], ..TeamInput::none(1) };
@@ -534,7 +534,7 @@ fn a_cut_cable_leaves_the_others_carrying_the_load_and_its_vehicle_free() {
     let pair = team(&[0.5, 0.6]);
     let mut pair_state = state.clone();
     pair_state.members.truncate(2);
-    pair_state.members.iter_mut().for_each(|m| assert!(!m.cable_cut));
+    pair_state.cut_cables.remove(2);
     let pair_input = TeamInput {
         thrusts: input.thrusts[..2].to_vec(),
         torques_body: input.torques_body[..2].to_vec(),

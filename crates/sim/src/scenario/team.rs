@@ -411,7 +411,6 @@ fn member(
         cable_direction_rate: (relative - along * q) / rho,
         cable_extension: extension,
         cable_extension_rate: extension_rate,
-        cable_cut: false,
     })
 }
 
