@@ -182,9 +182,9 @@ pub struct TeamLoadGeometric {
     /// alone; from then on the cable law flies them all.
     all_taut: bool,
     /// The vehicles lost to a fault the law was told of, each as it was lost.
-    lost: [Option<Lost>; slung_dynamics::MAX_TEAM],
+    lost: Vec<Option<Lost>>,
     /// The shares over the vehicles that carry the load, once one is lost.
-    carriers: Option<(FormationShares, PerVehicle<usize>)>,
+    carriers: Option<Box<(FormationShares, PerVehicle<usize>)>>,
 }
 
 /// How a vehicle was lost to the team (module docs, "Faults").
@@ -290,6 +290,7 @@ impl TeamLoadGeometric {
         gains.validate()?;
         let shares = FormationShares::try_new(&formation, params.vehicles.len())?;
         let allocations = params.vehicles.iter().map(RotorAllocation::try_new).collect::<Result<Vec<_>, _>>()?;
+        let lost = vec![None; allocations.len()];
         Ok(Self {
             gains,
             formation,
@@ -300,7 +301,7 @@ impl TeamLoadGeometric {
             ground_rest: None,
             lifted: false,
             all_taut: false,
-            lost: [None; slung_dynamics::MAX_TEAM],
+            lost,
             carriers: None,
         })
     }
@@ -340,7 +341,7 @@ impl TeamLoadGeometric {
             + Vector3::new(a_field.x, a_field.y, 0.0);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
         let load_force = self.carried_mass() * (a_c + gravity);
-        let pulls = match &self.carriers {
+        let pulls = match self.carriers.as_deref() {
             None => self.shares.pulls(&load_force),
             Some((shares, carriers)) => {
                 let mut pulls: PerVehicle<Vector3<f64>> = (0..p.vehicles.len()).map(|_| Vector3::zeros()).collect();
@@ -511,7 +512,7 @@ impl TeamController for TeamLoadGeometric {
             azimuths: carriers.iter().map(|&j| self.formation.azimuths[j]).collect(),
             spreads: carriers.iter().map(|&j| self.formation.spreads[j]).collect(),
         };
-        self.carriers = Some((FormationShares::unchecked(&formation), carriers));
+        self.carriers = Some(Box::new((FormationShares::unchecked(&formation), carriers)));
     }
 }
 
