@@ -22,6 +22,7 @@
 //!   release, sensors, LIDAR, the controller's beliefs, Ctrl-C;
 //! - `determinism`: same scenario and seed, same bytes; obstacle order does not matter;
 //! - `corrupt_logs`: corrupt, truncated and bit-flipped logs refused by every reader;
+//! - `faults`: a cable that snaps, a rotor that fails, a gust; what followed; bad faults;
 //! - `embedding`: a crate that depends on `slung` alone gets no command-line crate;
 //! - `trust`: error-message snapshots, a bounded fuzz of parse + validate, divergence
 //!   detection, a killed run.
@@ -45,6 +46,8 @@ mod determinism;
 mod embedding;
 #[path = "e2e/export.rs"]
 mod export;
+#[path = "e2e/faults.rs"]
+mod faults;
 #[path = "e2e/ladder.rs"]
 mod ladder;
 #[path = "e2e/load_geometric.rs"]

@@ -26,7 +26,7 @@ use slung_dynamics::{
 use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
 use crate::controller::ControlOutput;
 use crate::error::ControlError;
-use crate::fault::{FaultEffects, FaultKind, FaultProgress, InjectedFault};
+use crate::fault::{FaultEffects, FaultKind, FaultProgress, InjectedFault, StruckFault};
 use crate::guidance::{ForceField, Guidance, Viewpoint};
 use crate::pilot::{Flown, Pilot};
 use crate::record::{Observer, RunEnd, StepRecord};
@@ -363,8 +363,8 @@ pub struct Stepper<L: Borrow<ClosedLoop<P>>, P: Flown = SlungLoadModel> {
     /// Which vehicles learnt at this step that the load is gone.
     noticed: [bool; MAX_TEAM],
     faults: FaultProgress,
-    /// The faults that struck at this step, by index.
-    struck: Vec<usize>,
+    /// The faults that struck at this step.
+    struck: Vec<StruckFault>,
 }
 
 impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
@@ -577,7 +577,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
 #[allow(clippy::too_many_arguments)]
 fn strike<P: Flown>(
     faults: &mut FaultProgress,
-    struck: &mut Vec<usize>,
+    struck: &mut Vec<StruckFault>,
     step: u64,
     time: f64,
     model: &P,
@@ -586,8 +586,7 @@ fn strike<P: Flown>(
     controller: &mut dyn Pilot<P>,
 ) {
     faults.due(step, struck);
-    for &i in struck.iter() {
-        let fault = faults.fault(i);
+    for StruckFault { fault, .. } in struck.iter() {
         if let Some(cable) = effects.get_or_insert_default().strike(&fault.kind, time) {
             model.cut_cable(state, cable);
         }
@@ -704,8 +703,10 @@ impl<L: Borrow<ClosedLoop<P>>, P: Plant> Physics<L, P> {
         if let Some(effects) = effects {
             effects.limit_rotors(model, &cl.allocations, &mut self.input, &mut self.applied, time);
         }
-        let gust = effects.and_then(|e| e.gust_at(time));
-        if self.wind.is_some() || gust.is_some() {
+        // Once a gust has blown, the air is set at every step: it stops when the gust ends.
+        let gusty = effects.is_some_and(|e| e.gust.is_some());
+        if self.wind.is_some() || gusty {
+            let gust = effects.and_then(|e| e.gust_at(time));
             // The air at each body now, held over the step.
             let wind = self.wind.as_ref();
             let air = |at: &Vector3<f64>| {

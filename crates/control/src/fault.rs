@@ -99,6 +99,16 @@ pub struct InjectedFault {
     pub told: bool,
 }
 
+/// A fault as it strikes: its index in the loop's list ([`crate::ClosedLoop::faults`]) and
+/// what it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StruckFault {
+    /// Its index in the loop's list.
+    pub index: usize,
+    /// The fault.
+    pub fault: InjectedFault,
+}
+
 /// A rotor's limit at a fault, as the loop applies it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct RotorLimit {
@@ -222,7 +232,7 @@ impl FaultProgress {
 
     /// The faults that strike at the start of `step`, by index, written over `out` (cleared
     /// first).
-    pub(crate) fn due(&mut self, step: u64, out: &mut Vec<usize>) {
+    pub(crate) fn due(&mut self, step: u64, out: &mut Vec<StruckFault>) {
         out.clear();
         if step < self.next_due {
             return;
@@ -230,7 +240,7 @@ impl FaultProgress {
         for (i, (scheduled, struck)) in self.scheduled.iter().zip(&mut self.struck).enumerate() {
             if !*struck && *scheduled == Some(step) {
                 *struck = true;
-                out.push(i);
+                out.push(StruckFault { index: i, fault: self.faults[i] });
             }
         }
         self.next_due = self
@@ -252,11 +262,6 @@ impl FaultProgress {
     /// nothing to do).
     pub(crate) fn waits_along(&self) -> bool {
         self.any_along
-    }
-
-    /// Fault `i`.
-    pub(crate) fn fault(&self, i: usize) -> &InjectedFault {
-        &self.faults[i]
     }
 }
 
@@ -293,7 +298,7 @@ mod tests {
                     progress.at_tick(step, &State::hover(Vector3::new(2.0, 0.0, 1.0)));
                 }
                 progress.due(step, &mut out);
-                out.clone()
+                out.iter().map(|s| s.index).collect()
             })
             .collect();
         assert_eq!(struck, [vec![], vec![], vec![], vec![], vec![], vec![0], vec![1], vec![]]);

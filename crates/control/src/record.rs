@@ -48,9 +48,8 @@ pub struct StepRecord<'a> {
     /// Per vehicle: whether it learnt at this step (a control tick) that the load is gone
     /// (told, or its detector noticing).
     pub release_noticed: &'a [bool],
-    /// The faults that struck at the start of this step, by their index in the loop's list
-    /// ([`crate::ClosedLoop::faults`]).
-    pub faults_struck: &'a [usize],
+    /// The faults that struck at the start of this step.
+    pub faults_struck: &'a [crate::StruckFault],
 }
 
 /// A body's position (m), velocity (m/s) and acceleration (m/s²), world frame.

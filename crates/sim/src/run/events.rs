@@ -4,6 +4,7 @@
 //! finds them step by step; [`CableEvents`] is the observer that sums them up for the
 //! summary, and the MCAP recorder logs them.
 
+use slung_control::FaultKind;
 use std::ops::ControlFlow;
 
 use nalgebra::Vector2;
@@ -33,6 +34,16 @@ pub enum EventKind {
     Release,
     /// The controller learnt that the load is gone (told, or noticing it).
     ReleaseNoticed,
+    /// A rotor lost force (a `[[faults]]` of kind "rotor").
+    RotorFailure,
+    /// A cable snapped.
+    CableSnap,
+    /// A vehicle's rotors stopped.
+    VehicleStop,
+    /// A gust began.
+    Gust,
+    /// The controller learnt of a fault (told).
+    FaultNoticed,
 }
 
 impl EventKind {
@@ -48,6 +59,11 @@ impl EventKind {
             Self::VehicleTouchDown => "vehicle_touch_down",
             Self::Release => "release",
             Self::ReleaseNoticed => "release_noticed",
+            Self::RotorFailure => "rotor_failure",
+            Self::CableSnap => "cable_snap",
+            Self::VehicleStop => "vehicle_stop",
+            Self::Gust => "gust",
+            Self::FaultNoticed => "fault_noticed",
         }
     }
 }
@@ -180,6 +196,19 @@ impl EventDetector {
         for (i, _) in r.release_noticed.iter().enumerate().filter(|(_, noticed)| **noticed) {
             events.push(EventMessage::at(r.time, EventKind::ReleaseNoticed, who(i)));
         }
+        for struck in r.faults_struck {
+            let kind = match struck.fault.kind {
+                FaultKind::Rotor { .. } => EventKind::RotorFailure,
+                FaultKind::CableSnap { .. } => EventKind::CableSnap,
+                FaultKind::VehicleStop { .. } => EventKind::VehicleStop,
+                FaultKind::Gust { .. } => EventKind::Gust,
+            };
+            let vehicle = struck.fault.kind.vehicle().and_then(who);
+            events.push(EventMessage::at(r.time, kind, vehicle));
+            if struck.fault.told {
+                events.push(EventMessage::at(r.time, EventKind::FaultNoticed, vehicle));
+            }
+        }
         for (i, cable) in r.cables.iter().enumerate() {
             if let Some(j) = cable.jerk {
                 events.push(EventMessage {
@@ -296,7 +325,12 @@ impl Observer for CableEvents {
                 | EventKind::VehicleLiftOff
                 | EventKind::VehicleTouchDown
                 | EventKind::Release
-                | EventKind::ReleaseNoticed => {}
+                | EventKind::ReleaseNoticed
+                | EventKind::RotorFailure
+                | EventKind::CableSnap
+                | EventKind::VehicleStop
+                | EventKind::Gust
+                | EventKind::FaultNoticed => {}
             }
         }
         if r.vehicles.iter().any(|v| v.cable_slack()) {

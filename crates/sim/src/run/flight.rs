@@ -14,6 +14,7 @@ use slung_dynamics::{SlungLoadModel, TeamModel};
 use crate::error::SimError;
 use crate::run::contact::ContactStop;
 use crate::run::events::CableEvents;
+use crate::run::faults::FaultMetrics;
 use crate::run::field::{FieldAdapter, PlannerGuidance};
 use crate::run::metrics::{Line, MissionMetrics};
 use crate::run::outcome::{Delivery, LoopEnd, Outcome, judge};
@@ -94,6 +95,7 @@ struct RunObservers {
     events: Option<CableEvents>,
     release: Option<ReleaseMetrics>,
     team: Option<TeamMetrics>,
+    faults: Option<FaultMetrics>,
     contact: ContactStop,
 }
 
@@ -170,6 +172,14 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
                 .release()
                 .map(|r| ReleaseMetrics::new(scenario.bodies.load_radius, r.target, r.informed, plant.names)),
             team: (!plant.names.is_empty()).then(|| TeamMetrics::new(plant.names, physics_dt)),
+            faults: (!closed_loop.faults().is_empty()).then(|| {
+                FaultMetrics::new(
+                    closed_loop.faults(),
+                    plant.names,
+                    scenario.bodies.vehicle_radius,
+                    scenario.bodies.load_radius,
+                )
+            }),
             contact: ContactStop::new(forest.clone(), scenario.bodies, ground, plant.names),
         };
         let sensors =
@@ -249,10 +259,10 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
             return true;
         }
         let Self { controller, reference, field, planner, sensors, observers: own, stepper, end, .. } = self;
-        let RunObservers { metrics, events, release, team, contact } = own;
+        let RunObservers { metrics, events, release, team, faults, contact } = own;
         // The order of the observers is the order of their work at each step: metrics and events
         // count the step, the log records it, then a contact may stop the run.
-        let mut watch = ((((metrics, events), release), team), (log, (contact, observers)));
+        let mut watch = (((((metrics, events), release), team), faults), (log, (contact, observers)));
         let mut parts = FlightParts {
             controller,
             reference: reference.as_reference(),
@@ -320,6 +330,7 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
             planner: self.planner.as_ref().map(PlannerGuidance::summary),
             release: o.release.as_ref().map(ReleaseMetrics::summary),
             team: o.team.as_ref().map(|t| t.summary(o.contact.closest_vehicles())),
+            faults: o.faults.as_ref().map(FaultMetrics::summary),
         }
     }
 

@@ -59,6 +59,9 @@ pub struct Summary {
     /// Each vehicle and cable of a team, for a team's runs (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub team: Option<TeamSummary>,
+    /// Each fault and what followed it, for runs with `[[faults]]` (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<Vec<crate::run::faults::FaultSummary>>,
 }
 
 /// How the body the mission is for (the vehicle; a team's load) flew it.
@@ -227,6 +230,29 @@ impl Summary {
                     ),
                 ));
             }
+        }
+        for f in self.faults.iter().flatten() {
+            let what = match (&f.vehicle, f.rotor) {
+                (Some(v), Some(r)) => format!("`{v}` rotor {r}"),
+                (Some(v), None) => format!("{} `{v}`", f.kind),
+                (None, Some(r)) => format!("rotor {r}"),
+                (None, None) => f.kind.clone(),
+            };
+            let noticed = if f.told { "told" } else { "not told" };
+            rows.push((format!("fault: {what}"), format!("{} ({noticed})", opt(f.struck_s, "s", 1.0, 3))));
+            rows.push((
+                "  load excursion / vehicle tilt / spin".into(),
+                format!(
+                    "{} / {} / {}",
+                    opt(f.load_max_excursion_m, "m", 1.0, 3),
+                    f.vehicle_peak_tilt_deg.map_or("—".into(), |t| format!("{t:.2}°")),
+                    opt(f.vehicle_peak_spin_rate, "rad/s", 1.0, 2)
+                ),
+            ));
+            rows.push((
+                "  vehicle / load down".into(),
+                format!("{} / {}", opt(f.vehicle_down_s, "s", 1.0, 3), opt(f.load_down_s, "s", 1.0, 3)),
+            ));
         }
         let width = rows.iter().map(|(k, _)| k.chars().count()).max().unwrap_or(0);
         let mut out = String::new();

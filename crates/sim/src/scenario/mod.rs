@@ -4,6 +4,7 @@
 //! and key, and dotted-key [`overrides`].
 
 mod build;
+mod faults;
 pub mod overrides;
 mod problem;
 pub mod release;
@@ -240,9 +241,18 @@ impl Scenario {
         self.params.ground
     }
 
-    /// Whether a run has cable or ground events: its cable can go slack, or it has a ground.
+    /// Whether a run has cable, ground or fault events: its cable can go slack, it has a
+    /// ground, or something breaks.
     pub fn has_cable_events(&self) -> bool {
-        self.params.load.cable.can_go_slack() || self.params.ground.is_some()
+        self.params.load.cable.can_go_slack() || self.params.ground.is_some() || !self.faults().is_empty()
+    }
+
+    /// What breaks during the run (`[[faults]]`).
+    pub fn faults(&self) -> &[slung_control::InjectedFault] {
+        match &self.team {
+            Some(team) => team.closed_loop.faults(),
+            None => self.closed_loop.faults(),
+        }
     }
 
     /// Whether the mission lands at the target.

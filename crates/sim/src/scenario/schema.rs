@@ -432,6 +432,8 @@ pub(crate) struct RawScenario {
     pub(crate) success: SuccessCriteria,
     pub(crate) lidar: Option<LidarParams>,
     pub(crate) release: Option<RawRelease>,
+    #[serde(default)]
+    pub(crate) faults: Vec<crate::scenario::faults::RawFault>,
 }
 
 /// `vehicles`, when the file has it: a team of at least one. Empty, it would be read as no

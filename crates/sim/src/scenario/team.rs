@@ -332,6 +332,8 @@ impl RawScenario {
         let first = &self.vehicles[0];
         let mut single = self.clone();
         single.vehicles = Vec::new();
+        // A team's faults name its vehicles: the team checks them.
+        single.faults = Vec::new();
         single.vehicle = Some(first.vehicle());
         // The single view's "a wind acts only through drag" asks whether any body has drag.
         let team_drag: f64 = self.vehicles.iter().filter_map(|v| v.drag_area).sum();

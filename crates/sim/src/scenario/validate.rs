@@ -3,6 +3,7 @@
 //! controller, mission) is built here, once. A problem names the dotted key it is about;
 //! [`Scenario::from_toml_named`] turns that key into file:line:column.
 
+use crate::scenario::faults::FaultContext;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -186,7 +187,17 @@ impl RawScenario {
                 ground: scenario.params.ground,
                 arrival_tolerance: scenario.success.arrival_tolerance,
             };
-            let team = team.build(&self, shared)?;
+            let mut team = team.build(&self, shared)?;
+            let drag = team.closed_loop.model().drag();
+            let context = FaultContext {
+                names: Some(&team.names),
+                mission: self.mission.as_ref(),
+                physics_dt: scenario.timing.physics_dt,
+                duration: team.closed_loop.timing().duration,
+                has_drag: drag.load_drag_area > 0.0 || drag.vehicle_drag_areas.iter().any(|&a| a > 0.0),
+            };
+            let faults = crate::scenario::faults::build(&self.faults, &context)?;
+            team.closed_loop = team.closed_loop.with_faults(&faults).map_err(|e| library("faults", e.key(), e))?;
             scenario.timing = *team.closed_loop.timing();
             scenario.team = Some(std::sync::Arc::new(team));
             return Ok(scenario);
@@ -282,6 +293,15 @@ impl RawScenario {
                 .map_err(|e| library("controller.attitude_loop", e.key(), e))?,
             None => closed_loop,
         };
+        let context = FaultContext {
+            names: None,
+            mission: self.mission.as_ref(),
+            physics_dt,
+            duration,
+            has_drag: params.drag.vehicle_drag_area > 0.0 || params.drag.load_drag_area > 0.0,
+        };
+        let faults = crate::scenario::faults::build(&self.faults, &context)?;
+        let closed_loop = closed_loop.with_faults(&faults).map_err(|e| library("faults", e.key(), e))?;
         let controller = match self.controller.kind {
             ControllerKind::Pfl => ControllerSpec::Pfl(
                 PflController::try_new(believed.clone(), self.pfl_gains())

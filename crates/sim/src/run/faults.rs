@@ -1,0 +1,123 @@
+//! What followed each fault of a run ([`FaultMetrics`]): when it struck and was noticed, and
+//! from then on the load's largest distance from its reference, the struck vehicle's peak tilt
+//! and spin rate, and when the vehicle and the load came down to the ground.
+
+use std::ops::ControlFlow;
+
+use serde::{Deserialize, Serialize};
+use slung_control::{FaultKind, InjectedFault, Observer, StepRecord};
+
+/// One fault of a run and what followed it. Times in s from the start of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultSummary {
+    /// `rotor`, `cable_snap`, `vehicle_stop` or `gust`.
+    pub kind: String,
+    /// The struck vehicle's name in a team (its index as a string if unnamed; none for one
+    /// vehicle or a gust).
+    pub vehicle: Option<String>,
+    /// The failed rotor, 0–3 (rotor faults).
+    pub rotor: Option<usize>,
+    /// When it struck (none: the run ended first, or its place was never reached).
+    pub struck_s: Option<f64>,
+    /// Whether the controller was told.
+    pub told: bool,
+    /// When the controller learnt of it: at the strike when told; an untold fault is not
+    /// detected (none).
+    pub noticed_s: Option<f64>,
+    /// The load's largest distance from its reference after the strike, m.
+    pub load_max_excursion_m: Option<f64>,
+    /// The struck vehicle's largest tilt after the strike, degrees.
+    pub vehicle_peak_tilt_deg: Option<f64>,
+    /// The struck vehicle's largest body yaw rate |Ω_z| after the strike, rad/s (a vehicle
+    /// that gives up yaw spins).
+    pub vehicle_peak_spin_rate: Option<f64>,
+    /// When the struck vehicle's sphere first came down to the ground after the strike.
+    pub vehicle_down_s: Option<f64>,
+    /// When the load's sphere first came down to the ground after the strike.
+    pub load_down_s: Option<f64>,
+}
+
+/// Observer that follows each fault of a run for its summary.
+#[derive(Debug, Clone)]
+pub struct FaultMetrics {
+    faults: Vec<(InjectedFault, FaultSummary)>,
+    lowest_tilt_cosine: Vec<f64>,
+    vehicle_radius: f64,
+    load_radius: f64,
+}
+
+impl FaultMetrics {
+    /// The metrics of `faults` for a run whose vehicles are `names` (none for one vehicle),
+    /// with bodies of `vehicle_radius` and `load_radius` (m).
+    pub fn new(faults: &[InjectedFault], names: &[String], vehicle_radius: f64, load_radius: f64) -> Self {
+        let faults = faults
+            .iter()
+            .map(|f| {
+                let (kind, rotor) = match f.kind {
+                    FaultKind::Rotor { rotor, .. } => ("rotor", Some(rotor)),
+                    FaultKind::CableSnap { .. } => ("cable_snap", None),
+                    FaultKind::VehicleStop { .. } => ("vehicle_stop", None),
+                    FaultKind::Gust { .. } => ("gust", None),
+                };
+                let vehicle = f
+                    .kind
+                    .vehicle()
+                    .filter(|_| !names.is_empty())
+                    .map(|i| names.get(i).cloned().unwrap_or(i.to_string()));
+                let summary = FaultSummary {
+                    kind: kind.into(),
+                    vehicle,
+                    rotor,
+                    struck_s: None,
+                    told: f.told,
+                    noticed_s: None,
+                    load_max_excursion_m: None,
+                    vehicle_peak_tilt_deg: None,
+                    vehicle_peak_spin_rate: None,
+                    vehicle_down_s: None,
+                    load_down_s: None,
+                };
+                (*f, summary)
+            })
+            .collect::<Vec<_>>();
+        let lowest_tilt_cosine = vec![1.0; faults.len()];
+        Self { faults, lowest_tilt_cosine, vehicle_radius, load_radius }
+    }
+
+    /// The summary's faults section.
+    pub fn summary(&self) -> Vec<FaultSummary> {
+        self.faults.iter().map(|(_, s)| s.clone()).collect()
+    }
+}
+
+impl Observer for FaultMetrics {
+    fn observe(&mut self, r: &StepRecord<'_>) -> ControlFlow<String> {
+        for struck in r.faults_struck {
+            let summary = &mut self.faults[struck.index].1;
+            summary.struck_s = Some(r.time);
+            summary.noticed_s = struck.fault.told.then_some(r.time);
+        }
+        let excursion = (r.load_position - r.reference.position).norm();
+        let load_down = r.load_position.z <= self.load_radius;
+        for ((fault, summary), lowest) in self.faults.iter_mut().zip(&mut self.lowest_tilt_cosine) {
+            if summary.struck_s.is_none() {
+                continue;
+            }
+            summary.load_max_excursion_m = Some(summary.load_max_excursion_m.unwrap_or(0.0).max(excursion));
+            if load_down {
+                summary.load_down_s.get_or_insert(r.time);
+            }
+            let Some(vehicle) = fault.kind.vehicle().and_then(|i| r.vehicles.get(i)) else {
+                continue;
+            };
+            *lowest = lowest.min(vehicle.tilt_cosine());
+            summary.vehicle_peak_tilt_deg = Some(slung_math::acos(lowest.clamp(-1.0, 1.0)).to_degrees());
+            let spin = vehicle.angular_velocity_body.z.abs();
+            summary.vehicle_peak_spin_rate = Some(summary.vehicle_peak_spin_rate.unwrap_or(0.0).max(spin));
+            if vehicle.position.z <= self.vehicle_radius {
+                summary.vehicle_down_s.get_or_insert(r.time);
+            }
+        }
+        ControlFlow::Continue(())
+    }
+}

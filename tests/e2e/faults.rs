@@ -1,0 +1,131 @@
+//! `[[faults]]`: a cable that snaps, a rotor that fails, a gust, each at a time or a place,
+//! for one vehicle and for a team, with what followed in the summary and the events; and the
+//! located errors of a bad fault.
+
+use std::ops::ControlFlow;
+
+use slung::control::{StepRecord, Watch};
+use slung::{Outcome, Scenario, Summary};
+
+use crate::common::{fly, run_logged, scenario_path};
+
+/// `name`'s text with `tables` at its end.
+fn with_tables(name: &str, tables: &str) -> String {
+    format!("{}\n{tables}\n", std::fs::read_to_string(scenario_path(name)).unwrap())
+}
+
+fn scenario(text: &str) -> Scenario {
+    Scenario::from_toml_named(text, "faults.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn snap(told: bool) -> Summary {
+    let tables = format!("[[faults]]\nkind = \"cable_snap\"\nvehicle = \"left\"\nat_x = 1.6\ntold = {told}\n");
+    fly(&scenario(&with_tables("coop-three-line", &tables)))
+}
+
+/// coop-three-line's `left` cable snaps at mid-line (x = 1.6 m along the 3.2 m line): told, the
+/// load-geometric law shares the load over the two left and delivers it; not told, the two
+/// pull for a third that is gone and the load strays a metre and more from its reference.
+#[test]
+fn a_told_team_carries_its_load_on_the_cables_left_after_one_snaps() {
+    let told = snap(true);
+    assert_eq!(told.outcome, Outcome::Delivered, "{:?}", told.reason);
+    let fault = &told.faults.as_ref().unwrap()[0];
+    assert_eq!((fault.kind.as_str(), fault.vehicle.as_deref()), ("cable_snap", Some("left")));
+    // The load's centre reaches x = -1.6 + 1.6 m at about 9.5 s on coop-three-line's schedule.
+    let struck = fault.struck_s.unwrap();
+    assert!((9.0..10.0).contains(&struck), "struck at {struck} s");
+    assert_eq!(fault.noticed_s, Some(struck));
+    let team = told.team.as_ref().unwrap();
+    let left = team.vehicles.iter().find(|v| v.name == "left").unwrap();
+    assert!(left.slack_s > 10.0, "the snapped cable pulls no more: {} s without tension", left.slack_s);
+    assert!(fault.load_max_excursion_m.unwrap() < 0.3, "{:?}", fault.load_max_excursion_m);
+    let untold = snap(false);
+    assert_ne!(untold.outcome, Outcome::Delivered);
+    let strayed = untold.faults.as_ref().unwrap()[0].load_max_excursion_m.unwrap();
+    assert!(strayed > 1.0, "not told, the load strays {strayed} m");
+    assert_eq!(untold.faults.as_ref().unwrap()[0].noticed_s, None);
+}
+
+/// A rotor at 40% of its limit from 6 s: its applied force never passes 0.4 f_max from then
+/// on and is held there (the hover needs more), the other rotors untouched by the limit;
+/// the fault and its notice are events of the log at 6 s.
+#[test]
+fn a_failed_rotor_gives_no_more_than_what_is_left_of_its_limit() {
+    let text = with_tables("paper-exp3", "[[faults]]\nkind = \"rotor\"\nrotor = 2\nforce_factor = 0.4\nat_s = 6.0\n");
+    let faulty = scenario(&text);
+    let limit = 0.4 * faulty.params().vehicle.rotor_force_max;
+    let (mut over, mut at_limit, mut before) = (0.0_f64, 0usize, 0.0_f64);
+    let mut watch = Watch(|r: &StepRecord<'_>| {
+        let f = r.applied_rotor_forces[0].0;
+        if r.time >= 6.0 {
+            over = over.max(f[2] - limit);
+            at_limit += usize::from((f[2] - limit).abs() < 1e-12);
+        } else {
+            before = before.max(f[2]);
+        }
+        ControlFlow::Continue(())
+    });
+    let summary = faulty.simulation().observer(&mut watch).run().unwrap();
+    assert!(before > limit, "the limit bites: {before} N before the fault, {limit} N after");
+    assert!(over <= 0.0, "rotor 2 gave {over} N more than its limit");
+    assert!(at_limit > 100, "held at its limit for {at_limit} steps");
+    let fault = &summary.faults.as_ref().unwrap()[0];
+    assert_eq!((fault.kind.as_str(), fault.rotor, fault.struck_s), ("rotor", Some(2), Some(6.0)));
+    assert!(fault.vehicle_peak_tilt_deg.unwrap() > 10.0, "no response yet: it tilts {:?}", fault.vehicle_peak_tilt_deg);
+    let (_, log) = run_logged(&faulty);
+    let events: Vec<serde_json::Value> = crate::common::messages_on(&log, "/slung/events");
+    let names: Vec<(&str, f64)> =
+        events.iter().map(|e| (e["event"].as_str().unwrap(), e["t"].as_f64().unwrap())).collect();
+    assert!(names.contains(&("rotor_failure", 6.0)) && names.contains(&("fault_noticed", 6.0)), "{names:?}");
+}
+
+/// A 6 m/s side gust for 2 s at x = 12 m of forest.toml's line, on a vehicle with drag: it
+/// blows the vehicle off the line while it lasts, and stops (the vehicle comes back and
+/// delivers); with no drag anywhere it is refused.
+#[test]
+fn a_gust_blows_while_it_lasts_and_needs_drag() {
+    let gust = "[[faults]]\nkind = \"gust\"\nspeed = 6.0\ndirection_deg = 90.0\nduration_s = 2.0\nat_x = 12.0\n";
+    let text = with_tables("forest", &format!("[vehicle]\ndrag_area = 0.05\n{gust}"));
+    let calm = fly(&scenario(&text.replace("speed = 6.0", "speed = 0.0")));
+    let gusty = fly(&scenario(&text));
+    assert_eq!(gusty.outcome, Outcome::Delivered, "{:?}", gusty.reason);
+    let (blown, still) = (gusty.mission.max_deviation_left.unwrap(), calm.mission.max_deviation_left.unwrap());
+    assert!(blown > still + 1.0, "blown {blown} m left, {still} m in calm air");
+    assert!(blown < 5.0, "the gust ended: {blown} m");
+    let error = Scenario::from_toml_named(&with_tables("forest", gust), "gust.toml").unwrap_err().to_string();
+    assert!(error.contains("faults[0].kind") && error.contains("drag"), "{error}");
+}
+
+/// Each bad fault is a located error at its key, saying why.
+#[test]
+fn a_bad_fault_is_a_located_error_at_its_key() {
+    let cases = [
+        ("paper-exp3", "kind = \"wing\"\nat_s = 1.0", "faults[0].kind", "unknown fault"),
+        ("paper-exp3", "kind = \"rotor\"\nrotor = 4\nforce_factor = 0.5\nat_s = 1.0", "faults[0].rotor", "0-3"),
+        (
+            "paper-exp3",
+            "kind = \"rotor\"\nrotor = 1\nforce_factor = 1.5\nat_s = 1.0",
+            "faults[0].force_factor",
+            "[0, 1]",
+        ),
+        ("paper-exp3", "kind = \"vehicle_stop\"\nvehicle = \"a\"\nat_s = 1.0", "faults[0].vehicle", "names no vehicle"),
+        ("paper-exp3", "kind = \"cable_snap\"\nat_s = 1.0\nat_x = 1.0", "faults[0].at_x", "not both"),
+        ("paper-exp3", "kind = \"cable_snap\"", "faults[0].at_s", "a time (at_s) or a place"),
+        ("paper-exp3", "kind = \"cable_snap\"\nat_s = 1.0005", "faults[0].at_s", "whole number of physics steps"),
+        ("paper-exp3", "kind = \"cable_snap\"\nat_x = 99.0", "faults[0].at_x", "along the mission's line"),
+        ("paper-exp3", "kind = \"cable_snap\"\nrotor = 1\nat_s = 1.0", "faults[0].rotor", "only a rotor fault"),
+        ("coop-three-line", "kind = \"cable_snap\"\nat_s = 1.0", "faults[0].vehicle", "names its vehicle"),
+        (
+            "coop-three-line",
+            "kind = \"cable_snap\"\nvehicle = \"middle\"\nat_s = 1.0",
+            "faults[0].vehicle",
+            "ahead, left, right",
+        ),
+    ];
+    for (base, table, key, why) in cases {
+        let text = with_tables(base, &format!("[[faults]]\n{table}\n"));
+        let error = Scenario::from_toml_named(&text, "bad.toml").map(|_| ()).unwrap_err().to_string();
+        assert!(error.starts_with("bad.toml:") && error.contains(key) && error.contains(why), "{table}: {error}");
+    }
+}
