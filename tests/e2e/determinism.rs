@@ -76,8 +76,9 @@ fn golden_hash(name: &str) -> u64 {
 /// that debug and release builds compute the same bits. CI runs it once more with the
 /// platform's transcendental functions made to abort (`.ci/no-platform-math.c`): these runs
 /// touch no platform libm, so their bits are those of every platform.
-const GOLDEN: [(&str, u64); 12] = [
+const GOLDEN: [(&str, u64); 13] = [
     ("air-drop", 0xf71193dad53ec8de),
+    ("fault-gust", 0x6ecab012de47d88f),
     ("forest", 0x70133531cbc82ef4),
     ("forest-air-drop", 0xfc6e951296682744),
     ("forest-wind", 0xace75ad17193d90e),
@@ -113,13 +114,14 @@ fn team_golden_hash(name: &str) -> u64 {
 }
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
-const TEAM_GOLDEN: [(&str, u64); 6] = [
+const TEAM_GOLDEN: [(&str, u64); 7] = [
     ("coop-forest", 0x892c14d402046605),
     ("coop-forest-ground", 0x7c7c0ead837a0a78),
     ("coop-ground-set-down", 0xe29598c2a9f880c1),
     ("coop-three-line", 0xeb165f8ced1c9108),
     ("coop-three-trunks", 0x62355ac8bb4b34fa),
     ("coop-two-exp3", 0x6373665981a13ec3),
+    ("fault-snap", 0xca74b4f9116b4fd2),
 ];
 
 #[test]

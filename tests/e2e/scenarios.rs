@@ -34,7 +34,7 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 }
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
-const PEAK_TILT_DEG: [(&str, f64); 18] = [
+const PEAK_TILT_DEG: [(&str, f64); 20] = [
     ("air-drop", 3.77),
     ("coop-forest", 14.22),
     ("coop-forest-ground", 21.06),
@@ -42,6 +42,8 @@ const PEAK_TILT_DEG: [(&str, f64); 18] = [
     ("coop-three-line", 9.74),
     ("coop-three-trunks", 12.93),
     ("coop-two-exp3", 9.45),
+    ("fault-gust", 10.29),
+    ("fault-snap", 11.90),
     ("forest-air-drop", 3.75),
     ("forest-wind", 9.523),
     ("forest", 9.490),

@@ -4,6 +4,7 @@
 
 use std::ops::ControlFlow;
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use slung_control::{FaultKind, InjectedFault, Observer, StepRecord};
 
@@ -24,7 +25,9 @@ pub struct FaultSummary {
     /// When the controller learnt of it: at the strike when told; an untold fault is not
     /// detected (none).
     pub noticed_s: Option<f64>,
-    /// The load's largest distance from its reference after the strike, m.
+    /// The load's largest distance from where its reference puts it after the strike, m (a
+    /// team's reference is the load's; one vehicle's is the vehicle's, the load a cable's
+    /// length below it).
     pub load_max_excursion_m: Option<f64>,
     /// The struck vehicle's largest tilt after the strike, degrees.
     pub vehicle_peak_tilt_deg: Option<f64>,
@@ -44,12 +47,20 @@ pub struct FaultMetrics {
     lowest_tilt_cosine: Vec<f64>,
     vehicle_radius: f64,
     load_radius: f64,
+    /// Where the load is meant to be from the reference, m (world).
+    load_from_reference: Vector3<f64>,
 }
 
 impl FaultMetrics {
-    /// The metrics of `faults` for a run whose vehicles are `names` (none for one vehicle),
-    /// with bodies of `vehicle_radius` and `load_radius` (m).
-    pub fn new(faults: &[InjectedFault], names: &[String], vehicle_radius: f64, load_radius: f64) -> Self {
+    /// The metrics of `faults` for a run whose vehicles are `names` (none for one vehicle, its
+    /// load on a cable of `cable_length` m), with bodies of `vehicle_radius` and `load_radius`
+    /// (m).
+    pub fn new(
+        faults: &[InjectedFault],
+        names: &[String],
+        cable_length: f64,
+        (vehicle_radius, load_radius): (f64, f64),
+    ) -> Self {
         let faults = faults
             .iter()
             .map(|f| {
@@ -81,7 +92,8 @@ impl FaultMetrics {
             })
             .collect::<Vec<_>>();
         let lowest_tilt_cosine = vec![1.0; faults.len()];
-        Self { faults, lowest_tilt_cosine, vehicle_radius, load_radius }
+        let below = if names.is_empty() { cable_length } else { 0.0 };
+        Self { faults, lowest_tilt_cosine, vehicle_radius, load_radius, load_from_reference: -below * Vector3::z() }
     }
 
     /// The summary's faults section.
@@ -97,7 +109,7 @@ impl Observer for FaultMetrics {
             summary.struck_s = Some(r.time);
             summary.noticed_s = struck.fault.told.then_some(r.time);
         }
-        let excursion = (r.load_position - r.reference.position).norm();
+        let excursion = (r.load_position - r.reference.position - self.load_from_reference).norm();
         let load_down = r.load_position.z <= self.load_radius;
         for ((fault, summary), lowest) in self.faults.iter_mut().zip(&mut self.lowest_tilt_cosine) {
             if summary.struck_s.is_none() {

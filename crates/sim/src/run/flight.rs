@@ -173,12 +173,8 @@ impl<P: Carrier, C: Pilot<P>> Run<P, C> {
                 .map(|r| ReleaseMetrics::new(scenario.bodies.load_radius, r.target, r.informed, plant.names)),
             team: (!plant.names.is_empty()).then(|| TeamMetrics::new(plant.names, physics_dt)),
             faults: (!closed_loop.faults().is_empty()).then(|| {
-                FaultMetrics::new(
-                    closed_loop.faults(),
-                    plant.names,
-                    scenario.bodies.vehicle_radius,
-                    scenario.bodies.load_radius,
-                )
+                let bodies = (scenario.bodies.vehicle_radius, scenario.bodies.load_radius);
+                FaultMetrics::new(closed_loop.faults(), plant.names, scenario.params().load.cable_length, bodies)
             }),
             contact: ContactStop::new(forest.clone(), scenario.bodies, ground, plant.names),
         };
