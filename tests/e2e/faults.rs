@@ -112,7 +112,6 @@ fn a_bad_fault_is_a_located_error_at_its_key() {
         ("paper-exp3", "kind = \"vehicle_stop\"\nvehicle = \"a\"\nat_s = 1.0", "faults[0].vehicle", "names no vehicle"),
         ("paper-exp3", "kind = \"cable_snap\"\nat_s = 1.0\nat_x = 1.0", "faults[0].at_x", "not both"),
         ("paper-exp3", "kind = \"cable_snap\"", "faults[0].at_s", "a time (at_s) or a place"),
-        ("paper-exp3", "kind = \"cable_snap\"\nat_s = 1.0005", "faults[0].at_s", "whole number of physics steps"),
         ("paper-exp3", "kind = \"cable_snap\"\nat_x = 99.0", "faults[0].at_x", "along the mission's line"),
         ("paper-exp3", "kind = \"cable_snap\"\nrotor = 1\nat_s = 1.0", "faults[0].rotor", "only a rotor fault"),
         ("coop-three-line", "kind = \"cable_snap\"\nat_s = 1.0", "faults[0].vehicle", "names its vehicle"),
@@ -128,4 +127,32 @@ fn a_bad_fault_is_a_located_error_at_its_key() {
         let error = Scenario::from_toml_named(&text, "bad.toml").map(|_| ()).unwrap_err().to_string();
         assert!(error.starts_with("bad.toml:") && error.contains(key) && error.contains(why), "{table}: {error}");
     }
+}
+
+/// A batch draws a fault's vehicle and place per run, as any other key: fault-snap's snapping
+/// cable and where along the line it snaps.
+#[test]
+fn a_batch_draws_each_runs_fault() {
+    use slung::control::{FaultKind, FaultTrigger};
+    let dir = crate::common::temp_dir();
+    let spec = dir.path().join("faults.toml");
+    let base = scenario_path("fault-snap");
+    std::fs::write(
+        &spec,
+        format!(
+            "base = {base:?}\nseed = 3\nruns_per_point = 8\n[random]\n\"faults[0].vehicle\" = {{ choice = [\"ahead\", \"left\", \"right\"] }}\n\"faults[0].at_x\" = {{ uniform = [0.5, 2.5] }}\n"
+        ),
+    )
+    .unwrap();
+    let batch = slung::sim::Batch::load(&spec).unwrap_or_else(|e| panic!("{e}"));
+    let mut vehicles = std::collections::BTreeSet::new();
+    for index in 0..batch.len() {
+        let scenario = batch.scenario(index).2.unwrap_or_else(|e| panic!("run {index}: {e}"));
+        let fault = scenario.faults()[0];
+        let FaultKind::CableSnap { vehicle } = fault.kind else { panic!("{fault:?}") };
+        let FaultTrigger::Along { distance, .. } = fault.trigger else { panic!("{fault:?}") };
+        assert!((0.5..=2.5).contains(&distance), "{distance} m");
+        vehicles.insert(vehicle);
+    }
+    assert!(vehicles.len() >= 2, "every run drew the same vehicle: {vehicles:?}");
 }

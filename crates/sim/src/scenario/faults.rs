@@ -126,23 +126,15 @@ fn one(i: usize, raw: &RawFault, context: &FaultContext<'_>) -> Result<InjectedF
         (Some(_), Some(_)) => return Err(problem(key("at_x"), "give either at_s or at_x, not both")),
         (None, None) => return Err(problem(key("at_s"), "a fault strikes at a time (at_s) or a place (at_x)")),
         (Some(t), None) => {
-            let dt = context.physics_dt;
             if !(t.is_finite() && t >= 0.0 && t < context.duration) {
                 return Err(problem(
                     key("at_s"),
                     format!("must lie in [0, {}) s, the run's duration", context.duration),
                 ));
             }
-            let steps = t / dt;
-            if (steps - steps.round()).abs() > 1e-6 {
-                return Err(problem(
-                    key("at_s"),
-                    format!(
-                        "{t} s is not a whole number of physics steps (physics.dt = {dt} s): a fault strikes at a step"
-                    ),
-                ));
-            }
-            FaultTrigger::AtStep(steps.round() as u64)
+            // At the physics step nearest: a time drawn at random in a batch need not be a
+            // whole number of steps.
+            FaultTrigger::AtStep((t / context.physics_dt).round() as u64)
         }
         (None, Some(x)) => {
             let mission =
