@@ -13,12 +13,10 @@
 //!   its duration.
 
 use nalgebra::{Vector2, Vector3};
-use serde::{Deserialize, Serialize};
 use slung_dynamics::{Plant, RotorAllocation, RotorForces, State};
 
 /// What breaks.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FaultKind {
     /// Rotor `rotor` (0–3, as in the allocation) of vehicle `vehicle` keeps `force_factor`
     /// (in [0, 1]) of its force limit, reached linearly over `ramp_s` s (0: at once).
@@ -151,10 +149,15 @@ impl FaultEffects {
         applied: &mut [RotorForces],
         time: f64,
     ) {
+        let mut struck = 0u8;
         for failed in &self.rotor_limits {
             let (i, limit) = (failed.vehicle, model.vehicles()[failed.vehicle].rotor_force_max);
             let force = &mut applied[i].0[failed.rotor];
             *force = force.min(limit * failed.factor_at(time));
+            struck |= 1 << i;
+        }
+        // Each struck vehicle's wrench once, from all its clipped rotors.
+        for i in (0..applied.len()).filter(|i| struck & (1 << i) != 0) {
             let (thrust, torque) = allocations[i].wrench(&applied[i]);
             model.set_rotors(input, i, thrust, torque);
         }

@@ -44,7 +44,8 @@ pub struct FaultSummary {
 #[derive(Debug, Clone)]
 pub struct FaultMetrics {
     faults: Vec<(InjectedFault, FaultSummary)>,
-    lowest_tilt_cosine: Vec<f64>,
+    /// Per fault, the lowest cosine of the struck vehicle's tilt since the strike.
+    lowest_tilt_cosine: Vec<Option<f64>>,
     vehicle_radius: f64,
     load_radius: f64,
     /// Where the load is meant to be from the reference, m (world).
@@ -91,14 +92,19 @@ impl FaultMetrics {
                 (*f, summary)
             })
             .collect::<Vec<_>>();
-        let lowest_tilt_cosine = vec![1.0; faults.len()];
+        let lowest_tilt_cosine = vec![None; faults.len()];
         let below = if names.is_empty() { cable_length } else { 0.0 };
         Self { faults, lowest_tilt_cosine, vehicle_radius, load_radius, load_from_reference: -below * Vector3::z() }
     }
 
     /// The summary's faults section.
     pub fn summary(&self) -> Vec<FaultSummary> {
-        self.faults.iter().map(|(_, s)| s.clone()).collect()
+        // The peak tilt from the lowest cosine of the struck vehicle's tilt, at the end only.
+        let peak_tilt = |((_, summary), lowest): (&(InjectedFault, FaultSummary), &Option<f64>)| FaultSummary {
+            vehicle_peak_tilt_deg: lowest.map(|c| slung_math::acos(c.clamp(-1.0, 1.0)).to_degrees()),
+            ..summary.clone()
+        };
+        self.faults.iter().zip(&self.lowest_tilt_cosine).map(peak_tilt).collect()
     }
 }
 
@@ -122,8 +128,7 @@ impl Observer for FaultMetrics {
             let Some(vehicle) = fault.kind.vehicle().and_then(|i| r.vehicles.get(i)) else {
                 continue;
             };
-            *lowest = lowest.min(vehicle.tilt_cosine());
-            summary.vehicle_peak_tilt_deg = Some(slung_math::acos(lowest.clamp(-1.0, 1.0)).to_degrees());
+            *lowest = Some(lowest.unwrap_or(1.0).min(vehicle.tilt_cosine()));
             let spin = vehicle.angular_velocity_body.z.abs();
             summary.vehicle_peak_spin_rate = Some(summary.vehicle_peak_spin_rate.unwrap_or(0.0).max(spin));
             if vehicle.position.z <= self.vehicle_radius {
