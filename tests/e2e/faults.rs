@@ -24,8 +24,9 @@ fn snap(told: bool) -> Summary {
 }
 
 /// coop-three-line's `left` cable snaps at mid-line (x = 1.6 m along the 3.2 m line): told, the
-/// load-geometric law shares the load over the two left and delivers it; not told, the two
-/// pull for a third that is gone and the load strays a metre and more from its reference.
+/// load-geometric law shares the load over the two left and delivers it; not told, the law
+/// notices the cable gone at the second control tick after it reads 5 cm long (a few tenths of
+/// a second) and does the same, the load straying farther meanwhile.
 #[test]
 fn a_told_team_carries_its_load_on_the_cables_left_after_one_snaps() {
     let told = snap(true);
@@ -39,12 +40,16 @@ fn a_told_team_carries_its_load_on_the_cables_left_after_one_snaps() {
     let team = told.team.as_ref().unwrap();
     let left = team.vehicles.iter().find(|v| v.name == "left").unwrap();
     assert!(left.slack_s > 10.0, "the snapped cable pulls no more: {} s without tension", left.slack_s);
-    assert!(fault.load_max_excursion_m.unwrap() < 0.3, "{:?}", fault.load_max_excursion_m);
+    let excursion = fault.load_max_excursion_m.unwrap();
+    assert!(excursion < 0.3, "{excursion} m");
     let untold = snap(false);
-    assert_ne!(untold.outcome, Outcome::Delivered);
-    let strayed = untold.faults.as_ref().unwrap()[0].load_max_excursion_m.unwrap();
-    assert!(strayed > 1.0, "not told, the load strays {strayed} m");
-    assert_eq!(untold.faults.as_ref().unwrap()[0].noticed_s, None);
+    assert_eq!(untold.outcome, Outcome::Delivered, "{:?}", untold.reason);
+    let noticed = &untold.faults.as_ref().unwrap()[0];
+    let delay = noticed.noticed_s.unwrap() - noticed.struck_s.unwrap();
+    assert!((0.1..0.3).contains(&delay), "noticed {delay} s after the snap");
+    assert_eq!(noticed.noticed_as.as_deref(), Some("cable_snap"));
+    let strayed = noticed.load_max_excursion_m.unwrap();
+    assert!(strayed > excursion + 0.05, "the load strays {strayed} m before the notice, {excursion} m told");
 }
 
 /// A rotor at 40% of its limit from 6 s: its applied force never passes 0.4 f_max from then

@@ -142,6 +142,8 @@ pub struct ClearanceMonitor {
     cable: bool,
     /// Whether this monitor measures the load (not when another one does).
     load: bool,
+    /// Whether it measures the vehicle (not once the vehicle is lost to a fault).
+    vehicle: bool,
 }
 
 impl ClearanceMonitor {
@@ -159,6 +161,7 @@ impl ClearanceMonitor {
             quiet: None,
             cable: true,
             load: true,
+            vehicle: true,
         }
     }
 
@@ -174,6 +177,19 @@ impl ClearanceMonitor {
     /// no longer measured, and what the bodies pass between is no contact.
     pub fn drop_cable(&mut self) {
         self.cable = false;
+    }
+
+    /// From now on the vehicle is lost to a fault (its rotors stopped): neither it nor its
+    /// cable is measured, what it meets being the fault's doing; the load still is, by the
+    /// monitor that measures it. Pass the load's position as the vehicle's from then on.
+    pub fn drop_vehicle(&mut self) {
+        self.vehicle = false;
+        self.cable = false;
+    }
+
+    /// Whether it still measures anything (a lost vehicle's monitor without the load does not).
+    pub fn measures(&self) -> bool {
+        self.vehicle || self.load
     }
 
     /// The same monitor for a run whose model has a ground contact: bodies may rest on the
@@ -196,7 +212,7 @@ impl ClearanceMonitor {
     ) -> (Clearances, Option<(Body, usize)>) {
         let g = self.geometry;
         let mut now = Clearances {
-            vehicle_ground: vehicle.z - g.vehicle_radius,
+            vehicle_ground: if self.vehicle { vehicle.z - g.vehicle_radius } else { f64::INFINITY },
             load_ground: if self.load { load.z - g.load_radius } else { f64::INFINITY },
             ..Clearances::unbounded()
         };
@@ -239,7 +255,7 @@ impl ClearanceMonitor {
             }
             // The whole system lies within `spread` of the vehicle horizontally: when no body
             // can come nearer than its run minimum (nor touch), the obstacle changes nothing.
-            let vehicle_bound = vehicle_gap - g.vehicle_radius;
+            let vehicle_bound = if self.vehicle { vehicle_gap - g.vehicle_radius } else { f64::INFINITY };
             let cable_bound = vehicle_gap - spread;
             let load_bound = cable_bound - g.load_radius;
             // Without a cable, or without the load, its floor is no condition (+∞ of margin),
@@ -272,9 +288,13 @@ impl ClearanceMonitor {
             };
             let exact_or_bound =
                 |bound: f64, best: f64, exact: &dyn Fn() -> f64| if bound < best { exact() } else { bound };
-            let v = exact_or_bound(vehicle_bound, floor.vehicle.min(now.vehicle), &|| {
-                forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
-            });
+            let v = if self.vehicle {
+                exact_or_bound(vehicle_bound, floor.vehicle.min(now.vehicle), &|| {
+                    forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
+                })
+            } else {
+                f64::INFINITY
+            };
             let l = if self.load {
                 exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
                     forest.distance_to_sphere(i, load, g.load_radius)

@@ -26,7 +26,7 @@ use slung_dynamics::{
 use crate::attitude::{AttitudeLoop, AttitudeSetpoint};
 use crate::controller::ControlOutput;
 use crate::error::ControlError;
-use crate::fault::{FaultEffects, FaultKind, FaultProgress, InjectedFault, StruckFault};
+use crate::fault::{FaultDetector, FaultEffects, FaultKind, FaultProgress, FaultResponse, InjectedFault, StruckFault};
 use crate::guidance::{ForceField, Guidance, Viewpoint};
 use crate::pilot::{Flown, Pilot};
 use crate::record::{Observer, RunEnd, StepRecord};
@@ -365,6 +365,10 @@ pub struct Stepper<L: Borrow<ClosedLoop<P>>, P: Flown = SlungLoadModel> {
     faults: FaultProgress,
     /// The faults that struck at this step.
     struck: Vec<StruckFault>,
+    /// Notices the faults the controller is not told of (none in a run without such).
+    detector: Option<Box<FaultDetector>>,
+    /// The faults the detector noticed at this step.
+    noticed_faults: Vec<FaultKind>,
 }
 
 impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
@@ -372,10 +376,13 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
         let cl = closed_loop.borrow();
         let release = ReleaseProgress::new(cl.release.as_ref(), cl.timing.control_period);
         let faults = FaultProgress::new(&cl.faults);
+        let detector = cl.faults.iter().any(|f| !f.told).then(Box::default);
         Self {
             release,
             faults,
             struck: Vec::new(),
+            detector,
+            noticed_faults: Vec::new(),
             physics: Physics::new(closed_loop, initial),
             controls: [ControlOutput::default(); MAX_TEAM],
             setpoints: [AttitudeSetpoint::default(); MAX_TEAM],
@@ -440,6 +447,8 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             noticed,
             faults,
             struck,
+            detector,
+            noticed_faults,
         } = self;
         let cl: &ClosedLoop<P> = physics.closed_loop.borrow();
         let model = &cl.model;
@@ -477,6 +486,9 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
         let released = release.release_now(step);
         if released {
             model.release(&mut physics.state);
+            if let Some(detector) = detector.as_deref_mut() {
+                detector.load_let_go();
+            }
         }
         // Faults strike there too (a run without any skips them at one test).
         if faults.any() {
@@ -500,6 +512,16 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             *field_force = field.map_or(Vector2::zeros(), |f| model.field_force(f, &measured, reference, viewpoints));
             if release.notice(time, &measured_views[..n], &mut noticed[..n]) {
                 controller.lose_load();
+            }
+            if let Some(detector) = detector.as_deref_mut() {
+                notice_faults(
+                    detector,
+                    &measured_views[..n],
+                    noticed_faults,
+                    model,
+                    &mut physics.state,
+                    &mut **controller,
+                );
             }
             controller.commands(time, &measured, reference, field_force, &mut controls[..n]);
             for (i, control) in controls[..n].iter().enumerate() {
@@ -556,6 +578,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             released,
             release_noticed: if control_tick { &noticed[..n] } else { &NOT_NOTICED[..n] },
             faults_struck: struck,
+            faults_noticed: if control_tick { noticed_faults } else { &[] },
         };
         if let Some(observer) = observer.as_deref_mut()
             && let ControlFlow::Break(reason) = observer.observe(&record)
@@ -590,8 +613,30 @@ fn strike<P: Flown>(
         if let Some(cable) = effects.get_or_insert_default().strike(&fault.kind, time) {
             model.cut_cable(state, cable);
         }
-        if fault.told {
-            controller.fault(&fault.kind);
+        if fault.told
+            && let FaultResponse::LetGoCable(cable) = controller.fault(&fault.kind)
+        {
+            model.cut_cable(state, cable);
+        }
+    }
+}
+
+/// The faults `detector` notices in the `measured` vehicles, written over `noticed`: the
+/// controller learns of each as if told.
+#[cold]
+#[inline(never)]
+fn notice_faults<P: Flown>(
+    detector: &mut FaultDetector,
+    measured: &[slung_dynamics::State],
+    noticed: &mut Vec<FaultKind>,
+    model: &P,
+    state: &mut P::State,
+    controller: &mut dyn Pilot<P>,
+) {
+    detector.notice(measured, noticed);
+    for kind in noticed.iter() {
+        if let FaultResponse::LetGoCable(cable) = controller.fault(kind) {
+            model.cut_cable(state, cable);
         }
     }
 }

@@ -37,9 +37,14 @@ pub trait Controller {
     /// fly without it. A controller that models no load ignores it (the default).
     fn release_load(&mut self) {}
 
-    /// `fault` has struck (the controller is told): from the next command on, fly with it. A
-    /// controller with no response to it ignores it (the default).
-    fn fault(&mut self, _fault: &crate::FaultKind) {}
+    /// `fault` has struck (the controller is told, or has noticed it): from the next command
+    /// on, fly with it. By default a controller flies on without its load once its cable has
+    /// snapped, as after a release, and ignores the rest.
+    fn fault(&mut self, fault: &crate::FaultKind) {
+        if matches!(fault, crate::FaultKind::CableSnap { .. }) {
+            self.release_load();
+        }
+    }
 }
 
 /// A boxed controller flies as the one inside (a scenario's controller chosen at run time).

@@ -69,6 +69,18 @@ impl FaultKind {
     }
 }
 
+/// What a controller does to the plant on learning of a fault, besides its commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FaultResponse {
+    /// Nothing: it flies on with the fault.
+    #[default]
+    Fly,
+    /// It lets go of vehicle `i`'s cable at the cable's hook on the load (a stopped vehicle's:
+    /// falling past the load on its cable, the vehicle would jerk the load and the team when
+    /// the cable straightened below it).
+    LetGoCable(usize),
+}
+
 /// When a fault strikes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FaultTrigger {
@@ -193,6 +205,75 @@ impl FaultEffects {
     }
 }
 
+/// A cable measured this much longer than its length has snapped, m: a taut cable stretches a
+/// few millimetres at most (an elastic one's jerk) and a rigid one not at all.
+const SNAPPED_STRETCH: f64 = 0.05;
+
+/// A cable this much slack that is shortening faster than [`FALLING_SPEED`] is a vehicle
+/// falling onto the load, m.
+const FALLING_SLACK: f64 = 0.1;
+
+/// How fast a falling vehicle's cable shortens at least, m/s (a team sets its load down with
+/// its cables slackening at the climb speed, a few tenths of a metre a second).
+const FALLING_SPEED: f64 = 0.5;
+
+/// A vehicle is noticed lost at this many control ticks in a row of looking lost (one
+/// noisy measurement is no fault).
+const TICKS_TO_NOTICE: u8 = 2;
+
+/// Notices, at each control tick, the faults a controller is not told of, from each vehicle's
+/// measured state (its position and its cable's measured length, as the release detector
+/// reads them): a cable measured [`SNAPPED_STRETCH`] longer than its length has snapped (the
+/// vehicle is farther from the load than the cable reaches: about 0.1 s of the load's or the
+/// vehicle's drift), and a cable [`FALLING_SLACK`] slack and shortening faster than
+/// [`FALLING_SPEED`] is a vehicle whose rotors have stopped, falling (about 0.15 s of free
+/// fall from a cable 25° out). Each at the [`TICKS_TO_NOTICE`]th tick in a row, once per
+/// vehicle. A failed rotor is noticed only if the vehicle falls; a gust, never.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct FaultDetector {
+    /// Per vehicle, the ticks in a row it has looked lost.
+    seen: [u8; slung_dynamics::MAX_TEAM],
+    /// Bit i: vehicle i noticed lost.
+    noticed: u8,
+    /// Whether the loop let the load go (a release, not a fault: the cable is no longer
+    /// measured).
+    released: bool,
+}
+
+impl FaultDetector {
+    /// The load has been let go by the run's release: its distance is no fault's.
+    pub(crate) fn load_let_go(&mut self) {
+        self.released = true;
+    }
+
+    /// At a control tick, from each vehicle's `measured` state: the faults noticed now,
+    /// written over `out` (cleared first), one per vehicle at most.
+    pub(crate) fn notice(&mut self, measured: &[State], out: &mut Vec<FaultKind>) {
+        out.clear();
+        for (vehicle, v) in measured.iter().enumerate() {
+            if self.noticed & (1 << vehicle) != 0 {
+                continue;
+            }
+            let looks = if v.cable_extension > SNAPPED_STRETCH && !self.released {
+                Some(FaultKind::CableSnap { vehicle })
+            } else if v.cable_extension < -FALLING_SLACK && v.cable_extension_rate < -FALLING_SPEED {
+                Some(FaultKind::VehicleStop { vehicle })
+            } else {
+                None
+            };
+            let Some(kind) = looks else {
+                self.seen[vehicle] = 0;
+                continue;
+            };
+            self.seen[vehicle] += 1;
+            if self.seen[vehicle] >= TICKS_TO_NOTICE {
+                self.noticed |= 1 << vehicle;
+                out.push(kind);
+            }
+        }
+    }
+}
+
 /// The faults of a run in progress: which have struck, and the next step one is due at.
 #[derive(Debug, Clone)]
 pub(crate) struct FaultProgress {
@@ -281,6 +362,40 @@ mod tests {
         assert!((limit.factor_at(2.0) - 0.7).abs() < 1e-15);
         assert_eq!(limit.factor_at(3.0), 0.4);
         assert_eq!(limit.factor_at(30.0), 0.4);
+    }
+
+    /// A vehicle whose cable reads 6 cm long is noticed snapped at the second tick in a row;
+    /// one whose cable is 15 cm slack and shortening at 1 m/s, stopped; one slack but
+    /// shortening slowly (a team setting its load down), or long for a single tick, is not;
+    /// and after the run's release a long cable is no fault.
+    #[test]
+    fn the_detector_notices_a_snapped_cable_and_a_falling_vehicle_at_the_second_tick() {
+        let view = |extension: f64, rate: f64| State {
+            cable_extension: extension,
+            cable_extension_rate: rate,
+            ..State::hover(Vector3::new(0.0, 0.0, 2.0))
+        };
+        let mut detector = FaultDetector::default();
+        let mut out = Vec::new();
+        let looks = [view(0.06, 0.0), view(-0.15, -1.0), view(-0.15, -0.3), view(0.0, 0.0)];
+        detector.notice(&looks, &mut out);
+        assert!(out.is_empty(), "one tick is no fault: {out:?}");
+        detector.notice(&looks, &mut out);
+        assert_eq!(out, [FaultKind::CableSnap { vehicle: 0 }, FaultKind::VehicleStop { vehicle: 1 }]);
+        detector.notice(&looks, &mut out);
+        assert!(out.is_empty(), "each once: {out:?}");
+        // A single long reading between normal ones starts the count again.
+        let mut detector = FaultDetector::default();
+        detector.notice(&[view(0.06, 0.0)], &mut out);
+        detector.notice(&[view(0.0, 0.0)], &mut out);
+        detector.notice(&[view(0.06, 0.0)], &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        let mut released = FaultDetector::default();
+        released.load_let_go();
+        for _ in 0..3 {
+            released.notice(&[view(0.5, 2.0)], &mut out);
+            assert!(out.is_empty(), "a released load's distance: {out:?}");
+        }
     }
 
     #[test]

@@ -62,7 +62,7 @@ pub use attitude::{AttitudeLoop, AttitudeSetpoint, SecondOrder};
 pub use closed_loop::{ClosedLoop, Divergence, Flight, FlightParts, LoopError, Physics, Stepper, Timing};
 pub use controller::{ControlOutput, Controller};
 pub use error::ControlError;
-pub use fault::{FaultKind, FaultTrigger, InjectedFault, StruckFault};
+pub use fault::{FaultKind, FaultResponse, FaultTrigger, InjectedFault, StruckFault};
 pub use geometric::{GeometricController, GeometricGains};
 pub use guidance::{ForceField, Guidance, Viewpoint};
 pub use load_geometric::{LoadGeometricController, LoadGeometricGains};

@@ -6,7 +6,7 @@ use nalgebra::{Vector2, Vector3};
 use slung_dynamics::{Integrable, Plant, SlungLoadModel, State, StateDerivative, TeamDerivative, TeamModel, TeamState};
 
 use crate::controller::{ControlOutput, Controller};
-use crate::fault::FaultKind;
+use crate::fault::{FaultKind, FaultResponse};
 use crate::guidance::{ForceField, Viewpoint, heading};
 use crate::record::Motion;
 use crate::reference::ReferenceSample;
@@ -32,8 +32,10 @@ pub trait Pilot<P: Plant + ?Sized> {
     /// The load has been let go (told, or noticed): fly without it from the next command on.
     fn lose_load(&mut self);
 
-    /// `fault` has struck and the controller is told (see [`crate::FaultKind`]).
-    fn fault(&mut self, fault: &FaultKind);
+    /// `fault` has struck and the controller is told, or has noticed it ([`crate::fault`]).
+    /// Returns what the controller does to the plant at
+    /// once besides its commands.
+    fn fault(&mut self, fault: &FaultKind) -> FaultResponse;
 }
 
 impl<C: Controller + ?Sized> Pilot<SlungLoadModel> for C {
@@ -53,8 +55,9 @@ impl<C: Controller + ?Sized> Pilot<SlungLoadModel> for C {
         Controller::release_load(self);
     }
 
-    fn fault(&mut self, fault: &FaultKind) {
+    fn fault(&mut self, fault: &FaultKind) -> FaultResponse {
         Controller::fault(self, fault);
+        FaultResponse::Fly
     }
 }
 
@@ -75,8 +78,8 @@ impl<C: TeamController + ?Sized> Pilot<TeamModel> for C {
         TeamController::release_load(self);
     }
 
-    fn fault(&mut self, fault: &FaultKind) {
-        TeamController::fault(self, fault);
+    fn fault(&mut self, fault: &FaultKind) -> FaultResponse {
+        TeamController::fault(self, fault)
     }
 }
 

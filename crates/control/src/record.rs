@@ -50,6 +50,9 @@ pub struct StepRecord<'a> {
     pub release_noticed: &'a [bool],
     /// The faults that struck at the start of this step.
     pub faults_struck: &'a [crate::StruckFault],
+    /// The faults the controller noticed at this step, not told of them (at control ticks
+    /// only; [`crate::fault`]).
+    pub faults_noticed: &'a [crate::FaultKind],
 }
 
 /// A body's position (m), velocity (m/s) and acceleration (m/s²), world frame.

@@ -34,6 +34,13 @@
 //! without a load would: F_i = m_i (ẍ_Ld + g e₃ − (k_x e_i + k_v ė_i) / M), e_i = x_i − x_i*, the
 //! team's gains per kilogram.
 //!
+//! **Faults.** A vehicle lost to a fault (told, or noticed: [`crate::fault`]) leaves the
+//! formation: the others share F_L, now that of the load and of each stopped vehicle hanging
+//! from it, (m_L + Σ m_stopped)(a_c + g e₃), in the formation of the vehicles left with their
+//! azimuths spaced evenly again ([`TeamFormation::respaced`]); M leaves out the vehicles no
+//! longer joined to the load. A vehicle whose cable snapped holds the place it was first
+//! commanded at after the fault; a stopped one is commanded nothing.
+//!
 //! A team flies through the one closed loop ([`crate::ClosedLoop`] of a
 //! [`slung_dynamics::TeamModel`]): every vehicle's motors, onboard attitude loop, sensor and
 //! load-loss detector as one vehicle's.
@@ -74,6 +81,28 @@ impl TeamFormation {
     pub fn even(n: usize, spread: f64, first_azimuth: f64) -> Self {
         let step = std::f64::consts::TAU / n.max(1) as f64;
         Self { spreads: vec![spread; n], azimuths: (0..n).map(|i| first_azimuth + step * i as f64).collect() }
+    }
+
+    /// The formation of the vehicles `kept` (indices, in the team's order) once the others are
+    /// lost: each keeps its spread and its place in the order around the load, and their
+    /// azimuths are spaced evenly again, 2π/n apart, turned as little as they can be (by the
+    /// circular mean of each one's turn), so that the vehicles left are as far apart as n
+    /// cables allow and the formation stays balanced (module docs, "Faults").
+    pub fn respaced(&self, kept: &[usize]) -> Self {
+        let tau = std::f64::consts::TAU;
+        let mut around: Vec<usize> = kept.to_vec();
+        around.sort_by(|&a, &b| self.azimuths[a].rem_euclid(tau).total_cmp(&self.azimuths[b].rem_euclid(tau)));
+        let step = tau / around.len().max(1) as f64;
+        let (sum_sin, sum_cos) = around.iter().enumerate().fold((0.0, 0.0), |(s, c), (k, &i)| {
+            let (sin, cos) = slung_math::sin_cos(self.azimuths[i] - step * k as f64);
+            (s + sin, c + cos)
+        });
+        let turn = slung_math::atan2(sum_sin, sum_cos);
+        let mut azimuths = vec![0.0; kept.len()];
+        for (k, &i) in around.iter().enumerate() {
+            azimuths[kept.iter().position(|&j| j == i).expect("one of kept")] = turn + step * k as f64;
+        }
+        Self { spreads: kept.iter().map(|&i| self.spreads[i]).collect(), azimuths }
     }
 
     /// The same vehicles with every cable at `spread` (rad): a cone at their azimuths.
@@ -135,9 +164,12 @@ pub trait TeamController {
     /// command on. A law that models no load ignores it (the default).
     fn release_load(&mut self) {}
 
-    /// `fault` has struck (the law is told): from the next command on, fly with it. A law
-    /// with no response to it ignores it (the default).
-    fn fault(&mut self, _fault: &crate::FaultKind) {}
+    /// `fault` has struck (the law is told, or has noticed it): from the next command on, fly
+    /// with it, and say what the law does to the team at once. A law with no response to it
+    /// ignores it (the default).
+    fn fault(&mut self, _fault: &crate::FaultKind) -> crate::FaultResponse {
+        crate::FaultResponse::Fly
+    }
 }
 
 /// A boxed team controller flies as the one inside.
@@ -156,8 +188,8 @@ impl<T: TeamController + ?Sized> TeamController for Box<T> {
         (**self).release_load();
     }
 
-    fn fault(&mut self, fault: &crate::FaultKind) {
-        (**self).fault(fault);
+    fn fault(&mut self, fault: &crate::FaultKind) -> crate::FaultResponse {
+        (**self).fault(fault)
     }
 }
 
@@ -190,11 +222,16 @@ pub struct TeamLoadGeometric {
 /// How a vehicle was lost to the team (module docs, "Faults").
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Lost {
-    /// Its cable snapped: it holds the place it is first commanded at after the fault.
+    /// Its cable snapped: it holds a place above the one it was at (set at its first command
+    /// after the fault).
     Snapped(Option<Vector3<f64>>),
-    /// Its rotors stopped: it hangs on its cable, a weight the others carry with the load.
+    /// Its rotors stopped: the law let go of its cable, and it falls clear of the load.
     Stopped,
 }
+
+/// A vehicle whose cable snapped climbs this far above where it was, m: the others' new
+/// formation may take its place around the load.
+const SNAPPED_CLIMB: f64 = 1.0;
 
 /// A load's reference this far above its resting height has left the ground, m.
 const LIFTED: f64 = 0.05;
@@ -340,7 +377,7 @@ impl TeamLoadGeometric {
         let a_c = reference.acceleration - (g.position * e_x + g.velocity * e_v) / total_mass
             + Vector3::new(a_field.x, a_field.y, 0.0);
         let gravity = Vector3::new(0.0, 0.0, p.gravity);
-        let load_force = self.carried_mass() * (a_c + gravity);
+        let load_force = p.load_mass * (a_c + gravity);
         let pulls = match self.carriers.as_deref() {
             None => self.shares.pulls(&load_force),
             Some((shares, carriers)) => {
@@ -357,27 +394,22 @@ impl TeamLoadGeometric {
     /// The mass the law moves, kg: the load's and every vehicle's still joined to it.
     fn flying_mass(&self) -> f64 {
         let p = &self.params;
-        let joined = |i: &usize| !matches!(self.lost[*i], Some(Lost::Snapped(_)));
+        let joined = |i: &usize| self.lost[*i].is_none();
         p.load_mass + (0..p.vehicles.len()).filter(joined).map(|i| p.vehicles[i].mass).sum::<f64>()
     }
 
-    /// The mass the cables that carry hold up, kg: the load's and each stopped vehicle's
-    /// hanging from it.
-    fn carried_mass(&self) -> f64 {
-        let p = &self.params;
-        let stopped = (0..p.vehicles.len()).filter(|&i| self.lost[i] == Some(Lost::Stopped));
-        stopped.fold(p.load_mass, |mass, i| mass + p.vehicles[i].mass)
-    }
-
-    /// Each lost vehicle's command over `command`: a stopped one's rotors off, a snapped one
-    /// holding its place.
+    /// Each lost vehicle's command over `command`: a stopped one's rotors off, one whose
+    /// cable snapped holding a place [`SNAPPED_CLIMB`] above where it was at the fault, out of
+    /// the way of the others' new formation.
     fn command_lost(&mut self, command: &mut TeamCommand, measured: &TeamState, reference: &ReferenceSample) {
         for i in 0..command.len() {
             match self.lost[i] {
                 None => {}
                 Some(Lost::Stopped) => command[i] = ControlOutput::default(),
                 Some(Lost::Snapped(hold)) => {
-                    let place = hold.unwrap_or_else(|| measured.vehicle_position(i, self.params.cable_lengths[i]));
+                    let place = hold.unwrap_or_else(|| {
+                        measured.vehicle_position(i, self.params.cable_lengths[i]) + SNAPPED_CLIMB * Vector3::z()
+                    });
                     self.lost[i] = Some(Lost::Snapped(Some(place)));
                     let target = (place, Vector3::zeros(), Vector3::zeros());
                     command[i] = self.fly_to(i, measured, reference, target, &Vector2::zeros());
@@ -497,22 +529,24 @@ impl TeamController for TeamLoadGeometric {
         self.released = true;
     }
 
-    /// A vehicle lost (its cable snapped, its rotors stopped): the others share the load (and
-    /// a stopped vehicle's weight) in the formation without it.
-    fn fault(&mut self, fault: &crate::FaultKind) {
+    /// A vehicle lost (its cable snapped, its rotors stopped): the others share the load in
+    /// the formation without it, respaced; a stopped vehicle's cable is let go, so that it
+    /// falls clear rather than jerk the load when its cable straightens below it.
+    fn fault(&mut self, fault: &crate::FaultKind) -> crate::FaultResponse {
         let Some(i) = fault.lost_vehicle().filter(|&i| i < self.params.vehicles.len() && self.lost[i].is_none()) else {
-            return;
+            return crate::FaultResponse::Fly;
         };
         self.lost[i] = Some(match fault {
             crate::FaultKind::VehicleStop { .. } => Lost::Stopped,
             _ => Lost::Snapped(None),
         });
         let carriers: PerVehicle<usize> = (0..self.params.vehicles.len()).filter(|&j| self.lost[j].is_none()).collect();
-        let formation = TeamFormation {
-            azimuths: carriers.iter().map(|&j| self.formation.azimuths[j]).collect(),
-            spreads: carriers.iter().map(|&j| self.formation.spreads[j]).collect(),
-        };
+        let formation = self.formation.respaced(&carriers);
         self.carriers = Some(Box::new((FormationShares::unchecked(&formation), carriers)));
+        match self.lost[i] {
+            Some(Lost::Stopped) => crate::FaultResponse::LetGoCable(i),
+            _ => crate::FaultResponse::Fly,
+        }
     }
 }
 

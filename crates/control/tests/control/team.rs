@@ -357,3 +357,27 @@ fn each_vehicle_of_an_unequal_team_pulls_its_own_cables_centripetal_force() {
         assert_relative_eq!(along, centripetal, max_relative = 1e-9);
     }
 }
+
+/// A formation respaced without its lost vehicles keeps each vehicle's spread and its order
+/// around the load, spaces them 2π/n apart, and turns them as little as it can: four at 0°,
+/// 90°, 180°, 270° without the one at 90° go to 30°, 150°, 270° (each turn 30°, 60°, 0° less
+/// their mean 30°), and two of three at 0° and 240° to 30° and 210°.
+#[test]
+fn a_formation_without_its_lost_vehicles_is_spaced_evenly_again_turned_least() {
+    let deg = |a: &[f64]| a.iter().map(|x| x.to_degrees().rem_euclid(360.0)).collect::<Vec<_>>();
+    let close = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9);
+    let four = TeamFormation { spreads: vec![0.1, 0.2, 0.3, 0.4], azimuths: deg_to_rad(&[0.0, 90.0, 180.0, 270.0]) };
+    let three = four.respaced(&[0, 2, 3]);
+    assert!(close(&deg(&three.azimuths), &[30.0, 150.0, 270.0]), "{:?}", deg(&three.azimuths));
+    assert_eq!(three.spreads, [0.1, 0.3, 0.4]);
+    let of_three = TeamFormation::even(3, 0.4, 0.0).respaced(&[0, 2]);
+    assert!(close(&deg(&of_three.azimuths), &[30.0, 210.0]), "{:?}", deg(&of_three.azimuths));
+    // The order around the load is kept whatever the team's order: listed 270°, 0°, 180°.
+    let shuffled = TeamFormation { spreads: vec![0.3; 4], azimuths: deg_to_rad(&[270.0, 0.0, 90.0, 180.0]) };
+    let kept = shuffled.respaced(&[0, 1, 3]);
+    assert!(close(&deg(&kept.azimuths), &[270.0, 30.0, 150.0]), "{:?}", deg(&kept.azimuths));
+}
+
+fn deg_to_rad(degrees: &[f64]) -> Vec<f64> {
+    degrees.iter().map(|d| d.to_radians()).collect()
+}

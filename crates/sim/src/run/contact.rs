@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use slung_avoidance::{Body, BodyGeometry, ClearanceMonitor, Clearances, Contact, Forest, Touched};
-use slung_control::{Observer, StepRecord};
+use slung_control::{FaultKind, Observer, StepRecord, StruckFault};
 use slung_dynamics::GroundParams;
 
 use crate::run::metrics::load_swing;
@@ -35,6 +35,9 @@ pub struct ContactStop {
     /// The smallest squared distance between two vehicles' centres so far, m², and the pair
     /// (squared: no square root per pair and step).
     closest: Option<(f64, usize, usize)>,
+    /// The vehicles lost to a fault (bit i: vehicle i's rotors stopped): what they and their
+    /// cables meet from then on is the fault's doing, reported with it, no contact of the run.
+    lost: u8,
 }
 
 /// One clearance monitor per vehicle (its body and cable), the first also of the load: the
@@ -65,6 +68,7 @@ impl ContactStop {
             contact: None,
             swing_at_contact: None,
             closest: None,
+            lost: 0,
         }
     }
 
@@ -118,6 +122,22 @@ impl ContactStop {
         self.contact = Some(contact);
         self.swing_at_contact = Some(load_swing(r));
         ControlFlow::Break(reason)
+    }
+
+    /// What the faults that struck change in the watch: a snapped cable is no longer measured,
+    /// nor is a stopped vehicle or its cable.
+    #[cold]
+    fn strike(&mut self, struck: &[StruckFault]) {
+        for s in struck {
+            match s.fault.kind {
+                FaultKind::CableSnap { vehicle } => self.monitors.get_mut(vehicle).map(ClearanceMonitor::drop_cable),
+                FaultKind::VehicleStop { vehicle } => {
+                    self.lost |= 1 << vehicle;
+                    self.monitors.get_mut(vehicle).map(ClearanceMonitor::drop_vehicle)
+                }
+                FaultKind::Rotor { .. } | FaultKind::Gust { .. } => None,
+            };
+        }
     }
 
     /// Stops the run at vehicle `i`'s monitor's `contact`.
@@ -188,14 +208,25 @@ impl Observer for ContactStop {
         if r.released {
             self.monitors.iter_mut().for_each(ClearanceMonitor::drop_cable);
         }
+        if !r.faults_struck.is_empty() {
+            self.strike(r.faults_struck);
+        }
         for (i, (monitor, vehicle)) in self.monitors.iter_mut().zip(r.vehicles).enumerate() {
-            if let Some(contact) = monitor.update(&self.forest, r.time, &vehicle.position, &r.load_position) {
+            let lost = self.lost & (1 << i) != 0;
+            if lost && !monitor.measures() {
+                continue;
+            }
+            let position = if lost { &r.load_position } else { &vehicle.position };
+            if let Some(contact) = monitor.update(&self.forest, r.time, position, &r.load_position) {
                 return self.obstacle_contact(contact, i, r);
             }
         }
         if let Some(ground) = &self.ground {
             let clearance = ground.vehicle_clearance;
-            let hard = r.vehicles.iter().position(|v| v.position.z <= clearance && -v.velocity.z > HARD_LANDING_SPEED);
+            let lost = self.lost;
+            let hard = r.vehicles.iter().enumerate().position(|(i, v)| {
+                lost & (1 << i) == 0 && v.position.z <= clearance && -v.velocity.z > HARD_LANDING_SPEED
+            });
             if let Some(i) = hard {
                 return self.hard_landing(i, r);
             }

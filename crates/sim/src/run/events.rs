@@ -209,6 +209,9 @@ impl EventDetector {
                 events.push(EventMessage::at(r.time, EventKind::FaultNoticed, vehicle));
             }
         }
+        for noticed in r.faults_noticed {
+            events.push(EventMessage::at(r.time, EventKind::FaultNoticed, noticed.vehicle().and_then(who)));
+        }
         for (i, cable) in r.cables.iter().enumerate() {
             if let Some(j) = cable.jerk {
                 events.push(EventMessage {

@@ -22,9 +22,14 @@ pub struct FaultSummary {
     pub struck_s: Option<f64>,
     /// Whether the controller was told.
     pub told: bool,
-    /// When the controller learnt of it: at the strike when told; an untold fault is not
-    /// detected (none).
+    /// When the controller learnt of it: at the strike when told; an untold fault when the
+    /// controller's detector noticed its vehicle lost (docs/control.md, "Noticing a fault"),
+    /// none if it never did.
     pub noticed_s: Option<f64>,
+    /// What an untold fault was noticed as (`cable_snap` or `vehicle_stop`: a failed rotor is
+    /// noticed if its vehicle falls).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noticed_as: Option<String>,
     /// The load's largest distance from where its reference puts it after the strike, m (a
     /// team's reference is the load's; one vehicle's is the vehicle's, the load a cable's
     /// length below it).
@@ -38,6 +43,16 @@ pub struct FaultSummary {
     pub vehicle_down_s: Option<f64>,
     /// When the load's sphere first came down to the ground after the strike.
     pub load_down_s: Option<f64>,
+}
+
+/// A fault kind's name in a summary and the scenario file.
+fn kind_name(kind: &FaultKind) -> &'static str {
+    match kind {
+        FaultKind::Rotor { .. } => "rotor",
+        FaultKind::CableSnap { .. } => "cable_snap",
+        FaultKind::VehicleStop { .. } => "vehicle_stop",
+        FaultKind::Gust { .. } => "gust",
+    }
 }
 
 /// Observer that follows each fault of a run for its summary.
@@ -65,11 +80,10 @@ impl FaultMetrics {
         let faults = faults
             .iter()
             .map(|f| {
-                let (kind, rotor) = match f.kind {
-                    FaultKind::Rotor { rotor, .. } => ("rotor", Some(rotor)),
-                    FaultKind::CableSnap { .. } => ("cable_snap", None),
-                    FaultKind::VehicleStop { .. } => ("vehicle_stop", None),
-                    FaultKind::Gust { .. } => ("gust", None),
+                let kind = kind_name(&f.kind);
+                let rotor = match f.kind {
+                    FaultKind::Rotor { rotor, .. } => Some(rotor),
+                    _ => None,
                 };
                 let vehicle = f
                     .kind
@@ -83,6 +97,7 @@ impl FaultMetrics {
                     struck_s: None,
                     told: f.told,
                     noticed_s: None,
+                    noticed_as: None,
                     load_max_excursion_m: None,
                     vehicle_peak_tilt_deg: None,
                     vehicle_peak_spin_rate: None,
@@ -114,6 +129,16 @@ impl Observer for FaultMetrics {
             let summary = &mut self.faults[struck.index].1;
             summary.struck_s = Some(r.time);
             summary.noticed_s = struck.fault.told.then_some(r.time);
+        }
+        for noticed in r.faults_noticed {
+            // The earliest untold fault of the vehicle, struck and not yet noticed.
+            let of_it = |(f, s): &&mut (InjectedFault, FaultSummary)| {
+                !f.told && s.struck_s.is_some() && s.noticed_s.is_none() && f.kind.vehicle() == noticed.vehicle()
+            };
+            if let Some((_, summary)) = self.faults.iter_mut().find(of_it) {
+                summary.noticed_s = Some(r.time);
+                summary.noticed_as = Some(kind_name(noticed).into());
+            }
         }
         let excursion = (r.load_position - r.reference.position - self.load_from_reference).norm();
         let load_down = r.load_position.z <= self.load_radius;

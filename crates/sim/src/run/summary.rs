@@ -238,7 +238,13 @@ impl Summary {
                 (None, Some(r)) => format!("rotor {r}"),
                 (None, None) => f.kind.clone(),
             };
-            let noticed = if f.told { "told" } else { "not told" };
+            let noticed = match (f.told, f.noticed_s.zip(f.struck_s), &f.noticed_as) {
+                (true, _, _) => "told".to_string(),
+                (false, Some((noticed, struck)), Some(kind)) => {
+                    format!("not told; noticed as {kind} {:.3} s later", noticed - struck)
+                }
+                _ => "not told; not noticed".to_string(),
+            };
             rows.push((format!("fault: {what}"), format!("{} ({noticed})", opt(f.struck_s, "s", 1.0, 3))));
             rows.push((
                 "  load excursion / vehicle tilt / spin".into(),
