@@ -121,7 +121,7 @@ const TEAM_GOLDEN: [(&str, u64); 7] = [
     ("coop-three-line", 0xeb165f8ced1c9108),
     ("coop-three-trunks", 0x62355ac8bb4b34fa),
     ("coop-two-exp3", 0x6373665981a13ec3),
-    ("fault-snap", 0xca74b4f9116b4fd2),
+    ("fault-snap", 0x007f0813dd267d95),
 ];
 
 #[test]

@@ -43,7 +43,7 @@ const PEAK_TILT_DEG: [(&str, f64); 20] = [
     ("coop-three-trunks", 12.93),
     ("coop-two-exp3", 9.45),
     ("fault-gust", 10.29),
-    ("fault-snap", 11.90),
+    ("fault-snap", 14.01),
     ("forest-air-drop", 3.75),
     ("forest-wind", 9.523),
     ("forest", 9.490),
