@@ -52,6 +52,34 @@ fn a_told_team_carries_its_load_on_the_cables_left_after_one_snaps() {
     assert!(strayed > excursion + 0.05, "the load strays {strayed} m before the notice, {excursion} m told");
 }
 
+/// fault-vehicle-loss: four vehicles, `left`'s rotors stop at mid-line. Told, the law lets go of
+/// its cable and the three left deliver, 0.5 m and more apart, the stopped vehicle falling to
+/// the ground (its fall no contact of the run: the fault's, in its summary). Not told, the law
+/// notices it falling a few ticks later and does the same. Holding on to it instead, the team
+/// would be jerked together when its cable straightened below the load (measured: vehicles
+/// touching 0.64 s after the stop).
+#[test]
+fn a_team_that_loses_a_vehicle_lets_its_cable_go_and_delivers_on_three() {
+    let told = fly(&Scenario::from_path(scenario_path("fault-vehicle-loss")).unwrap());
+    assert_eq!(told.outcome, Outcome::Delivered, "{:?}", told.reason);
+    let closest = told.team.as_ref().unwrap().min_vehicle_distance_m.unwrap();
+    assert!(closest >= 0.5, "vehicles {closest} m apart");
+    let fault = &told.faults.as_ref().unwrap()[0];
+    assert_eq!((fault.kind.as_str(), fault.vehicle.as_deref()), ("vehicle_stop", Some("left")));
+    let struck = fault.struck_s.unwrap();
+    let down = fault.vehicle_down_s.unwrap() - struck;
+    // Free fall from 2.06 m, the vehicle's sphere 0.26 m: √(2 · 1.8 / g) = 0.61 s.
+    assert!((0.55..0.7).contains(&down), "`left` reaches the ground {down} s after the stop");
+    let text =
+        std::fs::read_to_string(scenario_path("fault-vehicle-loss")).unwrap().replace("told = true", "told = false");
+    let untold = fly(&scenario(&text));
+    assert_eq!(untold.outcome, Outcome::Delivered, "{:?}", untold.reason);
+    let noticed = &untold.faults.as_ref().unwrap()[0];
+    let delay = noticed.noticed_s.unwrap() - noticed.struck_s.unwrap();
+    assert!((0.15..0.35).contains(&delay), "noticed {delay} s after the stop");
+    assert_eq!(noticed.noticed_as.as_deref(), Some("vehicle_stop"));
+}
+
 /// A rotor at 40% of its limit from 6 s: its applied force never passes 0.4 f_max from then
 /// on and is held there (the hover needs more), the other rotors untouched by the limit;
 /// the fault and its notice are events of the log at 6 s.

@@ -34,7 +34,7 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 }
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
-const PEAK_TILT_DEG: [(&str, f64); 20] = [
+const PEAK_TILT_DEG: [(&str, f64); 21] = [
     ("air-drop", 3.77),
     ("coop-forest", 14.22),
     ("coop-forest-ground", 21.06),
@@ -44,6 +44,7 @@ const PEAK_TILT_DEG: [(&str, f64); 20] = [
     ("coop-two-exp3", 9.45),
     ("fault-gust", 10.29),
     ("fault-snap", 14.01),
+    ("fault-vehicle-loss", 11.97),
     ("forest-air-drop", 3.75),
     ("forest-wind", 9.523),
     ("forest", 9.490),
