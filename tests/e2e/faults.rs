@@ -80,6 +80,40 @@ fn a_team_that_loses_a_vehicle_lets_its_cable_go_and_delivers_on_three() {
     assert_eq!(noticed.noticed_as.as_deref(), Some("vehicle_stop"));
 }
 
+/// paper-exp3's vehicle, rotor 2 left with 40% of its limit at 6 s. Told, its mixer gives up
+/// yaw (the forces moved along (1, −1, 1, −1) only): every command keeps the weak rotor within
+/// its limit, and the vehicle holds its height to 1 cm for two seconds while it starts to spin.
+/// Not told, its commands clipped at the weak rotor cost thrust and it sinks a metre.
+#[test]
+fn a_vehicle_told_of_a_weak_rotor_gives_up_yaw_and_holds_its_height() {
+    let lowest_after = |told: bool| {
+        let text = with_tables(
+            "paper-exp3",
+            &format!("[[faults]]\nkind = \"rotor\"\nrotor = 2\nforce_factor = 0.4\nat_s = 6.0\ntold = {told}\n"),
+        );
+        let faulty = scenario(&text);
+        let limit = 0.4 * faulty.params().vehicle.rotor_force_max;
+        let (mut lowest, mut most_asked, mut spin) = (f64::INFINITY, 0.0_f64, 0.0_f64);
+        let mut watch = Watch(|r: &StepRecord<'_>| {
+            if (6.0..=8.0).contains(&r.time) {
+                lowest = lowest.min(r.vehicles[0].position.z);
+                most_asked = most_asked.max(r.controls[0].rotor_forces.0[2]);
+                spin = spin.max(r.vehicles[0].angular_velocity_body.z.abs());
+            }
+            ControlFlow::Continue(())
+        });
+        faulty.simulation().observer(&mut watch).run().unwrap();
+        (lowest, most_asked / limit, spin)
+    };
+    let (told_lowest, told_asked, told_spin) = lowest_after(true);
+    assert!(told_lowest > 1.49, "told, the vehicle holds 1.5 m: down to {told_lowest} m");
+    assert!(told_asked <= 1.0 + 1e-12, "the weak rotor asked {told_asked} times its limit");
+    assert!(told_spin > 1.0, "yaw given up, it spins: {told_spin} rad/s");
+    let (untold_lowest, untold_asked, _) = lowest_after(false);
+    assert!(untold_lowest < 0.6, "not told, it sinks to {untold_lowest} m");
+    assert!(untold_asked > 1.2, "not told, its commands ask {untold_asked} times the weak rotor's limit");
+}
+
 /// A rotor at 40% of its limit from 6 s: its applied force never passes 0.4 f_max from then
 /// on and is held there (the hover needs more), the other rotors untouched by the limit;
 /// the fault and its notice are events of the log at 6 s.

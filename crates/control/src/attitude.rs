@@ -143,8 +143,19 @@ impl AttitudeLoop {
         allocation: &RotorAllocation,
         rotor_force_max: f64,
     ) -> (RotorForces, bool) {
+        self.unclipped_rotor_forces(state, setpoint, inertia, allocation).saturated(rotor_force_max)
+    }
+
+    /// Rotor forces for `setpoint` now, before any limit.
+    pub fn unclipped_rotor_forces(
+        &self,
+        state: &State,
+        setpoint: &AttitudeSetpoint,
+        inertia: &nalgebra::Matrix3<f64>,
+        allocation: &RotorAllocation,
+    ) -> RotorForces {
         let torque = self.torque(state, setpoint, inertia);
-        allocation.forces_for(setpoint.thrust, &torque).saturated(rotor_force_max)
+        allocation.forces_for(setpoint.thrust, &torque)
     }
 }
 

@@ -349,9 +349,10 @@ pub struct Stepper<L: Borrow<ClosedLoop<P>>, P: Flown = SlungLoadModel> {
     physics: Physics<L, P>,
     controls: [ControlOutput; MAX_TEAM],
     setpoints: [AttitudeSetpoint; MAX_TEAM],
-    /// Each onboard loop's latest rotor forces and whether they were clipped: held between
-    /// its own updates, whatever the outer controller does meanwhile.
-    onboard: [(RotorForces, bool); MAX_TEAM],
+    /// Each onboard loop's latest rotor forces, whether they were clipped, and the forces
+    /// before clipping: held between its own updates, whatever the outer controller does
+    /// meanwhile.
+    onboard: [(RotorForces, bool, RotorForces); MAX_TEAM],
     reference: ReferenceSample,
     field_force: Vector2<f64>,
     next_tick: u64,
@@ -369,6 +370,9 @@ pub struct Stepper<L: Borrow<ClosedLoop<P>>, P: Flown = SlungLoadModel> {
     detector: Option<Box<FaultDetector>>,
     /// The faults the detector noticed at this step.
     noticed_faults: Vec<FaultKind>,
+    /// Each vehicle's rotor limits as its mixer knows them, for the vehicles told of a failed
+    /// rotor: their mixers give up yaw to keep within them.
+    known_limits: Vec<KnownLimits>,
 }
 
 impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
@@ -383,10 +387,11 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             struck: Vec::new(),
             detector,
             noticed_faults: Vec::new(),
+            known_limits: Vec::new(),
             physics: Physics::new(closed_loop, initial),
             controls: [ControlOutput::default(); MAX_TEAM],
             setpoints: [AttitudeSetpoint::default(); MAX_TEAM],
-            onboard: [(RotorForces::default(), false); MAX_TEAM],
+            onboard: [(RotorForces::default(), false, RotorForces::default()); MAX_TEAM],
             reference: ReferenceSample::default(),
             field_force: Vector2::zeros(),
             next_tick: 0,
@@ -449,6 +454,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             struck,
             detector,
             noticed_faults,
+            known_limits,
         } = self;
         let cl: &ClosedLoop<P> = physics.closed_loop.borrow();
         let model = &cl.model;
@@ -492,7 +498,15 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
         }
         // Faults strike there too (a run without any skips them at one test).
         if faults.any() {
-            strike(faults, struck, step, time, model, &mut physics.state, &mut physics.effects, &mut **controller);
+            strike(
+                faults,
+                struck,
+                (step, time),
+                model,
+                &mut physics.state,
+                (&mut physics.effects, known_limits),
+                &mut **controller,
+            );
         }
         // Only a tick may bring a notice, and only its step shows it (`NOT_NOTICED` between).
         if control_tick {
@@ -541,20 +555,25 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             if step.is_multiple_of(onboard_loop.every) {
                 let truth = model.vehicle_states(&physics.state, &mut physics.views);
                 for i in 0..n {
-                    onboard[i] = onboard_loop.law.rotor_forces(
+                    let unclipped = onboard_loop.law.unclipped_rotor_forces(
                         &truth[i],
                         &setpoints[i],
                         &onboard_loop.inertias[i],
                         &cl.allocations[i],
-                        model.vehicles()[i].rotor_force_max,
                     );
+                    let (forces, clipped) = unclipped.saturated(model.vehicles()[i].rotor_force_max);
+                    onboard[i] = (forces, clipped, unclipped);
                 }
                 *attitude_updates += 1;
             }
             // The onboard loop replaces the outer controller's torques with its own.
-            for (control, &(forces, clipped)) in controls[..n].iter_mut().zip(&onboard[..n]) {
-                (control.rotor_forces, control.saturated) = (forces, clipped);
+            for (control, &(forces, clipped, unclipped)) in controls[..n].iter_mut().zip(&onboard[..n]) {
+                (control.rotor_forces, control.saturated, control.unclipped_rotor_forces) =
+                    (forces, clipped, unclipped);
             }
+        }
+        if !known_limits.is_empty() {
+            give_up_yaw(&mut controls[..n], known_limits);
         }
         physics.actuate(&controls[..n])?;
         let Physics { closed_loop, state, views, derivative, applied, cables, .. } = physics;
@@ -597,15 +616,14 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
 /// `state` and `effects` what it does, the controller told of those it is to be.
 #[cold]
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
+/// A vehicle told of a failed rotor has its mixer know the rotor's new limit (`known_limits`).
 fn strike<P: Flown>(
     faults: &mut FaultProgress,
     struck: &mut Vec<StruckFault>,
-    step: u64,
-    time: f64,
+    (step, time): (u64, f64),
     model: &P,
     state: &mut P::State,
-    effects: &mut Option<Box<FaultEffects>>,
+    (effects, known_limits): (&mut Option<Box<FaultEffects>>, &mut Vec<KnownLimits>),
     controller: &mut dyn Pilot<P>,
 ) {
     faults.due(step, struck);
@@ -613,11 +631,39 @@ fn strike<P: Flown>(
         if let Some(cable) = effects.get_or_insert_default().strike(&fault.kind, time) {
             model.cut_cable(state, cable);
         }
+        if let (true, FaultKind::Rotor { vehicle, rotor, force_factor, .. }) = (fault.told, fault.kind) {
+            let full = model.vehicles()[vehicle].rotor_force_max;
+            let at = match known_limits.iter().position(|(v, _)| *v == vehicle) {
+                Some(at) => at,
+                None => {
+                    known_limits.push((vehicle, [full; 4]));
+                    known_limits.len() - 1
+                }
+            };
+            known_limits[at].1[rotor] = known_limits[at].1[rotor].min(force_factor * full);
+        }
         if fault.told
             && let FaultResponse::LetGoCable(cable) = controller.fault(&fault.kind)
         {
             model.cut_cable(state, cable);
         }
+    }
+}
+
+/// A vehicle's index and its four rotor limits as its mixer knows them, N.
+type KnownLimits = (usize, [f64; 4]);
+
+/// Each vehicle whose mixer knows of a failed rotor keeps its rotor forces within the known
+/// limits by giving up yaw ([`RotorForces::giving_up_yaw`]).
+#[cold]
+#[inline(never)]
+fn give_up_yaw(controls: &mut [ControlOutput], known_limits: &[KnownLimits]) {
+    for (vehicle, limits) in known_limits {
+        let control = &mut controls[*vehicle];
+        // From what the controller asked for: its own clipping may have cost thrust already.
+        let (forces, changed) = control.unclipped_rotor_forces.giving_up_yaw(limits);
+        control.rotor_forces = forces;
+        control.saturated = changed;
     }
 }
 

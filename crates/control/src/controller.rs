@@ -18,6 +18,9 @@ pub struct ControlOutput {
     pub estimated_cable_force: Vector3<f64>,
     /// Whether any rotor force was clipped.
     pub saturated: bool,
+    /// The rotor forces before clipping, N: what the controller asked for (a mixer that knows
+    /// of a weak rotor mixes these again: [`RotorForces::giving_up_yaw`]).
+    pub unclipped_rotor_forces: RotorForces,
 }
 
 /// A feedback controller. Implement it to fly your own.

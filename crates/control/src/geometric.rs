@@ -172,6 +172,7 @@ impl Controller for GeometricController {
             desired_attitude,
             estimated_cable_force: Vector3::new(0.0, 0.0, -load_mass * p.gravity),
             saturated,
+            unclipped_rotor_forces: unclipped,
         }
     }
 

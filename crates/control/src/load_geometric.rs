@@ -196,7 +196,14 @@ impl Controller for LoadGeometricController {
         );
         let unclipped = self.allocation.pseudo_inverse_forces(&force, &torque, &measured.world_from_body);
         let (rotor_forces, saturated) = unclipped.saturated(p.vehicle.rotor_force_max);
-        ControlOutput { rotor_forces, desired_force_world: force, desired_attitude, estimated_cable_force, saturated }
+        ControlOutput {
+            rotor_forces,
+            desired_force_world: force,
+            desired_attitude,
+            estimated_cable_force,
+            saturated,
+            unclipped_rotor_forces: unclipped,
+        }
     }
 
     fn release_load(&mut self) {

@@ -109,7 +109,8 @@ impl OpenLoopController {
 
 impl Controller for OpenLoopController {
     fn command(&mut self, t: f64, _: &State, _: &ReferenceSample, _: &Vector2<f64>) -> ControlOutput {
-        let (rotor_forces, saturated) = self.forces_at(t).saturated(self.rotor_force_max);
-        ControlOutput { rotor_forces, saturated, ..ControlOutput::default() }
+        let unclipped_rotor_forces = self.forces_at(t);
+        let (rotor_forces, saturated) = unclipped_rotor_forces.saturated(self.rotor_force_max);
+        ControlOutput { rotor_forces, saturated, unclipped_rotor_forces, ..ControlOutput::default() }
     }
 }

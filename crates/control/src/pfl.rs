@@ -368,6 +368,7 @@ pub(crate) fn rotor_command(
         desired_attitude: Vector3::new(roll_d, pitch_d, reference.yaw),
         estimated_cable_force: Vector3::zeros(),
         saturated,
+        unclipped_rotor_forces: unclipped,
     }
 }
 

@@ -506,6 +506,7 @@ impl TeamLoadGeometric {
             desired_attitude,
             estimated_cable_force: cable_force,
             saturated,
+            unclipped_rotor_forces: unclipped,
         }
     }
 }

@@ -28,6 +28,27 @@ impl RotorForces {
         let clamped = self.0.map(|f| f.clamp(0.0, max));
         (Self(clamped), clamped != self.0)
     }
+
+    /// The forces moved along the one direction that changes the yaw torque alone, n = (1, −1,
+    /// 1, −1) (orthogonal to the thrust, τ_x and τ_y rows of the mixer), by the least amount
+    /// that brings every rotor within `[0, limits[i]]` N, then clamped (where no such move
+    /// exists): a vehicle with a weak rotor keeps its thrust and roll and pitch torques and
+    /// gives up yaw, after Mueller & D'Andrea (ICRA 2014). Returns the forces and whether they
+    /// had to change.
+    pub fn giving_up_yaw(self, limits: &[f64; 4]) -> (Self, bool) {
+        const YAW_ONLY: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
+        let (mut low, mut high) = (f64::NEG_INFINITY, f64::INFINITY);
+        for ((&f, &limit), &n) in self.0.iter().zip(limits).zip(&YAW_ONLY) {
+            // 0 ≤ f + s n ≤ limit, with n = ±1.
+            let (a, b) = (-f * n, (limit - f) * n);
+            low = low.max(a.min(b));
+            high = high.min(a.max(b));
+        }
+        let shift = if low <= high { 0.0_f64.clamp(low, high) } else { 0.5 * (low + high) };
+        let moved = self.0 + Vector4::from(YAW_ONLY) * shift;
+        let clamped = Vector4::from_fn(|i, _| moved[i].clamp(0.0, limits[i]));
+        (Self(clamped), clamped != self.0)
+    }
 }
 
 /// The linear map between rotor forces and collective thrust + body torques.
@@ -217,5 +238,29 @@ mod tests {
                 if arm.is_finite() && arm > 0.0 { "vehicle.yaw_moment_per_thrust" } else { "vehicle.arm_length" };
             assert_eq!(error.key(), Some(expected));
         }
+    }
+}
+
+#[cfg(test)]
+mod giving_up_yaw_tests {
+    use super::*;
+
+    /// A hover's forces with rotor 2 (index 1) limited below them: moved along (1, −1, 1, −1)
+    /// by just enough, the thrust and roll and pitch torques are those asked for to 1e-12 and
+    /// the yaw torque alone changes; forces already within their limits are left as they are.
+    #[test]
+    fn a_weak_rotor_costs_yaw_torque_only() {
+        let allocation = RotorAllocation::try_new(&VehicleParams::ardrone()).unwrap();
+        let asked = allocation.forces_for(4.2, &Vector3::new(0.01, -0.02, 0.005));
+        let limits = [1.92, 0.6, 1.92, 1.92];
+        let (given, changed) = asked.giving_up_yaw(&limits);
+        assert!(changed);
+        assert!((given.0[1] - 0.6).abs() < 1e-12, "the weak rotor at its limit: {}", given.0[1]);
+        let ((thrust, torque), (asked_thrust, asked_torque)) = (allocation.wrench(&given), allocation.wrench(&asked));
+        assert!((thrust - asked_thrust).abs() < 1e-12);
+        assert!((torque.xy() - asked_torque.xy()).norm() < 1e-12);
+        assert!((torque.z - asked_torque.z).abs() > 0.01, "yaw given up: {} N·m", torque.z);
+        let plain = [1.92; 4];
+        assert_eq!(asked.giving_up_yaw(&plain), (asked, false));
     }
 }
