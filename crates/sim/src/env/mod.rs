@@ -13,6 +13,14 @@
 //! it ([`episode`]). The [`action`] interface is a controller that the policy's action sets
 //! before each control period; the [`observation`] and the [`reward`] read the run's state.
 //!
+//! A team (`slung/TeamHover-v0`, `slung/TeamTransport-v0`, and PettingZoo's parallel
+//! environments over them) is the same layer over a team's scenario: a [`team_task`] is a
+//! `[[vehicles]]` scenario file plus the settings and a start drawn per episode, each episode
+//! a `Run` of the team's plant through the same loop ([`TeamEnvCore`]), every vehicle an
+//! agent acting through one vehicle's interfaces ([`team_action`]), observing itself, its
+//! cable, the load, the others and the target ([`team_observation`]), rewarded by one team
+//! reward of the single vehicle's terms ([`team`]).
+//!
 //! ```
 //! use slung_sim::env::{EnvConfig, EnvCore};
 //!
@@ -40,12 +48,20 @@ pub mod observation;
 pub mod render;
 pub mod reward;
 pub mod task;
+pub mod team;
+pub mod team_action;
+pub mod team_observation;
+pub mod team_task;
 
 pub use action::{ActionInterface, ActionScales};
 pub use episode::{EnvCore, StepInfo, StepResult};
 pub use error::EnvError;
 pub use reward::RewardWeights;
 pub use task::{EnvConfig, EnvSettings, ScenarioSetting, Task};
+pub use team::{TeamEnvCore, TeamStepInfo, TeamStepResult};
+pub use team_task::{TeamEnvConfig, TeamMembers, TeamStart, TeamTask};
 
+#[cfg(test)]
+mod team_tests;
 #[cfg(test)]
 mod tests;

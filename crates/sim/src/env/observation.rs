@@ -8,7 +8,7 @@
 //! (x, y of its centre relative to the vehicle, surface distance, radius), padded with (0, 0,
 //! `sensing_range`, 0). SI units, rad.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use slung_avoidance::Forest;
 use slung_control::wrap_angle;
 use slung_dynamics::State;
@@ -42,7 +42,16 @@ impl Observer {
         push(s.cable_direction.as_slice());
         push(s.cable_direction_rate.as_slice());
         push(to_target.as_slice());
-        let here = s.position.xy();
+        self.trunks(&s.position.xy(), forest, &mut out);
+        out
+    }
+
+    /// Appends the `nearest_trunks` trunks of `forest` nearest `here` (x, y, m), as the
+    /// observation has them (module doc), to `out`: a team's vehicle observes them as one
+    /// vehicle does.
+    pub(crate) fn trunks(&mut self, here: &Vector2<f64>, forest: &Forest, out: &mut Vec<f32>) {
+        let mut push = |values: &[f64]| out.extend(values.iter().map(|&v| v as f32));
+        let here = *here;
         forest.near(&here, self.sensing_range, &mut self.near);
         let obstacles = forest.obstacles();
         let surface = |i: usize| (obstacles[i].centre() - here).norm() - obstacles[i].footprint_radius();
@@ -57,6 +66,5 @@ impl Observer {
                 None => push(&[0.0, 0.0, self.sensing_range, 0.0]),
             }
         }
-        out
     }
 }

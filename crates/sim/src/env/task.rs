@@ -201,7 +201,7 @@ impl EnvSettings {
 
     /// Sets the setting `keyword` to `value`; false if no setting of the environment has that
     /// keyword.
-    fn set(&mut self, keyword: &str, value: &toml::Value) -> Result<bool, EnvError> {
+    pub(crate) fn set(&mut self, keyword: &str, value: &toml::Value) -> Result<bool, EnvError> {
         match keyword {
             "action" => {
                 let interface = value.as_str().and_then(ActionInterface::from_name);
@@ -342,21 +342,8 @@ impl EnvConfig {
     }
 
     /// A scenario error after the settings, put at the settings as given.
-    pub(crate) fn at_the_settings(&self, mut error: ScenarioError) -> EnvError {
-        match &error.assignment {
-            Some(assignment) => {
-                let set = |s: &&ScenarioSetting| s.keys.iter().any(|(k, v)| format!("{k}={v}") == *assignment);
-                if let Some(s) = self.scenario.iter().rev().find(set) {
-                    error.assignment = Some(s.given.clone());
-                }
-            }
-            None if !self.scenario.is_empty() => {
-                let given: Vec<&str> = self.scenario.iter().map(|s| s.given.as_str()).collect();
-                error.assignment = Some(format!("with {}", given.join(", ")));
-            }
-            None => {}
-        }
-        error.into()
+    pub(crate) fn at_the_settings(&self, error: ScenarioError) -> EnvError {
+        at_the_settings(&self.scenario, error)
     }
 
     /// An episode's draws from the environment's random stream: the seed of its random
@@ -378,8 +365,27 @@ impl EnvConfig {
     }
 }
 
+/// A scenario error after `settings`, put at the settings as given: at the one that set its
+/// key (`load_mass=nan`), or, at a key none set, at them all (`with load_mass=0.1, …`).
+pub(crate) fn at_the_settings(settings: &[ScenarioSetting], mut error: ScenarioError) -> EnvError {
+    match &error.assignment {
+        Some(assignment) => {
+            let set = |s: &&ScenarioSetting| s.keys.iter().any(|(k, v)| format!("{k}={v}") == *assignment);
+            if let Some(s) = settings.iter().rev().find(set) {
+                error.assignment = Some(s.given.clone());
+            }
+        }
+        None if !settings.is_empty() => {
+            let given: Vec<&str> = settings.iter().map(|s| s.given.as_str()).collect();
+            error.assignment = Some(format!("with {}", given.join(", ")));
+        }
+        None => {}
+    }
+    error.into()
+}
+
 /// A keyword's value as a number (an integer or a float).
-fn number(keyword: &str, value: &toml::Value) -> Result<f64, EnvError> {
+pub(crate) fn number(keyword: &str, value: &toml::Value) -> Result<f64, EnvError> {
     match value {
         toml::Value::Float(x) => Ok(*x),
         toml::Value::Integer(i) => Ok(*i as f64),
@@ -388,7 +394,7 @@ fn number(keyword: &str, value: &toml::Value) -> Result<f64, EnvError> {
 }
 
 /// The value a keyword gives one of its scenario keys.
-fn key_value(keyword: &str, value: &toml::Value, how: KeyValue) -> Result<toml::Value, EnvError> {
+pub(crate) fn key_value(keyword: &str, value: &toml::Value, how: KeyValue) -> Result<toml::Value, EnvError> {
     Ok(match how {
         KeyValue::Number => number(keyword, value)?.into(),
         KeyValue::MinusHalf => (-0.5 * number(keyword, value)?).into(),
