@@ -14,8 +14,8 @@
 //! **The start** ([`TeamStart`]), drawn per episode from the environment's random stream: the
 //! load at the task's point (the hover point; the line's start at the cruise height) plus an
 //! offset uniform in the ball of radius `initial_offset` (m); the team at rest in the cone of
-//! `spread_deg` (the scenario's `controller.formation.spread_deg`, 25°; unless given, widened
-//! until neighbours are 0.6 m apart: 29° for four vehicles, 36° for five, 43° for six, on
+//! `spread_deg` (the scenario's `controller.formation.spread_deg`, 30°; unless given, widened
+//! until neighbours are 0.7 m apart: 34.5° for four vehicles, 43° for five, 53° for six, on
 //! 0.873 m cables), each vehicle tilted to hold its cable's pull, vehicle i at azimuth
 //! ψ₀ + 2π i / N with ψ₀ uniform in [0, 2π); and the whole formation turned about the load by
 //! a swing angle uniform in [0, `initial_swing_deg`] about a horizontal axis of uniform
@@ -39,9 +39,9 @@ use crate::scenario::schema::RawScenario;
 pub const MAX_AGENTS: usize = 6;
 
 /// Unless `spread_deg` is given, a team's cone is widened until neighbouring vehicles are this
-/// far apart, m (coop-three-line's three are 0.64 m apart in their 25° cone; two AR.Drones touch
-/// at 0.52 m).
-const NEIGHBOURS: f64 = 0.6;
+/// far apart, m: two AR.Drones touch at 0.52 m, and from 0.64 m (coop-three-line's 25° cone) the
+/// team law squeezes two together from one swung start in four (0.76 m in the task's 30° cone).
+const NEIGHBOURS: f64 = 0.7;
 
 /// The fewest vehicles a team task flies.
 pub const MIN_AGENTS: usize = 2;
@@ -248,7 +248,7 @@ impl TeamEnvConfig {
         }
     }
 
-    /// The team hover task's defaults: coop-three-line's team holds 0.3 kg 1.5 m up, 15 s.
+    /// The team hover task's defaults: three AR.Drones in a 30° cone hold 0.3 kg 1.5 m up, 15 s.
     pub fn hover() -> Self {
         Self::new(TeamTask::Hover)
     }
@@ -424,9 +424,9 @@ impl TeamEnvConfig {
         };
         let lengths: Vec<f64> = raw.vehicles.iter().map(|v| v.cable_length).collect();
         let given = self.scenario.iter().any(|s| s.keys.iter().any(|(k, _)| k == "controller.formation.spread_deg"));
-        let spread_deg = raw.controller.formation.and_then(|f| f.spread_deg).unwrap_or(25.0);
+        let spread_deg = raw.controller.formation.and_then(|f| f.spread_deg).unwrap_or(30.0);
         // Unless given, the cone widens for a larger team until neighbours are NEIGHBOURS m
-        // apart: five or six vehicles in a 25° cone on l1 would touch.
+        // apart: five or six vehicles in a 30° cone on l1 would touch.
         let shortest = lengths.iter().copied().fold(f64::INFINITY, f64::min);
         let spaced =
             NEIGHBOURS / (2.0 * slung_math::sin(std::f64::consts::PI / lengths.len().max(2) as f64) * shortest);

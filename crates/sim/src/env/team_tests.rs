@@ -59,7 +59,7 @@ fn rotor_forces(env: &TeamEnvCore, actions: &[f64]) -> Vec<[f64; 4]> {
     let team = env.scenario().team().unwrap();
     let params = team.params();
     let n = params.vehicles.len() as f64;
-    let tension = params.load_mass * params.gravity / (n * slung_math::cos(25f64.to_radians()));
+    let tension = params.load_mass * params.gravity / (n * slung_math::cos(30f64.to_radians()));
     params
         .vehicles
         .iter()
@@ -265,7 +265,7 @@ fn bad_settings_and_actions_are_errors_that_name_them() {
     assert!(e.contains("team_transport task, not of the team_hover"), "{e}");
     let new = |settings: &[(&str, toml::Value)]| TeamEnvCore::new(config(TeamEnvConfig::hover(), settings)).err();
     let e = new(&[("initial_swing_deg", 60.0.into())]).unwrap().to_string();
-    assert!(e.contains("initial_swing_deg") && e.contains("85°"), "{e}");
+    assert!(e.contains("initial_swing_deg") && e.contains("90°"), "{e}");
     let e = new(&[("cable_length", (-1.0).into())]).unwrap().to_string();
     assert!(e.contains("cable_length"), "{e}");
     let e = new(&[("initial_offset", f64::NAN.into())]).unwrap().to_string();
