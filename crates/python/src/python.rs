@@ -15,7 +15,10 @@ use slung_sim::log::state::STATE_COLUMNS;
 use slung_sim::log::trace::Trace;
 use slung_sim::{Batch, Scenario, ScenarioError, Summary};
 
-use slung_sim::env::{EnvConfig, EnvCore, EnvError, StepInfo, StepResult, Task};
+use slung_sim::env::{
+    EnvConfig, EnvCore, EnvError, StepInfo, StepResult, Task, TeamEnvConfig, TeamEnvCore, TeamStepInfo, TeamStepResult,
+    TeamTask,
+};
 
 create_exception!(
     slung,
@@ -297,11 +300,11 @@ fn env_config(py: Python<'_>, task: &str, settings: Option<&Bound<'_, PyDict>>) 
     Ok(config)
 }
 
-/// A named field of a step's info.
-type InfoField<T> = (&'static str, fn(&StepInfo) -> T);
+/// A named field of a step's info (`I`: one vehicle's or a team's).
+type InfoField<I, T> = (&'static str, fn(&I) -> T);
 
 /// The numbers of a step's info, by name.
-const INFO_NUMBERS: [InfoField<f64>; 5] = [
+const INFO_NUMBERS: [InfoField<StepInfo, f64>; 5] = [
     ("time", |i| i.time),
     ("swing_deg", |i| i.swing_deg),
     ("tilt_deg", |i| i.tilt_deg),
@@ -310,34 +313,71 @@ const INFO_NUMBERS: [InfoField<f64>; 5] = [
 ];
 
 /// The flags of a step's info, by name.
-const INFO_FLAGS: [InfoField<bool>; 4] = [
+const INFO_FLAGS: [InfoField<StepInfo, bool>; 4] = [
     ("delivered", |i| i.delivered),
     ("collided", |i| i.collided),
     ("out_of_bounds", |i| i.out_of_bounds),
     ("diverged", |i| i.diverged),
 ];
 
-fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+/// The numbers of a team step's info, by name.
+const TEAM_INFO_NUMBERS: [InfoField<TeamStepInfo, f64>; 6] = [
+    ("time", |i| i.time),
+    ("swing_deg", |i| i.swing_deg),
+    ("tilt_deg", |i| i.tilt_deg),
+    ("clearance", |i| i.clearance),
+    ("progress", |i| i.progress),
+    ("target_distance", |i| i.target_distance),
+];
+
+/// The flags of a team step's info, by name.
+const TEAM_INFO_FLAGS: [InfoField<TeamStepInfo, bool>; 4] = [
+    ("delivered", |i| i.delivered),
+    ("collided", |i| i.collided),
+    ("out_of_bounds", |i| i.out_of_bounds),
+    ("diverged", |i| i.diverged),
+];
+
+/// A step's info as a dict, by its `numbers` and `flags`.
+fn info_dict_of<'py, I>(
+    py: Python<'py>,
+    info: &I,
+    numbers: &[InfoField<I, f64>],
+    flags: &[InfoField<I, bool>],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (name, value) in INFO_NUMBERS {
+    for (name, value) in numbers {
         d.set_item(name, value(info))?;
     }
-    for (name, value) in INFO_FLAGS {
+    for (name, value) in flags {
         d.set_item(name, value(info))?;
     }
     Ok(d)
 }
 
-/// The infos of N sub-environments as Gymnasium's vector info: one array per key.
-fn batched_info<'py>(py: Python<'py>, infos: &[StepInfo]) -> PyResult<Bound<'py, PyDict>> {
+/// The infos of N environments as Gymnasium's vector info: one array per key.
+fn batched_info_of<'py, I>(
+    py: Python<'py>,
+    infos: &[I],
+    numbers: &[InfoField<I, f64>],
+    flags: &[InfoField<I, bool>],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (name, value) in INFO_NUMBERS {
+    for (name, value) in numbers {
         d.set_item(name, PyArray1::from_vec(py, infos.iter().map(value).collect()))?;
     }
-    for (name, value) in INFO_FLAGS {
+    for (name, value) in flags {
         d.set_item(name, PyArray1::from_vec(py, infos.iter().map(value).collect()))?;
     }
     Ok(d)
+}
+
+fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    info_dict_of(py, info, &INFO_NUMBERS, &INFO_FLAGS)
+}
+
+fn batched_info<'py>(py: Python<'py>, infos: &[StepInfo]) -> PyResult<Bound<'py, PyDict>> {
+    batched_info_of(py, infos, &INFO_NUMBERS, &INFO_FLAGS)
 }
 
 /// The top view of `core` as a `size` × `size` × 3 uint8 array.
@@ -593,6 +633,293 @@ impl PyVecEnvCore {
     }
 }
 
+/// The settings of a team environment for `task` from its keywords (`TeamEnvConfig::set`).
+fn team_config(py: Python<'_>, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<TeamEnvConfig> {
+    let names = || TeamTask::NAMES.map(|(n, _)| n).join(", ");
+    let task = TeamTask::from_name(task)
+        .ok_or_else(|| PyValueError::new_err(format!("unknown team task `{task}` ({})", names())))?;
+    let mut config = TeamEnvConfig::new(task);
+    if let Some(settings) = settings {
+        for (key, value) in settings.iter() {
+            let key: String = key.extract()?;
+            let value = to_toml(&key, &value)?;
+            config.set(&key, value).map_err(|e| env_error(py, e))?;
+        }
+    }
+    Ok(config)
+}
+
+fn team_info_dict<'py>(py: Python<'py>, info: &TeamStepInfo) -> PyResult<Bound<'py, PyDict>> {
+    info_dict_of(py, info, &TEAM_INFO_NUMBERS, &TEAM_INFO_FLAGS)
+}
+
+fn team_batched_info<'py>(py: Python<'py>, infos: &[TeamStepInfo]) -> PyResult<Bound<'py, PyDict>> {
+    batched_info_of(py, infos, &TEAM_INFO_NUMBERS, &TEAM_INFO_FLAGS)
+}
+
+/// Every agent's observation as one agents × numbers array.
+fn agents_array<'py>(py: Python<'py>, observations: Vec<Vec<f32>>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let (n, d) = (observations.len(), observations.first().map_or(0, Vec::len));
+    let flat = observations.into_iter().flatten().collect();
+    let array = Array2::from_shape_vec((n, d), flat).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(array.into_pyarray(py))
+}
+
+/// The stepping core of one team environment (see slung.team for the PettingZoo and
+/// Gymnasium classes).
+#[pyclass(name = "TeamEnvCore", module = "slung._slung")]
+pub struct PyTeamEnvCore {
+    core: TeamEnvCore,
+}
+
+#[pymethods]
+impl PyTeamEnvCore {
+    /// A team environment for `task` ("team_hover" or "team_transport") with settings
+    /// overridden by name.
+    #[new]
+    #[pyo3(signature = (task, **settings))]
+    fn new(py: Python<'_>, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let core = TeamEnvCore::new(team_config(py, task, settings)?).map_err(|e| env_error(py, e))?;
+        Ok(Self { core })
+    }
+
+    /// Starts an episode; returns every agent's first observation (agents × numbers, float32).
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let observations = self.core.reset(seed).map_err(|e| env_error(py, e))?;
+        agents_array(py, observations)
+    }
+
+    /// Flies every agent's action (agents × action size, the team's order); returns
+    /// (observations, the team's reward, terminated, truncated, info).
+    #[allow(clippy::type_complexity, reason = "Gymnasium's step tuple")]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
+        let actions = actions.as_array();
+        let (n, size) = (self.core.agents().len(), self.core.action_size());
+        if actions.shape() != [n, size] {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}, {size}), not {:?}",
+                actions.shape()
+            )));
+        }
+        // Row by row: the team's order, agent after agent.
+        let flat: Vec<f64> = actions.iter().copied().collect();
+        let TeamStepResult { observations, reward, terminated, truncated, info } =
+            self.core.step(&flat).map_err(|e| env_error(py, e))?;
+        Ok((agents_array(py, observations)?, reward, terminated, truncated, team_info_dict(py, &info)?))
+    }
+
+    /// The agents' names: the scenario's `[[vehicles]]`, in the team's order.
+    #[getter]
+    fn agents(&self) -> Vec<String> {
+        self.core.agents().to_vec()
+    }
+
+    /// Numbers in one agent's observation.
+    #[getter]
+    fn observation_size(&self) -> usize {
+        self.core.observation_size()
+    }
+
+    /// Numbers in one agent's action (its interface's: 3, 4, or 0 for `scenario`).
+    #[getter]
+    fn action_size(&self) -> usize {
+        self.core.action_size()
+    }
+
+    /// Actions per second, Hz.
+    #[getter]
+    fn control_rate_hz(&self) -> f64 {
+        1.0 / self.core.scenario().timing().control_period
+    }
+
+    /// Episode length, s.
+    #[getter]
+    fn time_limit_s(&self) -> f64 {
+        self.core.scenario().timing().duration
+    }
+
+    /// The run's summary of the episode (a dict, as `Run.summary`).
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_python(py, &self.core.summary())
+    }
+
+    /// This episode's scenario as TOML text, its start written in: `slung run` of it with
+    /// `seed` flies the episode with the scenario's team law.
+    #[getter]
+    fn scenario_toml(&self) -> String {
+        self.core.scenario().source().to_string()
+    }
+
+    /// The seed of this episode's random streams.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.core.seed()
+    }
+
+    /// The target the load is to be held at (x, y, z), m.
+    #[getter]
+    fn target(&self) -> (f64, f64, f64) {
+        let t = self.core.target();
+        (t.x, t.y, t.z)
+    }
+
+    /// The load's position (x, y, z) now, m.
+    #[getter]
+    fn load_position(&self) -> (f64, f64, f64) {
+        let p = self.core.state().load_position;
+        (p.x, p.y, p.z)
+    }
+}
+
+/// N team environments stepped together in Rust (on all cores), with next-step autoreset,
+/// each as one centralised agent: its observation every agent's, its action every agent's.
+#[pyclass(name = "TeamVecEnvCore", module = "slung._slung")]
+pub struct PyTeamVecEnvCore {
+    cores: Vec<TeamEnvCore>,
+    pending_reset: Vec<bool>,
+}
+
+#[pymethods]
+impl PyTeamVecEnvCore {
+    /// `num_envs` team environments for `task`, with the same settings.
+    #[new]
+    #[pyo3(signature = (num_envs, task, **settings))]
+    fn new(py: Python<'_>, num_envs: usize, task: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        }
+        let config = team_config(py, task, settings)?;
+        let cores = (0..num_envs).map(|_| TeamEnvCore::new(config.clone())).collect::<Result<Vec<_>, _>>();
+        Ok(Self { cores: cores.map_err(|e| env_error(py, e))?, pending_reset: vec![false; num_envs] })
+    }
+
+    /// Resets every environment (environment i seeded `seed + i`); returns N × (agents ·
+    /// observation size).
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let d = self.centralised_observation_size();
+        let mut out = Vec::with_capacity(self.cores.len() * d);
+        for (i, core) in self.cores.iter_mut().enumerate() {
+            let observations = core.reset(seed.map(|s| s.wrapping_add(i as u64))).map_err(|e| env_error(py, e))?;
+            out.extend(observations.into_iter().flatten());
+        }
+        self.pending_reset.fill(false);
+        let array =
+            Array2::from_shape_vec((self.cores.len(), d), out).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// Steps every environment with its row of `actions` (N × (agents · action size)), the GIL
+    /// released. Returns (observations, rewards, terminations, truncations, infos).
+    #[allow(clippy::type_complexity, reason = "Gymnasium's step tuple")]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyDict>,
+    )> {
+        let actions = actions.as_array();
+        let n = self.cores.len();
+        let size = self.cores[0].action_size() * self.cores[0].agents().len();
+        if actions.shape() != [n, size] {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}, {size}), not {:?}",
+                actions.shape()
+            )));
+        }
+        let actions: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
+        let cores = &mut self.cores;
+        let pending = &mut self.pending_reset;
+        let results: Vec<Result<TeamStepResult, EnvError>> = py.detach(|| {
+            cores
+                .par_iter_mut()
+                .zip(pending.par_iter_mut())
+                .zip(actions.par_iter())
+                .with_min_len(2)
+                .map(|((core, pending), action)| {
+                    if std::mem::take(pending) {
+                        // Next-step autoreset: this step starts the new episode, its action unused.
+                        let observations = core.reset(None)?;
+                        return Ok(TeamStepResult {
+                            observations,
+                            reward: 0.0,
+                            terminated: false,
+                            truncated: false,
+                            info: TeamStepInfo::default(),
+                        });
+                    }
+                    let result = core.step(action)?;
+                    *pending = result.terminated || result.truncated;
+                    Ok(result)
+                })
+                .collect()
+        });
+        let d = self.centralised_observation_size();
+        let mut observations = Vec::with_capacity(n * d);
+        let (mut rewards, mut terminated, mut truncated) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut infos = Vec::with_capacity(n);
+        for result in results {
+            let r = result.map_err(|e| env_error(py, e))?;
+            observations.extend(r.observations.into_iter().flatten());
+            rewards.push(r.reward);
+            terminated.push(r.terminated);
+            truncated.push(r.truncated);
+            infos.push(r.info);
+        }
+        let observations =
+            Array2::from_shape_vec((n, d), observations).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((
+            observations.into_pyarray(py),
+            PyArray1::from_vec(py, rewards),
+            PyArray1::from_vec(py, terminated),
+            PyArray1::from_vec(py, truncated),
+            team_batched_info(py, &infos)?,
+        ))
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.cores.len()
+    }
+
+    /// The agents' names.
+    #[getter]
+    fn agents(&self) -> Vec<String> {
+        self.cores[0].agents().to_vec()
+    }
+
+    /// Numbers in one agent's observation.
+    #[getter]
+    fn observation_size(&self) -> usize {
+        self.cores[0].observation_size()
+    }
+
+    /// Numbers in one agent's action.
+    #[getter]
+    fn action_size(&self) -> usize {
+        self.cores[0].action_size()
+    }
+}
+
+impl PyTeamVecEnvCore {
+    fn centralised_observation_size(&self) -> usize {
+        self.cores[0].observation_size() * self.cores[0].agents().len()
+    }
+}
+
 /// The module `slung._slung`.
 #[pymodule]
 pub fn _slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -600,6 +927,8 @@ pub fn _slung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRun>()?;
     m.add_class::<PyEnvCore>()?;
     m.add_class::<PyVecEnvCore>()?;
+    m.add_class::<PyTeamEnvCore>()?;
+    m.add_class::<PyTeamVecEnvCore>()?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
     m.add("ScenarioError", m.py().get_type::<PyScenarioError>())?;
     m.add("STATE_COLUMNS", STATE_COLUMNS.to_vec())?;

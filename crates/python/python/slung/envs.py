@@ -63,6 +63,11 @@ scores at least 163, an episode that stays safely in place at least -35, and one
 at most -86 (hover: holding >= -15, crashing <= -100). Terminated on delivery, contact, leaving
 the area or divergence; truncated at ``time_limit_s`` (60 s forest, 15 s hover).
 ``reset(seed=...)`` grows a new seeded forest (hover: a new initial swing).
+
+Teams: ``team_parallel_env("TeamHover-v0" | "TeamTransport-v0", **settings)`` is a PettingZoo
+``ParallelEnv`` of a team, each vehicle an agent (``pip install "slung[marl]"``), and
+``TeamEnv`` its centralised Gymnasium version (``slung/TeamHover-v0``,
+``slung/TeamTransport-v0``); ``slung.team`` has their observation, action and reward.
 """
 
 from __future__ import annotations
@@ -76,8 +81,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ._slung import EnvCore, VecEnvCore
+from .team import TeamEnv, TeamVectorEnv, team_parallel_env
 
-__all__ = ["SlungEnv", "SlungVectorEnv"]
+__all__ = ["SlungEnv", "SlungVectorEnv", "TeamEnv", "TeamVectorEnv", "team_parallel_env"]
 
 _RENDER_FPS = 30
 
