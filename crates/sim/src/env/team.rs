@@ -247,9 +247,8 @@ impl TeamEnvCore {
         if actions.iter().any(|a| !a.is_finite()) {
             return Err(EnvError::Action(actions.to_vec()));
         }
-        let params = self.scenario.team().map(|t| t.params().clone());
-        if let Some(params) = params {
-            self.run.controller_mut().set_actions(actions, size, &self.config.settings.scales, &params);
+        if let Some(team) = self.scenario.team() {
+            self.run.controller_mut().set_actions(actions, size, &self.config.settings.scales, team.params());
         }
         self.run.fly_control_period();
         self.run.end_if_delivered(&self.scenario);
@@ -264,9 +263,10 @@ impl TeamEnvCore {
     }
 
     fn finish_step(&mut self, mut info: TeamStepInfo) -> TeamStepResult {
-        let s = self.run.stepper().physics().state().clone();
-        let lengths = self.scenario.team().map(|t| t.params().cable_lengths.clone()).unwrap_or_default();
+        let s = self.run.stepper().physics().state();
+        let lengths = self.scenario.team().map_or(&[][..], |t| &t.params().cable_lengths[..]);
         let vehicles: Vec<_> = (0..s.members.len()).map(|i| s.vehicle_state(i, lengths[i])).collect();
+        let load = s.load_position;
         info.time = self.run.stepper().physics().time();
         info.swing_deg = s
             .members
@@ -278,18 +278,16 @@ impl TeamEnvCore {
         let forest = self.scenario.forest();
         info.clearance =
             self.clearances.iter_mut().zip(&vehicles).map(|(c, v)| c.measure(forest, v)).fold(f64::INFINITY, f64::min);
-        info.out_of_bounds = self.goal.left(&s.load_position) || vehicles.iter().any(|v| self.goal.left(&v.position));
-        info.target_distance = (self.goal.target() - s.load_position).norm();
+        info.out_of_bounds = self.goal.left(&load) || vehicles.iter().any(|v| self.goal.left(&v.position));
+        info.target_distance = (self.goal.target() - load).norm();
         let term = match self.goal {
             Goal::Line { start, length, .. } => {
-                let along = s.load_position.x - start.x;
+                let along = load.x - start.x;
                 let advance = along - self.along;
                 self.along = along;
                 TaskTerm::Progress { advance, line_length: length, clearance: info.clearance }
             }
-            Goal::Point { position, radius } => {
-                TaskTerm::Position { distance: (s.load_position - position).norm(), radius }
-            }
+            Goal::Point { position, radius } => TaskTerm::Position { distance: (load - position).norm(), radius },
         };
         info.progress = self.along;
         let failed = info.collided || info.out_of_bounds || info.diverged;

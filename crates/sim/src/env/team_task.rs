@@ -414,9 +414,16 @@ impl TeamEnvConfig {
         table.insert("vehicles".into(), toml::Value::Array(tables.iter().cloned().map(toml::Value::Table).collect()));
         // Read through the scenario's own schema: a value of the wrong kind is its error (at
         // the key, when the scenario is built), not a guess here.
-        let raw: RawScenario = toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
-            setting("task", format!("the task's scenario with the settings does not parse: {}", e.message()))
-        })?;
+        let raw: RawScenario = match toml::Value::Table(table).try_into() {
+            Ok(raw) => raw,
+            Err(e) => {
+                // The scenario's own error, located at its key and the keyword, where it has one.
+                let file = self.task.scenario()?;
+                file.with_overrides(self.overrides()).map_err(|e| at_the_settings(&self.scenario, e))?;
+                let message = format!("the task's scenario with the settings does not parse: {}", e.message());
+                return Err(setting("task", message));
+            }
+        };
         let point = match (&raw.hover, &raw.mission) {
             (Some(h), _) => Vector3::from(h.position),
             (None, Some(m)) => Vector3::new(m.start.x, m.start.y, m.cruise_height),

@@ -276,6 +276,11 @@ fn bad_settings_and_actions_are_errors_that_name_them() {
         }
         other => panic!("{other:?}"),
     }
+    // A value of the wrong kind is the scenario's own error, at its key.
+    match new(&[("load.mass", "heavy".into())]) {
+        Some(EnvError::Scenario(e)) => assert!(e.to_string().contains("load.mass=\"heavy\""), "{e}"),
+        other => panic!("{other:?}"),
+    }
     let mut env = TeamEnvCore::new(TeamEnvConfig::hover()).unwrap();
     let e = env.step(&[0.0; 4]).unwrap_err().to_string();
     assert!(e.contains("9 numbers (3 agents × 3), not 4"), "{e}");
