@@ -496,6 +496,35 @@ impl PyEnvCore {
     }
 }
 
+/// Steps every core with its action on all cores, the GIL released, with next-step autoreset:
+/// a core whose episode ended at its last step is handed no action and starts its next
+/// episode instead (`step(core, None)`), its action unused. `ended` says which results end an
+/// episode; `min_len` cores at least go to one rayon task.
+fn step_all<C: Send, R: Send>(
+    py: Python<'_>,
+    cores: &mut [C],
+    pending: &mut [bool],
+    actions: &[Vec<f64>],
+    min_len: usize,
+    step: impl Fn(&mut C, Option<&[f64]>) -> Result<R, EnvError> + Sync,
+    ended: impl Fn(&R) -> bool + Sync,
+) -> Vec<Result<R, EnvError>> {
+    py.detach(|| {
+        cores
+            .par_iter_mut()
+            .zip(pending.par_iter_mut())
+            .zip(actions.par_iter())
+            .with_min_len(min_len)
+            .map(|((core, pending), action)| {
+                let restart = std::mem::take(pending);
+                let result = step(core, (!restart).then_some(action.as_slice()))?;
+                *pending = !restart && ended(&result);
+                Ok(result)
+            })
+            .collect()
+    })
+}
+
 /// N environments stepped together in Rust (on all cores), with next-step autoreset.
 #[pyclass(name = "VecEnvCore", module = "slung._slung")]
 pub struct PyVecEnvCore {
@@ -556,33 +585,26 @@ impl PyVecEnvCore {
             )));
         }
         let actions: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
-        let cores = &mut self.cores;
-        let pending = &mut self.pending_reset;
-        let results: Vec<Result<StepResult, EnvError>> = py.detach(|| {
-            // A few sub-environments per task: a step is ~10 µs, rayon's hand-off ~1 µs.
-            cores
-                .par_iter_mut()
-                .zip(pending.par_iter_mut())
-                .zip(actions.par_iter())
-                .with_min_len(4)
-                .map(|((core, pending), action)| {
-                    if std::mem::take(pending) {
-                        // Next-step autoreset: this step starts the new episode, its action unused.
-                        let observation = core.reset(None)?;
-                        return Ok(StepResult {
-                            observation,
-                            reward: 0.0,
-                            terminated: false,
-                            truncated: false,
-                            info: StepInfo::default(),
-                        });
-                    }
-                    let result = core.step(action)?;
-                    *pending = result.terminated || result.truncated;
-                    Ok(result)
-                })
-                .collect()
-        });
+        // A few sub-environments per task: a step is ~10 µs, rayon's hand-off ~1 µs.
+        let results = step_all(
+            py,
+            &mut self.cores,
+            &mut self.pending_reset,
+            &actions,
+            4,
+            |core, action| {
+                let restart = |observation| StepResult {
+                    observation,
+                    reward: 0.0,
+                    terminated: false,
+                    truncated: false,
+                    info: StepInfo::default(),
+                };
+                let Some(action) = action else { return core.reset(None).map(restart) };
+                core.step(action)
+            },
+            |r| r.terminated || r.truncated,
+        );
         let d = self.cores[0].config().observation_size();
         let mut observations = Vec::with_capacity(n * d);
         let (mut rewards, mut terminated, mut truncated) =
@@ -839,32 +861,26 @@ impl PyTeamVecEnvCore {
             )));
         }
         let actions: Vec<Vec<f64>> = actions.rows().into_iter().map(|r| r.to_vec()).collect();
-        let cores = &mut self.cores;
-        let pending = &mut self.pending_reset;
-        let results: Vec<Result<TeamStepResult, EnvError>> = py.detach(|| {
-            cores
-                .par_iter_mut()
-                .zip(pending.par_iter_mut())
-                .zip(actions.par_iter())
-                .with_min_len(2)
-                .map(|((core, pending), action)| {
-                    if std::mem::take(pending) {
-                        // Next-step autoreset: this step starts the new episode, its action unused.
-                        let observations = core.reset(None)?;
-                        return Ok(TeamStepResult {
-                            observations,
-                            reward: 0.0,
-                            terminated: false,
-                            truncated: false,
-                            info: TeamStepInfo::default(),
-                        });
-                    }
-                    let result = core.step(action)?;
-                    *pending = result.terminated || result.truncated;
-                    Ok(result)
-                })
-                .collect()
-        });
+        // A team's step costs about three vehicles' steps: fewer per rayon task.
+        let results = step_all(
+            py,
+            &mut self.cores,
+            &mut self.pending_reset,
+            &actions,
+            2,
+            |core, action| {
+                let restart = |observations| TeamStepResult {
+                    observations,
+                    reward: 0.0,
+                    terminated: false,
+                    truncated: false,
+                    info: TeamStepInfo::default(),
+                };
+                let Some(action) = action else { return core.reset(None).map(restart) };
+                core.step(action)
+            },
+            |r| r.terminated || r.truncated,
+        );
         let d = self.centralised_observation_size();
         let mut observations = Vec::with_capacity(n * d);
         let (mut rewards, mut terminated, mut truncated) =

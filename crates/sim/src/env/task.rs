@@ -138,11 +138,6 @@ impl Task {
         own.iter().chain(COMMON.iter()).copied()
     }
 
-    /// Whether the task's file has `key` at its top level (`duration_s`, `obstacles`, `load`, …).
-    fn has_key(self, key: &str) -> bool {
-        toml::from_str::<toml::Table>(self.scenario_text()).is_ok_and(|t| t.contains_key(key))
-    }
-
     /// The environment's own settings for this task: an initial swing of up to 30° for the
     /// hover task, none for the forest task.
     pub fn settings(self) -> EnvSettings {
@@ -282,30 +277,16 @@ impl EnvConfig {
     /// or a value of the wrong kind.
     pub fn set(&mut self, keyword: &str, value: impl Into<toml::Value>) -> Result<(), EnvError> {
         let value = value.into();
-        let as_it_stands = |value: toml::Value| {
-            let given = format!("{keyword}={value}");
-            ScenarioSetting { given, keys: vec![(keyword.to_string(), value)] }
-        };
-        if keyword.contains(['.', '[']) {
-            self.scenario.push(as_it_stands(value));
-            return Ok(());
-        }
         if self.settings.set(keyword, &value)? {
             return Ok(());
         }
-        let Some((_, keys)) = self.task.keywords().find(|(k, _)| *k == keyword) else {
-            if self.task.has_key(keyword) {
-                self.scenario.push(as_it_stands(value));
-                return Ok(());
+        match scenario_setting(keyword, &value, self.task.keywords(), self.task.scenario_text())? {
+            Some(setting) => {
+                self.scenario.push(setting);
+                Ok(())
             }
-            return Err(self.unknown(keyword));
-        };
-        let keys = keys
-            .iter()
-            .map(|&(key, how)| Ok((key.to_string(), key_value(keyword, &value, how)?)))
-            .collect::<Result<_, EnvError>>()?;
-        self.scenario.push(ScenarioSetting { given: format!("{keyword}={value}"), keys });
-        Ok(())
+            None => Err(self.unknown(keyword)),
+        }
     }
 
     fn unknown(&self, keyword: &str) -> EnvError {
@@ -363,6 +344,34 @@ impl EnvConfig {
         }
         (seed, keys)
     }
+}
+
+/// `keyword = value` as a setting of a task's scenario: a dotted key as it stands
+/// (`mission.forward_acceleration`), one of the task's `keywords` (the keys it sets, each
+/// value from the keyword's), or a key of the top level of the task's `file` (its text) that is
+/// no keyword, as it stands (`obstacles`, `duration_s`). None if it is none of them; fails on a
+/// value of the wrong kind for a keyword.
+pub(crate) fn scenario_setting<'k>(
+    keyword: &str,
+    value: &toml::Value,
+    mut keywords: impl Iterator<Item = (&'k str, &'k [(&'k str, KeyValue)])>,
+    file: &str,
+) -> Result<Option<ScenarioSetting>, EnvError> {
+    let given = format!("{keyword}={value}");
+    let as_it_stands =
+        || Some(ScenarioSetting { given: given.clone(), keys: vec![(keyword.to_string(), value.clone())] });
+    if keyword.contains(['.', '[']) {
+        return Ok(as_it_stands());
+    }
+    let Some((_, keys)) = keywords.find(|(k, _)| *k == keyword) else {
+        let top_level = toml::from_str::<toml::Table>(file).is_ok_and(|t| t.contains_key(keyword));
+        return Ok(if top_level { as_it_stands() } else { None });
+    };
+    let keys = keys
+        .iter()
+        .map(|&(key, how)| Ok((key.to_string(), key_value(keyword, value, how)?)))
+        .collect::<Result<_, EnvError>>()?;
+    Ok(Some(ScenarioSetting { given, keys }))
 }
 
 /// A scenario error after `settings`, put at the settings as given: at the one that set its

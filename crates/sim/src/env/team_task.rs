@@ -30,7 +30,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::env::error::{EnvError, setting};
 use crate::env::reward::RewardWeights;
-use crate::env::task::{EnvSettings, KeyValue, ScenarioSetting, at_the_settings, key_value, number};
+use crate::env::task::{EnvSettings, KeyValue, ScenarioSetting, at_the_settings, number, scenario_setting};
 use crate::error::ScenarioError;
 use crate::scenario::Scenario;
 use crate::scenario::schema::RawScenario;
@@ -150,10 +150,6 @@ impl TeamTask {
             Self::Transport => StartRanges { offset: 0.0, swing_deg: 0.0 },
         }
     }
-
-    fn has_key(self, key: &str) -> bool {
-        toml::from_str::<toml::Table>(self.scenario_text()).is_ok_and(|t| t.contains_key(key))
-    }
 }
 
 /// How far a start is drawn from the task's point (the swing is [`EnvSettings::initial_swing_deg`]).
@@ -270,14 +266,6 @@ impl TeamEnvConfig {
     /// an unknown keyword or a value of the wrong kind.
     pub fn set(&mut self, keyword: &str, value: impl Into<toml::Value>) -> Result<(), EnvError> {
         let value = value.into();
-        let as_it_stands = |value: toml::Value| ScenarioSetting {
-            given: format!("{keyword}={value}"),
-            keys: vec![(keyword.to_string(), value)],
-        };
-        if keyword.contains(['.', '[']) {
-            self.scenario.push(as_it_stands(value));
-            return Ok(());
-        }
         match keyword {
             "vehicles" => {
                 self.members = match value {
@@ -314,19 +302,13 @@ impl TeamEnvConfig {
         if self.settings.set(keyword, &value)? {
             return Ok(());
         }
-        let Some((_, keys)) = self.task.keywords().find(|(k, _)| *k == keyword) else {
-            if self.task.has_key(keyword) {
-                self.scenario.push(as_it_stands(value));
-                return Ok(());
+        match scenario_setting(keyword, &value, self.task.keywords(), self.task.scenario_text())? {
+            Some(setting) => {
+                self.scenario.push(setting);
+                Ok(())
             }
-            return Err(self.unknown(keyword));
-        };
-        let keys = keys
-            .iter()
-            .map(|&(key, how)| Ok((key.to_string(), key_value(keyword, &value, how)?)))
-            .collect::<Result<_, EnvError>>()?;
-        self.scenario.push(ScenarioSetting { given: format!("{keyword}={value}"), keys });
-        Ok(())
+            None => Err(self.unknown(keyword)),
+        }
     }
 
     fn unknown(&self, keyword: &str) -> EnvError {
