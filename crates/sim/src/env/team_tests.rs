@@ -302,3 +302,28 @@ fn bad_settings_and_actions_are_errors_that_name_them() {
     let s = env.state();
     assert!((s.load_position - Vector3::new(0.0, 0.0, 1.5)).norm() <= 1.0);
 }
+
+#[test]
+fn the_team_reward_is_the_single_vehicles_terms_read_off_the_team() {
+    // Each step's reward is RewardWeights::step of the team's swing, tilt and the load's
+    // distance from the point (hover), with each step's share 1/N: what the module doc says.
+    use crate::env::reward::{RewardWeights, StepEnd, TaskTerm};
+    let mut env = TeamEnvCore::new(TeamEnvConfig::hover()).unwrap();
+    env.reset(Some(4)).unwrap();
+    let share = 1.0 / (15.0 * 30.0);
+    for k in 0..20 {
+        let step = env.step(&wobble(k, 3, 3, 0.2)).unwrap();
+        let i = step.info;
+        let term = TaskTerm::Position { distance: i.target_distance, radius: 10.0 };
+        let end = StepEnd { failed: false, delivered: false };
+        assert_eq!(step.reward, RewardWeights::default().step(share, i.swing_deg, i.tilt_deg, term, end));
+        // The swing is each cable's angle from the vertical less the cone's, the largest.
+        let s = env.state();
+        let swing = s
+            .members
+            .iter()
+            .map(|m| (slung_math::acos(-m.cable_direction.z) - 30f64.to_radians()).abs())
+            .fold(0.0, f64::max);
+        approx::assert_relative_eq!(i.swing_deg, swing.to_degrees(), epsilon = 1e-9);
+    }
+}
