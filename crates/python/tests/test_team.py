@@ -72,6 +72,9 @@ def test_agents_are_named_as_the_scenarios_vehicles_for_every_team_size():
     env = team_parallel_env("TeamTransport-v0", vehicles=vehicles, cable_length=1.0)
     assert env.possible_agents == ["ahead", "left", "right"]
     assert "cable_length = 1.0" in env.core.scenario_toml
+    # Or the scenario file's path.
+    env = team_parallel_env("TeamHover-v0", vehicles=str(SCENARIOS / "coop-three-trunks.toml"), load_mass=0.01)
+    assert env.possible_agents == ["ahead", "middle", "behind"]
 
 
 def test_the_same_seed_flies_the_same_episode_and_another_seed_another():

@@ -25,9 +25,10 @@ open-loop schedules to the same bits).
 
 The team (the agents, named as the scenario's ``[[vehicles]]``): the file's three AR.Drones
 ``ahead``, ``left``, ``right`` (0.3 kg load, 0.873 m cables, a 30° cone); ``vehicles=N`` (2 to 6)
-for N named ``uav0`` ... ; or ``vehicles=[{...}, ...]``, a scenario's ``[[vehicles]]`` array
-(``tomllib.load(f)["vehicles"]`` of any team scenario: names, cable lengths, vehicle keys), each
-entry's ``initial`` replaced by the drawn start. ``cable_length`` sets every cable;
+for N named ``uav0`` ... ; ``vehicles=[{...}, ...]``, a scenario's ``[[vehicles]]`` array
+(``tomllib.load(f)["vehicles"]`` of any team scenario: names, cable lengths, vehicle keys); or
+``vehicles="scenarios/coop-three-line.toml"``, the path of a team scenario whose
+``[[vehicles]]`` those are; each entry's ``initial`` replaced by the drawn start. ``cable_length`` sets every cable;
 ``spread_deg`` the cone (30°; unless given, widened so that neighbours are 0.7 m apart: 34.5°,
 43°, 53° for 4, 5, 6 vehicles). The other settings are the single-vehicle environments'
 (``slung.envs``): ``load_mass``, ``physics_dt``, ``control_rate_hz``, ``time_limit_s``,

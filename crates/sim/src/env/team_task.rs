@@ -8,7 +8,8 @@
 //! - `vehicles`: the team. A whole number from 2 to [`MAX_AGENTS`] makes that many AR.Drones
 //!   named `uav0`, `uav1`, …; a list of tables is a scenario's `[[vehicles]]` array as it stands
 //!   (names, cable lengths, vehicle keys: `tomllib.load(f)["vehicles"]` of any team scenario),
-//!   each entry's `initial` replaced by the drawn start. Without it, the file's three.
+//!   each entry's `initial` replaced by the drawn start; a path is a team scenario file whose
+//!   `[[vehicles]]` those are. Without it, the file's three.
 //! - `cable_length`: every vehicle's cable, m (the file's 0.873 m otherwise).
 //!
 //! **The start** ([`TeamStart`]), drawn per episode from the environment's random stream: the
@@ -42,6 +43,10 @@ pub const MAX_AGENTS: usize = 6;
 /// far apart, m: two AR.Drones touch at 0.52 m, and from 0.64 m (coop-three-line's 25° cone) the
 /// team law squeezes two together from one swung start in four (0.76 m in the task's 30° cone).
 const NEIGHBOURS: f64 = 0.7;
+
+/// What the `vehicles` keyword takes.
+const VEHICLES: &str =
+    "a whole number from 2 to 6, a list of 2 to 6 [[vehicles]] tables, or the path of a scenario file that has them";
 
 /// The fewest vehicles a team task flies.
 pub const MIN_AGENTS: usize = 2;
@@ -277,14 +282,12 @@ impl TeamEnvConfig {
                     {
                         TeamMembers::Tables(tables)
                     }
+                    toml::Value::String(path) => {
+                        let tables = vehicles_of_file(&path)?;
+                        return self.set(keyword, toml::Value::Array(tables));
+                    }
                     other => {
-                        return Err(setting(
-                            keyword,
-                            format!(
-                                "= {other}: a whole number from {MIN_AGENTS} to {MAX_AGENTS}, or a list of \
-                                 {MIN_AGENTS} to {MAX_AGENTS} [[vehicles]] tables"
-                            ),
-                        ));
+                        return Err(setting(keyword, format!("= {other}: {VEHICLES}")));
                     }
                 };
                 return Ok(());
@@ -494,6 +497,18 @@ impl TeamEnvConfig {
         let swing = if max_swing > 0.0 { rng.random_range(0.0..=max_swing) } else { 0.0 };
         let swing_axis_azimuth = rng.random_range(0.0..TAU);
         (seed, TeamStart { offset, first_azimuth, swing, swing_axis_azimuth }, keys)
+    }
+}
+
+/// The `[[vehicles]]` array of the scenario file at `path`, as its tables.
+fn vehicles_of_file(path: &str) -> Result<Vec<toml::Value>, EnvError> {
+    let unreadable = |e| setting("vehicles", format!("= {path:?}: {e} (it takes {VEHICLES})"));
+    let text = std::fs::read_to_string(path).map_err(unreadable)?;
+    let table: toml::Table =
+        toml::from_str(&text).map_err(|e| setting("vehicles", format!("= {path:?}: not TOML: {}", e.message())))?;
+    match table.get("vehicles") {
+        Some(toml::Value::Array(tables)) => Ok(tables.clone()),
+        _ => Err(setting("vehicles", format!("= {path:?}: the scenario has no [[vehicles]]"))),
     }
 }
 

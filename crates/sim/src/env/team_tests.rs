@@ -298,6 +298,14 @@ fn bad_settings_and_actions_are_errors_that_name_them() {
     let env = TeamEnvCore::new(config(TeamEnvConfig::hover(), &[("vehicles", toml::Value::Array(tables))])).unwrap();
     assert_eq!(env.agents(), ["a", "b"]);
     assert_eq!(env.scenario().team().unwrap().params().cable_lengths, [1.2, 1.2]);
+    // Any team scenario file's [[vehicles]], by its path (three Crazyflies: their 10 g load).
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/coop-three-trunks.toml");
+    let settings = [("vehicles", file.into()), ("load_mass", 0.01.into())];
+    let env = TeamEnvCore::new(config(TeamEnvConfig::hover(), &settings)).unwrap();
+    let names = crate::Scenario::from_path(file).unwrap().team().unwrap().names().to_vec();
+    assert_eq!(env.agents(), names);
+    let e = TeamEnvConfig::hover().set("vehicles", "no/such/file.toml").unwrap_err().to_string();
+    assert!(e.starts_with("`vehicles`: = \"no/such/file.toml\": "), "{e}");
     // The drawn start: the load within 1 m of the point, every vehicle on its cable.
     let s = env.state();
     assert!((s.load_position - Vector3::new(0.0, 0.0, 1.5)).norm() <= 1.0);
