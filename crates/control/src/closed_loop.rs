@@ -660,8 +660,14 @@ type KnownLimits = (usize, [f64; 4]);
 fn give_up_yaw(controls: &mut [ControlOutput], known_limits: &[KnownLimits]) {
     for (vehicle, limits) in known_limits {
         let control = &mut controls[*vehicle];
-        // From what the controller asked for: its own clipping may have cost thrust already.
-        let (forces, changed) = control.unclipped_rotor_forces.giving_up_yaw(limits);
+        // From what the controller asked for: its own clipping may have cost thrust already. A
+        // controller that does not say (all zero) is mixed again from its clipped forces.
+        let asked = if control.unclipped_rotor_forces == RotorForces::default() {
+            control.rotor_forces
+        } else {
+            control.unclipped_rotor_forces
+        };
+        let (forces, changed) = asked.giving_up_yaw(limits);
         control.rotor_forces = forces;
         control.saturated = changed;
     }

@@ -238,7 +238,9 @@ impl Controller for EnvController {
                 desired_attitude: *attitude,
                 ..ControlOutput::default()
             },
-            Self::RotorForces(forces) => ControlOutput { rotor_forces: *forces, ..ControlOutput::default() },
+            Self::RotorForces(forces) => {
+                ControlOutput { rotor_forces: *forces, unclipped_rotor_forces: *forces, ..ControlOutput::default() }
+            }
             Self::Scenario(controller) => controller.command(t, measured, reference, external_force_xy),
         }
     }

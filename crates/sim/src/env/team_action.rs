@@ -192,7 +192,12 @@ impl TeamController for TeamEnvController {
                 })
                 .collect(),
             Self::RotorForces { forces, .. } => {
-                forces.iter().map(|f| ControlOutput { rotor_forces: *f, ..ControlOutput::default() }).collect()
+                let command = |f: &RotorForces| ControlOutput {
+                    rotor_forces: *f,
+                    unclipped_rotor_forces: *f,
+                    ..ControlOutput::default()
+                };
+                forces.iter().map(command).collect()
             }
             Self::Scenario(law) => law.command(t, measured, reference, external_force_xy),
         }
@@ -204,9 +209,10 @@ impl TeamController for TeamEnvController {
         }
     }
 
-    fn fault(&mut self, fault: &slung_control::FaultKind) {
-        if let Self::Scenario(law) = self {
-            law.fault(fault);
+    fn fault(&mut self, fault: &slung_control::FaultKind) -> slung_control::FaultResponse {
+        match self {
+            Self::Scenario(law) => law.fault(fault),
+            _ => slung_control::FaultResponse::Fly,
         }
     }
 }
