@@ -373,6 +373,8 @@ pub struct Stepper<L: Borrow<ClosedLoop<P>>, P: Flown = SlungLoadModel> {
     /// Each vehicle's rotor limits as its mixer knows them, for the vehicles told of a failed
     /// rotor: their mixers give up yaw to keep within them.
     known_limits: Vec<KnownLimits>,
+    /// The vehicles the controller gave up at this step ([`FaultResponse::GiveUp`]).
+    given_up: Vec<usize>,
 }
 
 impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
@@ -388,6 +390,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             detector,
             noticed_faults: Vec::new(),
             known_limits: Vec::new(),
+            given_up: Vec::new(),
             physics: Physics::new(closed_loop, initial),
             controls: [ControlOutput::default(); MAX_TEAM],
             setpoints: [AttitudeSetpoint::default(); MAX_TEAM],
@@ -455,6 +458,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             detector,
             noticed_faults,
             known_limits,
+            given_up,
         } = self;
         let cl: &ClosedLoop<P> = physics.closed_loop.borrow();
         let model = &cl.model;
@@ -504,7 +508,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
                 (step, time),
                 model,
                 &mut physics.state,
-                (&mut physics.effects, known_limits),
+                (&mut physics.effects, known_limits, given_up),
                 &mut **controller,
             );
         }
@@ -528,14 +532,8 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
                 controller.lose_load();
             }
             if let Some(detector) = detector.as_deref_mut() {
-                notice_faults(
-                    detector,
-                    &measured_views[..n],
-                    noticed_faults,
-                    model,
-                    &mut physics.state,
-                    &mut **controller,
-                );
+                let plant = (model, &mut physics.state, &mut physics.effects, time);
+                notice_faults(detector, &measured_views[..n], noticed_faults, plant, given_up, &mut **controller);
             }
             controller.commands(time, &measured, reference, field_force, &mut controls[..n]);
             for (i, control) in controls[..n].iter().enumerate() {
@@ -598,6 +596,7 @@ impl<L: Borrow<ClosedLoop<P>>, P: Flown> Stepper<L, P> {
             release_noticed: if control_tick { &noticed[..n] } else { &NOT_NOTICED[..n] },
             faults_struck: struck,
             faults_noticed: if control_tick { noticed_faults } else { &[] },
+            vehicles_given_up: given_up,
         };
         if let Some(observer) = observer.as_deref_mut()
             && let ControlFlow::Break(reason) = observer.observe(&record)
@@ -623,10 +622,11 @@ fn strike<P: Flown>(
     (step, time): (u64, f64),
     model: &P,
     state: &mut P::State,
-    (effects, known_limits): (&mut Option<Box<FaultEffects>>, &mut Vec<KnownLimits>),
+    (effects, known_limits, given_up): (&mut Option<Box<FaultEffects>>, &mut Vec<KnownLimits>, &mut Vec<usize>),
     controller: &mut dyn Pilot<P>,
 ) {
     faults.due(step, struck);
+    given_up.clear();
     for StruckFault { fault, .. } in struck.iter() {
         if let Some(cable) = effects.get_or_insert_default().strike(&fault.kind, time) {
             model.cut_cable(state, cable);
@@ -642,10 +642,30 @@ fn strike<P: Flown>(
             };
             known_limits[at].1[rotor] = known_limits[at].1[rotor].min(force_factor * full);
         }
-        if fault.told
-            && let FaultResponse::LetGoCable(cable) = controller.fault(&fault.kind)
-        {
-            model.cut_cable(state, cable);
+        if fault.told {
+            let response = controller.fault(&fault.kind);
+            respond(response, model, state, (effects, time), given_up);
+        }
+    }
+}
+
+/// Does to the plant what the controller's `response` to a fault says, at `time` (s): a
+/// cable let go is cut; a vehicle given up has its cable cut and its rotors stopped, and is
+/// written to `given_up`.
+fn respond<P: Flown>(
+    response: FaultResponse,
+    model: &P,
+    state: &mut P::State,
+    (effects, time): (&mut Option<Box<FaultEffects>>, f64),
+    given_up: &mut Vec<usize>,
+) {
+    match response {
+        FaultResponse::Fly => {}
+        FaultResponse::LetGoCable(cable) => model.cut_cable(state, cable),
+        FaultResponse::GiveUp(vehicle) => {
+            model.cut_cable(state, vehicle);
+            effects.get_or_insert_default().strike(&FaultKind::VehicleStop { vehicle }, time);
+            given_up.push(vehicle);
         }
     }
 }
@@ -681,15 +701,14 @@ fn notice_faults<P: Flown>(
     detector: &mut FaultDetector,
     measured: &[slung_dynamics::State],
     noticed: &mut Vec<FaultKind>,
-    model: &P,
-    state: &mut P::State,
+    (model, state, effects, time): (&P, &mut P::State, &mut Option<Box<FaultEffects>>, f64),
+    given_up: &mut Vec<usize>,
     controller: &mut dyn Pilot<P>,
 ) {
     detector.notice(measured, noticed);
     for kind in noticed.iter() {
-        if let FaultResponse::LetGoCable(cable) = controller.fault(kind) {
-            model.cut_cable(state, cable);
-        }
+        let response = controller.fault(kind);
+        respond(response, model, state, (effects, time), given_up);
     }
 }
 

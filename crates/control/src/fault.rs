@@ -79,6 +79,9 @@ pub enum FaultResponse {
     /// falling past the load on its cable, the vehicle would jerk the load and the team when
     /// the cable straightened below it).
     LetGoCable(usize),
+    /// It gives vehicle `i` up: lets go of its cable and stops its rotors (a vehicle that can
+    /// no longer carry its share, its fall clear of the team the safer end).
+    GiveUp(usize),
 }
 
 /// When a fault strikes.

@@ -53,6 +53,9 @@ pub struct StepRecord<'a> {
     /// The faults the controller noticed at this step, not told of them (at control ticks
     /// only; [`crate::fault`]).
     pub faults_noticed: &'a [crate::FaultKind],
+    /// The vehicles the controller gave up at this step, after a fault (their cables let go,
+    /// their rotors stopped: [`crate::FaultResponse::GiveUp`]).
+    pub vehicles_given_up: &'a [usize],
 }
 
 /// A body's position (m), velocity (m/s) and acceleration (m/s²), world frame.

@@ -229,6 +229,11 @@ enum Lost {
     Stopped,
 }
 
+/// A vehicle stays in the team after a rotor fails if the rotor still gives this many times
+/// its share of a hover: with less, it could hold its place only by giving up yaw, spinning up
+/// beside the others.
+const CARRY_MARGIN: f64 = 1.2;
+
 /// A vehicle whose cable snapped climbs this far above where it was, m: the others' new
 /// formation may take its place around the load.
 const SNAPPED_CLIMB: f64 = 1.0;
@@ -530,24 +535,59 @@ impl TeamController for TeamLoadGeometric {
         self.released = true;
     }
 
-    /// A vehicle lost (its cable snapped, its rotors stopped): the others share the load in
-    /// the formation without it, respaced; a stopped vehicle's cable is let go, so that it
-    /// falls clear rather than jerk the load when its cable straightens below it.
+    /// A vehicle lost (its cable snapped, its rotors stopped, or a rotor too weak to hover its
+    /// share: [`CARRY_MARGIN`]): the others share the load in the formation without it,
+    /// respaced; a stopped vehicle's cable is let go, so that it falls clear rather than jerk
+    /// the load when its cable straightens below it, and one with a weak rotor is given up.
     fn fault(&mut self, fault: &crate::FaultKind) -> crate::FaultResponse {
-        let Some(i) = fault.lost_vehicle().filter(|&i| i < self.params.vehicles.len() && self.lost[i].is_none()) else {
+        let joined = |i: &usize| *i < self.params.vehicles.len() && self.lost[*i].is_none();
+        if let crate::FaultKind::Rotor { vehicle, force_factor, .. } = *fault
+            && joined(&vehicle)
+            && !self.hovers_on(vehicle, force_factor)
+        {
+            self.lose(vehicle, Lost::Stopped);
+            return crate::FaultResponse::GiveUp(vehicle);
+        }
+        let Some(i) = fault.lost_vehicle().filter(joined) else {
             return crate::FaultResponse::Fly;
         };
-        self.lost[i] = Some(match fault {
-            crate::FaultKind::VehicleStop { .. } => Lost::Stopped,
-            _ => Lost::Snapped(None),
-        });
-        let carriers: PerVehicle<usize> = (0..self.params.vehicles.len()).filter(|&j| self.lost[j].is_none()).collect();
-        let formation = self.formation.respaced(&carriers);
-        self.carriers = Some(Box::new((FormationShares::unchecked(&formation), carriers)));
+        self.lose(
+            i,
+            match fault {
+                crate::FaultKind::VehicleStop { .. } => Lost::Stopped,
+                _ => Lost::Snapped(None),
+            },
+        );
         match self.lost[i] {
             Some(Lost::Stopped) => crate::FaultResponse::LetGoCable(i),
             _ => crate::FaultResponse::Fly,
         }
+    }
+}
+
+impl TeamLoadGeometric {
+    /// Whether vehicle `i` still hovers with its share of the load when one of its rotors
+    /// keeps `force_factor` of its limit: the rotor gives [`CARRY_MARGIN`] times its quarter
+    /// of the vehicle's weight and cable pull in a hover, so that no yaw is given up.
+    fn hovers_on(&self, i: usize, force_factor: f64) -> bool {
+        let p = &self.params;
+        let weight = Vector3::new(0.0, 0.0, p.load_mass * p.gravity);
+        let pull = match self.carriers.as_deref() {
+            None => self.shares.pulls(&weight)[i].norm(),
+            Some((shares, carriers)) => {
+                carriers.iter().position(|&j| j == i).map_or(0.0, |k| shares.pulls(&weight)[k].norm())
+            }
+        };
+        let thrust = (Vector3::new(0.0, 0.0, p.vehicles[i].mass * p.gravity) + pull * Vector3::z()).norm();
+        force_factor * p.vehicles[i].rotor_force_max >= CARRY_MARGIN * thrust / 4.0
+    }
+
+    /// Takes vehicle `i` out of the formation as `how`: the others respaced without it.
+    fn lose(&mut self, i: usize, how: Lost) {
+        self.lost[i] = Some(how);
+        let carriers: PerVehicle<usize> = (0..self.params.vehicles.len()).filter(|&j| self.lost[j].is_none()).collect();
+        let formation = self.formation.respaced(&carriers);
+        self.carriers = Some(Box::new((FormationShares::unchecked(&formation), carriers)));
     }
 }
 

@@ -35,8 +35,9 @@ pub struct ContactStop {
     /// The smallest squared distance between two vehicles' centres so far, m², and the pair
     /// (squared: no square root per pair and step).
     closest: Option<(f64, usize, usize)>,
-    /// The vehicles lost to a fault (bit i: vehicle i's rotors stopped): what they and their
-    /// cables meet from then on is the fault's doing, reported with it, no contact of the run.
+    /// The vehicles lost to a fault (bit i: vehicle i's rotors stopped, or its controller gave
+    /// it up): what they and their cables meet from then on is the fault's doing, reported
+    /// with it, no contact of the run.
     lost: u8,
 }
 
@@ -132,11 +133,21 @@ impl ContactStop {
             match s.fault.kind {
                 FaultKind::CableSnap { vehicle } => self.monitors.get_mut(vehicle).map(ClearanceMonitor::drop_cable),
                 FaultKind::VehicleStop { vehicle } => {
-                    self.lost |= 1 << vehicle;
-                    self.monitors.get_mut(vehicle).map(ClearanceMonitor::drop_vehicle)
+                    self.lose(vehicle);
+                    None
                 }
                 FaultKind::Rotor { .. } | FaultKind::Gust { .. } => None,
             };
+        }
+    }
+
+    /// Vehicle `i` is lost to a fault (stopped, or given up by its controller): it and its
+    /// cable are watched no more.
+    #[cold]
+    fn lose(&mut self, i: usize) {
+        self.lost |= 1 << i;
+        if let Some(monitor) = self.monitors.get_mut(i) {
+            monitor.drop_vehicle();
         }
     }
 
@@ -210,6 +221,9 @@ impl Observer for ContactStop {
         }
         if !r.faults_struck.is_empty() {
             self.strike(r.faults_struck);
+        }
+        for &vehicle in r.vehicles_given_up {
+            self.lose(vehicle);
         }
         for (i, (monitor, vehicle)) in self.monitors.iter_mut().zip(r.vehicles).enumerate() {
             let lost = self.lost & (1 << i) != 0;
