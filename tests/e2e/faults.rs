@@ -223,3 +223,31 @@ fn a_batch_draws_each_runs_fault() {
     }
     assert!(vehicles.len() >= 2, "every run drew the same vehicle: {vehicles:?}");
 }
+
+/// The random-faults study (studies/faults-random.toml and faults-random-rotor.toml: 50
+/// vehicle stops and 50 rotors left with 0–60%, on a drawn vehicle at a drawn place, four
+/// vehicles through seeded 400/ha forests): told, 98 of the 100 are delivered (the one each
+/// that is not waits at a gap its formation does not pass, before the fault's place); not
+/// told, the stops are noticed and 49 of 50 delivered, the rotors are not and 2 of 50 are.
+/// CI re-flies the first two runs of each study's told point and compares the committed rows.
+#[test]
+fn the_random_faults_study_delivers_98_of_100_told() {
+    let root = crate::common::root();
+    let mut delivered = std::collections::BTreeMap::<String, usize>::new();
+    for study in ["faults-random", "faults-random-rotor"] {
+        let batch = slung::sim::Batch::load(&root.join(format!("studies/{study}.toml"))).unwrap();
+        let text = std::fs::read_to_string(root.join(format!("studies/results/{study}/runs.csv"))).unwrap();
+        let rows: Vec<&str> = text.lines().skip(1).collect();
+        assert_eq!(rows.len(), batch.len());
+        for index in [0, 1] {
+            let row = batch.run_one(index, None);
+            assert_eq!(slung_cli::batch::csv_line(&row), rows[index], "{study} run {index}");
+        }
+        for line in &rows {
+            let told = if line.contains("told=true") { "told" } else { "untold" };
+            *delivered.entry(told.into()).or_default() += usize::from(line.contains(",delivered,"));
+        }
+    }
+    assert_eq!(delivered["told"], 98, "{delivered:?}");
+    assert_eq!(delivered["untold"], 51, "{delivered:?}");
+}
