@@ -114,13 +114,14 @@ fn team_golden_hash(name: &str) -> u64 {
 }
 
 /// The shipped teams' hashes, recorded as [`GOLDEN`]'s are.
-const TEAM_GOLDEN: [(&str, u64); 8] = [
+const TEAM_GOLDEN: [(&str, u64); 9] = [
     ("coop-forest", 0x892c14d402046605),
     ("coop-forest-ground", 0x7c7c0ead837a0a78),
     ("coop-ground-set-down", 0xe29598c2a9f880c1),
     ("coop-three-line", 0xeb165f8ced1c9108),
     ("coop-three-trunks", 0x62355ac8bb4b34fa),
     ("coop-two-exp3", 0x6373665981a13ec3),
+    ("fault-rotor-team", 0x994d1204cd78af20),
     ("fault-snap", 0x007f0813dd267d95),
     ("fault-vehicle-loss", 0x8f43e707f08366be),
 ];

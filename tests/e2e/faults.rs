@@ -80,6 +80,25 @@ fn a_team_that_loses_a_vehicle_lets_its_cable_go_and_delivers_on_three() {
     assert_eq!(noticed.noticed_as.as_deref(), Some("vehicle_stop"));
 }
 
+/// fault-rotor-team: `left`'s rotor 2 keeps 40% at mid-line. Told, the law gives `left` up (its
+/// rotor cannot give 1.2 times a quarter of its hover thrust with its share): its cable is let
+/// go, it falls clear to the ground about 0.6 s later, and the two left deliver. Not told,
+/// nothing notices a weak rotor: the sagging vehicle's rigid cable would push, and the run
+/// ends diverged.
+#[test]
+fn a_team_gives_up_a_vehicle_whose_rotor_cannot_carry_its_share() {
+    let told = fly(&Scenario::from_path(scenario_path("fault-rotor-team")).unwrap());
+    assert_eq!(told.outcome, Outcome::Delivered, "{:?}", told.reason);
+    let fault = &told.faults.as_ref().unwrap()[0];
+    let down = fault.vehicle_down_s.unwrap() - fault.struck_s.unwrap();
+    assert!((0.5..0.8).contains(&down), "`left` reaches the ground {down} s after the fault");
+    let text =
+        std::fs::read_to_string(scenario_path("fault-rotor-team")).unwrap().replace("told = true", "told = false");
+    let untold = fly(&scenario(&text));
+    assert_eq!(untold.outcome, Outcome::Diverged, "{:?}", untold.reason);
+    assert_eq!(untold.faults.as_ref().unwrap()[0].noticed_s, None);
+}
+
 /// paper-exp3's vehicle, rotor 2 left with 40% of its limit at 6 s. Told, its mixer gives up
 /// yaw (the forces moved along (1, −1, 1, −1) only): every command keeps the weak rotor within
 /// its limit, and the vehicle holds its height to 1 cm for two seconds while it starts to spin.

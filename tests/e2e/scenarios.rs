@@ -34,7 +34,7 @@ fn every_shipped_scenario_meets_its_success_criteria() {
 }
 
 /// Peak tilt of each shipped scenario, degrees, as measured (`slung run … --summary`).
-const PEAK_TILT_DEG: [(&str, f64); 21] = [
+const PEAK_TILT_DEG: [(&str, f64); 22] = [
     ("air-drop", 3.77),
     ("coop-forest", 14.22),
     ("coop-forest-ground", 21.06),
@@ -43,6 +43,7 @@ const PEAK_TILT_DEG: [(&str, f64); 21] = [
     ("coop-three-trunks", 12.93),
     ("coop-two-exp3", 9.45),
     ("fault-gust", 10.29),
+    ("fault-rotor-team", 14.01),
     ("fault-snap", 14.01),
     ("fault-vehicle-loss", 11.97),
     ("forest-air-drop", 3.75),
