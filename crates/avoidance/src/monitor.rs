@@ -185,6 +185,9 @@ impl ClearanceMonitor {
     pub fn drop_vehicle(&mut self) {
         self.vehicle = false;
         self.cable = false;
+        // A vehicle of radius −∞ is infinitely far from everything: every bound on it is +∞
+        // and its exact distance is never needed, with no test in the loop over obstacles.
+        self.geometry.vehicle_radius = f64::NEG_INFINITY;
     }
 
     /// Whether it still measures anything (a lost vehicle's monitor without the load does not).
@@ -212,7 +215,7 @@ impl ClearanceMonitor {
     ) -> (Clearances, Option<(Body, usize)>) {
         let g = self.geometry;
         let mut now = Clearances {
-            vehicle_ground: if self.vehicle { vehicle.z - g.vehicle_radius } else { f64::INFINITY },
+            vehicle_ground: vehicle.z - g.vehicle_radius,
             load_ground: if self.load { load.z - g.load_radius } else { f64::INFINITY },
             ..Clearances::unbounded()
         };
@@ -255,7 +258,7 @@ impl ClearanceMonitor {
             }
             // The whole system lies within `spread` of the vehicle horizontally: when no body
             // can come nearer than its run minimum (nor touch), the obstacle changes nothing.
-            let vehicle_bound = if self.vehicle { vehicle_gap - g.vehicle_radius } else { f64::INFINITY };
+            let vehicle_bound = vehicle_gap - g.vehicle_radius;
             let cable_bound = vehicle_gap - spread;
             let load_bound = cable_bound - g.load_radius;
             // Without a cable, or without the load, its floor is no condition (+∞ of margin),
@@ -288,13 +291,9 @@ impl ClearanceMonitor {
             };
             let exact_or_bound =
                 |bound: f64, best: f64, exact: &dyn Fn() -> f64| if bound < best { exact() } else { bound };
-            let v = if self.vehicle {
-                exact_or_bound(vehicle_bound, floor.vehicle.min(now.vehicle), &|| {
-                    forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
-                })
-            } else {
-                f64::INFINITY
-            };
+            let v = exact_or_bound(vehicle_bound, floor.vehicle.min(now.vehicle), &|| {
+                forest.distance_to_sphere(i, vehicle, g.vehicle_radius)
+            });
             let l = if self.load {
                 exact_or_bound(gap(load) - g.load_radius, floor.load.min(now.load), &|| {
                     forest.distance_to_sphere(i, load, g.load_radius)

@@ -225,19 +225,22 @@ impl Observer for ContactStop {
         for &vehicle in r.vehicles_given_up {
             self.lose(vehicle);
         }
+        let lost = self.lost;
         for (i, (monitor, vehicle)) in self.monitors.iter_mut().zip(r.vehicles).enumerate() {
-            let lost = self.lost & (1 << i) != 0;
-            if lost && !monitor.measures() {
+            // A lost vehicle's monitor measures the load alone, if it does (`drop_vehicle`).
+            let position = if lost & (1 << i) == 0 {
+                &vehicle.position
+            } else if monitor.measures() {
+                &r.load_position
+            } else {
                 continue;
-            }
-            let position = if lost { &r.load_position } else { &vehicle.position };
+            };
             if let Some(contact) = monitor.update(&self.forest, r.time, position, &r.load_position) {
                 return self.obstacle_contact(contact, i, r);
             }
         }
         if let Some(ground) = &self.ground {
             let clearance = ground.vehicle_clearance;
-            let lost = self.lost;
             let hard = r.vehicles.iter().enumerate().position(|(i, v)| {
                 lost & (1 << i) == 0 && v.position.z <= clearance && -v.velocity.z > HARD_LANDING_SPEED
             });
