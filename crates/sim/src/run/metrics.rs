@@ -289,10 +289,20 @@ pub(crate) fn load_swing(r: &StepRecord<'_>) -> f64 {
     }
 }
 
-/// The angle of `load` (m) from the vertical below the centroid of `team`, rad.
+/// The angle of `load` (m) from the vertical below the centroid of the vehicles of `team` its
+/// cables still join (of all, once none does: a released load), rad.
 #[inline(never)]
 fn swing_below(team: &[slung_dynamics::State], load: &Vector3<f64>) -> f64 {
-    let centroid = team.iter().map(|v| v.position).sum::<Vector3<f64>>() / team.len() as f64;
+    let (mut sum, mut joined) = (Vector3::zeros(), 0usize);
+    for v in team.iter().filter(|v| !v.load_released) {
+        sum += v.position;
+        joined += 1;
+    }
+    let centroid = if joined > 0 {
+        sum / joined as f64
+    } else {
+        team.iter().map(|v| v.position).sum::<Vector3<f64>>() / team.len() as f64
+    };
     let below = load - centroid;
     slung_math::acos((-below.z / below.norm()).clamp(-1.0, 1.0))
 }
