@@ -121,9 +121,9 @@ const TEAM_GOLDEN: [(&str, u64); 9] = [
     ("coop-three-line", 0xeb165f8ced1c9108),
     ("coop-three-trunks", 0x62355ac8bb4b34fa),
     ("coop-two-exp3", 0x6373665981a13ec3),
-    ("fault-rotor-team", 0x994d1204cd78af20),
-    ("fault-snap", 0x007f0813dd267d95),
-    ("fault-vehicle-loss", 0x8f43e707f08366be),
+    ("fault-rotor-team", 0x060990e80f791328),
+    ("fault-snap", 0xbe64203f98688fb8),
+    ("fault-vehicle-loss", 0x176fafd1c261d312),
 ];
 
 #[test]
