@@ -293,18 +293,18 @@ pub(crate) fn load_swing(r: &StepRecord<'_>) -> f64 {
 /// cables still join (of all, once none does: a released load), rad.
 #[inline(never)]
 fn swing_below(team: &[slung_dynamics::State], load: &Vector3<f64>) -> f64 {
-    let (mut sum, mut joined) = (Vector3::zeros(), 0usize);
-    for v in team.iter().filter(|v| !v.load_released) {
-        sum += v.position;
-        joined += 1;
-    }
-    let centroid = if joined > 0 {
-        sum / joined as f64
-    } else {
-        team.iter().map(|v| v.position).sum::<Vector3<f64>>() / team.len() as f64
-    };
+    let every = || team.iter().map(|v| v.position).sum::<Vector3<f64>>() / team.len() as f64;
+    let centroid =
+        if team.iter().all(|v| !v.load_released) { every() } else { joined_centroid(team).unwrap_or_else(every) };
     let below = load - centroid;
     slung_math::acos((-below.z / below.norm()).clamp(-1.0, 1.0))
+}
+
+/// The centroid of the vehicles of `team` a cable still joins to the load, if any.
+#[cold]
+fn joined_centroid(team: &[slung_dynamics::State]) -> Option<Vector3<f64>> {
+    let joined: Vec<Vector3<f64>> = team.iter().filter(|v| !v.load_released).map(|v| v.position).collect();
+    (!joined.is_empty()).then(|| joined.iter().sum::<Vector3<f64>>() / joined.len() as f64)
 }
 
 impl Observer for MissionMetrics {
