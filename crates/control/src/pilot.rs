@@ -32,8 +32,8 @@ pub trait Pilot<P: Plant + ?Sized> {
     /// The load has been let go (told, or noticed): fly without it from the next command on.
     fn lose_load(&mut self);
 
-    /// `fault` has struck and the controller is told, or has noticed it ([`crate::fault`]).
-    /// Returns what the controller does to the plant at
+    /// `fault` has struck and the controller is told, or the loop has noticed it
+    /// (docs/control.md, "Noticing a fault"). Returns what the controller does to the plant at
     /// once besides its commands.
     fn fault(&mut self, fault: &FaultKind) -> FaultResponse;
 }

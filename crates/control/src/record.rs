@@ -51,7 +51,7 @@ pub struct StepRecord<'a> {
     /// The faults that struck at the start of this step.
     pub faults_struck: &'a [crate::StruckFault],
     /// The faults the controller noticed at this step, not told of them (at control ticks
-    /// only; [`crate::fault`]).
+    /// only; docs/control.md, "Noticing a fault").
     pub faults_noticed: &'a [crate::FaultKind],
     /// The vehicles the controller gave up at this step, after a fault (their cables let go,
     /// their rotors stopped: [`crate::FaultResponse::GiveUp`]).

@@ -536,7 +536,7 @@ impl TeamController for TeamLoadGeometric {
     }
 
     /// A vehicle lost (its cable snapped, its rotors stopped, or a rotor too weak to hover its
-    /// share: [`CARRY_MARGIN`]): the others share the load in the formation without it,
+    /// share with 1.2 times to spare): the others share the load in the formation without it,
     /// respaced; a stopped vehicle's cable is let go, so that it falls clear rather than jerk
     /// the load when its cable straightens below it, and one with a weak rotor is given up.
     fn fault(&mut self, fault: &crate::FaultKind) -> crate::FaultResponse {
